@@ -1,0 +1,42 @@
+//! Render benchmarks on the `paper-fig10` preset with random layers (issue: foundation).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use softshadow::scene::preset;
+use softshadow::{LayerGrid, Renderer, rng::Rng};
+
+fn random_layers(scene: &softshadow::Scene) -> Vec<LayerGrid> {
+    let mut rng = Rng::new(1);
+    scene
+        .layers
+        .iter()
+        .map(|l| {
+            let mut g = LayerGrid::open_for(l);
+            g.blocker.iter_mut().for_each(|b| *b = rng.chance(0.3));
+            g
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let scene = preset("paper-fig10").unwrap();
+    let layers = random_layers(&scene);
+    let r = Renderer::new(&scene);
+    let mut g = c.benchmark_group("paper-fig10");
+    g.sample_size(20);
+    g.bench_function("physical", |b| b.iter(|| r.physical(&layers)));
+    g.bench_function("fractional", |b| b.iter(|| r.fractional(&layers)));
+    g.bench_function("renderer_setup", |b| b.iter(|| Renderer::new(&scene)));
+    g.finish();
+    let small = preset("small").unwrap();
+    let small_layers = random_layers(&small);
+    let rp = Renderer::new_point_path(&scene);
+    let mut g = c.benchmark_group("paper-fig10-point-path");
+    g.sample_size(10);
+    g.bench_function("physical", |b| b.iter(|| rp.physical(&layers)));
+    g.finish();
+    let rs = Renderer::new(&small);
+    c.bench_function("small/physical", |b| b.iter(|| rs.physical(&small_layers)));
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

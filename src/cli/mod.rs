@@ -1,0 +1,71 @@
+//! Flag parsing, file reading and writing, progress display. Only this module knows about clap,
+//! paths and terminals; it turns raw flags into validated library values and calls the stages.
+
+mod common;
+mod render;
+mod scene;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Soft shadow art: layers of blocker/portal cells that cast a grayscale picture as a soft
+/// shadow under an array of point lights.
+#[derive(Parser, Debug)]
+#[command(name = "softshadow", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print a preset scene, or check and print a scene file with its defaults filled in.
+    Scene(scene::Args),
+    /// Render the shadow of a design, or of a scene and layer images.
+    Render(render::Args),
+}
+
+/// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
+/// bad flags).
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            let text = e.to_string();
+            let first = text
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            eprintln!("softshadow: error: {first} (see softshadow --help)");
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Scene(a) => scene::run(a),
+        Command::Render(a) => render::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("softshadow: error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,35 @@
+//! `softshadow scene`: print a preset, or check a scene file.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args as ClapArgs;
+
+use softshadow::scene::{PRESET_NAMES, preset};
+
+#[derive(ClapArgs, Debug)]
+#[command(group(clap::ArgGroup::new("what").required(true).args(["preset", "check"])))]
+pub struct Args {
+    /// Preset to print: paper-fig10, small or lego-lamp.
+    #[arg(long)]
+    preset: Option<String>,
+    /// A scene file to validate and print with every default filled in.
+    #[arg(long, value_name = "SCENE.json")]
+    check: Option<PathBuf>,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let scene = match (&args.preset, &args.check) {
+        (Some(name), _) => match preset(name) {
+            Some(s) => s,
+            None => bail!(
+                "unknown preset {name:?}; presets are {}",
+                PRESET_NAMES.join(", ")
+            ),
+        },
+        (None, Some(path)) => super::common::read_scene(path)?,
+        (None, None) => unreachable!("clap requires one"),
+    };
+    println!("{}", scene.to_json());
+    Ok(())
+}

@@ -1,0 +1,241 @@
+//! The design folder of SPEC: `design.json`, layer PNGs, target and shadow.
+//!
+//! [`Design::to_files`] turns a design into bytes (no I/O); [`read_design`] is the one function
+//! that reads a folder from disk, and checks that its files agree with its scene.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use crate::atomic::FileSet;
+use crate::grid::LayerGrid;
+use crate::imageio::{self, ImageIoError};
+use crate::metrics::Metrics;
+use crate::render::Renderer;
+use crate::scene::{Scene, SceneError};
+
+/// The format tag in `design.json`.
+pub const FORMAT: &str = "softshadow-design/1";
+
+/// Why a design folder could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// A file of the design is missing or unreadable.
+    #[error("{0}: {1}")]
+    Io(String, std::io::Error),
+    /// `design.json` is not valid JSON of the design's shape.
+    #[error("{0}: {1}")]
+    Json(String, String),
+    /// The embedded scene is invalid.
+    #[error("{0}: {1}")]
+    Scene(String, SceneError),
+    /// An image of the design is unusable.
+    #[error(transparent)]
+    Image(#[from] ImageIoError),
+    /// The files disagree with the scene (layer count, target size).
+    #[error("{0}: {1}")]
+    Inconsistent(String, String),
+}
+
+/// A design: the scene, one grid per layer, the target and everything said about it.
+#[derive(Debug, Clone)]
+pub struct Design {
+    pub scene: Scene,
+    pub layers: Vec<LayerGrid>,
+    /// Target brightness per screen pixel in [0, 1] (8-bit levels), if the design has one.
+    pub target: Option<Vec<f64>>,
+    /// How the design was made (`method`, `seed`, `iterations`, `seconds`, ...).
+    pub provenance: Map<String, Value>,
+    /// Other top-level keys of `design.json`, kept as they were.
+    pub extra: Map<String, Value>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct DesignFile {
+    format: String,
+    scene: Value,
+    layers: Vec<String>,
+    #[serde(default)]
+    target: Option<String>,
+    #[serde(default)]
+    shadow: Option<String>,
+    #[serde(default)]
+    metrics: Option<Value>,
+    #[serde(default)]
+    provenance: Map<String, Value>,
+    #[serde(flatten)]
+    extra: Map<String, Value>,
+}
+
+/// Path of the layer image `k` inside a design folder.
+pub fn layer_path(k: usize) -> String {
+    format!("layers/{k:02}.png")
+}
+
+impl Design {
+    /// Physical metrics of the layers against the target, if there is one.
+    pub fn metrics(&self, renderer: &Renderer) -> Option<Metrics> {
+        let target = self.target.as_ref()?;
+        let shadow = renderer.physical(&self.layers).brightness();
+        let [w, h] = self.scene.screen.pixels;
+        Some(Metrics::compare(&shadow, target, w, h))
+    }
+
+    /// The design folder's files: `design.json`, `layers/NN.png`, `target.png`, `shadow.png`
+    /// and `cumulative/NN.png`. Metrics are computed here from a fresh physical render.
+    pub fn to_files(&self, renderer: &Renderer) -> FileSet {
+        let [w, h] = self.scene.screen.pixels;
+        let mut files = FileSet::new();
+        let shadow = renderer.physical(&self.layers);
+        files.add(
+            "shadow.png",
+            imageio::encode_gray_png(w, h, &shadow.to_gray8()),
+        );
+        for (n, s) in renderer.cumulative(&self.layers).iter().enumerate() {
+            files.add(
+                format!("cumulative/{n:02}.png"),
+                imageio::encode_gray_png(w, h, &s.to_gray8()),
+            );
+        }
+        let mut layer_names = Vec::new();
+        for (k, g) in self.layers.iter().enumerate() {
+            layer_names.push(layer_path(k));
+            files.add(layer_path(k), imageio::encode_layer(g));
+        }
+        let metrics = self.target.as_ref().map(|t| {
+            files.add(
+                "target.png",
+                imageio::encode_gray_png(w, h, &crate::render::to_gray8(t)),
+            );
+            Metrics::compare(&shadow.brightness(), t, w, h)
+        });
+        let file = DesignFile {
+            format: FORMAT.into(),
+            scene: serde_json::to_value(&self.scene).expect("scene serialises"),
+            layers: layer_names,
+            target: self.target.as_ref().map(|_| "target.png".into()),
+            shadow: Some("shadow.png".into()),
+            metrics: metrics.map(|m| serde_json::to_value(m).expect("metrics serialise")),
+            provenance: self.provenance.clone(),
+            extra: self.extra.clone(),
+        };
+        let mut json = serde_json::to_string_pretty(&file).expect("design serialises");
+        json.push('\n');
+        files.add("design.json", json.into_bytes());
+        files
+    }
+}
+
+/// The folder holding a design, given either the folder or its `design.json`.
+pub fn design_dir(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.to_path_buf()
+    } else {
+        path.parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    }
+}
+
+/// Read a design from `path` (its `design.json`, or the folder holding it) and check that its
+/// layer images and target agree with its scene.
+pub fn read_design(path: &Path) -> Result<Design, DesignError> {
+    let json_path = if path.is_dir() {
+        path.join("design.json")
+    } else {
+        path.to_path_buf()
+    };
+    let dir = design_dir(path);
+    let shown = json_path.display().to_string();
+    let text =
+        std::fs::read_to_string(&json_path).map_err(|e| DesignError::Io(shown.clone(), e))?;
+    let file: DesignFile =
+        serde_json::from_str(&text).map_err(|e| DesignError::Json(shown.clone(), e.to_string()))?;
+    if file.format != FORMAT {
+        return Err(DesignError::Json(
+            shown,
+            format!("format is {:?}, expected {FORMAT:?}", file.format),
+        ));
+    }
+    let scene = Scene::from_json(&file.scene.to_string())
+        .map_err(|e| DesignError::Scene(shown.clone(), e))?;
+    if file.layers.len() != scene.layers.len() {
+        return Err(DesignError::Inconsistent(
+            shown,
+            format!(
+                "lists {} layer images for a scene of {} layers",
+                file.layers.len(),
+                scene.layers.len()
+            ),
+        ));
+    }
+    let mut layers = Vec::new();
+    for (k, rel) in file.layers.iter().enumerate() {
+        let p = dir.join(rel);
+        let bytes = std::fs::read(&p).map_err(|e| DesignError::Io(p.display().to_string(), e))?;
+        layers.push(imageio::decode_layer(
+            &bytes,
+            scene.layers[k].cells,
+            &p.display().to_string(),
+        )?);
+    }
+    let target = match &file.target {
+        None => None,
+        Some(rel) => {
+            let p = dir.join(rel);
+            let bytes =
+                std::fs::read(&p).map_err(|e| DesignError::Io(p.display().to_string(), e))?;
+            let (w, h, v) = imageio::decode_gray(&bytes, &p.display().to_string())?;
+            if [w, h] != scene.screen.pixels {
+                return Err(DesignError::Inconsistent(
+                    p.display().to_string(),
+                    format!(
+                        "target is {w}×{h} pixels, the screen has {}×{}",
+                        scene.screen.pixels[0], scene.screen.pixels[1]
+                    ),
+                ));
+            }
+            Some(v.into_iter().map(|x| (x * 255.0).round() / 255.0).collect())
+        }
+    };
+    Ok(Design {
+        scene,
+        layers,
+        target,
+        provenance: file.provenance,
+        extra: file.extra,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn round_trip_through_a_folder() {
+        let scene = preset("small").unwrap();
+        let mut layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+        layers[1].set(3, 4, true);
+        let target = Some(vec![0.5; scene.pixel_count()]);
+        let d = Design {
+            scene: scene.clone(),
+            layers,
+            target,
+            provenance: Map::new(),
+            extra: Map::new(),
+        };
+        let r = Renderer::new(&scene);
+        let tmp = tempfile::tempdir().unwrap();
+        d.to_files(&r).commit(tmp.path()).unwrap();
+        let back = read_design(&tmp.path().join("design.json")).unwrap();
+        assert_eq!(back.layers, d.layers);
+        assert_eq!(
+            back.target,
+            d.target
+                .map(|t| t.iter().map(|x| (x * 255.0f64).round() / 255.0).collect())
+        );
+        assert_eq!(back.scene, scene);
+    }
+}

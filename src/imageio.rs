@@ -1,0 +1,256 @@
+//! Decoding and encoding the project's images from and to bytes (SPEC "Images").
+//!
+//! No file access here: callers read the bytes and write the results. Layer PNGs are accepted
+//! when their meaning is unambiguous (8- or 16-bit gray, opaque alpha, gray palette or RGB with
+//! equal channels); anything else is refused with a reason.
+
+use std::io::Cursor;
+
+use image::{DynamicImage, ImageFormat, ImageReader, Limits};
+
+use crate::grid::LayerGrid;
+
+/// Largest picture we decode: 100 megapixels (an 8-bit gray copy is 100 MB).
+pub const MAX_IMAGE_PIXELS: u64 = 100_000_000;
+
+/// Why an image was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageIoError {
+    /// The bytes are not in an image format we read.
+    #[error("{0}: not an image (unrecognised or unsupported format)")]
+    NotAnImage(String),
+    /// The decoder failed (truncated or corrupt file).
+    #[error("{0}: cannot decode image: {1}")]
+    Decode(String, String),
+    /// Width or height is zero.
+    #[error("{0}: the image is empty (0 pixels wide or high)")]
+    Empty(String),
+    /// Too many pixels to hold.
+    #[error("{0}: {1}×{2} pixels is more than the {MAX_IMAGE_PIXELS} this program decodes")]
+    TooLarge(String, u32, u32),
+    /// A layer image of the wrong size.
+    #[error(
+        "{what}: layer image is {got_w}×{got_h} pixels, the scene's layer has {want_w}×{want_h} cells"
+    )]
+    WrongSize {
+        what: String,
+        got_w: u32,
+        got_h: u32,
+        want_w: usize,
+        want_h: usize,
+    },
+    /// A layer image whose pixels do not say blocker or portal unambiguously.
+    #[error("{0}: {1}")]
+    Ambiguous(String, String),
+    /// An importance mask of another shape than the target.
+    #[error("{0}")]
+    Aspect(String),
+}
+
+fn decode(bytes: &[u8], what: &str) -> Result<DynamicImage, ImageIoError> {
+    let reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| ImageIoError::Decode(what.into(), e.to_string()))?;
+    if reader.format().is_none() {
+        return Err(ImageIoError::NotAnImage(what.into()));
+    }
+    let (w, h) = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| ImageIoError::Decode(what.into(), e.to_string()))?
+        .into_dimensions()
+        .map_err(|e| ImageIoError::Decode(what.into(), e.to_string()))?;
+    if w == 0 || h == 0 {
+        return Err(ImageIoError::Empty(what.into()));
+    }
+    if w as u64 * h as u64 > MAX_IMAGE_PIXELS {
+        return Err(ImageIoError::TooLarge(what.into(), w, h));
+    }
+    let mut reader = reader;
+    let mut limits = Limits::default();
+    limits.max_alloc = Some(2 << 30);
+    reader.limits(limits);
+    reader
+        .decode()
+        .map_err(|e| ImageIoError::Decode(what.into(), e.to_string()))
+}
+
+/// Decode a layer image of `cells = [cols, rows]`: black (< 128 of 255) is a blocker.
+pub fn decode_layer(
+    bytes: &[u8],
+    cells: [usize; 2],
+    what: &str,
+) -> Result<LayerGrid, ImageIoError> {
+    let img = decode(bytes, what)?;
+    let (w, h) = (img.width(), img.height());
+    if [w as usize, h as usize] != cells {
+        return Err(ImageIoError::WrongSize {
+            what: what.into(),
+            got_w: w,
+            got_h: h,
+            want_w: cells[0],
+            want_h: cells[1],
+        });
+    }
+    let has_alpha = img.color().has_alpha();
+    let rgba = img.to_rgba16();
+    let mut grid = LayerGrid::open(cells[0], cells[1]);
+    for (n, p) in rgba.pixels().enumerate() {
+        let [r, g, b, a] = p.0;
+        if has_alpha && a != u16::MAX {
+            return Err(ImageIoError::Ambiguous(
+                what.into(),
+                format!(
+                    "pixel ({}, {}) is transparent; a layer image must be opaque",
+                    n % cells[0],
+                    n / cells[0]
+                ),
+            ));
+        }
+        if r != g || g != b {
+            return Err(ImageIoError::Ambiguous(
+                what.into(),
+                format!(
+                    "pixel ({}, {}) is coloured; a layer image must be gray",
+                    n % cells[0],
+                    n / cells[0]
+                ),
+            ));
+        }
+        grid.blocker[n] = r < 0x8000;
+    }
+    Ok(grid)
+}
+
+/// Encode an 8-bit gray PNG.
+pub fn encode_gray_png(width: usize, height: usize, pixels: &[u8]) -> Vec<u8> {
+    assert_eq!(pixels.len(), width * height);
+    let img = image::GrayImage::from_raw(width as u32, height as u32, pixels.to_vec())
+        .expect("buffer size matches");
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), ImageFormat::Png)
+        .expect("encoding into memory cannot fail");
+    out
+}
+
+/// Encode a layer as its PNG (blocker black, portal white).
+pub fn encode_layer(grid: &LayerGrid) -> Vec<u8> {
+    encode_gray_png(grid.cols, grid.rows, &grid.to_gray8())
+}
+
+/// Decode an 8-bit (or deeper) image into gray values in [0, 1] with its size, for design
+/// targets that are already at screen resolution.
+pub fn decode_gray(bytes: &[u8], what: &str) -> Result<(usize, usize, Vec<f64>), ImageIoError> {
+    let img = decode(bytes, what)?;
+    refuse_transparent(&img, what)?;
+    let g = img.to_luma16();
+    let v = g.pixels().map(|p| p.0[0] as f64 / 65535.0).collect();
+    Ok((g.width() as usize, g.height() as usize, v))
+}
+
+fn refuse_transparent(img: &DynamicImage, what: &str) -> Result<(), ImageIoError> {
+    if img.color().has_alpha() && img.to_rgba16().pixels().any(|p| p.0[3] != u16::MAX) {
+        return Err(ImageIoError::Ambiguous(
+            what.into(),
+            "the image has transparent pixels, which have no brightness; flatten it first".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Aspect ratio (width / height) of an image's bytes without decoding its pixels.
+pub fn aspect_of(bytes: &[u8], what: &str) -> Result<f64, ImageIoError> {
+    let img = decode(bytes, what)?;
+    Ok(img.width() as f64 / img.height() as f64)
+}
+
+/// Load a picture as SPEC says a target is loaded: gray, scaled to cover a screen of aspect
+/// `aspect` (= width/height in mm), centre-cropped, resampled to `pixels`, values in [0, 1].
+/// `gamma` is applied afterwards (1.0 for none). The result is quantised to 8 bits so the
+/// saved `target.png` is exactly what was optimised for.
+pub fn load_picture(
+    bytes: &[u8],
+    pixels: [usize; 2],
+    aspect: f64,
+    gamma: f64,
+    what: &str,
+) -> Result<Vec<f64>, ImageIoError> {
+    let img = decode(bytes, what)?;
+    refuse_transparent(&img, what)?;
+    let gray = img.to_luma32f();
+    let (w, h) = (gray.width() as f64, gray.height() as f64);
+    // Largest centred crop with the screen's aspect.
+    let (cw, ch) = if w / h > aspect {
+        (h * aspect, h)
+    } else {
+        (w, w / aspect)
+    };
+    let (cw, ch) = (cw.round().max(1.0) as u32, ch.round().max(1.0) as u32);
+    let x0 = (
+        (w as u32 - cw.min(w as u32)) / 2,
+        (h as u32 - ch.min(h as u32)) / 2,
+    );
+    let cropped =
+        image::imageops::crop_imm(&gray, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32)).to_image();
+    let resized = image::imageops::resize(
+        &cropped,
+        pixels[0] as u32,
+        pixels[1] as u32,
+        image::imageops::FilterType::Triangle,
+    );
+    Ok(resized
+        .pixels()
+        .map(|p| {
+            let v = (p.0[0] as f64).clamp(0.0, 1.0).powf(gamma);
+            (v * 255.0).round() / 255.0
+        })
+        .collect())
+}
+
+/// Load an importance mask like a target, refusing one whose aspect ratio differs from the
+/// target picture's by more than 1 %.
+pub fn load_mask(
+    bytes: &[u8],
+    target_aspect: f64,
+    pixels: [usize; 2],
+    screen_aspect: f64,
+    what: &str,
+) -> Result<Vec<f64>, ImageIoError> {
+    let a = aspect_of(bytes, what)?;
+    if (a / target_aspect - 1.0).abs() > 0.01 {
+        return Err(ImageIoError::Aspect(format!(
+            "{what}: mask aspect ratio {a:.4} differs from the target's {target_aspect:.4}"
+        )));
+    }
+    load_picture(bytes, pixels, screen_aspect, 1.0, what)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layer_round_trip() {
+        let mut g = LayerGrid::open(5, 3);
+        g.set(1, 2, true);
+        g.set(4, 0, true);
+        let back = decode_layer(&encode_layer(&g), [5, 3], "t").unwrap();
+        assert_eq!(back, g);
+    }
+
+    #[test]
+    fn wrong_size_is_refused() {
+        let g = LayerGrid::open(5, 3);
+        let e = decode_layer(&encode_layer(&g), [3, 5], "t")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("5×3"), "{e}");
+    }
+
+    #[test]
+    fn garbage_is_not_an_image() {
+        assert!(matches!(
+            decode_layer(b"hello world", [1, 1], "t"),
+            Err(ImageIoError::NotAnImage(_))
+        ));
+    }
+}

@@ -1,0 +1,7 @@
+//! The `softshadow` command line: glue between flags, files and the library.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}

@@ -1,0 +1,457 @@
+//! The validated physical set-up: screen, lights and occluder layers (SPEC "Scene file").
+//!
+//! `Scene::from_json` is the only way in from text; every later stage takes `&Scene` and trusts
+//! it: sizes are positive and finite, every layer lies strictly between the screen and the lowest
+//! light, and the arrays the renderer and optimizer allocate fit in memory.
+
+mod presets;
+
+pub use presets::{PRESET_NAMES, preset};
+
+use serde::{Deserialize, Serialize};
+
+/// Why a scene was refused. Every message names the field and the rule it broke.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The text is not JSON of the scene's shape (unknown field, wrong type, missing field).
+    #[error("scene: {0}")]
+    Syntax(String),
+    /// A field has a value the physics or the machine cannot accept.
+    #[error("scene: {field}: {rule}")]
+    Invalid { field: String, rule: String },
+}
+
+fn invalid(field: impl Into<String>, rule: impl Into<String>) -> SceneError {
+    SceneError::Invalid {
+        field: field.into(),
+        rule: rule.into(),
+    }
+}
+
+/// What happens to a ray that crosses a layer's plane beyond its cell grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Outside {
+    /// The lamp housing or frame stops it (the default).
+    #[default]
+    Blocked,
+    /// Nothing stops it.
+    Open,
+}
+
+/// The screen plane z = 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Screen {
+    /// Extent along x and y in mm.
+    pub size: [f64; 2],
+    /// Pixel columns and rows.
+    pub pixels: [usize; 2],
+    #[serde(default)]
+    pub center: [f64; 2],
+}
+
+/// A rectangular grid of point lights at one height.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightGrid {
+    pub z: f64,
+    pub size: [f64; 2],
+    /// Light columns and rows.
+    pub count: [usize; 2],
+    #[serde(default)]
+    pub center: [f64; 2],
+}
+
+/// The light array: a regular grid or arbitrary points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "lowercase")]
+pub enum Lights {
+    Grid(LightGrid),
+    Points(Vec<[f64; 3]>),
+}
+
+/// One occluder layer: a plane of blocker/portal cells parallel to the screen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layer {
+    pub z: f64,
+    pub size: [f64; 2],
+    /// Cell columns and rows.
+    pub cells: [usize; 2],
+    #[serde(default)]
+    pub center: [f64; 2],
+}
+
+impl Layer {
+    /// Cell pitch along x and y in mm.
+    pub fn pitch(&self) -> [f64; 2] {
+        [
+            self.size[0] / self.cells[0] as f64,
+            self.size[1] / self.cells[1] as f64,
+        ]
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.cells[0] * self.cells[1]
+    }
+
+    /// True when the layer has no cells (never, for a validated scene).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The cell (column, row) that contains the point (x, y) of the layer's plane, if any.
+    /// Cells are half-open: `[left, right) × (bottom, top]` in y-up terms.
+    #[inline]
+    pub fn cell_at(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        let c = self.column_at(x)?;
+        let r = self.row_at(y)?;
+        Some((c, r))
+    }
+
+    /// Cell column containing x, if inside the grid.
+    #[inline]
+    pub fn column_at(&self, x: f64) -> Option<usize> {
+        let u = (x - (self.center[0] - self.size[0] / 2.0)) * self.cells[0] as f64 / self.size[0];
+        if u >= 0.0 && u < self.cells[0] as f64 {
+            Some(u as usize)
+        } else {
+            None
+        }
+    }
+
+    /// Cell row containing y (row 0 at the +y edge), if inside the grid.
+    #[inline]
+    pub fn row_at(&self, y: f64) -> Option<usize> {
+        let v = ((self.center[1] + self.size[1] / 2.0) - y) * self.cells[1] as f64 / self.size[1];
+        if v >= 0.0 && v < self.cells[1] as f64 {
+            Some(v as usize)
+        } else {
+            None
+        }
+    }
+
+    /// Centre of cell (column, row) in installation coordinates.
+    pub fn cell_center(&self, c: usize, r: usize) -> [f64; 2] {
+        let [px, py] = self.pitch();
+        [
+            self.center[0] - self.size[0] / 2.0 + (c as f64 + 0.5) * px,
+            self.center[1] + self.size[1] / 2.0 - (r as f64 + 0.5) * py,
+        ]
+    }
+}
+
+/// Where the ray from light `l` to screen point `p` (z = 0) crosses the plane z.
+/// Both renderers call this one function, so they agree to the last bit.
+#[inline]
+pub fn crossing(p: f64, l: f64, z: f64, lz: f64) -> f64 {
+    p + (l - p) * (z / lz)
+}
+
+/// A validated scene. Construct with [`Scene::from_json`] or [`Scene::new`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub screen: Screen,
+    pub lights: Lights,
+    pub layers: Vec<Layer>,
+    #[serde(default)]
+    pub outside: Outside,
+}
+
+/// Largest number of pixels, cells or lights in one scene; beyond it the optimizer's
+/// arrays would not fit in this machine's memory.
+pub const MAX_PIXELS: usize = 16 << 20;
+/// Largest total number of cells over all layers.
+pub const MAX_CELLS: usize = 16 << 20;
+/// Largest number of point lights.
+pub const MAX_LIGHTS: usize = 1 << 16;
+/// Largest number of ray-layer tests (pixels × lights × layers) one render may need.
+pub const MAX_RAY_TESTS: f64 = 2.0e11;
+
+impl Scene {
+    /// Parse and validate scene JSON.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let scene: Scene =
+            serde_json::from_str(text).map_err(|e| SceneError::Syntax(e.to_string()))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Validate a scene built in code.
+    pub fn new(scene: Scene) -> Result<Scene, SceneError> {
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The scene as pretty JSON with every default filled in.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a scene always serialises")
+    }
+
+    /// Number of screen pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.screen.pixels[0] * self.screen.pixels[1]
+    }
+
+    /// Number of point lights.
+    pub fn light_count(&self) -> usize {
+        match &self.lights {
+            Lights::Grid(g) => g.count[0] * g.count[1],
+            Lights::Points(p) => p.len(),
+        }
+    }
+
+    /// Centres of screen pixel columns (x) and rows (y).
+    pub fn pixel_centers(&self) -> (Vec<f64>, Vec<f64>) {
+        let s = &self.screen;
+        let xs = (0..s.pixels[0])
+            .map(|i| {
+                s.center[0] - s.size[0] / 2.0 + (i as f64 + 0.5) * s.size[0] / s.pixels[0] as f64
+            })
+            .collect();
+        let ys = (0..s.pixels[1])
+            .map(|j| {
+                s.center[1] + s.size[1] / 2.0 - (j as f64 + 0.5) * s.size[1] / s.pixels[1] as f64
+            })
+            .collect();
+        (xs, ys)
+    }
+
+    /// Every point light, row by row from the +y edge for a grid (index = row·columns + column).
+    pub fn light_positions(&self) -> Vec<[f64; 3]> {
+        match &self.lights {
+            Lights::Points(p) => p.clone(),
+            Lights::Grid(g) => {
+                let (xs, ys) = grid_light_axes(g);
+                let mut out = Vec::with_capacity(xs.len() * ys.len());
+                for &y in &ys {
+                    for &x in &xs {
+                        out.push([x, y, g.z]);
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    /// Indices of the layers ordered from the lights down (decreasing z; ties keep file order).
+    pub fn layers_top_down(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.layers.len()).collect();
+        order.sort_by(|&a, &b| self.layers[b].z.total_cmp(&self.layers[a].z));
+        order
+    }
+
+    fn validate(&self) -> Result<(), SceneError> {
+        let s = &self.screen;
+        check_size("screen.size", s.size)?;
+        check_center("screen.center", s.center)?;
+        check_count("screen.pixels", s.pixels)?;
+        let pixels = (s.pixels[0] as u128) * (s.pixels[1] as u128);
+        if pixels > MAX_PIXELS as u128 {
+            return Err(invalid(
+                "screen.pixels",
+                format!(
+                    "{}×{} pixels is more than the {MAX_PIXELS} this machine can hold",
+                    s.pixels[0], s.pixels[1]
+                ),
+            ));
+        }
+
+        let lowest_light = match &self.lights {
+            Lights::Grid(g) => {
+                check_size("lights.grid.size", g.size)?;
+                check_center("lights.grid.center", g.center)?;
+                check_count("lights.grid.count", g.count)?;
+                check_finite("lights.grid.z", g.z)?;
+                if g.z <= 0.0 {
+                    return Err(invalid(
+                        "lights.grid.z",
+                        format!("{} must be above the screen (z > 0)", g.z),
+                    ));
+                }
+                if (g.count[0] as u128) * (g.count[1] as u128) > MAX_LIGHTS as u128 {
+                    return Err(invalid(
+                        "lights.grid.count",
+                        format!("more than {MAX_LIGHTS} lights"),
+                    ));
+                }
+                g.z
+            }
+            Lights::Points(points) => {
+                if points.is_empty() {
+                    return Err(invalid("lights.points", "must list at least one light"));
+                }
+                if points.len() > MAX_LIGHTS {
+                    return Err(invalid(
+                        "lights.points",
+                        format!("more than {MAX_LIGHTS} lights"),
+                    ));
+                }
+                let mut lowest = f64::INFINITY;
+                for (n, p) in points.iter().enumerate() {
+                    for (a, v) in p.iter().enumerate() {
+                        check_finite(&format!("lights.points[{n}][{a}]"), *v)?;
+                    }
+                    if p[2] <= 0.0 {
+                        return Err(invalid(
+                            format!("lights.points[{n}][2]"),
+                            format!("{} must be above the screen (z > 0)", p[2]),
+                        ));
+                    }
+                    lowest = lowest.min(p[2]);
+                }
+                lowest
+            }
+        };
+
+        if self.layers.is_empty() {
+            return Err(invalid("layers", "must list at least one layer"));
+        }
+        let mut cells: u128 = 0;
+        for (k, layer) in self.layers.iter().enumerate() {
+            let f = |name: &str| format!("layers[{k}].{name}");
+            check_finite(&f("z"), layer.z)?;
+            if layer.z <= 0.0 {
+                return Err(invalid(
+                    f("z"),
+                    format!("{} must be above the screen (z > 0)", layer.z),
+                ));
+            }
+            if layer.z >= lowest_light {
+                return Err(invalid(
+                    f("z"),
+                    format!(
+                        "{} must be below every light (lowest light at z = {lowest_light})",
+                        layer.z
+                    ),
+                ));
+            }
+            check_size(&f("size"), layer.size)?;
+            check_center(&f("center"), layer.center)?;
+            check_count(&f("cells"), layer.cells)?;
+            cells += (layer.cells[0] as u128) * (layer.cells[1] as u128);
+        }
+        if cells > MAX_CELLS as u128 {
+            return Err(invalid(
+                "layers",
+                format!("{cells} cells in all is more than the {MAX_CELLS} this machine can hold"),
+            ));
+        }
+        let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
+        if tests > MAX_RAY_TESTS {
+            return Err(invalid(
+                "screen.pixels",
+                format!(
+                    "pixels × lights × layers = {tests:.3e} ray tests is more than the {MAX_RAY_TESTS:.0e} one render may take"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Light x centres (columns) and y centres (rows, from +y) of a grid.
+pub fn grid_light_axes(g: &LightGrid) -> (Vec<f64>, Vec<f64>) {
+    let xs = (0..g.count[0])
+        .map(|a| g.center[0] - g.size[0] / 2.0 + (a as f64 + 0.5) * g.size[0] / g.count[0] as f64)
+        .collect();
+    let ys = (0..g.count[1])
+        .map(|b| g.center[1] + g.size[1] / 2.0 - (b as f64 + 0.5) * g.size[1] / g.count[1] as f64)
+        .collect();
+    (xs, ys)
+}
+
+fn check_finite(field: &str, v: f64) -> Result<(), SceneError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("{v} is not a finite number")))
+    }
+}
+
+fn check_size(field: &str, v: [f64; 2]) -> Result<(), SceneError> {
+    for (a, x) in v.iter().enumerate() {
+        check_finite(&format!("{field}[{a}]"), *x)?;
+        if *x <= 0.0 {
+            return Err(invalid(
+                format!("{field}[{a}]"),
+                format!("{x} must be positive"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_center(field: &str, v: [f64; 2]) -> Result<(), SceneError> {
+    for (a, x) in v.iter().enumerate() {
+        check_finite(&format!("{field}[{a}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn check_count(field: &str, v: [usize; 2]) -> Result<(), SceneError> {
+    for (a, n) in v.iter().enumerate() {
+        if *n == 0 {
+            return Err(invalid(format!("{field}[{a}]"), "must be at least 1"));
+        }
+        if *n > 1 << 16 {
+            return Err(invalid(
+                format!("{field}[{a}]"),
+                format!("{n} is more than {}", 1 << 16),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spec_example_parses_and_fills_defaults() {
+        let s = Scene::from_json(&preset("paper-fig10").unwrap().to_json()).unwrap();
+        assert_eq!(s.layers.len(), 3);
+        assert_eq!(s.light_count(), 4096);
+        assert_eq!(s.outside, Outside::Blocked);
+    }
+
+    #[test]
+    fn refuses_layer_at_light() {
+        let mut s = preset("small").unwrap();
+        s.layers[1].z = 1200.0;
+        let e = Scene::new(s).unwrap_err().to_string();
+        assert!(
+            e.contains("layers[1].z") && e.contains("below every light"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn refuses_unknown_field() {
+        let text = preset("small").unwrap().to_json().replacen(
+            "\"outside\"",
+            "\"colour\": 1, \"outside\"",
+            1,
+        );
+        let e = Scene::from_json(&text).unwrap_err().to_string();
+        assert!(e.contains("unknown field"), "{e}");
+    }
+
+    #[test]
+    fn cell_lookup_matches_spec_corners() {
+        let l = Layer {
+            z: 1.0,
+            size: [10.0, 20.0],
+            cells: [10, 10],
+            center: [0.0, 0.0],
+        };
+        assert_eq!(l.cell_at(-5.0, 10.0), Some((0, 0)));
+        assert_eq!(l.cell_at(4.999, -9.999), Some((9, 9)));
+        assert_eq!(l.cell_at(5.0, 0.0), None);
+        assert_eq!(l.cell_at(0.0, 10.001), None);
+    }
+}

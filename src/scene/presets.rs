@@ -1,0 +1,72 @@
+//! Built-in scenes printed by `softshadow scene --preset NAME`.
+
+use super::{Layer, LightGrid, Lights, Outside, Scene, Screen};
+
+/// Every preset name, in the order `--help` lists them.
+pub const PRESET_NAMES: &[&str] = &["paper-fig10", "small", "lego-lamp"];
+
+fn layer(z: f64, size: f64, cells: usize) -> Layer {
+    Layer {
+        z,
+        size: [size, size],
+        cells: [cells, cells],
+        center: [0.0, 0.0],
+    }
+}
+
+/// The preset called `name`, if there is one.
+pub fn preset(name: &str) -> Option<Scene> {
+    let scene = match name {
+        // The paper's Fig. 10: 64×64 lights over 320 mm at 1200 mm; layers at 300, 200, 100 mm,
+        // each sized to cover the 400 mm screen as seen from the centre light position.
+        "paper-fig10" => paper_geometry(256, 128, 64),
+        // The same geometry, small enough for tests and quick runs.
+        "small" => paper_geometry(64, 32, 8),
+        // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch).
+        // Heights are plate multiples (3.2 mm) above the table, layer sizes multiples of the
+        // 8 mm stud pitch; see the README for why this geometry gives a usable picture.
+        "lego-lamp" => Scene {
+            screen: Screen {
+                size: [192.0, 192.0],
+                pixels: [96, 96],
+                center: [0.0, 0.0],
+            },
+            lights: Lights::Grid(LightGrid {
+                z: 60.0 * 3.2,
+                size: [160.0, 160.0],
+                count: [16, 16],
+                center: [0.0, 0.0],
+            }),
+            layers: vec![
+                layer(20.0 * 3.2, 128.0, 64),
+                layer(14.0 * 3.2, 144.0, 72),
+                layer(8.0 * 3.2, 168.0, 84),
+            ],
+            outside: Outside::Blocked,
+        },
+        _ => return None,
+    };
+    Some(Scene::new(scene).expect("presets are valid"))
+}
+
+fn paper_geometry(pixels: usize, cells: usize, lights: usize) -> Scene {
+    Scene {
+        screen: Screen {
+            size: [400.0, 400.0],
+            pixels: [pixels, pixels],
+            center: [0.0, 0.0],
+        },
+        lights: Lights::Grid(LightGrid {
+            z: 1200.0,
+            size: [320.0, 320.0],
+            count: [lights, lights],
+            center: [0.0, 0.0],
+        }),
+        layers: vec![
+            layer(300.0, 300.0, cells),
+            layer(200.0, 333.3333, cells),
+            layer(100.0, 366.6667, cells),
+        ],
+        outside: Outside::Blocked,
+    }
+}
