@@ -6,9 +6,12 @@
 
 pub mod atomic;
 pub mod design;
+pub mod export;
 pub mod grid;
 pub mod imageio;
 pub mod metrics;
+pub mod optimize;
+pub mod postprocess;
 pub mod render;
 pub mod rng;
 pub mod scene;

@@ -1,0 +1,1 @@
+//! The default optimiser, driven by the exact change of the physical error.

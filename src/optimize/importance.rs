@@ -1,0 +1,1 @@
+//! Pixel importance for the bottom-up phase (§4.2): patch errors, user masks, edges, gateways.

@@ -1,0 +1,1 @@
+//! Post-processing for fabrication (§4.3): indecisive cells, one connected piece per layer.
