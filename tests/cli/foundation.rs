@@ -1,0 +1,1 @@
+//! CLI tests: scene and render, bad input.
