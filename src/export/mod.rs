@@ -15,3 +15,12 @@ pub struct TriMesh {
     pub vertices: Vec<[f64; 3]>,
     pub triangles: Vec<[u32; 3]>,
 }
+
+/// Why an export was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// An option the geometry cannot honour (growth ≥ half a cell, thickness ≤ 0, a page too
+    /// small for any tile, ...). The message names the option and the rule.
+    #[error("{0}")]
+    Invalid(String),
+}
