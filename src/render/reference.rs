@@ -25,18 +25,19 @@ pub fn physical(scene: &Scene, layers: &[LayerGrid]) -> Vec<u32> {
 pub fn fractional(scene: &Scene, layers: &[LayerGrid]) -> Vec<f64> {
     let (xs, ys) = scene.pixel_centers();
     let lights = scene.light_positions();
-    let n = layers.len() as f64;
+    let n = layers.len();
     let mut out = Vec::with_capacity(xs.len() * ys.len());
     for &py in &ys {
         for &px in &xs {
-            let mut sum = 0.0;
+            // Σ_l (N − α) in integers, so ties in the 8-bit rounding fall as in exact arithmetic.
+            let mut sum = 0usize;
             for l in &lights {
-                let alpha = (0..layers.len())
+                let alpha = (0..n)
                     .filter(|&k| !ray_open(scene, layers, k, px, py, l))
-                    .count() as f64;
-                sum += (n - alpha) / n;
+                    .count();
+                sum += n - alpha;
             }
-            out.push(sum / lights.len() as f64);
+            out.push(sum as f64 / (n * lights.len()) as f64);
         }
     }
     out

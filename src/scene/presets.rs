@@ -32,7 +32,7 @@ pub fn preset(name: &str) -> Option<Scene> {
                 center: [0.0, 0.0],
             },
             lights: Lights::Grid(LightGrid {
-                z: 60.0 * 3.2,
+                z: 192.0,
                 size: [160.0, 160.0],
                 count: [16, 16],
                 center: [0.0, 0.0],
