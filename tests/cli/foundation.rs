@@ -410,8 +410,9 @@ fn odd_png_kinds_accepted_when_unambiguous() {
     }
 }
 
-/// A PNG whose header says 0×0 pixels (encoders refuse to write one, so build it by hand).
-fn empty_png() -> Vec<u8> {
+/// A PNG with only a header of `w`×`h` pixels (encoders refuse to write 0×0, and a huge one
+/// need not carry its pixels to be refused).
+fn header_only_png(w: u32, h: u32) -> Vec<u8> {
     fn chunk(out: &mut Vec<u8>, kind: &[u8], data: &[u8]) {
         out.extend((data.len() as u32).to_be_bytes());
         let mut c = kind.to_vec();
@@ -434,7 +435,11 @@ fn empty_png() -> Vec<u8> {
         !crc
     }
     let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
-    chunk(&mut out, b"IHDR", &[0, 0, 0, 0, 0, 0, 0, 0, 8, 0, 0, 0, 0]);
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    chunk(&mut out, b"IHDR", &ihdr);
+    chunk(&mut out, b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
     chunk(&mut out, b"IEND", &[]);
     out
 }
@@ -467,7 +472,9 @@ fn ambiguous_pngs_are_refused() {
         Some(vec![0, 0, 0, 255, 0, 0]),
         &dp,
     );
-    std::fs::write(tmp.path().join("empty.png"), empty_png()).unwrap();
+    std::fs::write(tmp.path().join("empty.png"), header_only_png(0, 0)).unwrap();
+    std::fs::write(tmp.path().join("huge.png"), header_only_png(40000, 40000)).unwrap();
+    assert_user_error(&render_with(tmp.path(), "s.json", ["l0.png", "huge.png", "l2.png"]), "40000×40000");
     assert_user_error(
         &render_with(tmp.path(), "s.json", ["l0.png", "alpha.png", "l2.png"]),
         "transparent",
