@@ -38,9 +38,9 @@ pub fn preset(name: &str) -> Option<Scene> {
                 center: [0.0, 0.0],
             }),
             layers: vec![
-                layer(20.0 * 3.2, 128.0, 64),
-                layer(14.0 * 3.2, 144.0, 72),
-                layer(8.0 * 3.2, 168.0, 84),
+                layer(64.0, 128.0, 64), // 20 plates, 16 studs
+                layer(32.0, 160.0, 80), // 10 plates, 20 studs
+                layer(9.6, 184.0, 92),  // 3 plates, 23 studs
             ],
             outside: Outside::Blocked,
         },

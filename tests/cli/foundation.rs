@@ -439,7 +439,11 @@ fn header_only_png(w: u32, h: u32) -> Vec<u8> {
     ihdr.extend(h.to_be_bytes());
     ihdr.extend([8, 0, 0, 0, 0]);
     chunk(&mut out, b"IHDR", &ihdr);
-    chunk(&mut out, b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    chunk(
+        &mut out,
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    );
     chunk(&mut out, b"IEND", &[]);
     out
 }
@@ -474,7 +478,10 @@ fn ambiguous_pngs_are_refused() {
     );
     std::fs::write(tmp.path().join("empty.png"), header_only_png(0, 0)).unwrap();
     std::fs::write(tmp.path().join("huge.png"), header_only_png(40000, 40000)).unwrap();
-    assert_user_error(&render_with(tmp.path(), "s.json", ["l0.png", "huge.png", "l2.png"]), "40000×40000");
+    assert_user_error(
+        &render_with(tmp.path(), "s.json", ["l0.png", "huge.png", "l2.png"]),
+        "40000×40000",
+    );
     assert_user_error(
         &render_with(tmp.path(), "s.json", ["l0.png", "alpha.png", "l2.png"]),
         "transparent",
