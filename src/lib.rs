@@ -13,6 +13,7 @@ pub mod metrics;
 pub mod optimize;
 pub mod postprocess;
 pub mod render;
+pub mod report;
 pub mod rng;
 pub mod scene;
 
