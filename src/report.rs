@@ -620,7 +620,7 @@ fn fabrication(input: &ReportInput) -> String {
         any = true;
         out.push_str(
             "<div><h3>Print sizes</h3><table><thead><tr><th>Part</th>\
-             <th class=\"n\">Width × height (mm)</th><th class=\"n\">Thickness (mm)</th></tr>\
+             <th class=\"n\">Size (mm)</th><th class=\"n\">Thickness (mm)</th></tr>\
              </thead><tbody>",
         );
         for p in &input.print_sizes {

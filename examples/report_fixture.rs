@@ -1,0 +1,200 @@
+//! Writes a complete report from fixture data, for the browser check (scripts/checks/40-report.sh)
+//! and for looking at the page while working on it.
+//!
+//! `cargo run --release --example report_fixture -- OUT_DIR [ITERATIONS]` loads
+//! `fixtures/horse.png` as the target of the `small` preset, improves all-portal layers by a few
+//! thousand greedy random flips (a real, if crude, optimisation, so the pictures, metrics and the
+//! convergence log are measured), writes the design folder and `report.html` into OUT_DIR.
+//! The fabrication rows other than the print sizes are sample values, and the page says so.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use serde_json::{Map, Value, json};
+use softshadow::design::{Design, layer_path};
+use softshadow::metrics::{energy, psnr};
+use softshadow::report::{
+    self, ConvergencePoint, FileLink, Picture, PrintSize, ReportInput, StlRow,
+};
+use softshadow::rng::Rng;
+use softshadow::{LayerGrid, Renderer, imageio, scene};
+
+fn main() -> ExitCode {
+    let mut args = std::env::args().skip(1);
+    let Some(out) = args.next().map(PathBuf::from) else {
+        eprintln!("usage: report_fixture OUT_DIR [ITERATIONS]");
+        return ExitCode::from(2);
+    };
+    let iterations: usize = match args.next().map(|a| a.parse()) {
+        None => 4000,
+        Some(Ok(n)) => n,
+        Some(Err(_)) => {
+            eprintln!("report_fixture: ITERATIONS must be a whole number");
+            return ExitCode::from(2);
+        }
+    };
+    let fixtures = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let bytes = match std::fs::read(fixtures.join("horse.png")) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("report_fixture: fixtures/horse.png: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let scene = scene::preset("small").expect("the small preset exists");
+    let [w, h] = scene.screen.pixels;
+    let aspect = scene.screen.size[0] / scene.screen.size[1];
+    let target = imageio::load_picture(&bytes, [w, h], aspect, 1.0, "horse.png")
+        .expect("the fixture decodes");
+    let renderer = Renderer::new(&scene);
+
+    // Greedy random flips on the physical error: keep a flip only if it lowers the error.
+    let seed = 7;
+    let mut rng = Rng::new(seed);
+    let start = Instant::now();
+    let mut layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let mut best = energy(&renderer.physical(&layers).brightness(), &target);
+    let mut history = Vec::new();
+    for it in 0..=iterations {
+        if it % 50 == 0 {
+            let shadow = renderer.physical(&layers).brightness();
+            history.push(ConvergencePoint {
+                iteration: it as u64,
+                seconds: start.elapsed().as_secs_f64(),
+                energy: best,
+                psnr_db: psnr(&shadow, &target),
+            });
+        }
+        if it == iterations {
+            break;
+        }
+        let k = rng.below(layers.len());
+        let i = rng.below(layers[k].blocker.len());
+        layers[k].flip(i);
+        let e = energy(&renderer.physical(&layers).brightness(), &target);
+        if e < best {
+            best = e;
+        } else {
+            layers[k].flip(i);
+        }
+    }
+    let seconds = start.elapsed().as_secs_f64();
+
+    let mut provenance = Map::new();
+    provenance.insert("method".into(), json!("greedy-fixture"));
+    provenance.insert("seed".into(), json!(seed));
+    provenance.insert("iterations".into(), json!(iterations));
+    provenance.insert("seconds".into(), Value::from(seconds));
+    let design = Design {
+        scene: scene.clone(),
+        layers,
+        target: Some(target),
+        provenance,
+        extra: Map::new(),
+    };
+    let mut files = design.to_files(&renderer);
+    let get = |rel: &str| files.get(rel).map(<[u8]>::to_vec);
+
+    let order = scene.layers_top_down();
+    let cumulative = (0..order.len())
+        .map(|n| {
+            let engaged: Vec<String> = order[..=n].iter().map(|k| k.to_string()).collect();
+            Picture {
+                label: format!(
+                    "layer{} {}",
+                    if n == 0 { "" } else { "s" },
+                    engaged.join(", ")
+                ),
+                png: get(&format!("cumulative/{n:02}.png")).expect("cumulative written"),
+            }
+        })
+        .collect();
+    let layer_pictures = scene
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(k, l)| Picture {
+            label: format!("layer {k} · z {} mm · {}×{}", l.z, l.cells[0], l.cells[1]),
+            png: get(&layer_path(k)).expect("layer written"),
+        })
+        .collect();
+    let print_sizes = scene
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(k, l)| PrintSize {
+            item: format!("layer {k}"),
+            width_mm: l.size[0],
+            height_mm: l.size[1],
+            thickness_mm: Some(1.5),
+        })
+        .collect();
+    let lights = scene.light_count();
+    let mut input = ReportInput {
+        title: "Horse — report fixture".into(),
+        target_png: get("target.png"),
+        shadow_png: get("shadow.png"),
+        cumulative,
+        layers: layer_pictures,
+        convergence: history,
+        metrics: design.metrics(&renderer),
+        method: Some("greedy-fixture".into()),
+        seed: Some(seed),
+        iterations: Some(iterations as u64),
+        seconds: Some(seconds),
+        scene: vec![
+            ("Preset".into(), "small".into()),
+            (
+                "Screen".into(),
+                format!(
+                    "{} × {} mm, {w} × {h} px",
+                    scene.screen.size[0], scene.screen.size[1]
+                ),
+            ),
+            ("Point lights".into(), lights.to_string()),
+            ("Layers".into(), scene.layers.len().to_string()),
+        ],
+        postprocess: vec![("Note".into(), "sample rows below (fixture)".into())],
+        stl: (0..scene.layers.len())
+            .map(|k| StlRow {
+                file: format!("stl/layer-{k:02}.stl"),
+                triangles: 4000 + 500 * k as u64,
+                bytes: 84 + 50 * (4000 + 500 * k as u64),
+            })
+            .collect(),
+        print_sizes,
+        open_area_lost: (0..scene.layers.len())
+            .map(|k| (format!("layer {k} (sample)"), 0.02 + 0.01 * k as f64))
+            .collect(),
+        lego_parts: vec![
+            ("Brick 1 × 2 (sample)".into(), 48),
+            ("Plate 2 × 4 (sample)".into(), 12),
+            ("Technic beam 1 × 8 (sample)".into(), 4),
+        ],
+        files: Vec::new(),
+    };
+    input.files = files
+        .files
+        .iter()
+        .map(|(path, b)| FileLink {
+            path: path.clone(),
+            bytes: Some(b.len() as u64),
+        })
+        .collect();
+    input.files.sort_by(|a, b| a.path.cmp(&b.path));
+    files.add("report.html", report::html(&input).into_bytes());
+    if let Err(e) = files.commit(&out) {
+        eprintln!("report_fixture: {}: {e}", out.display());
+        return ExitCode::FAILURE;
+    }
+    if let Some(m) = input.metrics {
+        println!(
+            "{}: PSNR {:.2} dB, SSIM {:.3}, {iterations} flips in {seconds:.2} s",
+            out.join("report.html").display(),
+            m.psnr_db,
+            m.ssim
+        );
+    }
+    ExitCode::SUCCESS
+}
