@@ -12,11 +12,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use serde_json::{Map, Value, json};
-use softshadow::design::{Design, layer_path};
+use softshadow::design::Design;
 use softshadow::metrics::{energy, psnr};
-use softshadow::report::{
-    self, ConvergencePoint, FileLink, Picture, PrintSize, ReportInput, StlRow,
-};
+use softshadow::report::{self, ConvergencePoint, PrintSize, ReportInput, StlRow};
 use softshadow::rng::Rng;
 use softshadow::{LayerGrid, Renderer, imageio, scene};
 
@@ -94,32 +92,18 @@ fn main() -> ExitCode {
         extra: Map::new(),
     };
     let mut files = design.to_files(&renderer);
-    let get = |rel: &str| files.get(rel).map(<[u8]>::to_vec);
-
-    let order = scene.layers_top_down();
-    let cumulative = (0..order.len())
-        .map(|n| {
-            let engaged: Vec<String> = order[..=n].iter().map(|k| k.to_string()).collect();
-            Picture {
-                label: format!(
-                    "layer{} {}",
-                    if n == 0 { "" } else { "s" },
-                    engaged.join(", ")
-                ),
-                png: get(&format!("cumulative/{n:02}.png")).expect("cumulative written"),
-            }
+    let mut input = ReportInput::from_design_files(&scene, &files, "");
+    input.title = "Horse — report fixture".into();
+    input.convergence = history;
+    input.postprocess = vec![("Note".into(), "sample rows below (fixture)".into())];
+    input.stl = (0..scene.layers.len())
+        .map(|k| StlRow {
+            file: format!("stl/layer-{k:02}.stl"),
+            triangles: 4000 + 500 * k as u64,
+            bytes: 84 + 50 * (4000 + 500 * k as u64),
         })
         .collect();
-    let layer_pictures = scene
-        .layers
-        .iter()
-        .enumerate()
-        .map(|(k, l)| Picture {
-            label: format!("layer {k} · z {} mm · {}×{}", l.z, l.cells[0], l.cells[1]),
-            png: get(&layer_path(k)).expect("layer written"),
-        })
-        .collect();
-    let print_sizes = scene
+    input.print_sizes = scene
         .layers
         .iter()
         .enumerate()
@@ -130,59 +114,14 @@ fn main() -> ExitCode {
             thickness_mm: Some(1.5),
         })
         .collect();
-    let lights = scene.light_count();
-    let mut input = ReportInput {
-        title: "Horse — report fixture".into(),
-        target_png: get("target.png"),
-        shadow_png: get("shadow.png"),
-        cumulative,
-        layers: layer_pictures,
-        convergence: history,
-        metrics: design.metrics(&renderer),
-        method: Some("greedy-fixture".into()),
-        seed: Some(seed),
-        iterations: Some(iterations as u64),
-        seconds: Some(seconds),
-        scene: vec![
-            ("Preset".into(), "small".into()),
-            (
-                "Screen".into(),
-                format!(
-                    "{} × {} mm, {w} × {h} px",
-                    scene.screen.size[0], scene.screen.size[1]
-                ),
-            ),
-            ("Point lights".into(), lights.to_string()),
-            ("Layers".into(), scene.layers.len().to_string()),
-        ],
-        postprocess: vec![("Note".into(), "sample rows below (fixture)".into())],
-        stl: (0..scene.layers.len())
-            .map(|k| StlRow {
-                file: format!("stl/layer-{k:02}.stl"),
-                triangles: 4000 + 500 * k as u64,
-                bytes: 84 + 50 * (4000 + 500 * k as u64),
-            })
-            .collect(),
-        print_sizes,
-        open_area_lost: (0..scene.layers.len())
-            .map(|k| (format!("layer {k} (sample)"), 0.02 + 0.01 * k as f64))
-            .collect(),
-        lego_parts: vec![
-            ("Brick 1 × 2 (sample)".into(), 48),
-            ("Plate 2 × 4 (sample)".into(), 12),
-            ("Technic beam 1 × 8 (sample)".into(), 4),
-        ],
-        files: Vec::new(),
-    };
-    input.files = files
-        .files
-        .iter()
-        .map(|(path, b)| FileLink {
-            path: path.clone(),
-            bytes: Some(b.len() as u64),
-        })
+    input.open_area_lost = (0..scene.layers.len())
+        .map(|k| (format!("layer {k} (sample)"), 0.02 + 0.01 * k as f64))
         .collect();
-    input.files.sort_by(|a, b| a.path.cmp(&b.path));
+    input.lego_parts = vec![
+        ("Brick 1 × 2 (sample)".into(), 48),
+        ("Plate 2 × 4 (sample)".into(), 12),
+        ("Technic beam 1 × 8 (sample)".into(), 4),
+    ];
     files.add("report.html", report::html(&input).into_bytes());
     if let Err(e) = files.commit(&out) {
         eprintln!("report_fixture: {}: {e}", out.display());

@@ -11,7 +11,9 @@
 
 use std::fmt::Write as _;
 
+use crate::atomic::FileSet;
 use crate::metrics::Metrics;
+use crate::scene::{Lights, Scene};
 
 /// The page skeleton, compiled in so the binary needs no files beside it.
 const TEMPLATE: &str = include_str!("../templates/report.html");
@@ -54,6 +56,142 @@ pub struct ReportInput {
     pub lego_parts: Vec<(String, u64)>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
+}
+
+impl ReportInput {
+    /// The parts a design folder provides, taken from its files as [`Design::to_files`] made
+    /// them, held in `files` under the folder `prefix` ("" for the top, or e.g. "design"):
+    /// target, shadow, cumulative shadows and layer images with captions, metrics and
+    /// provenance (method, seed, iterations, seconds) from `design.json`, set-up rows from
+    /// `scene`, and links to every file of `files`. Missing files leave their parts empty.
+    /// The caller adds the title, convergence log and fabrication rows.
+    ///
+    /// [`Design::to_files`]: crate::design::Design::to_files
+    pub fn from_design_files(scene: &Scene, files: &FileSet, prefix: &str) -> ReportInput {
+        let at = |rel: &str| {
+            if prefix.is_empty() {
+                rel.to_string()
+            } else {
+                format!("{}/{rel}", prefix.trim_end_matches('/'))
+            }
+        };
+        let get = |rel: &str| files.get(&at(rel)).map(<[u8]>::to_vec);
+        let order = scene.layers_top_down();
+        let cumulative = (0..order.len())
+            .filter_map(|n| {
+                let engaged: Vec<String> = order[..=n].iter().map(|k| k.to_string()).collect();
+                Some(Picture {
+                    label: format!(
+                        "layer{} {}",
+                        if n == 0 { "" } else { "s" },
+                        engaged.join(", ")
+                    ),
+                    png: get(&format!("cumulative/{n:02}.png"))?,
+                })
+            })
+            .collect();
+        let layers = scene
+            .layers
+            .iter()
+            .enumerate()
+            .filter_map(|(k, l)| {
+                Some(Picture {
+                    label: format!(
+                        "layer {k} · z {} mm · {}×{}",
+                        fmt_mm(l.z),
+                        l.cells[0],
+                        l.cells[1]
+                    ),
+                    png: get(&crate::design::layer_path(k))?,
+                })
+            })
+            .collect();
+        let json: Option<serde_json::Value> = files
+            .get(&at("design.json"))
+            .and_then(|b| serde_json::from_slice(b).ok());
+        let field = |key: &str| {
+            json.as_ref()
+                .and_then(|j| j.get("provenance"))
+                .and_then(|p| p.get(key))
+        };
+        let metrics = json
+            .as_ref()
+            .and_then(|j| j.get("metrics"))
+            .and_then(|m| serde_json::from_value(m.clone()).ok());
+        let lights = match &scene.lights {
+            Lights::Grid(g) => format!(
+                "{} × {} grid, {} × {} mm at z {} mm",
+                g.count[0],
+                g.count[1],
+                fmt_mm(g.size[0]),
+                fmt_mm(g.size[1]),
+                fmt_mm(g.z)
+            ),
+            Lights::Points(p) => format!("{} point lights", p.len()),
+        };
+        let s = &scene.screen;
+        let mut setup = vec![
+            (
+                "Screen".to_string(),
+                format!(
+                    "{} × {} mm, {} × {} px",
+                    fmt_mm(s.size[0]),
+                    fmt_mm(s.size[1]),
+                    s.pixels[0],
+                    s.pixels[1]
+                ),
+            ),
+            ("Lights".to_string(), lights),
+        ];
+        for (k, l) in scene.layers.iter().enumerate() {
+            setup.push((
+                format!("Layer {k}"),
+                format!(
+                    "z {} mm, {} × {} mm, {} × {} cells",
+                    fmt_mm(l.z),
+                    fmt_mm(l.size[0]),
+                    fmt_mm(l.size[1]),
+                    l.cells[0],
+                    l.cells[1]
+                ),
+            ));
+        }
+        ReportInput {
+            target_png: get("target.png"),
+            shadow_png: get("shadow.png"),
+            cumulative,
+            layers,
+            metrics,
+            method: field("method").and_then(|v| v.as_str()).map(str::to_string),
+            seed: field("seed").and_then(|v| v.as_u64()),
+            iterations: field("iterations").and_then(|v| v.as_u64()),
+            seconds: field("seconds").and_then(|v| v.as_f64()),
+            scene: setup,
+            files: file_links(files),
+            ..ReportInput::default()
+        }
+    }
+}
+
+/// Links to every file of `files` with its size, sorted by path.
+pub fn file_links(files: &FileSet) -> Vec<FileLink> {
+    let mut links: Vec<FileLink> = files
+        .files
+        .iter()
+        .map(|(path, bytes)| FileLink {
+            path: path.clone(),
+            bytes: Some(bytes.len() as u64),
+        })
+        .collect();
+    links.sort_by(|a, b| a.path.cmp(&b.path));
+    links
+}
+
+/// Millimetres without trailing zeros, at most two decimals (300, 333.33, 3.2).
+fn fmt_mm(v: f64) -> String {
+    let s = format!("{v:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
 }
 
 /// A captioned PNG.
@@ -531,7 +669,7 @@ fn rows_table(heading: &str, rows: &[(String, String)]) -> String {
     for (k, v) in rows {
         let _ = write!(
             out,
-            "<tr><th>{}</th><td class=\"n\">{}</td></tr>",
+            "<tr><th>{}</th><td class=\"v\">{}</td></tr>",
             escape(k),
             escape(v)
         );
@@ -821,7 +959,7 @@ mod tests {
             "0.6123",
             "9.7 s",
             "paper",
-            "<td class=\"n\">7</td>",
+            "<td class=\"v\">7</td>",
             "Layer meshes (STL)",
             "<td class=\"n\">5000</td>",
             "244.2 KiB",
@@ -911,6 +1049,62 @@ mod tests {
         assert!(!flat.contains("NaN") && !flat.contains("inf"));
         let (lo, hi, step) = axis(0.3, 9.7);
         assert_eq!((lo, hi, step), (0.0, 10.0, 2.0));
+    }
+
+    #[test]
+    fn design_files_fill_pictures_metrics_and_provenance() {
+        use crate::design::Design;
+        let scene = crate::scene::preset("small").unwrap();
+        let renderer = crate::Renderer::new(&scene);
+        let mut layers: Vec<_> = scene
+            .layers
+            .iter()
+            .map(crate::LayerGrid::open_for)
+            .collect();
+        layers[1].flip(5);
+        let mut provenance = serde_json::Map::new();
+        provenance.insert("method".into(), "paper".into());
+        provenance.insert("seed".into(), 3.into());
+        provenance.insert("iterations".into(), 40.into());
+        provenance.insert("seconds".into(), 1.5.into());
+        let design = Design {
+            target: Some(vec![0.5; scene.pixel_count()]),
+            scene: scene.clone(),
+            layers,
+            provenance,
+            extra: serde_json::Map::new(),
+        };
+        let mut files = FileSet::new();
+        files.merge("design", design.to_files(&renderer));
+        files.add("stl/layer-00.stl", vec![0; 84]);
+        let input = ReportInput::from_design_files(&scene, &files, "design/");
+        assert_eq!(input.target_png.as_deref(), files.get("design/target.png"));
+        assert_eq!(input.shadow_png.as_deref(), files.get("design/shadow.png"));
+        assert_eq!(input.layers.len(), 3);
+        assert_eq!(input.layers[0].label, "layer 0 · z 300 mm · 32×32");
+        assert_eq!(input.layers[1].label, "layer 1 · z 200 mm · 32×32");
+        let captions: Vec<&str> = input.cumulative.iter().map(|p| p.label.as_str()).collect();
+        assert_eq!(captions, ["layer 0", "layers 0, 1", "layers 0, 1, 2"]);
+        assert_eq!(input.metrics, design.metrics(&renderer));
+        assert_eq!(input.method.as_deref(), Some("paper"));
+        assert_eq!(
+            (input.seed, input.iterations, input.seconds),
+            (Some(3), Some(40), Some(1.5))
+        );
+        assert!(
+            input
+                .scene
+                .iter()
+                .any(|(k, v)| k == "Layer 2" && v.contains("366.67 × 366.67 mm"))
+        );
+        let paths: Vec<&str> = input.files.iter().map(|f| f.path.as_str()).collect();
+        assert!(paths.windows(2).all(|w| w[0] < w[1]), "sorted");
+        assert!(paths.contains(&"design/design.json") && paths.contains(&"stl/layer-00.stl"));
+        assert_eq!(input.files.len(), files.files.len());
+        // The page of a design alone has its pictures and says the rest is missing.
+        let page = html(&input);
+        assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 8);
+        assert!(page.contains("This run made no fabrication files."));
     }
 
     #[test]
