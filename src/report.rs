@@ -1047,6 +1047,8 @@ mod tests {
         assert_eq!((*t[0], *t[399]), (0, 1000));
         let flat = line_chart("t", "x", &[(0.0, 5.0), (10.0, 5.0)]);
         assert!(!flat.contains("NaN") && !flat.contains("inf"));
+        let single = line_chart("t", "x", &[(0.0, 5.0)]);
+        assert!(single.contains("<polyline") && !single.contains("NaN"));
         let (lo, hi, step) = axis(0.3, 9.7);
         assert_eq!((lo, hi, step), (0.0, 10.0, 2.0));
     }

@@ -39,6 +39,16 @@ check_page() { # REPORT.html SHOT.png MIN_PICTURE
 echo "report: fixture"
 cargo run --release --quiet --example report_fixture -- "$work/fixture" 2000
 check_page "$work/fixture/report.html" "$work/fixture.png" 0.10
+# The checks must be able to fail: the same page with every image broken is refused by both
+# the browser check and the blank-screenshot check.
+sed 's|base64,[A-Za-z0-9+/=]*|base64,AAAA|g' "$work/fixture/report.html" > "$work/fixture/broken.html"
+if node "$here/report_browser.js" "$work/fixture/broken.html" "$work/broken.png" 1200 1600 >/dev/null 2>&1; then
+  echo "report: the browser check passed a page whose images are broken"; exit 1
+fi
+if "$PY" "$here/png_stats.py" "$work/broken.png" --min-picture 0.10 >/dev/null; then
+  echo "report: the blank check passed a screenshot whose images are broken"; exit 1
+fi
+echo "report: a page with broken images is refused, as it should be"
 # Keep the screenshot where a person can look at it after the run.
 mkdir -p "$REPO/target/checks"
 cp "$work/fixture.png" "$REPO/target/checks/report-fixture.png"
