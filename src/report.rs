@@ -841,7 +841,7 @@ fn files(files: &[FileLink]) -> String {
 mod tests {
     use super::*;
 
-    /// A 2×1 gray PNG, built by hand so the test needs no encoder.
+    /// A 2×1 gray PNG (one black, one white pixel).
     fn tiny_png() -> Vec<u8> {
         crate::imageio::encode_gray_png(2, 1, &[0, 255])
     }
