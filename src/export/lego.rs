@@ -1,1 +1,461 @@
-//! Export: lego.
+//! The LEGO lamp body: the frame with tabs that every layer carries, layer heights snapped to
+//! plate multiples, and a build plan (courses, which course holds which layer, where the LED
+//! panel sits, a parts list). LEGO dimensions are FABRICATION.md's.
+//!
+//! The body is a rectangular wall of 1-stud-wide bricks standing on the screen plane (z = 0)
+//! around all layers. Each layer's frame has one tab per side, `tab_studs` studs wide, that
+//! passes through a gap left in the wall's course at the layer's height and rests on the studs of
+//! the course below: the tab has a square hole over each of those studs. So a layer's `z` is the
+//! bottom face of its sheet, and it sits on a course top, a multiple of the plate height.
+
+use serde::Serialize;
+
+use super::mesh::{Footprint, RectUm, cell_edges_um, to_um};
+use super::{ExportError, ExportOptions};
+use crate::scene::Scene;
+
+/// Stud pitch (mm).
+pub const STUD: f64 = 8.0;
+/// Plate height (mm); a brick is three plates.
+pub const PLATE: f64 = 3.2;
+/// Brick height (mm).
+pub const BRICK: f64 = 9.6;
+/// Stud diameter (mm).
+pub const STUD_DIAMETER: f64 = 4.8;
+/// Stud height (mm).
+pub const STUD_HEIGHT: f64 = 1.7;
+
+const STUD_UM: i64 = 8000;
+
+/// The wall around the layers, in micrometres: its inner face is `half` from `center` on each
+/// axis and it is one stud thick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Body {
+    pub center_um: [i64; 2],
+    pub half_um: [i64; 2],
+}
+
+impl Body {
+    /// The smallest wall that clears every layer's frame by the clearance and puts a stud of
+    /// the wall under each tab hole (the inner half size is a multiple of the stud pitch, offset
+    /// by half a stud for an odd tab width).
+    pub fn for_scene(scene: &Scene, opts: &ExportOptions) -> Body {
+        let f = to_um(opts.frame_width);
+        let mut lo = [i64::MAX; 2];
+        let mut hi = [i64::MIN; 2];
+        for layer in &scene.layers {
+            let (ex, ey) = cell_edges_um(layer);
+            lo[0] = lo[0].min(ex[0] - f);
+            lo[1] = lo[1].min(ey[0] - f);
+            hi[0] = hi[0].max(ex[ex.len() - 1] + f);
+            hi[1] = hi[1].max(ey[ey.len() - 1] + f);
+        }
+        let center_um = [(lo[0] + hi[0]).div_euclid(2), (lo[1] + hi[1]).div_euclid(2)];
+        let need = |a: usize| (hi[a] - lo[a] + 1) / 2 + to_um(opts.clearance);
+        let offset = if opts.tab_studs % 2 == 1 { STUD_UM / 2 } else { 0 };
+        let snap = |v: i64| {
+            let mut k = (v - offset + STUD_UM - 1).div_euclid(STUD_UM);
+            if k * STUD_UM + offset < v {
+                k += 1;
+            }
+            (k * STUD_UM + offset).max(STUD_UM / 2)
+        };
+        Body {
+            center_um,
+            half_um: [snap(need(0)), snap(need(1))],
+        }
+    }
+
+    /// Wall length per side in studs, corners included: (along x, along y).
+    pub fn outer_studs(&self) -> [usize; 2] {
+        [
+            (2 * self.half_um[0] / STUD_UM + 2) as usize,
+            (2 * self.half_um[1] / STUD_UM + 2) as usize,
+        ]
+    }
+}
+
+/// The frame ring, four tabs and their stud holes of layer `k`.
+pub fn footprint(scene: &Scene, k: usize, body: &Body, opts: &ExportOptions) -> Footprint {
+    let layer = &scene.layers[k];
+    let (ex, ey) = cell_edges_um(layer);
+    let f = to_um(opts.frame_width);
+    let c = to_um(opts.clearance);
+    let frame_outer = RectUm {
+        x0: ex[0] - f,
+        y0: ey[0] - f,
+        x1: ex[ex.len() - 1] + f,
+        y1: ey[ey.len() - 1] + f,
+    };
+    let n = opts.tab_studs as i64;
+    let half_w = n * STUD_UM / 2 - c;
+    let hole = to_um(STUD_DIAMETER) / 2 + c;
+    let [bx, by] = body.center_um;
+    let [hx, hy] = body.half_um;
+    let mut tabs = Vec::new();
+    let mut holes = Vec::new();
+    // Tabs start inside the frame (half its width) so tab and frame overlap, and end at the
+    // wall's outer face.
+    for side in 0..4 {
+        let (tab, centres): (RectUm, Vec<(i64, i64)>) = match side {
+            0 => (
+                RectUm {
+                    x0: frame_outer.x1 - f / 2,
+                    x1: bx + hx + STUD_UM,
+                    y0: by - half_w,
+                    y1: by + half_w,
+                },
+                (0..n)
+                    .map(|i| (bx + hx + STUD_UM / 2, by + STUD_UM / 2 * (2 * i - n + 1)))
+                    .collect(),
+            ),
+            1 => (
+                RectUm {
+                    x0: bx - hx - STUD_UM,
+                    x1: frame_outer.x0 + f / 2,
+                    y0: by - half_w,
+                    y1: by + half_w,
+                },
+                (0..n)
+                    .map(|i| (bx - hx - STUD_UM / 2, by + STUD_UM / 2 * (2 * i - n + 1)))
+                    .collect(),
+            ),
+            2 => (
+                RectUm {
+                    x0: bx - half_w,
+                    x1: bx + half_w,
+                    y0: frame_outer.y1 - f / 2,
+                    y1: by + hy + STUD_UM,
+                },
+                (0..n)
+                    .map(|i| (bx + STUD_UM / 2 * (2 * i - n + 1), by + hy + STUD_UM / 2))
+                    .collect(),
+            ),
+            _ => (
+                RectUm {
+                    x0: bx - half_w,
+                    x1: bx + half_w,
+                    y0: by - hy - STUD_UM,
+                    y1: frame_outer.y0 + f / 2,
+                },
+                (0..n)
+                    .map(|i| (bx + STUD_UM / 2 * (2 * i - n + 1), by - hy - STUD_UM / 2))
+                    .collect(),
+            ),
+        };
+        tabs.push(tab);
+        for (x, y) in centres {
+            holes.push(RectUm {
+                x0: x - hole,
+                x1: x + hole,
+                y0: y - hole,
+                y1: y + hole,
+            });
+        }
+    }
+    Footprint {
+        frame_outer,
+        tabs,
+        holes,
+    }
+}
+
+/// How far one layer moved when its height was snapped to a plate multiple.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Snap {
+    pub layer: usize,
+    pub z_mm: f64,
+    pub snapped_z_mm: f64,
+    pub moved_mm: f64,
+    /// Plates from the base (z = 0) to the course top the sheet rests on.
+    pub plates: usize,
+}
+
+/// Snap every layer's height (the bottom of its sheet) to the nearest plate multiple above the
+/// base, keeping the layers on distinct plates with room for the sheet below the next one and
+/// below the lights. Returns the snapped scene and how far each layer moved.
+pub fn snap_heights(scene: &Scene, opts: &ExportOptions) -> Result<(Scene, Vec<Snap>), ExportError> {
+    let lowest_light = scene
+        .light_positions()
+        .iter()
+        .map(|l| l[2])
+        .fold(f64::INFINITY, f64::min);
+    // A sheet occupies its plate course; the next layer must start at least one plate higher,
+    // and more if the sheet is thicker than a plate.
+    let gap = (opts.thickness / PLATE).ceil().max(1.0) as usize;
+    let mut order: Vec<usize> = (0..scene.layers.len()).collect();
+    order.sort_by(|&a, &b| scene.layers[a].z.total_cmp(&scene.layers[b].z));
+    let mut plates = vec![0usize; scene.layers.len()];
+    let mut next_free = 1usize;
+    for &k in &order {
+        let want = (scene.layers[k].z / PLATE).round().max(1.0) as usize;
+        let p = want.max(next_free);
+        plates[k] = p;
+        next_free = p + gap;
+    }
+    let mut out = scene.clone();
+    let mut snaps = Vec::new();
+    for (k, layer) in out.layers.iter_mut().enumerate() {
+        let z = plates[k] as f64 * PLATE;
+        if z + opts.thickness >= lowest_light {
+            return Err(ExportError::Invalid(format!(
+                "--lego: layer {k} snapped to z = {z:.1} mm does not fit below the lights at z = {lowest_light} mm"
+            )));
+        }
+        snaps.push(Snap {
+            layer: k,
+            z_mm: layer.z,
+            snapped_z_mm: z,
+            moved_mm: z - layer.z,
+            plates: plates[k],
+        });
+        layer.z = z;
+    }
+    let out = Scene::new(out).map_err(|e| ExportError::Invalid(format!("--lego: {e}")))?;
+    Ok((out, snaps))
+}
+
+/// One course of the wall.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Course {
+    /// 1-based from the base.
+    pub number: usize,
+    pub kind: &'static str,
+    pub bottom_mm: f64,
+    pub top_mm: f64,
+    /// The layer whose tabs pass through gaps in this course, if any.
+    pub holds_layer: Option<usize>,
+    /// Parts of this course: (name, count).
+    pub parts: Vec<(String, usize)>,
+}
+
+/// The build plan: courses, the LED panel and the parts list.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    pub body_inner_mm: [f64; 2],
+    pub body_outer_mm: [f64; 2],
+    pub body_center_mm: [f64; 2],
+    pub courses: Vec<Course>,
+    /// Height of the LED plane (the lights) and of the wall's top under it.
+    pub led_z_mm: f64,
+    pub wall_top_mm: f64,
+    /// Plates to add on top of the wall so the LED panel's face lies at the lights' height
+    /// (negative: the wall is too high by that many plates' worth of the panel's thickness).
+    pub led_gap_mm: f64,
+    pub led_panel_mm: Option<[f64; 2]>,
+    pub tab_studs: usize,
+    pub clearance_mm: f64,
+    pub parts: Vec<(String, usize)>,
+    pub notes: Vec<String>,
+}
+
+/// Break a straight run of `len` studs into 1×4, 1×3, 1×2, 1×1 parts (longest first).
+fn split_run(len: usize, kind: &str, parts: &mut Vec<(String, usize)>) {
+    let mut rest = len;
+    for n in [4usize, 3, 2, 1] {
+        let k = rest / n;
+        if k > 0 {
+            add_part(parts, format!("{kind} 1×{n}"), k);
+            rest -= k * n;
+        }
+    }
+}
+
+fn add_part(parts: &mut Vec<(String, usize)>, name: String, count: usize) {
+    if let Some(p) = parts.iter_mut().find(|p| p.0 == name) {
+        p.1 += count;
+    } else {
+        parts.push((name, count));
+    }
+}
+
+/// Plan the wall for a scene whose layer heights are plate multiples (see [`snap_heights`]).
+/// Layers not on a plate multiple are planned at the plate below and listed in `notes`.
+pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
+    let [sx, sy] = body.outer_studs();
+    let lights = scene.light_positions();
+    let led_z = lights.iter().map(|l| l[2]).fold(f64::INFINITY, f64::min);
+    let mut notes = Vec::new();
+    // Course boundaries in plates: each layer's course starts where its sheet rests.
+    let mut holds: Vec<(usize, usize)> = Vec::new();
+    for (k, layer) in scene.layers.iter().enumerate() {
+        let p = (layer.z / PLATE + 1e-6).floor() as usize;
+        if ((p as f64) * PLATE - layer.z).abs() > 1e-6 {
+            notes.push(format!(
+                "layer {k} at z = {:.3} mm is not on a plate multiple; planned at {:.1} mm (run with --lego to snap it)",
+                layer.z,
+                p as f64 * PLATE
+            ));
+        }
+        holds.push((p, k));
+    }
+    holds.sort();
+    let top_plates = (led_z / PLATE + 1e-6).floor() as usize;
+    let mut courses = Vec::new();
+    let mut p = 0usize;
+    let mut parts: Vec<(String, usize)> = Vec::new();
+    let gap = opts.tab_studs;
+    while p < top_plates {
+        let holds_layer = holds.iter().find(|h| h.0 == p).map(|h| h.1);
+        let next_boundary = holds
+            .iter()
+            .map(|h| h.0)
+            .filter(|&b| b > p)
+            .min()
+            .unwrap_or(top_plates)
+            .min(top_plates);
+        let brick = next_boundary - p >= 3;
+        let kind = if brick { "brick" } else { "plate" };
+        let mut cparts = Vec::new();
+        // Alternate which pair of sides runs the full length, so corners interlock.
+        let even = courses.len() % 2 == 0;
+        let (long, short) = if even { (sx, sy - 2) } else { (sy, sx - 2) };
+        for side in 0..4 {
+            let len = if side < 2 { long } else { short };
+            if holds_layer.is_some() {
+                // A tab passes through a gap of `gap` studs in the middle of each side.
+                let rest = len.saturating_sub(gap);
+                split_run(rest / 2, kind, &mut cparts);
+                split_run(rest - rest / 2, kind, &mut cparts);
+            } else {
+                split_run(len, kind, &mut cparts);
+            }
+        }
+        for (n, c) in &cparts {
+            add_part(&mut parts, n.clone(), *c);
+        }
+        let h = if brick { 3 } else { 1 };
+        courses.push(Course {
+            number: courses.len() + 1,
+            kind,
+            bottom_mm: p as f64 * PLATE,
+            top_mm: (p + h) as f64 * PLATE,
+            holds_layer,
+            parts: cparts,
+        });
+        p += h;
+    }
+    if opts.thickness > PLATE {
+        notes.push(format!(
+            "sheets are {:.2} mm thick, more than a plate: a layer's course is a plate course only when the next layer is a plate higher; make the sheets thinner",
+            opts.thickness
+        ));
+    }
+    let wall_top = p as f64 * PLATE;
+    let led_panel = match &scene.lights {
+        crate::scene::Lights::Grid(g) => Some(g.size),
+        crate::scene::Lights::Points(_) => None,
+    };
+    let inner = [
+        2.0 * body.half_um[0] as f64 / 1000.0,
+        2.0 * body.half_um[1] as f64 / 1000.0,
+    ];
+    if let Some(s) = led_panel
+        && (s[0] > inner[0] + 2.0 * STUD || s[1] > inner[1] + 2.0 * STUD)
+    {
+        notes.push(format!(
+            "the LED panel ({:.0}×{:.0} mm) is larger than the body's outer size; it overhangs the wall",
+            s[0], s[1]
+        ));
+    }
+    add_part(&mut parts, "LED dot-matrix panel".into(), 1);
+    Plan {
+        body_inner_mm: inner,
+        body_outer_mm: [inner[0] + 2.0 * STUD, inner[1] + 2.0 * STUD],
+        body_center_mm: [
+            body.center_um[0] as f64 / 1000.0,
+            body.center_um[1] as f64 / 1000.0,
+        ],
+        courses,
+        led_z_mm: led_z,
+        wall_top_mm: wall_top,
+        led_gap_mm: led_z - wall_top,
+        led_panel_mm: led_panel,
+        tab_studs: opts.tab_studs,
+        clearance_mm: opts.clearance,
+        parts,
+        notes,
+    }
+}
+
+impl Plan {
+    /// The plan as JSON (the twin of [`Plan::to_markdown`]).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("plan serialises");
+        s.push('\n');
+        s
+    }
+
+    /// The plan as a Markdown page for the builder.
+    pub fn to_markdown(&self, snaps: &[Snap]) -> String {
+        use std::fmt::Write;
+        let mut m = String::new();
+        let _ = writeln!(m, "# LEGO lamp build plan\n");
+        let _ = writeln!(
+            m,
+            "Body: a wall of 1-stud-wide bricks, inner {:.1} × {:.1} mm, outer {:.1} × {:.1} mm, centred at ({:.1}, {:.1}) mm, standing on the screen (z = 0).",
+            self.body_inner_mm[0],
+            self.body_inner_mm[1],
+            self.body_outer_mm[0],
+            self.body_outer_mm[1],
+            self.body_center_mm[0],
+            self.body_center_mm[1]
+        );
+        let _ = writeln!(
+            m,
+            "Each layer's sheet has a {}-stud tab in the middle of every side; the tab passes through a {}-stud gap in its course and rests on the studs of the course below (its square holes go over them). Clearance {:.2} mm per side.\n",
+            self.tab_studs, self.tab_studs, self.clearance_mm
+        );
+        if !snaps.is_empty() {
+            let _ = writeln!(m, "## Layer heights snapped to plates\n");
+            let _ = writeln!(m, "| layer | designed z (mm) | snapped z (mm) | moved (mm) | plates |");
+            let _ = writeln!(m, "|---|---|---|---|---|");
+            for s in snaps {
+                let _ = writeln!(
+                    m,
+                    "| {} | {:.3} | {:.1} | {:+.3} | {} |",
+                    s.layer, s.z_mm, s.snapped_z_mm, s.moved_mm, s.plates
+                );
+            }
+            let _ = writeln!(m);
+        }
+        let _ = writeln!(m, "## Courses (bottom up)\n");
+        let _ = writeln!(m, "| course | kind | from z (mm) | to z (mm) | holds | parts |");
+        let _ = writeln!(m, "|---|---|---|---|---|---|");
+        for c in &self.courses {
+            let parts: Vec<String> = c.parts.iter().map(|(n, k)| format!("{k}× {n}")).collect();
+            let _ = writeln!(
+                m,
+                "| {} | {} | {:.1} | {:.1} | {} | {} |",
+                c.number,
+                c.kind,
+                c.bottom_mm,
+                c.top_mm,
+                c.holds_layer
+                    .map(|k| format!("layer {k} (tabs in a gap)"))
+                    .unwrap_or_default(),
+                parts.join(", ")
+            );
+        }
+        let _ = writeln!(m, "\n## LED panel\n");
+        let _ = writeln!(
+            m,
+            "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. The panel lies on the wall with its LEDs facing down; {:.1} mm remain between the wall top and the LED plane: make up the panel board's thickness with plates (3.2 mm each) so the LED faces sit at {:.1} mm.",
+            self.led_z_mm, self.wall_top_mm, self.led_gap_mm, self.led_z_mm
+        );
+        if let Some(s) = self.led_panel_mm {
+            let _ = writeln!(m, "Panel light area: {:.0} × {:.0} mm.", s[0], s[1]);
+        }
+        let _ = writeln!(m, "\n## Parts list\n");
+        for (n, k) in &self.parts {
+            let _ = writeln!(m, "- {k}× {n}");
+        }
+        if !self.notes.is_empty() {
+            let _ = writeln!(m, "\n## Notes\n");
+            for n in &self.notes {
+                let _ = writeln!(m, "- {n}");
+            }
+        }
+        m
+    }
+}
