@@ -1,0 +1,212 @@
+//! `softshadow export`: fabrication files for a design — one STL per layer, the LEGO build plan
+//! (and, with `--lego`, layer heights snapped to plates and the shadow re-rendered there), and a
+//! summary `export.json`; everything written in one atomic commit.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args as ClapArgs;
+use serde_json::{Value, json};
+
+use softshadow::atomic::FileSet;
+use softshadow::design::read_design;
+use softshadow::export::{ExportOptions, lego, stl};
+use softshadow::imageio;
+use softshadow::metrics::{Metrics, psnr};
+use softshadow::{Renderer, Scene};
+
+use super::common::check_out_dir;
+
+#[derive(ClapArgs, Debug)]
+pub struct Args {
+    /// A design folder or its design.json (usually post-processed).
+    #[arg(long, value_name = "D.json")]
+    design: PathBuf,
+    /// Output folder: stl/layer-NN.stl, lego/plan.md, lego/plan.json, shadow.png, export.json.
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+    /// Printed thickness of each layer in mm (the sheet spans z to z + thickness).
+    #[arg(long, value_name = "MM", default_value_t = 1.2)]
+    thickness: f64,
+    /// Growth of every blocker square per side in mm, so diagonal neighbours overlap; must be
+    /// more than 0 and less than half a cell. Portals shrink by the same amount.
+    #[arg(long, value_name = "MM", default_value_t = 0.2)]
+    growth: f64,
+    /// Width in mm of the solid frame ring around each layer's cells (more than --growth).
+    #[arg(long, value_name = "MM", default_value_t = 6.0)]
+    frame_width: f64,
+    /// Width of each of the four tabs that hold a layer in the LEGO body, in studs (8 mm each).
+    #[arg(long, value_name = "STUDS", default_value_t = 2)]
+    tab_size: usize,
+    /// Play per side between printed parts and LEGO in mm (tab width, stud holes), below 0.8.
+    #[arg(long, value_name = "MM", default_value_t = 0.15)]
+    clearance: f64,
+    /// Snap layer heights to plate multiples (3.2 mm) above the base, report how far each
+    /// layer moved and render the shadow at the snapped heights.
+    #[arg(long)]
+    lego: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let start = Instant::now();
+    check_out_dir(&args.output)?;
+    let design = read_design(&args.design)?;
+    let opts = ExportOptions {
+        thickness: args.thickness,
+        growth: args.growth,
+        frame_width: args.frame_width,
+        tab_studs: args.tab_size,
+        clearance: args.clearance,
+    };
+    opts.check(&design.scene)?;
+
+    let (scene, snaps) = if args.lego {
+        let (s, snaps) = lego::snap_heights(&design.scene, &opts)?;
+        (s, snaps)
+    } else {
+        (design.scene.clone(), Vec::new())
+    };
+    let layers = stl::layers(&scene, &design.layers, &opts)?;
+
+    let floating: Vec<String> = layers
+        .iter()
+        .filter(|l| l.topology.floating > 0)
+        .map(|l| format!("{} ({} pieces)", l.layer, l.topology.floating))
+        .collect();
+    if !floating.is_empty() {
+        eprintln!(
+            "softshadow: warning: layers with floating pieces that would fall out of a print: {}; exporting anyway (run softshadow postprocess first)",
+            floating.join(", ")
+        );
+    }
+
+    let mut files = FileSet::new();
+    let renderer = Renderer::new(&scene);
+    let shadow = renderer.physical(&design.layers);
+    let [w, h] = scene.screen.pixels;
+    files.add(
+        "shadow.png",
+        imageio::encode_gray_png(w, h, &shadow.to_gray8()),
+    );
+    let metrics = design
+        .target
+        .as_ref()
+        .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
+
+    let mut lego_json = json!({});
+    if args.lego {
+        let designed = Renderer::new(&design.scene).physical(&design.layers);
+        let vs_designed = psnr(&shadow.brightness(), &designed.brightness());
+        let designed_metrics = design
+            .target
+            .as_ref()
+            .map(|t| Metrics::compare(&designed.brightness(), t, w, h));
+        lego_json = json!({
+            "snapped": snaps,
+            "psnr_db_snapped_vs_designed_shadow": finite(vs_designed),
+            "psnr_db_designed_vs_target": designed_metrics.map(|m| m.psnr_db),
+            "psnr_db_snapped_vs_target": metrics.map(|m| m.psnr_db),
+        });
+        for s in &snaps {
+            println!(
+                "layer {}: z {:.3} -> {:.1} mm (moved {:+.3} mm, {} plates)",
+                s.layer, s.z_mm, s.snapped_z_mm, s.moved_mm, s.plates
+            );
+        }
+        println!(
+            "shadow at snapped heights vs designed heights: PSNR {}",
+            fmt_db(vs_designed)
+        );
+    }
+    let body = lego::Body::for_scene(&scene, &opts);
+    let plan = lego::plan(&scene, &body, &opts);
+    files.add("lego/plan.md", plan.to_markdown(&snaps).into_bytes());
+    files.add("lego/plan.json", plan.to_json().into_bytes());
+
+    let mut layer_json = Vec::new();
+    for l in &layers {
+        let name = format!("stl/layer-{:02}.stl", l.layer);
+        let lost = l.mesh.ideal_open_mm2 - l.mesh.open_mm2;
+        layer_json.push(json!({
+            "layer": l.layer,
+            "file": name,
+            "z_mm": scene.layers[l.layer].z,
+            "triangles": l.mesh.mesh.triangles.len(),
+            "vertices": l.mesh.mesh.vertices.len(),
+            "bytes": l.stl.len(),
+            "print_size_mm": l.mesh.size_mm,
+            "volume_mm3": softshadow::export::mesh::volume(&l.mesh.mesh),
+            "open_area_mm2": l.mesh.open_mm2,
+            "designed_open_area_mm2": l.mesh.ideal_open_mm2,
+            "open_area_lost_mm2": lost,
+            "open_area_lost_percent": if l.mesh.ideal_open_mm2 > 0.0 { 100.0 * lost / l.mesh.ideal_open_mm2 } else { 0.0 },
+            "bodies": l.topology.bodies,
+            "floating_pieces": l.topology.floating,
+            "holes": l.topology.holes,
+            "euler_number": l.topology.euler(),
+        }));
+        println!(
+            "layer {}: {} triangles, {} bytes, print {:.1} × {:.1} × {:.2} mm, open area lost to growth {:.1} %",
+            l.layer,
+            l.mesh.mesh.triangles.len(),
+            l.stl.len(),
+            l.mesh.size_mm[0],
+            l.mesh.size_mm[1],
+            l.mesh.size_mm[2],
+            if l.mesh.ideal_open_mm2 > 0.0 {
+                100.0 * lost / l.mesh.ideal_open_mm2
+            } else {
+                0.0
+            }
+        );
+        files.add(name, l.stl.clone());
+    }
+
+    let summary = json!({
+        "format": "softshadow-export/1",
+        "options": {
+            "thickness_mm": opts.thickness,
+            "growth_mm": opts.growth,
+            "frame_width_mm": opts.frame_width,
+            "tab_studs": opts.tab_studs,
+            "clearance_mm": opts.clearance,
+            "lego": args.lego,
+        },
+        "scene": scene_value(&scene),
+        "layers": layer_json,
+        "shadow": "shadow.png",
+        "metrics": metrics.map(|m| json!({"psnr_db": m.psnr_db, "ssim": m.ssim, "energy": m.energy})),
+        "lego": lego_json,
+    });
+    let mut text = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    text.push('\n');
+    files.add("export.json", text.into_bytes());
+
+    files
+        .commit(&args.output)
+        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    println!(
+        "wrote {} files to {} in {:.2} s",
+        files.files.len(),
+        args.output.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn scene_value(scene: &Scene) -> Value {
+    serde_json::to_value(scene).expect("scene serialises")
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+fn fmt_db(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.2} dB")
+    } else {
+        "∞ (identical)".into()
+    }
+}
