@@ -52,7 +52,11 @@ impl Body {
         }
         let center_um = [(lo[0] + hi[0]).div_euclid(2), (lo[1] + hi[1]).div_euclid(2)];
         let need = |a: usize| (hi[a] - lo[a] + 1) / 2 + to_um(opts.clearance);
-        let offset = if opts.tab_studs % 2 == 1 { STUD_UM / 2 } else { 0 };
+        let offset = if opts.tab_studs % 2 == 1 {
+            STUD_UM / 2
+        } else {
+            0
+        };
         let snap = |v: i64| {
             let mut k = (v - offset + STUD_UM - 1).div_euclid(STUD_UM);
             if k * STUD_UM + offset < v {
@@ -174,7 +178,10 @@ pub struct Snap {
 /// Snap every layer's height (the bottom of its sheet) to the nearest plate multiple above the
 /// base, keeping the layers on distinct plates with room for the sheet below the next one and
 /// below the lights. Returns the snapped scene and how far each layer moved.
-pub fn snap_heights(scene: &Scene, opts: &ExportOptions) -> Result<(Scene, Vec<Snap>), ExportError> {
+pub fn snap_heights(
+    scene: &Scene,
+    opts: &ExportOptions,
+) -> Result<(Scene, Vec<Snap>), ExportError> {
     let lowest_light = scene
         .light_positions()
         .iter()
@@ -408,7 +415,10 @@ impl Plan {
         );
         if !snaps.is_empty() {
             let _ = writeln!(m, "## Layer heights snapped to plates\n");
-            let _ = writeln!(m, "| layer | designed z (mm) | snapped z (mm) | moved (mm) | plates |");
+            let _ = writeln!(
+                m,
+                "| layer | designed z (mm) | snapped z (mm) | moved (mm) | plates |"
+            );
             let _ = writeln!(m, "|---|---|---|---|---|");
             for s in snaps {
                 let _ = writeln!(
@@ -420,7 +430,10 @@ impl Plan {
             let _ = writeln!(m);
         }
         let _ = writeln!(m, "## Courses (bottom up)\n");
-        let _ = writeln!(m, "| course | kind | from z (mm) | to z (mm) | holds | parts |");
+        let _ = writeln!(
+            m,
+            "| course | kind | from z (mm) | to z (mm) | holds | parts |"
+        );
         let _ = writeln!(m, "|---|---|---|---|---|---|");
         for c in &self.courses {
             let parts: Vec<String> = c.parts.iter().map(|(n, k)| format!("{k}× {n}")).collect();

@@ -469,7 +469,13 @@ impl Builder {
             vertices: self
                 .um
                 .iter()
-                .map(|p| [p[0] as f64 / 1000.0, p[1] as f64 / 1000.0, p[2] as f64 / 1000.0])
+                .map(|p| {
+                    [
+                        p[0] as f64 / 1000.0,
+                        p[1] as f64 / 1000.0,
+                        p[2] as f64 / 1000.0,
+                    ]
+                })
                 .collect(),
             triangles: self.triangles,
         }
@@ -560,7 +566,9 @@ mod tests {
                 parent[b] = a;
             }
         }
-        (0..parent.len()).filter(|&i| find(&mut parent, i) == i).count()
+        (0..parent.len())
+            .filter(|&i| find(&mut parent, i) == i)
+            .count()
     }
 
     fn check(grid: &LayerGrid, opts: &ExportOptions) -> (LayerMesh, Topology) {

@@ -1,1 +1,208 @@
-//! CLI tests: export.
+//! CLI tests: export (STL layers, LEGO plan, summary) and its bad input.
+
+use std::path::Path;
+
+use serde_json::Value;
+use softshadow::design::Design;
+use softshadow::rng::Rng;
+use softshadow::scene::preset;
+use softshadow::{LayerGrid, Renderer};
+
+use crate::{assert_user_error, files_under, run_in};
+
+/// Write a `small`-preset design whose layers come from `cell(k, c, r)`.
+fn make_design(dir: &Path, cell: impl Fn(usize, usize, usize) -> bool) {
+    let scene = preset("small").unwrap();
+    let layers = scene
+        .layers
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let mut g = LayerGrid::open_for(l);
+            for r in 0..g.rows {
+                for c in 0..g.cols {
+                    g.set(c, r, cell(k, c, r));
+                }
+            }
+            g
+        })
+        .collect();
+    let design = Design {
+        scene: scene.clone(),
+        layers,
+        target: None,
+        provenance: Default::default(),
+        extra: Default::default(),
+    };
+    design.to_files(&Renderer::new(&scene)).commit(dir).unwrap();
+}
+
+/// One piece per layer: a frame-joined comb of blockers with random teeth.
+fn one_piece(dir: &Path) {
+    make_design(dir, |k, c, r| {
+        let mut rng = Rng::new((k * 10_000 + c * 100 + r) as u64);
+        r % 4 == 0 || (r % 4 != 2 && c % 3 == 0 && rng.chance(0.7))
+    });
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(dir.join("export.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn export_writes_stl_lego_and_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    one_piece(&tmp.path().join("d"));
+    let out = run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stderr.is_empty(), "no warning for a one-piece design");
+    let files = files_under(&tmp.path().join("x"));
+    for f in [
+        "export.json",
+        "lego/plan.json",
+        "lego/plan.md",
+        "shadow.png",
+        "stl/layer-00.stl",
+        "stl/layer-01.stl",
+        "stl/layer-02.stl",
+    ] {
+        assert!(files.contains(&f.to_string()), "{f} missing from {files:?}");
+    }
+    let s = summary(&tmp.path().join("x"));
+    for l in s["layers"].as_array().unwrap() {
+        let bytes = std::fs::read(tmp.path().join("x").join(l["file"].as_str().unwrap())).unwrap();
+        let tris = l["triangles"].as_u64().unwrap() as usize;
+        assert_eq!(bytes.len(), 84 + 50 * tris);
+        assert_eq!(
+            u32::from_le_bytes(bytes[80..84].try_into().unwrap()) as usize,
+            tris
+        );
+        assert_eq!(l["bodies"], 1);
+        assert!(l["open_area_lost_mm2"].as_f64().unwrap() > 0.0);
+        // Printed flat: every z is 0 or the thickness.
+        for t in 0..tris {
+            for v in 0..3 {
+                let o = 84 + 50 * t + 12 + 12 * v + 8;
+                let z = f32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+                assert!(z == 0.0 || z == 1.2, "z = {z}");
+            }
+        }
+    }
+    let plan = std::fs::read_to_string(tmp.path().join("x/lego/plan.md")).unwrap();
+    assert!(plan.contains("Parts list") && plan.contains("LED panel"));
+}
+
+#[test]
+fn export_is_deterministic() {
+    let tmp = tempfile::tempdir().unwrap();
+    one_piece(&tmp.path().join("d"));
+    for o in ["a", "b"] {
+        assert!(
+            run_in(tmp.path(), &["export", "--design", "d", "-o", o])
+                .status
+                .success()
+        );
+    }
+    for f in files_under(&tmp.path().join("a")) {
+        assert_eq!(
+            std::fs::read(tmp.path().join("a").join(&f)).unwrap(),
+            std::fs::read(tmp.path().join("b").join(&f)).unwrap(),
+            "{f} differs"
+        );
+    }
+}
+
+#[test]
+fn floating_pieces_warn_and_still_export() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Layer 1 has a lone blocker in the middle; layers 0 and 2 are all portals.
+    make_design(&tmp.path().join("d"), |k, c, r| {
+        k == 1 && c == 16 && r == 16
+    });
+    let out = run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning") && err.contains("floating") && err.contains("1 (1 pieces)"),
+        "{err}"
+    );
+    assert!(!err.contains("0 (") && !err.contains("2 ("), "{err}");
+    assert_eq!(summary(&tmp.path().join("x"))["layers"][1]["bodies"], 2);
+}
+
+#[test]
+fn lego_snaps_heights_and_reports_moves() {
+    let tmp = tempfile::tempdir().unwrap();
+    one_piece(&tmp.path().join("d"));
+    let out = run_in(
+        tmp.path(),
+        &["export", "--design", "d", "-o", "x", "--lego"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("moved"), "{text}");
+    let s = summary(&tmp.path().join("x"));
+    for snap in s["lego"]["snapped"].as_array().unwrap() {
+        let z = snap["snapped_z_mm"].as_f64().unwrap();
+        assert!((z / 3.2 - (z / 3.2).round()).abs() < 1e-9, "z = {z}");
+        let moved = snap["moved_mm"].as_f64().unwrap();
+        assert!(moved.abs() <= 1.6 + 1e-9, "moved {moved}");
+    }
+    for l in s["scene"]["layers"].as_array().unwrap() {
+        let z = l["z"].as_f64().unwrap();
+        assert!((z / 3.2 - (z / 3.2).round()).abs() < 1e-9);
+    }
+}
+
+fn refused(extra: &[&str], needle: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    one_piece(&tmp.path().join("d"));
+    let mut args = vec!["export", "--design", "d", "-o", "x"];
+    args.extend_from_slice(extra);
+    let out = run_in(tmp.path(), &args);
+    assert_user_error(&out, needle);
+    assert!(!tmp.path().join("x").exists(), "nothing may be written");
+    assert_eq!(
+        files_under(tmp.path())
+            .iter()
+            .filter(|f| !f.starts_with("d/"))
+            .count(),
+        0
+    );
+}
+
+#[test]
+fn growth_of_half_a_cell_is_refused() {
+    // small preset: the finest layer has 9.375 mm cells.
+    refused(&["--growth", "4.7"], "--growth");
+    refused(&["--growth", "0"], "--growth");
+}
+
+#[test]
+fn non_positive_thickness_is_refused() {
+    refused(&["--thickness", "0"], "--thickness");
+    refused(&["--thickness=-1"], "--thickness");
+}
+
+#[test]
+fn bad_frame_and_clearance_are_refused() {
+    refused(&["--frame-width", "0.1"], "--frame-width");
+    refused(&["--clearance", "0.9"], "--clearance");
+    refused(&["--tab-size", "0"], "--tab-size");
+}
+
+#[test]
+fn missing_design_is_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = run_in(tmp.path(), &["export", "--design", "nope", "-o", "x"]);
+    assert_user_error(&out, "nope");
+    assert!(!tmp.path().join("x").exists());
+}
