@@ -246,8 +246,7 @@ pub struct Plan {
     /// Height of the LED plane (the lights) and of the wall's top under it.
     pub led_z_mm: f64,
     pub wall_top_mm: f64,
-    /// Plates to add on top of the wall so the LED panel's face lies at the lights' height
-    /// (negative: the wall is too high by that many plates' worth of the panel's thickness).
+    /// How far the LED plane lies above the wall's top (what to shim under the panel).
     pub led_gap_mm: f64,
     pub led_panel_mm: Option<[f64; 2]>,
     pub tab_studs: usize,
@@ -410,7 +409,7 @@ impl Plan {
         );
         let _ = writeln!(
             m,
-            "Each layer's sheet has a {}-stud tab in the middle of every side; the tab passes through a {}-stud gap in its course and rests on the studs of the course below (its square holes go over them). Clearance {:.2} mm per side.\n",
+            "Each layer's sheet has a {}-stud tab in the middle of every side; the tab passes through a {}-stud gap in its course and rests on the studs of the course below (its square holes go over them). Bridge each gap in the course above with one brick that overlaps it on both sides. Clearance {:.2} mm per side.\n",
             self.tab_studs, self.tab_studs, self.clearance_mm
         );
         if !snaps.is_empty() {
@@ -451,11 +450,19 @@ impl Plan {
             );
         }
         let _ = writeln!(m, "\n## LED panel\n");
-        let _ = writeln!(
-            m,
-            "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. The panel lies on the wall with its LEDs facing down; {:.1} mm remain between the wall top and the LED plane: make up the panel board's thickness with plates (3.2 mm each) so the LED faces sit at {:.1} mm.",
-            self.led_z_mm, self.wall_top_mm, self.led_gap_mm, self.led_z_mm
-        );
+        if self.led_gap_mm.abs() < 1e-6 {
+            let _ = writeln!(
+                m,
+                "The lights are at z = {:.1} mm, the top of the wall: lay the panel LEDs-down directly on the wall.",
+                self.led_z_mm
+            );
+        } else {
+            let _ = writeln!(
+                m,
+                "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. Lay the panel LEDs-down on the wall and raise it by {:.1} mm (a plate is 3.2 mm; shim the rest) so the LED faces sit at {:.1} mm.",
+                self.led_z_mm, self.wall_top_mm, self.led_gap_mm, self.led_z_mm
+            );
+        }
         if let Some(s) = self.led_panel_mm {
             let _ = writeln!(m, "Panel light area: {:.0} × {:.0} mm.", s[0], s[1]);
         }
