@@ -1,6 +1,6 @@
-//! `softshadow export`: fabrication files for a design — one STL per layer, the LEGO build plan
-//! (and, with `--lego`, layer heights snapped to plates and the shadow re-rendered there), and a
-//! summary `export.json`; everything written in one atomic commit.
+//! `softshadow export`: fabrication files for a design — one STL per layer, transparency sheets,
+//! the LEGO build plan (and, with `--lego`, layer heights snapped to plates and the shadow
+//! re-rendered there), and a summary `export.json`; everything written in one atomic commit.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -11,7 +11,8 @@ use serde_json::{Value, json};
 
 use softshadow::atomic::FileSet;
 use softshadow::design::read_design;
-use softshadow::export::{ExportOptions, lego, stl};
+use softshadow::export::sheets::{Page, SheetOptions};
+use softshadow::export::{ExportOptions, lego, sheets, stl};
 use softshadow::imageio;
 use softshadow::metrics::{Metrics, psnr};
 use softshadow::{Renderer, Scene};
@@ -23,7 +24,8 @@ pub struct Args {
     /// A design folder or its design.json (usually post-processed).
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
-    /// Output folder: stl/layer-NN.stl, lego/plan.md, lego/plan.json, shadow.png, export.json.
+    /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
+    /// lego/plan.md, lego/plan.json, shadow.png, export.json.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness).
@@ -46,6 +48,33 @@ pub struct Args {
     /// layer moved and render the shadow at the snapped heights.
     #[arg(long)]
     lego: bool,
+    /// Paper of the transparency sheets: a4, a3, letter, or WIDTHxHEIGHT in mm (e.g. 300x400).
+    #[arg(long, value_name = "PAGE", default_value = "a4", value_parser = parse_page)]
+    page: Page,
+    /// Mirror the sheets left-right (for film printed with the ink facing the screen).
+    #[arg(long)]
+    mirror: bool,
+}
+
+fn parse_page(s: &str) -> Result<Page, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "a4" => Ok(Page::A4),
+        "a3" => Ok(Page::A3),
+        "letter" => Ok(Page::Letter),
+        other => {
+            let bad = || format!("{s:?} is not a4, a3, letter or WIDTHxHEIGHT in mm");
+            let (w, h) = other.split_once('x').ok_or_else(bad)?;
+            let w: f64 = w.trim().parse().map_err(|_| bad())?;
+            let h: f64 = h.trim().parse().map_err(|_| bad())?;
+            if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+                return Err(format!("{s:?}: page width and height must be positive"));
+            }
+            Ok(Page::Custom {
+                width_mm: w,
+                height_mm: h,
+            })
+        }
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -68,6 +97,24 @@ pub fn run(args: Args) -> Result<()> {
         (design.scene.clone(), Vec::new())
     };
     let layers = stl::layers(&scene, &design.layers, &opts)?;
+    // The sheets show the heights the export uses (snapped with --lego).
+    let mut placed = design.clone();
+    placed.scene = scene.clone();
+    let name = design
+        .provenance
+        .get("method")
+        .and_then(|m| m.as_str())
+        .map(|m| format!("softshadow {m}"))
+        .unwrap_or_else(|| "softshadow".into());
+    let sheet_files = sheets::export(
+        &placed,
+        &SheetOptions {
+            page: args.page,
+            mirror: args.mirror,
+            name,
+            ..SheetOptions::default()
+        },
+    )?;
 
     let floating: Vec<String> = layers
         .iter()
@@ -82,6 +129,7 @@ pub fn run(args: Args) -> Result<()> {
     }
 
     let mut files = FileSet::new();
+    files.merge("", sheet_files);
     let renderer = Renderer::new(&scene);
     let shadow = renderer.physical(&design.layers);
     let [w, h] = scene.screen.pixels;
@@ -172,6 +220,8 @@ pub fn run(args: Args) -> Result<()> {
             "tab_studs": opts.tab_studs,
             "clearance_mm": opts.clearance,
             "lego": args.lego,
+            "page": args.page.name(),
+            "mirror": args.mirror,
         },
         "scene": scene_value(&scene),
         "layers": layer_json,

@@ -206,3 +206,32 @@ fn missing_design_is_one_line() {
     assert_user_error(&out, "nope");
     assert!(!tmp.path().join("x").exists());
 }
+
+#[test]
+fn page_too_small_for_any_tile_is_refused() {
+    refused(&["--page", "30x30"], "page");
+    refused(&["--page", "a5"], "a5");
+}
+
+#[test]
+fn sheets_come_with_the_export() {
+    let tmp = tempfile::tempdir().unwrap();
+    one_piece(&tmp.path().join("d"));
+    let out = run_in(
+        tmp.path(),
+        &[
+            "export", "--design", "d", "-o", "x", "--page", "letter", "--mirror",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let files = files_under(&tmp.path().join("x"));
+    assert!(files.contains(&"sheets.pdf".to_string()), "{files:?}");
+    assert!(files.contains(&"sheets.svg".to_string()), "{files:?}");
+    let s = summary(&tmp.path().join("x"));
+    assert_eq!(s["options"]["page"], "Letter");
+    assert_eq!(s["options"]["mirror"], true);
+}
