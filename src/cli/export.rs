@@ -182,6 +182,7 @@ pub fn run(args: Args) -> Result<()> {
             "z_mm": scene.layers[l.layer].z,
             "triangles": l.mesh.mesh.triangles.len(),
             "vertices": l.mesh.mesh.vertices.len(),
+            "triangles_without_merging": l.mesh.unmerged_triangles,
             "bytes": l.stl.len(),
             "print_size_mm": l.mesh.size_mm,
             "volume_mm3": softshadow::export::mesh::volume(&l.mesh.mesh),

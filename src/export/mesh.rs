@@ -176,6 +176,9 @@ pub struct LayerMesh {
     pub open_mm2: f64,
     /// Bounding box size of the print (mm).
     pub size_mm: [f64; 3],
+    /// Triangles the same solid would take with one quad per refined cell face and boundary
+    /// edge (no merging), to show what merging saves.
+    pub unmerged_triangles: usize,
 }
 
 /// Which cells' grown extents contain each refined interval's centre: up to two per axis.
@@ -355,6 +358,24 @@ pub fn layer_mesh(
             }
         }
     }
+    let mut unmerged = 0usize;
+    for j in 0..ny {
+        for i in 0..nx {
+            let here = solid[j * nx + i];
+            if here {
+                unmerged += 4;
+            }
+            let right = i + 1 < nx && solid[j * nx + i + 1];
+            let up = j + 1 < ny && solid[(j + 1) * nx + i];
+            unmerged += 2 * (usize::from(here != right) + usize::from(here != up));
+            if i == 0 && here {
+                unmerged += 2;
+            }
+            if j == 0 && here {
+                unmerged += 2;
+            }
+        }
+    }
     let mesh = b.finish();
     check_closed(&mesh).map_err(ExportError::Mesh)?;
 
@@ -378,6 +399,7 @@ pub fn layer_mesh(
             (ys[ny] - ys[0]) as f64 / 1000.0,
             t as f64 / 1000.0,
         ],
+        unmerged_triangles: unmerged,
     })
 }
 
