@@ -6,7 +6,8 @@ For every layer listed in EXPORT_DIR/export.json, the STL must be:
   watertight, winding consistent and a volume (trimesh), one body per predicted body
   (split(only_watertight=False)), a valid manifold (manifold3d status() NoError) with the same
   body count from decompose(), volumes agreeing (trimesh, manifold3d and the exporter's),
-  no degenerate triangles, vertices welded (no two distinct vertices closer than 1 µm), and an
+  no degenerate triangles, no T-junctions (no vertex inside an axis-parallel edge), vertices
+  welded (no two distinct vertices closer than 1 µm), and an
   Euler number equal to 2·(C − H) predicted by the exporter from the layer grid.
 --one-body additionally requires exactly one body per layer (post-processed designs).
 --png DIR writes a top view of each mesh (DIR/layer-NN.png, black = solid) to look at.
@@ -38,6 +39,29 @@ def top_view(mesh, path, px_per_mm=2.0):
     img.save(path)
 
 
+def t_junctions(mesh):
+    """Vertices lying strictly inside an axis-parallel edge (the T-junctions that greedy cap
+    merging leaves). Watertightness already rules them out; this counts them directly."""
+    um = np.round(mesh.vertices * 1000).astype(np.int64)
+    edges = mesh.edges_unique
+    found = 0
+    for a in range(3):
+        o = [k for k in range(3) if k != a]
+        p, q = um[edges[:, 0]], um[edges[:, 1]]
+        along = (p[:, o[0]] == q[:, o[0]]) & (p[:, o[1]] == q[:, o[1]])
+        if not along.any():
+            continue
+        lines = {}
+        for v, key in enumerate(map(tuple, um[:, o])):
+            lines.setdefault(key, []).append(um[v, a])
+        lines = {k: np.sort(np.array(v)) for k, v in lines.items()}
+        for e in np.nonzero(along)[0]:
+            lo, hi = sorted((p[e, a], q[e, a]))
+            pos = lines[tuple(p[e, o])]
+            found += np.searchsorted(pos, hi, "left") - np.searchsorted(pos, lo, "right")
+    return int(found)
+
+
 def check_layer(path, info, one_body):
     errors = []
     mesh = trimesh.load_mesh(path, process=True)
@@ -61,6 +85,8 @@ def check_layer(path, info, one_body):
     need(len(mesh.vertices) == info["vertices"], f"{len(mesh.vertices)} vertices after merge, exporter wrote {info['vertices']}")
     keys = np.round(mesh.vertices * 1000).astype(np.int64)
     need(len(np.unique(keys, axis=0)) == len(keys), "vertices closer than 1 µm")
+    tj = t_junctions(mesh)
+    need(tj == 0, f"{tj} T-junctions")
     euler = mesh.euler_number
     need(euler == info["euler_number"], f"Euler number {euler}, predicted {info['euler_number']}")
 
