@@ -2,7 +2,7 @@
 
 Usage: validate_meshes.py EXPORT_DIR [--one-body] [--png DIR]
 
-For every layer listed in EXPORT_DIR/export.json, the STL must be:
+For every layer listed in EXPORT_DIR/export.json (and the LEGO coupon), the STL must be:
   watertight, winding consistent and a volume (trimesh), one body per predicted body
   (split(only_watertight=False)), a valid manifold (manifold3d status() NoError) with the same
   body count from decompose(), volumes agreeing (trimesh, manifold3d and the exporter's),
@@ -10,7 +10,7 @@ For every layer listed in EXPORT_DIR/export.json, the STL must be:
   welded (no two distinct vertices closer than 1 µm), and an
   Euler number equal to 2·(C − H) predicted by the exporter from the layer grid.
 --one-body additionally requires exactly one body per layer (post-processed designs).
---png DIR writes a top view of each mesh (DIR/layer-NN.png, black = solid) to look at.
+--png DIR writes a top view of each mesh (DIR/layer-NN.png, coupon.png; black = solid).
 Prints one line per layer and exits non-zero if any check failed.
 """
 
@@ -113,7 +113,8 @@ def main():
     a = ap.parse_args()
     summary = json.load(open(os.path.join(a.export_dir, "export.json")))
     failed = 0
-    for info in summary["layers"]:
+    entries = summary["layers"] + ([summary["coupon"]] if "coupon" in summary else [])
+    for info in entries:
         path = os.path.join(a.export_dir, info["file"])
         mesh, errors, line = check_layer(path, info, a.one_body)
         if errors:
@@ -123,8 +124,9 @@ def main():
             print(f"ok   {line}")
         if a.png:
             os.makedirs(a.png, exist_ok=True)
-            top_view(mesh, os.path.join(a.png, f"layer-{info['layer']:02}.png"))
-    print(f"{a.export_dir}: {len(summary['layers']) - failed} passed, {failed} failed")
+            name = os.path.splitext(os.path.basename(info["file"]))[0]
+            top_view(mesh, os.path.join(a.png, f"{name}.png"), 8.0 if "layer" not in info else 2.0)
+    print(f"{a.export_dir}: {len(entries) - failed} passed, {failed} failed")
     sys.exit(1 if failed else 0)
 
 

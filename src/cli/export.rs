@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
-    /// lego/plan.md, lego/plan.json, shadow.png, export.json.
+    /// lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness).
@@ -171,6 +171,19 @@ pub fn run(args: Args) -> Result<()> {
     let plan = lego::plan(&scene, &body, &opts);
     files.add("lego/plan.md", plan.to_markdown(&snaps).into_bytes());
     files.add("lego/plan.json", plan.to_json().into_bytes());
+    let coupon = lego::coupon(&opts)?;
+    let coupon_stl = stl::stl_bytes(&coupon.mesh);
+    let coupon_json = json!({
+        "file": "lego/coupon.stl",
+        "clearances_mm": lego::COUPON_CLEARANCES,
+        "triangles": coupon.mesh.triangles.len(),
+        "vertices": coupon.mesh.vertices.len(),
+        "bytes": coupon_stl.len(),
+        "volume_mm3": softshadow::export::mesh::volume(&coupon.mesh),
+        "bodies": 1,
+        "euler_number": 2 * (1 - lego::COUPON_CLEARANCES.len() as i64),
+    });
+    files.add("lego/coupon.stl", coupon_stl);
 
     let mut layer_json = Vec::new();
     for l in &layers {
@@ -229,6 +242,7 @@ pub fn run(args: Args) -> Result<()> {
         "shadow": "shadow.png",
         "metrics": metrics.map(|m| json!({"psnr_db": m.psnr_db, "ssim": m.ssim, "energy": m.energy})),
         "lego": lego_json,
+        "coupon": coupon_json,
     });
     let mut text = serde_json::to_string_pretty(&summary).expect("summary serialises");
     text.push('\n');

@@ -479,3 +479,50 @@ impl Plan {
         m
     }
 }
+
+/// Stud-hole clearances of the calibration coupon, left (−x) to right (+x), in mm.
+pub const COUPON_CLEARANCES: [f64; 5] = [0.05, 0.10, 0.15, 0.20, 0.25];
+
+/// A calibration coupon: a 5-stud strip as thick as the layers, with one square stud hole per
+/// clearance of [`COUPON_CLEARANCES`], to press onto a brick and pick `--clearance` before
+/// printing the layers. Built by the same mesher as the layers.
+pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportError> {
+    let n = COUPON_CLEARANCES.len() as i64;
+    // The mesher wants a cell grid: one blocker cell in a solid band beside the holes.
+    let layer = crate::scene::Layer {
+        z: 1.0,
+        size: [4.0, 2.0],
+        cells: [1, 1],
+        center: [4.0, 10.0],
+    };
+    let grid = crate::grid::LayerGrid::solid(1, 1);
+    let holes = COUPON_CLEARANCES
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            let (x, y) = (STUD_UM / 2 + i as i64 * STUD_UM, STUD_UM / 2);
+            let h = to_um(STUD_DIAMETER) / 2 + to_um(c);
+            RectUm {
+                x0: x - h,
+                x1: x + h,
+                y0: y - h,
+                y1: y + h,
+            }
+        })
+        .collect();
+    let fp = Footprint {
+        frame_outer: RectUm {
+            x0: 100,
+            y0: 100,
+            x1: n * STUD_UM - 100,
+            y1: 12_000,
+        },
+        tabs: Vec::new(),
+        holes,
+    };
+    let coupon_opts = ExportOptions {
+        growth: opts.growth.min(0.5),
+        ..opts.clone()
+    };
+    super::mesh::layer_mesh(&layer, &grid, &fp, &coupon_opts)
+}
