@@ -119,7 +119,14 @@ pub fn run(args: Args) -> Result<()> {
     let floating: Vec<String> = layers
         .iter()
         .filter(|l| l.topology.floating > 0)
-        .map(|l| format!("{} ({} pieces)", l.layer, l.topology.floating))
+        .map(|l| {
+            let n = l.topology.floating;
+            format!(
+                "{} ({n} {})",
+                l.layer,
+                if n == 1 { "piece" } else { "pieces" }
+            )
+        })
         .collect();
     if !floating.is_empty() {
         eprintln!(

@@ -62,7 +62,7 @@ impl Body {
             if k * STUD_UM + offset < v {
                 k += 1;
             }
-            (k * STUD_UM + offset).max(STUD_UM / 2)
+            k * STUD_UM + offset
         };
         Body {
             center_um,
@@ -525,4 +525,78 @@ pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportErro
         ..opts.clone()
     };
     super::mesh::layer_mesh(&layer, &grid, &fp, &coupon_opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn snapped_heights_are_distinct_plate_multiples_near_the_design() {
+        let scene = preset("paper-fig10").unwrap();
+        let (snapped, snaps) = snap_heights(&scene, &ExportOptions::default()).unwrap();
+        for (s, l) in snaps.iter().zip(&snapped.layers) {
+            assert_eq!(l.z, s.plates as f64 * PLATE);
+            assert!(s.moved_mm.abs() <= PLATE / 2.0 + 1e-9, "{s:?}");
+        }
+        let mut plates: Vec<usize> = snaps.iter().map(|s| s.plates).collect();
+        plates.sort();
+        plates.dedup();
+        assert_eq!(plates.len(), snaps.len());
+    }
+
+    #[test]
+    fn close_layers_are_pushed_apart() {
+        let mut scene = preset("small").unwrap();
+        scene.layers[1].z = 100.5;
+        scene.layers[2].z = 100.0;
+        let (_, snaps) = snap_heights(&scene, &ExportOptions::default()).unwrap();
+        assert_ne!(snaps[1].plates, snaps[2].plates);
+    }
+
+    #[test]
+    fn tab_holes_sit_on_wall_studs() {
+        let scene = preset("lego-lamp").unwrap();
+        for studs in [1, 2, 3] {
+            let opts = ExportOptions {
+                tab_studs: studs,
+                ..ExportOptions::default()
+            };
+            let body = Body::for_scene(&scene, &opts);
+            let fp = footprint(&scene, 0, &body, &opts);
+            assert_eq!(fp.holes.len(), 4 * studs);
+            // The wall's studs lie at half a stud plus whole studs from its outer corner.
+            let corner = [
+                body.center_um[0] - body.half_um[0] - STUD_UM,
+                body.center_um[1] - body.half_um[1] - STUD_UM,
+            ];
+            for h in &fp.holes {
+                let c = [(h.x0 + h.x1) / 2 - corner[0], (h.y0 + h.y1) / 2 - corner[1]];
+                assert_eq!(c[0].rem_euclid(STUD_UM), STUD_UM / 2, "{h:?}");
+                assert_eq!(c[1].rem_euclid(STUD_UM), STUD_UM / 2, "{h:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn plan_has_a_course_for_every_layer_and_reaches_the_leds() {
+        let scene = preset("lego-lamp").unwrap();
+        let opts = ExportOptions::default();
+        let (scene, _) = snap_heights(&scene, &opts).unwrap();
+        let plan = plan(&scene, &Body::for_scene(&scene, &opts), &opts);
+        for k in 0..scene.layers.len() {
+            let c = plan
+                .courses
+                .iter()
+                .find(|c| c.holds_layer == Some(k))
+                .expect("a course holds every layer");
+            assert!((c.bottom_mm - scene.layers[k].z).abs() < 1e-9);
+        }
+        for w in plan.courses.windows(2) {
+            assert!((w[0].top_mm - w[1].bottom_mm).abs() < 1e-9);
+        }
+        assert!(plan.led_gap_mm >= 0.0 && plan.led_gap_mm < PLATE);
+        assert!(plan.to_markdown(&[]).contains("Parts list"));
+    }
 }

@@ -127,7 +127,7 @@ fn floating_pieces_warn_and_still_export() {
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("warning") && err.contains("floating") && err.contains("1 (1 pieces)"),
+        err.contains("warning") && err.contains("floating") && err.contains("1 (1 piece)"),
         "{err}"
     );
     assert!(!err.contains("0 (") && !err.contains("2 ("), "{err}");
