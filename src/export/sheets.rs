@@ -14,8 +14,9 @@
 pub mod outline;
 mod pdf;
 mod svg;
+pub mod verify;
 
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 use crate::atomic::FileSet;
 use crate::design::Design;
@@ -168,6 +169,8 @@ pub(crate) struct Sheet {
     pub scale_x: [[f64; 2]; 2],
     pub scale_y: [[f64; 2]; 2],
     pub square: [f64; 4],
+    /// Registration mark centres inside the window.
+    pub registration: Vec<[f64; 2]>,
 }
 
 /// All pages of a design.
@@ -538,6 +541,13 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
                     scale_x: [[q(bar_u), q(bar_v)], [q(bar_u + 100.0), q(bar_v)]],
                     scale_y: [[q(ybar_u), q(ybar_v)], [q(ybar_u), q(ybar_v + 100.0)]],
                     square: square.map(q),
+                    registration: registration
+                        .iter()
+                        .map(|&[x, y]| to_page(x, y))
+                        .filter(|&[u, v]| {
+                            u > window[0] && u < window[2] && v > window[1] && v < window[3]
+                        })
+                        .collect(),
                 });
             }
         }
@@ -565,44 +575,105 @@ impl Layout {
     }
 
     /// `sheets.json`: what is on each page and where, in final (mirrored) page millimetres.
-    fn manifest(&self) -> Vec<u8> {
-        let m = |p: [f64; 2]| json!([self.mirror_u(p[0]), p[1]]);
-        let pages: Vec<Value> = self
+    pub(crate) fn manifest(&self) -> Manifest {
+        let m = |p: [f64; 2]| [self.mirror_u(p[0]), p[1]];
+        let span = |a: f64, b: f64| {
+            let (a, b) = (self.mirror_u(a), self.mirror_u(b));
+            [a.min(b), a.max(b)]
+        };
+        let pages = self
             .sheets
             .iter()
             .map(|s| {
-                let (ua, ub) = (self.mirror_u(s.window[0]), self.mirror_u(s.window[2]));
                 // u = a·x + e, v = d·y + f maps installation mm to final page mm.
                 let (a, e) = if self.mirror {
                     (-1.0, q(self.page[0] - s.offset[0]))
                 } else {
                     (1.0, q(s.offset[0]))
                 };
-                let (sa, sb) = (self.mirror_u(s.square[0]), self.mirror_u(s.square[2]));
-                json!({
-                    "page": s.number,
-                    "svg": svg::page_name(s.number),
-                    "layer": s.layer,
-                    "tile": s.tile,
-                    "tiles": s.tiles,
-                    "window_mm": [ua.min(ub), s.window[1], ua.max(ub), s.window[3]],
-                    "to_page": [a, 0.0, 0.0, -1.0, e, q(s.offset[1])],
-                    "cells": s.cells,
-                    "scale_x_mm": [m(s.scale_x[0]), m(s.scale_x[1])],
-                    "scale_y_mm": [m(s.scale_y[0]), m(s.scale_y[1])],
-                    "square_mm": [sa.min(sb), s.square[1], sa.max(sb), s.square[3]],
-                })
+                let [wu0, wu1] = span(s.window[0], s.window[2]);
+                let [su0, su1] = span(s.square[0], s.square[2]);
+                ManifestPage {
+                    page: s.number,
+                    svg: svg::page_name(s.number),
+                    layer: s.layer,
+                    tile: s.tile,
+                    tiles: s.tiles,
+                    window_mm: [wu0, s.window[1], wu1, s.window[3]],
+                    to_page: [a, 0.0, 0.0, -1.0, e, q(s.offset[1])],
+                    cells: s.cells,
+                    scale_x_mm: [m(s.scale_x[0]), m(s.scale_x[1])],
+                    scale_y_mm: [m(s.scale_y[0]), m(s.scale_y[1])],
+                    square_mm: [su0, s.square[1], su1, s.square[3]],
+                    registration_mm: s.registration.iter().map(|&p| m(p)).collect(),
+                }
             })
             .collect();
-        let doc = json!({
-            "format": "softshadow-sheets/1",
-            "page": {"name": self.page_name, "size_mm": self.page},
-            "mirror": self.mirror,
-            "to_page_note": "installation (x, y) mm to page (u, v) mm from the top-left corner: \
-                             u = a*x + c*y + e, v = b*x + d*y + f",
-            "pages": pages,
-        });
-        let mut text = serde_json::to_string_pretty(&doc).expect("manifest serialises");
+        Manifest {
+            format: MANIFEST_FORMAT.into(),
+            page: ManifestPaper {
+                name: self.page_name.clone(),
+                size_mm: self.page,
+            },
+            mirror: self.mirror,
+            pages,
+        }
+    }
+}
+
+/// The format tag of `sheets.json`.
+pub const MANIFEST_FORMAT: &str = "softshadow-sheets/1";
+
+/// `sheets.json`: where everything is on each page, in millimetres from the printed page's
+/// top-left corner (v down), after mirroring.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub page: ManifestPaper,
+    pub mirror: bool,
+    pub pages: Vec<ManifestPage>,
+}
+
+/// The paper of every page.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestPaper {
+    pub name: String,
+    pub size_mm: [f64; 2],
+}
+
+/// One page of `sheets.pdf` (and `sheets/NN.svg`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ManifestPage {
+    /// 1-based page number.
+    pub page: usize,
+    /// The page's own SVG file.
+    pub svg: String,
+    /// Scene layer index.
+    pub layer: usize,
+    /// Tile row and column (0-based) and the tile grid's rows and columns.
+    pub tile: [usize; 2],
+    pub tiles: [usize; 2],
+    /// The part of the page showing the installation plane: [u0, v0, u1, v1].
+    pub window_mm: [f64; 4],
+    /// Installation (x, y) mm → page (u, v) mm: u = a·x + c·y + e, v = b·x + d·y + f, as
+    /// [a, b, c, d, e, f] (the SVG matrix order).
+    pub to_page: [f64; 6],
+    /// The cells drawn on this page (clipped to the window): [first column, first row,
+    /// columns, rows].
+    pub cells: [usize; 4],
+    /// End points of the 100 mm scale bars (at their 0 and 100 mm ticks).
+    pub scale_x_mm: [[f64; 2]; 2],
+    pub scale_y_mm: [[f64; 2]; 2],
+    /// The 10 mm square, [u0, v0, u1, v1].
+    pub square_mm: [f64; 4],
+    /// Centres of the registration marks whose centre lies in the window.
+    pub registration_mm: Vec<[f64; 2]>,
+}
+
+impl Manifest {
+    /// The manifest as pretty JSON.
+    pub fn to_json(&self) -> Vec<u8> {
+        let mut text = serde_json::to_string_pretty(self).expect("manifest serialises");
         text.push('\n');
         text.into_bytes()
     }
@@ -619,7 +690,7 @@ pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportErr
         files.add(svg::page_name(s.number), svg::page(&layout, s));
     }
     files.add("sheets.svg", svg::overview(&layout));
-    files.add("sheets.json", layout.manifest());
+    files.add("sheets.json", layout.manifest().to_json());
     Ok(files)
 }
 
