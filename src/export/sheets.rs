@@ -196,6 +196,29 @@ pub(crate) fn num(v: f64) -> String {
     if s == "-0" { "0".into() } else { s.into() }
 }
 
+/// Advance widths of Helvetica (and Arial, which matches it) for ASCII 32..=126, in 1/1000 em,
+/// from the font's AFM metrics.
+const HELVETICA_WIDTHS: [u16; 95] = [
+    278, 278, 355, 556, 556, 889, 667, 191, 333, 333, 389, 584, 278, 333, 278, 278, 556, 556, 556,
+    556, 556, 556, 556, 556, 556, 556, 278, 278, 584, 584, 584, 556, 1015, 667, 667, 722, 722, 667,
+    611, 778, 722, 278, 500, 667, 556, 833, 722, 778, 667, 778, 722, 667, 611, 722, 667, 944, 667,
+    667, 611, 278, 278, 278, 469, 556, 333, 556, 556, 500, 556, 556, 278, 556, 556, 222, 222, 500,
+    222, 833, 556, 556, 556, 556, 333, 500, 278, 556, 500, 722, 500, 500, 500, 334, 260, 334, 584,
+];
+
+/// Width of an ASCII line in em (font sizes).
+fn text_width_em(s: &str) -> f64 {
+    s.bytes()
+        .map(|b| {
+            HELVETICA_WIDTHS
+                .get((b as usize).wrapping_sub(32))
+                .copied()
+                .unwrap_or(556) as f64
+        })
+        .sum::<f64>()
+        / 1000.0
+}
+
 /// Printable ASCII only, so the PDF's standard Helvetica shows every character.
 fn ascii(s: &str) -> String {
     s.chars()
@@ -318,246 +341,262 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
     ];
     let title = ascii(&opts.name);
 
-    let mut sheets = Vec::new();
-    for (k, layer) in scene.layers.iter().enumerate() {
-        let trim = trims[k];
-        let reach = CROP_GAP + CROP_LEN;
+    let reach = CROP_GAP + CROP_LEN;
+    // Installation window [x0, y0, x1, y1] of tile (row, column).
+    let tile_window = |tr: usize, tc: usize| {
+        let x0 = x_start + tc as f64 * (ww - opts.overlap_mm);
+        let y1 = y_top - tr as f64 * (wh - opts.overlap_mm);
+        [x0, y1 - wh, x0 + ww, y1]
+    };
+    // Tiles that show something of a layer (its cells or its crop marks).
+    let mut tiles = Vec::new();
+    for (k, trim) in trims.iter().enumerate() {
         for tr in 0..rows {
             for tc in 0..cols {
-                // Installation window of this tile.
-                let x0 = x_start + tc as f64 * (ww - opts.overlap_mm);
-                let y1 = y_top - tr as f64 * (wh - opts.overlap_mm);
-                let (x1, y0) = (x0 + ww, y1 - wh);
-                if x1 <= trim[0] - reach
-                    || x0 >= trim[2] + reach
-                    || y1 <= trim[1] - reach
-                    || y0 >= trim[3] + reach
+                let [x0, y0, x1, y1] = tile_window(tr, tc);
+                if x1 > trim[0] - reach
+                    && x0 < trim[2] + reach
+                    && y1 > trim[1] - reach
+                    && y0 < trim[3] + reach
                 {
-                    continue; // nothing of this layer on this tile
+                    tiles.push((k, tr, tc));
                 }
-                let offset = [win_u0 - x0, win_v0 + y1];
-                let to_page = |x: f64, y: f64| [q(x + offset[0]), q(offset[1] - y)];
-                let [px, py] = layer.pitch();
-                let cr = |v: f64, n: usize| (v.max(0.0) as usize).min(n);
-                let c0 = cr(((x0 - trim[0]) / px).floor(), layer.cells[0]);
-                let c1 = cr(((x1 - trim[0]) / px).ceil(), layer.cells[0]);
-                let r0 = cr(((trim[3] - y1) / py).floor(), layer.cells[1]);
-                let r1 = cr(((trim[3] - y0) / py).ceil(), layer.cells[1]);
-                let loops: Vec<Loop> = if c1 > c0 && r1 > r0 {
-                    outline::trace_window(&design.layers[k], c0, r0, c1 - c0, r1 - r0)
-                } else {
-                    Vec::new()
-                };
-                let (nx, ny) = (layer.cells[0] as f64, layer.cells[1] as f64);
-                let outlines = loops
-                    .iter()
-                    .map(|l| {
-                        l.iter()
-                            .map(|&[c, r]| {
-                                // SPEC's cell corners: x = cx − w/2 + c·w/nx, y = cy + h/2 − r·h/ny.
-                                let x = trim[0] + (c0 + c as usize) as f64 * layer.size[0] / nx;
-                                let y = trim[3] - (r0 + r as usize) as f64 * layer.size[1] / ny;
-                                to_page(x, y)
-                            })
-                            .collect()
-                    })
-                    .collect();
-
-                let mut clipped = Vec::new();
-                for &[x, y] in &[
-                    [trim[0], trim[1]],
-                    [trim[0], trim[3]],
-                    [trim[2], trim[1]],
-                    [trim[2], trim[3]],
-                ] {
-                    let sx = if x == trim[0] { -1.0 } else { 1.0 };
-                    let sy = if y == trim[1] { -1.0 } else { 1.0 };
-                    clipped.push(Mark::Line {
-                        from: to_page(x + sx * CROP_GAP, y),
-                        to: to_page(x + sx * reach, y),
-                        width: THIN,
-                    });
-                    clipped.push(Mark::Line {
-                        from: to_page(x, y + sy * CROP_GAP),
-                        to: to_page(x, y + sy * reach),
-                        width: THIN,
-                    });
-                }
-                for &[x, y] in &registration {
-                    for r in REG_RADII {
-                        clipped.push(Mark::Circle {
-                            center: to_page(x, y),
-                            radius: r,
-                            width: HAIR,
-                        });
-                    }
-                    clipped.push(Mark::Line {
-                        from: to_page(x - REG_CROSS, y),
-                        to: to_page(x + REG_CROSS, y),
-                        width: HAIR,
-                    });
-                    clipped.push(Mark::Line {
-                        from: to_page(x, y - REG_CROSS),
-                        to: to_page(x, y + REG_CROSS),
-                        width: HAIR,
-                    });
-                }
-
-                let mut marks = Vec::new();
-                // Overlap ticks just outside the window at both edges of every overlap band, at
-                // installation coordinates shared by the two neighbouring tiles.
-                let tick = |marks: &mut Vec<Mark>, from: [f64; 2], to: [f64; 2]| {
-                    marks.push(Mark::Line {
-                        from: [q(from[0]), q(from[1])],
-                        to: [q(to[0]), q(to[1])],
-                        width: THIN,
-                    })
-                };
-                let mut seams_x = Vec::new();
-                if tc > 0 {
-                    seams_x.extend([x0, x0 + opts.overlap_mm]);
-                }
-                if tc + 1 < cols {
-                    seams_x.extend([x1 - opts.overlap_mm, x1]);
-                }
-                for sx in seams_x {
-                    let u = sx + offset[0];
-                    tick(&mut marks, [u, window[1] - 0.5], [u, window[1] - 2.5]);
-                    tick(&mut marks, [u, window[3] + 0.5], [u, window[3] + 2.5]);
-                }
-                let mut seams_y = Vec::new();
-                if tr > 0 {
-                    seams_y.extend([y1, y1 - opts.overlap_mm]);
-                }
-                if tr + 1 < rows {
-                    seams_y.extend([y0 + opts.overlap_mm, y0]);
-                }
-                for sy in seams_y {
-                    let v = offset[1] - sy;
-                    tick(&mut marks, [window[0] - 0.5, v], [window[0] - 2.5, v]);
-                    tick(&mut marks, [window[2] + 0.5, v], [window[2] + 2.5, v]);
-                }
-
-                // Scale bars: 100 mm with 1 mm ticks (longer every 5 and 10 mm).
-                let tick_len = |i: usize| {
-                    if i % 10 == 0 {
-                        4.0
-                    } else if i % 5 == 0 {
-                        2.5
-                    } else {
-                        1.5
-                    }
-                };
-                let bar_v = window[3] + 14.0;
-                let bar_u = window[0];
-                marks.push(Mark::Line {
-                    from: [q(bar_u), q(bar_v)],
-                    to: [q(bar_u + 100.0), q(bar_v)],
-                    width: THIN,
-                });
-                for i in 0..=100 {
-                    let u = q(bar_u + i as f64);
-                    marks.push(Mark::Line {
-                        from: [u, q(bar_v)],
-                        to: [u, q(bar_v - tick_len(i))],
-                        width: THIN,
-                    });
-                }
-                let ybar_u = opts.margin_mm + 7.0;
-                let ybar_v = window[1];
-                marks.push(Mark::Line {
-                    from: [q(ybar_u), q(ybar_v)],
-                    to: [q(ybar_u), q(ybar_v + 100.0)],
-                    width: THIN,
-                });
-                for i in 0..=100 {
-                    let v = q(ybar_v + i as f64);
-                    marks.push(Mark::Line {
-                        from: [q(ybar_u), v],
-                        to: [q(ybar_u - tick_len(i)), v],
-                        width: THIN,
-                    });
-                }
-                let square = [bar_u + 108.0, bar_v - 10.0, bar_u + 118.0, bar_v];
-                marks.push(Mark::Rect {
-                    at: [q(square[0]), q(square[1])],
-                    size: [10.0, 10.0],
-                    width: THIN,
-                });
-                marks.push(Mark::Text {
-                    at: [q(square[2] + 2.0), q(bar_v - 3.5)],
-                    size: SMALL_SIZE,
-                    text: "10 mm square".into(),
-                });
-                marks.push(Mark::Text {
-                    at: [q(bar_u), q(bar_v + 4.0)],
-                    size: SMALL_SIZE,
-                    text: format!(
-                        "scale bars: 100 mm across and down, 1 mm ticks. Print at 100 % (no fit \
-                         to page) on {}.",
-                        opts.page.name()
-                    ),
-                });
-                let side = if opts.mirror {
-                    "MIRRORED print: lay the ink side down, away from the lights"
-                } else {
-                    "ink side up, towards the lights"
-                };
-                marks.push(Mark::Text {
-                    at: [q(bar_u), q(bar_v + 9.5)],
-                    size: LABEL_SIZE,
-                    text: format!(
-                        "{title} | layer {k} of {n} (layers/{k:02}.png) | z = {} mm | {} x {} mm, \
-                         {} x {} cells",
-                        num(layer.z),
-                        num(layer.size[0]),
-                        num(layer.size[1]),
-                        layer.cells[0],
-                        layer.cells[1],
-                        n = scene.layers.len(),
-                    ),
-                });
-                marks.push(Mark::Text {
-                    at: [q(bar_u), q(bar_v + 14.0)],
-                    size: LABEL_SIZE,
-                    text: format!(
-                        "tile row {} of {rows}, column {} of {cols} | {side}; this text reads \
-                         correctly seen from the lights",
-                        tr + 1,
-                        tc + 1
-                    ),
-                });
-                sheets.push(Sheet {
-                    number: sheets.len() + 1,
-                    layer: k,
-                    tile: [tr, tc],
-                    tiles: [rows, cols],
-                    window: window.map(q),
-                    offset,
-                    cells: [c0, r0, c1 - c0, r1 - r0],
-                    outlines,
-                    clipped,
-                    marks,
-                    scale_x: [[q(bar_u), q(bar_v)], [q(bar_u + 100.0), q(bar_v)]],
-                    scale_y: [[q(ybar_u), q(ybar_v)], [q(ybar_u), q(ybar_v + 100.0)]],
-                    square: square.map(q),
-                    registration: registration
-                        .iter()
-                        .map(|&[x, y]| to_page(x, y))
-                        .filter(|&[u, v]| {
-                            u > window[0] && u < window[2] && v > window[1] && v < window[3]
-                        })
-                        .collect(),
-                });
             }
         }
     }
-    let total = sheets.len();
-    for s in &mut sheets {
-        // The page count is known only now.
-        if let Some(Mark::Text { text, .. }) = s.marks.last_mut() {
-            *text = format!("page {} of {total} | {text}", s.number);
+    let total = tiles.len();
+
+    let mut sheets = Vec::new();
+    for &(k, tr, tc) in &tiles {
+        let layer = &scene.layers[k];
+        let trim = trims[k];
+        let [x0, y0, x1, y1] = tile_window(tr, tc);
+        let offset = [win_u0 - x0, win_v0 + y1];
+        let to_page = |x: f64, y: f64| [q(x + offset[0]), q(offset[1] - y)];
+        let [px, py] = layer.pitch();
+        let cr = |v: f64, n: usize| (v.max(0.0) as usize).min(n);
+        let c0 = cr(((x0 - trim[0]) / px).floor(), layer.cells[0]);
+        let c1 = cr(((x1 - trim[0]) / px).ceil(), layer.cells[0]);
+        let r0 = cr(((trim[3] - y1) / py).floor(), layer.cells[1]);
+        let r1 = cr(((trim[3] - y0) / py).ceil(), layer.cells[1]);
+        let loops: Vec<Loop> = if c1 > c0 && r1 > r0 {
+            outline::trace_window(&design.layers[k], c0, r0, c1 - c0, r1 - r0)
+        } else {
+            Vec::new()
+        };
+        let (nx, ny) = (layer.cells[0] as f64, layer.cells[1] as f64);
+        let outlines = loops
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .map(|&[c, r]| {
+                        // SPEC's cell corners: x = cx − w/2 + c·w/nx, y = cy + h/2 − r·h/ny.
+                        let x = trim[0] + (c0 + c as usize) as f64 * layer.size[0] / nx;
+                        let y = trim[3] - (r0 + r as usize) as f64 * layer.size[1] / ny;
+                        to_page(x, y)
+                    })
+                    .collect()
+            })
+            .collect();
+
+        let mut clipped = Vec::new();
+        for &[x, y] in &[
+            [trim[0], trim[1]],
+            [trim[0], trim[3]],
+            [trim[2], trim[1]],
+            [trim[2], trim[3]],
+        ] {
+            let sx = if x == trim[0] { -1.0 } else { 1.0 };
+            let sy = if y == trim[1] { -1.0 } else { 1.0 };
+            clipped.push(Mark::Line {
+                from: to_page(x + sx * CROP_GAP, y),
+                to: to_page(x + sx * reach, y),
+                width: THIN,
+            });
+            clipped.push(Mark::Line {
+                from: to_page(x, y + sy * CROP_GAP),
+                to: to_page(x, y + sy * reach),
+                width: THIN,
+            });
         }
+        for &[x, y] in &registration {
+            for r in REG_RADII {
+                clipped.push(Mark::Circle {
+                    center: to_page(x, y),
+                    radius: r,
+                    width: HAIR,
+                });
+            }
+            clipped.push(Mark::Line {
+                from: to_page(x - REG_CROSS, y),
+                to: to_page(x + REG_CROSS, y),
+                width: HAIR,
+            });
+            clipped.push(Mark::Line {
+                from: to_page(x, y - REG_CROSS),
+                to: to_page(x, y + REG_CROSS),
+                width: HAIR,
+            });
+        }
+
+        let mut marks = Vec::new();
+        // Overlap ticks just outside the window at both edges of every overlap band, at
+        // installation coordinates shared by the two neighbouring tiles.
+        let tick = |marks: &mut Vec<Mark>, from: [f64; 2], to: [f64; 2]| {
+            marks.push(Mark::Line {
+                from: [q(from[0]), q(from[1])],
+                to: [q(to[0]), q(to[1])],
+                width: THIN,
+            })
+        };
+        let mut seams_x = Vec::new();
+        if tc > 0 {
+            seams_x.extend([x0, x0 + opts.overlap_mm]);
+        }
+        if tc + 1 < cols {
+            seams_x.extend([x1 - opts.overlap_mm, x1]);
+        }
+        for sx in seams_x {
+            let u = sx + offset[0];
+            tick(&mut marks, [u, window[1] - 0.5], [u, window[1] - 2.5]);
+            tick(&mut marks, [u, window[3] + 0.5], [u, window[3] + 2.5]);
+        }
+        let mut seams_y = Vec::new();
+        if tr > 0 {
+            seams_y.extend([y1, y1 - opts.overlap_mm]);
+        }
+        if tr + 1 < rows {
+            seams_y.extend([y0 + opts.overlap_mm, y0]);
+        }
+        for sy in seams_y {
+            let v = offset[1] - sy;
+            tick(&mut marks, [window[0] - 0.5, v], [window[0] - 2.5, v]);
+            tick(&mut marks, [window[2] + 0.5, v], [window[2] + 2.5, v]);
+        }
+
+        // Scale bars: 100 mm with 1 mm ticks (longer every 5 and 10 mm).
+        let tick_len = |i: usize| {
+            if i % 10 == 0 {
+                4.0
+            } else if i % 5 == 0 {
+                2.5
+            } else {
+                1.5
+            }
+        };
+        let bar_v = window[3] + 14.0;
+        let bar_u = window[0];
+        marks.push(Mark::Line {
+            from: [q(bar_u), q(bar_v)],
+            to: [q(bar_u + 100.0), q(bar_v)],
+            width: THIN,
+        });
+        for i in 0..=100 {
+            let u = q(bar_u + i as f64);
+            marks.push(Mark::Line {
+                from: [u, q(bar_v)],
+                to: [u, q(bar_v - tick_len(i))],
+                width: THIN,
+            });
+        }
+        let ybar_u = opts.margin_mm + 7.0;
+        let ybar_v = window[1];
+        marks.push(Mark::Line {
+            from: [q(ybar_u), q(ybar_v)],
+            to: [q(ybar_u), q(ybar_v + 100.0)],
+            width: THIN,
+        });
+        for i in 0..=100 {
+            let v = q(ybar_v + i as f64);
+            marks.push(Mark::Line {
+                from: [q(ybar_u), v],
+                to: [q(ybar_u - tick_len(i)), v],
+                width: THIN,
+            });
+        }
+        let square = [bar_u + 108.0, bar_v - 10.0, bar_u + 118.0, bar_v];
+        marks.push(Mark::Rect {
+            at: [q(square[0]), q(square[1])],
+            size: [10.0, 10.0],
+            width: THIN,
+        });
+        marks.push(Mark::Text {
+            at: [q(square[2] + 2.0), q(bar_v - 3.5)],
+            size: SMALL_SIZE,
+            text: "10 mm square".into(),
+        });
+        let side = if opts.mirror {
+            "MIRRORED print: lay the ink side down, away from the lights. This text reads \
+                     correctly from the lights' side."
+        } else {
+            "Ink side up, towards the lights. This text reads correctly from the lights' \
+                     side."
+        };
+        let lines = [
+            (
+                SMALL_SIZE,
+                format!(
+                    "Scale bars 100 mm across and down, ticks 1 mm. Print at 100 % (no fit \
+                             to page) on {}.",
+                    opts.page.name()
+                ),
+            ),
+            (
+                LABEL_SIZE,
+                format!(
+                    "{title} | layer {k} of {} | z = {} mm | page {} of {total}",
+                    scene.layers.len(),
+                    num(layer.z),
+                    sheets.len() + 1,
+                ),
+            ),
+            (
+                SMALL_SIZE,
+                format!(
+                    "layers/{k:02}.png: {} x {} mm, {} x {} cells, centre ({}, {}) mm | \
+                             tile row {} of {rows}, column {} of {cols}",
+                    num(layer.size[0]),
+                    num(layer.size[1]),
+                    layer.cells[0],
+                    layer.cells[1],
+                    num(layer.center[0]),
+                    num(layer.center[1]),
+                    tr + 1,
+                    tc + 1
+                ),
+            ),
+            (SMALL_SIZE, side.to_string()),
+        ];
+        let room = pw - opts.margin_mm - bar_u;
+        for (i, (size, text)) in lines.into_iter().enumerate() {
+            // Shrink a line that would run past the right margin (a long design name).
+            let size = size.min(room / text_width_em(&text));
+            marks.push(Mark::Text {
+                at: [q(bar_u), q(bar_v + [3.5, 8.0, 11.5, 15.0][i])],
+                size: q(size),
+                text,
+            });
+        }
+        sheets.push(Sheet {
+            number: sheets.len() + 1,
+            layer: k,
+            tile: [tr, tc],
+            tiles: [rows, cols],
+            window: window.map(q),
+            offset,
+            cells: [c0, r0, c1 - c0, r1 - r0],
+            outlines,
+            clipped,
+            marks,
+            scale_x: [[q(bar_u), q(bar_v)], [q(bar_u + 100.0), q(bar_v)]],
+            scale_y: [[q(ybar_u), q(ybar_v)], [q(ybar_u), q(ybar_v + 100.0)]],
+            square: square.map(q),
+            registration: registration
+                .iter()
+                .map(|&[x, y]| to_page(x, y))
+                .filter(|&[u, v]| u > window[0] && u < window[2] && v > window[1] && v < window[3])
+                .collect(),
+        });
     }
     Ok(Layout {
         page: [pw, ph],

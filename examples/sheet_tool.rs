@@ -1,0 +1,295 @@
+//! Fixtures and checks for the transparency sheets and the glTF scene, used by
+//! `scripts/checks/20-sheets.sh` and `30-gltf.sh`.
+//!
+//! ```text
+//! sheet_tool design OUT (--preset NAME | --one-page) [--seed N]   random design folder
+//! sheet_tool sheets DESIGN OUT [--mirror] [--page a4|a3|letter]   sheets through the library
+//! sheet_tool glb DESIGN OUT.glb                                   glTF with one box per blocker
+//! sheet_tool check DESIGN SHEETS_DIR RASTER_DIR DPI               compare pdftoppm rasters
+//! ```
+//!
+//! `sheets` and `glb` stand in for `softshadow export` where that command is not built; the
+//! glTF's box meshes are a simple stand-in for the printable layer meshes.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use serde_json::Map;
+use softshadow::Renderer;
+use softshadow::atomic::write_file;
+use softshadow::design::{Design, read_design};
+use softshadow::export::TriMesh;
+use softshadow::export::gltf::scene_glb;
+use softshadow::export::sheets::verify::{self, Raster};
+use softshadow::export::sheets::{self, Manifest, Page, SheetOptions};
+use softshadow::grid::LayerGrid;
+use softshadow::rng::Rng;
+use softshadow::scene::{Layer, LightGrid, Lights, Outside, Scene, Screen, preset};
+
+/// Two layers of different size and centre that each fit one A4 page.
+fn one_page_scene() -> Scene {
+    let layer = |z, size, cells, center| Layer {
+        z,
+        size,
+        cells,
+        center,
+    };
+    Scene::new(Scene {
+        screen: Screen {
+            size: [150.0, 150.0],
+            pixels: [64, 64],
+            center: [0.0, 0.0],
+        },
+        lights: Lights::Grid(LightGrid {
+            z: 600.0,
+            size: [100.0, 100.0],
+            count: [6, 6],
+            center: [0.0, 0.0],
+        }),
+        layers: vec![
+            layer(100.0, [120.0, 90.0], [24, 18], [5.0, -3.0]),
+            layer(50.0, [140.0, 140.0], [35, 35], [0.0, 0.0]),
+        ],
+        outside: Outside::Blocked,
+    })
+    .expect("a valid scene")
+}
+
+/// Random blockers, plus a solid "F" in the top-left quarter so orientation shows at a glance.
+fn random_layers(scene: &Scene, seed: u64) -> Vec<LayerGrid> {
+    let mut rng = Rng::new(seed);
+    scene
+        .layers
+        .iter()
+        .map(|l| {
+            let mut g = LayerGrid::open_for(l);
+            for b in g.blocker.iter_mut() {
+                *b = rng.chance(0.35);
+            }
+            let (w, h) = (g.cols / 4, g.rows / 3);
+            let (c0, r0) = (g.cols / 12, g.rows / 12);
+            for r in 0..h {
+                for c in 0..w {
+                    let stem = c < w / 4 + 1;
+                    let top = r < h / 5 + 1;
+                    let bar = r >= 2 * h / 5 && r < 3 * h / 5 && c < 3 * w / 4;
+                    g.set(c0 + c, r0 + r, stem || top || bar);
+                }
+            }
+            g
+        })
+        .collect()
+}
+
+/// One closed box per blocker cell, printed flat with z ∈ [0, thickness].
+fn box_meshes(d: &Design, thickness: f64) -> Vec<TriMesh> {
+    d.scene
+        .layers
+        .iter()
+        .zip(&d.layers)
+        .map(|(l, g)| {
+            let mut m = TriMesh::default();
+            let [px, py] = l.pitch();
+            for r in 0..g.rows {
+                for c in 0..g.cols {
+                    if !g.get(c, r) {
+                        continue;
+                    }
+                    let [x, y] = l.cell_center(c, r);
+                    let (x0, x1, y0, y1) = (x - px / 2.0, x + px / 2.0, y - py / 2.0, y + py / 2.0);
+                    let base = m.vertices.len() as u32;
+                    for z in [0.0, thickness] {
+                        m.vertices
+                            .extend([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]);
+                    }
+                    for q in [
+                        [0, 3, 2, 1],
+                        [4, 5, 6, 7],
+                        [0, 1, 5, 4],
+                        [1, 2, 6, 5],
+                        [2, 3, 7, 6],
+                        [3, 0, 4, 7],
+                    ] {
+                        let q = q.map(|i| base + i);
+                        m.triangles.push([q[0], q[1], q[2]]);
+                        m.triangles.push([q[0], q[2], q[3]]);
+                    }
+                }
+            }
+            m
+        })
+        .collect()
+}
+
+fn flag(args: &[String], name: &str) -> Option<String> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn run(args: &[String]) -> Result<(), String> {
+    let cmd = args.first().map(String::as_str).unwrap_or("");
+    let pos: Vec<&String> = {
+        let mut out = Vec::new();
+        let mut i = 1;
+        while i < args.len() {
+            if args[i].starts_with("--") {
+                i += if args[i] == "--mirror" || args[i] == "--one-page" {
+                    1
+                } else {
+                    2
+                };
+            } else {
+                out.push(&args[i]);
+                i += 1;
+            }
+        }
+        out
+    };
+    let need = |n: usize| -> Result<(), String> {
+        if pos.len() < n {
+            Err(format!(
+                "{cmd}: expected {n} arguments; see the file's header"
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    match cmd {
+        "design" => {
+            need(1)?;
+            let scene = if args.iter().any(|a| a == "--one-page") {
+                one_page_scene()
+            } else {
+                let name = flag(args, "--preset").unwrap_or("small".into());
+                preset(&name).ok_or(format!("no preset {name}"))?
+            };
+            let seed = flag(args, "--seed").map_or(Ok(1), |s| s.parse().map_err(|_| "bad seed"))?;
+            let layers = random_layers(&scene, seed);
+            let mut provenance = Map::new();
+            provenance.insert("method".into(), "sheet_tool random".into());
+            provenance.insert("seed".into(), seed.into());
+            let d = Design {
+                scene: scene.clone(),
+                layers,
+                target: None,
+                provenance,
+                extra: Map::new(),
+            };
+            d.to_files(&Renderer::new(&scene))
+                .commit(Path::new(pos[0]))
+                .map_err(|e| format!("{}: {e}", pos[0]))
+        }
+        "sheets" => {
+            need(2)?;
+            let d = read_design(Path::new(pos[0])).map_err(|e| e.to_string())?;
+            let page = match flag(args, "--page").as_deref() {
+                None | Some("a4") => Page::A4,
+                Some("a3") => Page::A3,
+                Some("letter") => Page::Letter,
+                Some(p) => return Err(format!("unknown page {p}")),
+            };
+            let name = softshadow::design::design_dir(Path::new(pos[0]))
+                .file_name()
+                .map_or("design".into(), |n| n.to_string_lossy().into_owned());
+            let opts = SheetOptions {
+                page,
+                mirror: args.iter().any(|a| a == "--mirror"),
+                name,
+                ..SheetOptions::default()
+            };
+            let t = std::time::Instant::now();
+            let files = sheets::export(&d, &opts).map_err(|e| e.to_string())?;
+            eprintln!(
+                "sheets: {} pages in {:.3} s",
+                files.files.len(),
+                t.elapsed().as_secs_f64()
+            );
+            files
+                .commit(Path::new(pos[1]))
+                .map_err(|e| format!("{}: {e}", pos[1]))
+        }
+        "glb" => {
+            need(2)?;
+            let d = read_design(Path::new(pos[0])).map_err(|e| e.to_string())?;
+            let meshes = box_meshes(&d, 1.5);
+            let shadow = Renderer::new(&d.scene).physical(&d.layers);
+            let t = std::time::Instant::now();
+            let bytes = scene_glb(&d, &meshes, &shadow).map_err(|e| e.to_string())?;
+            eprintln!(
+                "glb: {} bytes in {:.3} s",
+                bytes.len(),
+                t.elapsed().as_secs_f64()
+            );
+            write_file(Path::new(pos[1]), &bytes).map_err(|e| format!("{}: {e}", pos[1]))
+        }
+        "check" => {
+            need(4)?;
+            let d = read_design(Path::new(pos[0])).map_err(|e| e.to_string())?;
+            let dir = PathBuf::from(pos[1]);
+            let text = std::fs::read(dir.join("sheets.json"))
+                .map_err(|e| format!("{}: {e}", dir.join("sheets.json").display()))?;
+            let manifest: Manifest = serde_json::from_slice(&text).map_err(|e| e.to_string())?;
+            let dpi: f64 = pos[3].parse().map_err(|_| "bad dpi")?;
+            // pdftoppm names pages PREFIX-N.pgm with N zero-padded to the page count's width.
+            let mut rasters: Vec<(usize, Raster)> = Vec::new();
+            for e in std::fs::read_dir(pos[2]).map_err(|e| format!("{}: {e}", pos[2]))? {
+                let p = e.map_err(|e| e.to_string())?.path();
+                let stem = p
+                    .file_stem()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned();
+                if p.extension().is_some_and(|x| x == "pgm") {
+                    let n: usize = stem
+                        .rsplit('-')
+                        .next()
+                        .and_then(|s| s.parse().ok())
+                        .ok_or(format!("{}: no page number", p.display()))?;
+                    let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
+                    rasters.push((n, verify::parse_pgm(&bytes)?));
+                }
+            }
+            rasters.sort_by_key(|r| r.0);
+            let rasters: Vec<Raster> = rasters.into_iter().map(|r| r.1).collect();
+            let reports = verify::check_all(&d, &manifest, &rasters, dpi)?;
+            for r in &reports {
+                println!(
+                    "page {:2}: {} pixels in {} cells agree with the layer; scale bars {:.3} / \
+                     {:.3} mm, square {:.3} × {:.3} mm, bar offset {:.3} mm",
+                    r.page,
+                    r.pixels_checked,
+                    r.cells_checked.len(),
+                    r.scale_x_mm,
+                    r.scale_y_mm,
+                    r.square_mm[0],
+                    r.square_mm[1],
+                    r.position_error_mm
+                );
+            }
+            let worst = reports
+                .iter()
+                .flat_map(|r| [r.scale_x_mm - 100.0, r.scale_y_mm - 100.0])
+                .fold(0.0f64, |a, b| a.max(b.abs()));
+            println!(
+                "ok: {} pages, worst scale bar error {:.3} mm (tolerance {} mm)",
+                reports.len(),
+                worst,
+                verify::SCALE_TOLERANCE_MM
+            );
+            Ok(())
+        }
+        _ => Err("usage: sheet_tool design|sheets|glb|check ... (see the file's header)".into()),
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sheet_tool: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
