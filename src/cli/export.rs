@@ -1,5 +1,5 @@
 //! `softshadow export`: fabrication files for a design — one STL per layer, transparency sheets,
-//! the LEGO build plan (and, with `--lego`, layer heights snapped to plates and the shadow
+//! a glTF scene, the LEGO build plan (and, with `--lego`, layer heights snapped to plates and the shadow
 //! re-rendered there), and a summary `export.json`; everything written in one atomic commit.
 
 use std::path::PathBuf;
@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 use softshadow::atomic::FileSet;
 use softshadow::design::read_design;
 use softshadow::export::sheets::{Page, SheetOptions};
-use softshadow::export::{ExportOptions, lego, sheets, stl};
+use softshadow::export::{ExportOptions, TriMesh, gltf, lego, sheets, stl};
 use softshadow::imageio;
 use softshadow::metrics::{Metrics, psnr};
 use softshadow::{Renderer, Scene};
@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
-    /// lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json.
+    /// scene.glb, lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness).
@@ -148,6 +148,15 @@ pub fn run(args: Args) -> Result<()> {
         .target
         .as_ref()
         .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
+
+    // glTF places a mesh with its mid-plane at the layer's z; here z is the sheet's bottom
+    // (it rests on a course top), so hand it the mid-plane heights.
+    let mut mid = placed.clone();
+    for l in &mut mid.scene.layers {
+        l.z += opts.thickness / 2.0;
+    }
+    let meshes: Vec<TriMesh> = layers.iter().map(|l| l.mesh.mesh.clone()).collect();
+    files.add("scene.glb", gltf::scene_glb(&mid, &meshes, &shadow)?);
 
     let mut lego_json = json!({});
     if args.lego {

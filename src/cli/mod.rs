@@ -25,7 +25,7 @@ enum Command {
     Scene(scene::Args),
     /// Render the shadow of a design, or of a scene and layer images.
     Render(render::Args),
-    /// Fabrication files for a design: STL layers, transparency sheets, LEGO frame and plan.
+    /// Fabrication files: STL layers, transparency sheets, glTF scene, LEGO frame and plan.
     Export(export::Args),
 }
 

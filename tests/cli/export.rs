@@ -214,7 +214,7 @@ fn page_too_small_for_any_tile_is_refused() {
 }
 
 #[test]
-fn sheets_come_with_the_export() {
+fn sheets_and_gltf_come_with_the_export() {
     let tmp = tempfile::tempdir().unwrap();
     one_piece(&tmp.path().join("d"));
     let out = run_in(
@@ -231,6 +231,8 @@ fn sheets_come_with_the_export() {
     let files = files_under(&tmp.path().join("x"));
     assert!(files.contains(&"sheets.pdf".to_string()), "{files:?}");
     assert!(files.contains(&"sheets.svg".to_string()), "{files:?}");
+    let glb = std::fs::read(tmp.path().join("x/scene.glb")).unwrap();
+    assert_eq!(&glb[0..4], b"glTF");
     let s = summary(&tmp.path().join("x"));
     assert_eq!(s["options"]["page"], "Letter");
     assert_eq!(s["options"]["mirror"], true);
