@@ -4,9 +4,10 @@
 //! Each blocker square grows by g on every side, so diagonal neighbours overlap at their corners.
 //! The sorted edges of all grown squares, of the frame, its tabs and their stud holes make a
 //! non-uniform grid; a refined cell of that grid is solid iff its centre lies in a grown square or
-//! in the frame. Caps are merged along each row of refined cells into runs, and each run's cap is
-//! triangulated through every vertex that a neighbouring face has on its edges (a zipper between
-//! the two chains), so merging leaves no T-junction. Walls are one quad per boundary segment.
+//! in the frame. Caps are merged along each row of refined cells into runs, runs repeated exactly
+//! in the rows above into blocks, and each block's cap is triangulated through every vertex that
+//! a neighbouring face has on its edges (a zipper between the two chains), so merging leaves no
+//! T-junction. Walls are one quad per boundary segment (per block on the sides of a block).
 //! The result is checked: every directed edge once and its reverse once, no corner-only touch.
 
 use std::collections::HashMap;
@@ -227,12 +228,16 @@ pub fn layer_mesh(
 
     let mut xs: Vec<i64> = Vec::with_capacity(2 * ex.len() + 8);
     let mut ys: Vec<i64> = Vec::with_capacity(2 * ey.len() + 8);
+    // Inside the grid nothing changes at a cell edge itself (both cells' grown squares cover
+    // it), so only the grown edges e ± g are lines; the grid's border is one as well.
     for &e in &ex {
-        xs.extend([e - g, e, e + g]);
+        xs.extend([e - g, e + g]);
     }
     for &e in &ey {
-        ys.extend([e - g, e, e + g]);
+        ys.extend([e - g, e + g]);
     }
+    xs.extend([inner.x0, inner.x1]);
+    ys.extend([inner.y0, inner.y1]);
     for r in std::iter::once(&fp.frame_outer)
         .chain(&fp.tabs)
         .chain(&fp.holes)
@@ -334,17 +339,28 @@ pub fn layer_mesh(
         events.push(e);
     }
 
+    // A run repeated exactly in the rows above it forms a block: no face has a vertex on the
+    // block's inner lines (its ends there touch only its own walls), so one cap and one wall
+    // per side cover the whole block.
+    let has_run = |j: usize, run: (usize, usize)| runs[j].binary_search(&run).is_ok();
     let mut b = Builder::new(nx + 1, ny + 1);
     for j in 0..ny {
         for &(a, e) in &runs[j] {
+            if j > 0 && has_run(j - 1, (a, e)) {
+                continue;
+            }
+            let mut j1 = j + 1;
+            while j1 < ny && has_run(j1, (a, e)) {
+                j1 += 1;
+            }
             let lo = &events[j];
-            let hi = &events[j + 1];
+            let hi = &events[j1];
             let bottom = &lo[lo.partition_point(|&v| v < a)..lo.partition_point(|&v| v <= e)];
             let top = &hi[hi.partition_point(|&v| v < a)..hi.partition_point(|&v| v <= e)];
-            b.cap(&xs, &ys, j, bottom, top, t);
-            // Walls at the run's two ends, facing −x and +x.
-            b.wall_x(&xs, &ys, a, j, -1, t);
-            b.wall_x(&xs, &ys, e, j, 1, t);
+            b.cap(&xs, &ys, j, j1, bottom, top, t);
+            // Walls at the block's two ends, facing −x and +x.
+            b.wall_x(&xs, &ys, a, j, j1, -1, t);
+            b.wall_x(&xs, &ys, e, j, j1, 1, t);
         }
     }
     for j in 0..=ny {
@@ -441,33 +457,42 @@ impl Builder {
             .push(if dot > 0 { v } else { [v[0], v[2], v[1]] });
     }
 
-    /// Top and bottom caps of one run: a zipper between the chain of vertices on its lower
-    /// edge (line j) and on its upper edge (line j + 1), both starting and ending at the run's ends.
-    fn cap(&mut self, xs: &[i64], ys: &[i64], j: usize, bottom: &[usize], top: &[usize], t: i64) {
+    /// Top and bottom caps of one block: a zipper between the chain of vertices on its lower
+    /// edge (line j) and on its upper edge (line j1), both starting and ending at the block's ends.
+    fn cap(
+        &mut self,
+        xs: &[i64],
+        ys: &[i64],
+        j: usize,
+        j1: usize,
+        bottom: &[usize],
+        top: &[usize],
+        t: i64,
+    ) {
         for (z, up) in [(true, 1), (false, -1)] {
             let (mut p, mut q) = (0, 0);
             while p + 1 < bottom.len() || q + 1 < top.len() {
                 let advance_bottom = q + 1 >= top.len()
                     || (p + 1 < bottom.len() && xs[bottom[p + 1]] <= xs[top[q + 1]]);
                 let a = self.vertex(xs, ys, bottom[p], j, z, t);
-                let b = self.vertex(xs, ys, top[q], j + 1, z, t);
+                let b = self.vertex(xs, ys, top[q], j1, z, t);
                 let c = if advance_bottom {
                     p += 1;
                     self.vertex(xs, ys, bottom[p], j, z, t)
                 } else {
                     q += 1;
-                    self.vertex(xs, ys, top[q], j + 1, z, t)
+                    self.vertex(xs, ys, top[q], j1, z, t)
                 };
                 self.tri([a, b, c], [0, 0, up]);
             }
         }
     }
 
-    /// The wall at x line i across row j, facing `dir` (−1 or +1) along x.
-    fn wall_x(&mut self, xs: &[i64], ys: &[i64], i: usize, j: usize, dir: i64, t: i64) {
+    /// The wall at x line i from y line j to j1, facing `dir` (−1 or +1) along x.
+    fn wall_x(&mut self, xs: &[i64], ys: &[i64], i: usize, j: usize, j1: usize, dir: i64, t: i64) {
         let a = self.vertex(xs, ys, i, j, false, t);
-        let b = self.vertex(xs, ys, i, j + 1, false, t);
-        let c = self.vertex(xs, ys, i, j + 1, true, t);
+        let b = self.vertex(xs, ys, i, j1, false, t);
+        let c = self.vertex(xs, ys, i, j1, true, t);
         let d = self.vertex(xs, ys, i, j, true, t);
         self.quad([a, b, c, d], [dir, 0, 0]);
     }
