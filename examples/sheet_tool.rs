@@ -5,7 +5,8 @@
 //! sheet_tool design OUT (--preset NAME | --one-page) [--seed N]   random design folder
 //! sheet_tool sheets DESIGN OUT [--mirror] [--page a4|a3|letter]   sheets through the library
 //! sheet_tool glb DESIGN OUT.glb                                   glTF with one box per blocker
-//! sheet_tool check DESIGN SHEETS_DIR RASTER_DIR DPI               compare pdftoppm rasters
+//! sheet_tool check DESIGN SHEETS_DIR RASTER_DIR DPI               compare page rasters
+//!     (RASTER_DIR holds NAME-N.pgm from `pdftoppm -gray` or NAME-N.png screenshots, N = page)
 //! ```
 //!
 //! `sheets` and `glb` stand in for `softshadow export` where that command is not built; the
@@ -201,7 +202,7 @@ fn run(args: &[String]) -> Result<(), String> {
             let t = std::time::Instant::now();
             let files = sheets::export(&d, &opts).map_err(|e| e.to_string())?;
             eprintln!(
-                "sheets: {} pages in {:.3} s",
+                "sheets: {} files in {:.3} s",
                 files.files.len(),
                 t.elapsed().as_secs_f64()
             );
@@ -240,20 +241,36 @@ fn run(args: &[String]) -> Result<(), String> {
                     .unwrap_or_default()
                     .to_string_lossy()
                     .into_owned();
-                if p.extension().is_some_and(|x| x == "pgm") {
-                    let n: usize = stem
-                        .rsplit('-')
-                        .next()
-                        .and_then(|s| s.parse().ok())
-                        .ok_or(format!("{}: no page number", p.display()))?;
-                    let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
-                    rasters.push((n, verify::parse_pgm(&bytes)?));
+                let ext = p.extension().map(|x| x.to_string_lossy().into_owned());
+                if !matches!(ext.as_deref(), Some("pgm") | Some("png")) {
+                    continue;
                 }
+                let n: usize = stem
+                    .rsplit('-')
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .ok_or(format!("{}: no page number", p.display()))?;
+                let raster = if ext.as_deref() == Some("pgm") {
+                    let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
+                    verify::parse_pgm(&bytes)?
+                } else {
+                    // Screenshots (headless chromium rendering the SVG pages).
+                    let img = image::open(&p)
+                        .map_err(|e| format!("{}: {e}", p.display()))?
+                        .to_luma8();
+                    Raster {
+                        width: img.width() as usize,
+                        height: img.height() as usize,
+                        gray: img.into_raw(),
+                    }
+                };
+                rasters.push((n, raster));
             }
             rasters.sort_by_key(|r| r.0);
             let rasters: Vec<Raster> = rasters.into_iter().map(|r| r.1).collect();
-            let reports = verify::check_all(&d, &manifest, &rasters, dpi)?;
-            for r in &reports {
+            let report = verify::check_all(&d, &manifest, &rasters, dpi)?;
+            let reports = &report.pages;
+            for r in reports {
                 println!(
                     "page {:2}: {} pixels in {} cells agree with the layer; scale bars {:.3} / \
                      {:.3} mm, square {:.3} × {:.3} mm, bar offset {:.3} mm",
@@ -272,10 +289,13 @@ fn run(args: &[String]) -> Result<(), String> {
                 .flat_map(|r| [r.scale_x_mm - 100.0, r.scale_y_mm - 100.0])
                 .fold(0.0f64, |a, b| a.max(b.abs()));
             println!(
-                "ok: {} pages, worst scale bar error {:.3} mm (tolerance {} mm)",
+                "ok: {} pages, worst scale bar error {:.3} mm (tolerance {} mm); {} registration \
+                 marks identical across layers (at most {} edge pixels differ)",
                 reports.len(),
                 worst,
-                verify::SCALE_TOLERANCE_MM
+                verify::SCALE_TOLERANCE_MM,
+                report.marks_compared,
+                report.marks_max_differing_pixels
             );
             Ok(())
         }

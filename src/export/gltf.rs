@@ -61,6 +61,11 @@ fn to_gltf(p: [f64; 3]) -> [f32; 3] {
     ]
 }
 
+/// The same axis change for directions (no scaling).
+fn dir_to_gltf(d: [f64; 3]) -> [f32; 3] {
+    [d[0] as f32, d[2] as f32, -d[1] as f32]
+}
+
 /// Linear brightness to an 8-bit sRGB level, so viewers (which decode base colour textures
 /// as sRGB) reflect the simulated linear brightness.
 fn srgb8(v: f64) -> u8 {
@@ -95,7 +100,7 @@ impl Builder {
         target: Option<json::buffer::Target>,
     ) -> json::Index<json::buffer::View> {
         // Every view starts on a 4-byte boundary (needed by f32 and u32 accessors).
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let offset = self.bin.len();
@@ -448,7 +453,7 @@ pub fn scene_glb_with(
     let s = &scene.screen;
     let (x0, x1) = (s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0);
     let (y0, y1) = (s.center[1] - s.size[1] / 2.0, s.center[1] + s.size[1] / 2.0);
-    let up = to_gltf([0.0, 0.0, 1.0]);
+    let up = dir_to_gltf([0.0, 0.0, 1.0]);
     let screen = Prim {
         // Counter-clockwise seen from above (+z), so the front faces the lights.
         positions: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
@@ -472,7 +477,7 @@ pub fn scene_glb_with(
         Lights::Points(_) => opts.light_square_mm,
     };
     let mut panel = Prim::default();
-    let down = to_gltf([0.0, 0.0, -1.0]);
+    let down = dir_to_gltf([0.0, 0.0, -1.0]);
     for l in &lights {
         let h = side / 2.0;
         let base = panel.positions.len() as u32;
@@ -487,12 +492,15 @@ pub fn scene_glb_with(
     }
     let mut glow = material("light", [0.0, 0.0, 0.0, 1.0], 1.0, true);
     glow.emissive_factor = json::material::EmissiveFactor([1.0, 1.0, 1.0]);
-    glow.extensions = Some(json::extensions::material::Material {
+    // The update fills extension fields that other gltf-json features may add.
+    #[allow(clippy::needless_update)]
+    let extensions = json::extensions::material::Material {
         emissive_strength: Some(json::extensions::material::EmissiveStrength {
             emissive_strength: json::extensions::material::EmissiveStrengthFactor(4.0),
         }),
         ..Default::default()
-    });
+    };
+    glow.extensions = Some(extensions);
     let glow = b.root.push(glow);
     let panel_mesh = b.mesh("lights", &panel, glow);
     nodes.push(b.node(
@@ -544,7 +552,7 @@ pub fn scene_glb_with(
         nodes,
     });
     b.root.scene = Some(scene_index);
-    while b.bin.len() % 4 != 0 {
+    while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }
     b.root.push(json::Buffer {
@@ -755,6 +763,22 @@ mod tests {
             assert!(cr[0] * nn[0] + cr[1] * nn[1] + cr[2] * nn[2] > 0.0);
         }
         assert!(vol > 0.0, "volume {vol}");
+    }
+
+    #[test]
+    fn every_normal_has_unit_length() {
+        let (d, meshes, shadow) = design();
+        let (doc, bin) = parse(&scene_glb(&d, &meshes, &shadow).unwrap());
+        let mut seen = 0;
+        for m in doc["meshes"].as_array().unwrap() {
+            let a = m["primitives"][0]["attributes"]["NORMAL"].as_u64().unwrap() as usize;
+            for n in floats(&bin, &doc, a).chunks(3) {
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                assert!((len - 1.0).abs() < 1e-6, "normal {n:?}");
+                seen += 1;
+            }
+        }
+        assert!(seen > 0);
     }
 
     #[test]

@@ -476,9 +476,9 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
 
         // Scale bars: 100 mm with 1 mm ticks (longer every 5 and 10 mm).
         let tick_len = |i: usize| {
-            if i % 10 == 0 {
+            if i.is_multiple_of(10) {
                 4.0
-            } else if i % 5 == 0 {
+            } else if i.is_multiple_of(5) {
                 2.5
             } else {
                 1.5

@@ -87,6 +87,16 @@ pub struct PageReport {
     pub position_error_mm: f64,
 }
 
+/// What all pages measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    pub pages: Vec<PageReport>,
+    /// Registration marks compared between pages of different layers that share a tile, and
+    /// the most ink pixels that differed in one comparison (0 for pdftoppm).
+    pub marks_compared: usize,
+    pub marks_max_differing_pixels: usize,
+}
+
 /// Centroids (in pixels, pixel centres at +0.5) of the dark runs along a row or column.
 fn dark_runs(r: &Raster, fixed: usize, range: (usize, usize), horizontal: bool) -> Vec<f64> {
     let at = |i: usize| -> f64 {
@@ -228,9 +238,11 @@ pub fn check_page(
                 o.len()
             ));
         }
+        // Rasterisers snap thin strokes to the pixel grid: one tick may sit a pixel off.
+        let step_tolerance = 1.0 / px_per_mm + 0.05;
         for w in o.windows(2) {
             let step = (w[1] - w[0]) / px_per_mm;
-            if (step - 1.0).abs() > SCALE_TOLERANCE_MM {
+            if (step - 1.0).abs() > step_tolerance {
                 return Err(format!(
                     "page {}: {name} scale bar ticks {step:.3} mm apart",
                     p.page
@@ -298,7 +310,7 @@ pub fn check_all(
     manifest: &Manifest,
     rasters: &[Raster],
     dpi: f64,
-) -> Result<Vec<PageReport>, String> {
+) -> Result<Report, String> {
     if rasters.len() != manifest.pages.len() {
         return Err(format!(
             "{} rasters for {} pages",
@@ -327,6 +339,7 @@ pub fn check_all(
     let px_per_mm = dpi / 25.4;
     let half = (6.0 * px_per_mm) as i64;
     let mut marks_checked = 0;
+    let mut max_differ = 0;
     for (i, p) in manifest.pages.iter().enumerate() {
         for (j, o) in manifest.pages.iter().enumerate().skip(i + 1) {
             if o.tile != p.tile || o.layer == p.layer || o.registration_mm != p.registration_mm {
@@ -340,18 +353,13 @@ pub fn check_all(
             }
             for &[u, v] in &p.registration_mm {
                 let (cu, cv) = ((u * px_per_mm) as i64, (v * px_per_mm) as i64);
-                let mut ink = 0;
+                let (mut ink, mut differ) = (0usize, 0usize);
                 for y in (cv - half).max(0)..(cv + half).min(rasters[i].height as i64) {
                     for x in (cu - half).max(0)..(cu + half).min(rasters[i].width as i64) {
                         let n = y as usize * rasters[i].width + x as usize;
-                        if rasters[i].gray[n] != rasters[j].gray[n] {
-                            return Err(format!(
-                                "pages {} and {}: registration mark at ({u}, {v}) mm differs at \
-                                 pixel ({x}, {y})",
-                                p.page, o.page
-                            ));
-                        }
-                        ink += (rasters[i].gray[n] < 200) as usize;
+                        let (a, b) = (rasters[i].gray[n] < 128, rasters[j].gray[n] < 128);
+                        ink += a as usize;
+                        differ += (a != b) as usize;
                     }
                 }
                 if ink == 0 {
@@ -360,6 +368,16 @@ pub fn check_all(
                         p.page
                     ));
                 }
+                // pdftoppm gives identical pixels; browsers anti-alias a hairline slightly
+                // differently from page to page, so allow a few edge pixels there.
+                if differ * 20 > ink {
+                    return Err(format!(
+                        "pages {} and {}: the registration marks at ({u}, {v}) mm differ in {differ} \
+                         of {ink} ink pixels",
+                        p.page, o.page
+                    ));
+                }
+                max_differ = max_differ.max(differ);
                 marks_checked += 1;
             }
         }
@@ -368,5 +386,9 @@ pub fn check_all(
     if has_marks && design.layers.len() > 1 && marks_checked == 0 {
         return Err("no registration mark could be compared between layers".into());
     }
-    Ok(reports)
+    Ok(Report {
+        pages: reports,
+        marks_compared: marks_checked,
+        marks_max_differing_pixels: max_differ,
+    })
 }

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# glTF scene: export scene.glb for fixture designs (two one-page layers; the `small` preset; the
+# paper-fig10 preset) and run the Khronos glTF validator on each: zero errors required. Also
+# checks that the same design gives the same bytes. Uses `softshadow export` when that command
+# exists, and always the library through examples/sheet_tool (one box per blocker cell as the
+# layer meshes).
+set -euo pipefail
+REPO=${REPO:-$(cd "$(dirname "$0")/../.." && pwd)}
+cd "$REPO"
+SOFTSHADOW=${SOFTSHADOW:-$REPO/target/release/softshadow}
+[ -d node_modules/gltf-validator ] || { echo "30-gltf: node_modules/gltf-validator missing (run scripts/setup)"; exit 1; }
+cargo build --release --quiet --example sheet_tool
+tool=$REPO/target/release/examples/sheet_tool
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+files=()
+for d in one small fig10; do
+  case $d in
+    one) "$tool" design "$work/$d" --one-page --seed 3 ;;
+    small) "$tool" design "$work/$d" --preset small --seed 4 ;;
+    fig10) "$tool" design "$work/$d" --preset paper-fig10 --seed 5 ;;
+  esac
+  "$tool" glb "$work/$d" "$work/$d.glb"
+  files+=("$work/$d.glb")
+done
+"$tool" glb "$work/small" "$work/small-again.glb" 2>/dev/null
+cmp "$work/small.glb" "$work/small-again.glb"
+echo "-- deterministic: the same design gives identical scene.glb bytes"
+
+if "$SOFTSHADOW" export --help >/dev/null 2>&1; then
+  "$SOFTSHADOW" export --design "$work/small" -o "$work/cli"
+  [ -f "$work/cli/scene.glb" ] || { echo "30-gltf: softshadow export wrote no scene.glb"; exit 1; }
+  files+=("$work/cli/scene.glb")
+else
+  echo "-- softshadow export: not built on this branch, library path checked only"
+fi
+node scripts/validate_gltf.mjs "${files[@]}"
+echo "30-gltf: ok"
