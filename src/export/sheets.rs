@@ -734,7 +734,7 @@ pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportErr
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::grid::LayerGrid;
     use crate::rng::Rng;

@@ -392,3 +392,75 @@ pub fn check_all(
         marks_max_differing_pixels: max_differ,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::export::sheets::tests::{one_page_scene, random_design};
+    use crate::export::sheets::{SheetOptions, export};
+
+    /// Rasterise `sheets.pdf` with pdftoppm when it is installed (scripts/setup installs it).
+    fn rasterise(pdf: &[u8], dpi: u32) -> Option<Vec<Raster>> {
+        let tmp = tempfile::tempdir().unwrap();
+        std::fs::write(tmp.path().join("s.pdf"), pdf).unwrap();
+        let ok = std::process::Command::new("pdftoppm")
+            .args(["-r", &dpi.to_string(), "-gray", "s.pdf", "p"])
+            .current_dir(tmp.path())
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if !ok {
+            eprintln!("pdftoppm not available: raster test skipped");
+            return None;
+        }
+        let mut names: Vec<_> = std::fs::read_dir(tmp.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "pgm"))
+            .collect();
+        names.sort();
+        Some(
+            names
+                .iter()
+                .map(|p| parse_pgm(&std::fs::read(p).unwrap()).unwrap())
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn pdf_pages_match_their_layers_and_a_wrong_cell_is_caught() {
+        let d = random_design(one_page_scene(), 11);
+        for mirror in [false, true] {
+            let opts = SheetOptions {
+                mirror,
+                ..SheetOptions::default()
+            };
+            let files = export(&d, &opts).unwrap();
+            let manifest: Manifest =
+                serde_json::from_slice(files.get("sheets.json").unwrap()).unwrap();
+            let Some(rasters) = rasterise(files.get("sheets.pdf").unwrap(), 120) else {
+                return;
+            };
+            let report = check_all(&d, &manifest, &rasters, 120.0).unwrap();
+            assert_eq!(report.pages.len(), 2);
+            for p in &report.pages {
+                assert!((p.scale_x_mm - 100.0).abs() <= SCALE_TOLERANCE_MM);
+                assert!((p.scale_y_mm - 100.0).abs() <= SCALE_TOLERANCE_MM);
+            }
+            assert!(report.marks_compared > 0);
+            // The same rasters against a design with one cell flipped must fail.
+            let mut wrong = d.clone();
+            wrong.layers[1].flip(17);
+            assert!(check_all(&wrong, &manifest, &rasters, 120.0).is_err());
+        }
+    }
+
+    #[test]
+    fn pgm_headers_are_parsed() {
+        let r = parse_pgm(b"P5\n# c\n2 1\n255\n\x00\xff").unwrap();
+        assert_eq!((r.width, r.height, r.gray), (2, 1, vec![0, 255]));
+        assert!(parse_pgm(b"P6\n2 1\n255\n").is_err());
+        assert!(parse_pgm(b"P5\n2 2\n255\n\x00").is_err());
+    }
+}
