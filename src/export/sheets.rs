@@ -339,7 +339,12 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         [union[0] - REG_OFFSET, centre_v],
         [union[2] + REG_OFFSET, centre_v],
     ];
-    let title = ascii(&opts.name);
+    // Long names are cut so that the label stays legible.
+    let mut title = ascii(&opts.name);
+    if title.len() > 60 {
+        title.truncate(57);
+        title.push_str("...");
+    }
 
     let reach = CROP_GAP + CROP_LEN;
     // Installation window [x0, y0, x1, y1] of tile (row, column).
@@ -573,7 +578,7 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
             let size = size.min(room / text_width_em(&text));
             marks.push(Mark::Text {
                 at: [q(bar_u), q(bar_v + [3.5, 8.0, 11.5, 15.0][i])],
-                size: q(size),
+                size: (size * 1000.0).floor() / 1000.0,
                 text,
             });
         }
@@ -810,6 +815,43 @@ pub(crate) mod tests {
         for s in &l.sheets {
             let [_, _, cols, rows] = s.cells;
             assert!(cols > 0 && rows > 0, "every tile shows part of its layer");
+        }
+    }
+
+    #[test]
+    fn paper_layers_take_two_by_two_a3_pages() {
+        let d = random_design(preset("paper-fig10").unwrap(), 1);
+        let o = SheetOptions {
+            page: Page::A3,
+            ..SheetOptions::default()
+        };
+        let l = layout(&d, &o).unwrap();
+        assert_eq!(l.sheets[0].tiles, [2, 2]);
+        assert_eq!(l.sheets.len(), 12);
+    }
+
+    #[test]
+    fn labels_stay_inside_the_page_even_with_a_long_name() {
+        let d = random_design(one_page_scene(), 6);
+        for page in [Page::A4, Page::Letter] {
+            let o = SheetOptions {
+                page,
+                name: "a very long design name ".repeat(10),
+                ..SheetOptions::default()
+            };
+            let l = layout(&d, &o).unwrap();
+            for s in &l.sheets {
+                for m in &s.marks {
+                    if let Mark::Text { at, size, text } = m {
+                        let right = at[0] + size * text_width_em(text);
+                        assert!(
+                            right <= l.page[0] - o.margin_mm + 1e-6,
+                            "{text:?} ends at {right}"
+                        );
+                        assert!(*size > 0.5, "still legible");
+                    }
+                }
+            }
         }
     }
 

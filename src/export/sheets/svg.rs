@@ -2,7 +2,7 @@
 //!
 //! Each page is one group; `sheets/NN.svg` holds one page at its exact paper size
 //! (`width="210mm" height="297mm" viewBox="0 0 210 297"` for A4), `sheets.svg` holds every
-//! page side by side for a quick look or a large-format printer.
+//! page, each layer's tiles in their grid, for a quick look or a large-format printer.
 
 use svg::Document;
 use svg::node::element::{
@@ -164,24 +164,25 @@ pub(crate) fn page(layout: &Layout, s: &Sheet) -> Vec<u8> {
     finish(doc)
 }
 
-/// `sheets.svg`: all pages, one row per layer, at 1 unit = 1 mm.
+/// `sheets.svg`: all pages at 1 unit = 1 mm, each layer's tiles in their grid (so a tiled layer
+/// appears assembled), layers one below the other.
 pub(crate) fn overview(layout: &Layout) -> Vec<u8> {
     let [w, h] = layout.page;
+    let [rows, cols] = layout.sheets.first().map_or([1, 1], |s| s.tiles);
     let layers = layout
         .sheets
         .iter()
         .map(|s| s.layer)
         .max()
         .map_or(0, |m| m + 1);
-    let mut column = vec![0usize; layers];
-    let mut placed = Vec::new();
-    for s in &layout.sheets {
-        placed.push((s, column[s.layer], s.layer));
-        column[s.layer] += 1;
-    }
-    let cols = column.iter().copied().max().unwrap_or(1).max(1);
-    let total_w = cols as f64 * w + (cols - 1) as f64 * GAP;
-    let total_h = layers.max(1) as f64 * h + (layers.max(1) - 1) as f64 * GAP;
+    let placed: Vec<(&Sheet, usize, usize)> = layout
+        .sheets
+        .iter()
+        .map(|s| (s, s.tile[1], s.layer * rows + s.tile[0]))
+        .collect();
+    let (nc, nr) = (cols.max(1), (layers * rows).max(1));
+    let total_w = nc as f64 * w + (nc - 1) as f64 * GAP;
+    let total_h = nr as f64 * h + (nr - 1) as f64 * GAP;
     let mut doc = document(total_w, total_h, format!("{} - all sheets", layout.title));
     for (s, c, r) in placed {
         let (ox, oy) = (c as f64 * (w + GAP), r as f64 * (h + GAP));
