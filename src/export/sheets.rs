@@ -96,6 +96,9 @@ impl Default for SheetOptions {
     }
 }
 
+/// Most pages one export may produce; beyond it the layers are far larger than the paper.
+pub const MAX_PAGES: usize = 1000;
+
 /// Width of the strip left of the window holding the vertical scale bar.
 const LEFT_STRIP: f64 = 12.0;
 /// Height of the band below the window holding the horizontal scale bar and the label.
@@ -370,6 +373,13 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         }
     }
     let total = tiles.len();
+    if total > MAX_PAGES {
+        return Err(ExportError::Invalid(format!(
+            "sheets: the layers would need {total} {} pages ({rows} × {cols} per layer); use a \
+             larger page (the limit is {MAX_PAGES})",
+            opts.page.name()
+        )));
+    }
 
     let mut sheets = Vec::new();
     for &(k, tr, tc) in &tiles {
@@ -913,6 +923,9 @@ pub(crate) mod tests {
         o.overlap_mm = 100.0;
         assert!(export(&d, &o).is_err());
         o.overlap_mm = 10.0;
+        let mut huge = d.clone();
+        huge.scene.layers[1].size = [20_000.0, 20_000.0];
+        assert!(export(&huge, &o).is_err(), "too many pages");
         o.page = Page::Custom {
             width_mm: -1.0,
             height_mm: 100.0,
