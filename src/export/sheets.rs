@@ -96,6 +96,9 @@ impl Default for SheetOptions {
     }
 }
 
+/// Most pages one export may produce; beyond it the layers are far larger than the paper.
+pub const MAX_PAGES: usize = 1000;
+
 /// Width of the strip left of the window holding the vertical scale bar.
 const LEFT_STRIP: f64 = 12.0;
 /// Height of the band below the window holding the horizontal scale bar and the label.
@@ -339,7 +342,12 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         [union[0] - REG_OFFSET, centre_v],
         [union[2] + REG_OFFSET, centre_v],
     ];
-    let title = ascii(&opts.name);
+    // Long names are cut so that the label stays legible.
+    let mut title = ascii(&opts.name);
+    if title.len() > 60 {
+        title.truncate(57);
+        title.push_str("...");
+    }
 
     let reach = CROP_GAP + CROP_LEN;
     // Installation window [x0, y0, x1, y1] of tile (row, column).
@@ -365,6 +373,13 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         }
     }
     let total = tiles.len();
+    if total > MAX_PAGES {
+        return Err(ExportError::Invalid(format!(
+            "sheets: the layers would need {total} {} pages ({rows} × {cols} per layer); use a \
+             larger page (the limit is {MAX_PAGES})",
+            opts.page.name()
+        )));
+    }
 
     let mut sheets = Vec::new();
     for &(k, tr, tc) in &tiles {
@@ -476,9 +491,9 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
 
         // Scale bars: 100 mm with 1 mm ticks (longer every 5 and 10 mm).
         let tick_len = |i: usize| {
-            if i % 10 == 0 {
+            if i.is_multiple_of(10) {
                 4.0
-            } else if i % 5 == 0 {
+            } else if i.is_multiple_of(5) {
                 2.5
             } else {
                 1.5
@@ -573,7 +588,7 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
             let size = size.min(room / text_width_em(&text));
             marks.push(Mark::Text {
                 at: [q(bar_u), q(bar_v + [3.5, 8.0, 11.5, 15.0][i])],
-                size: q(size),
+                size: (size * 1000.0).floor() / 1000.0,
                 text,
             });
         }
@@ -734,7 +749,7 @@ pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportErr
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::grid::LayerGrid;
     use crate::rng::Rng;
@@ -814,6 +829,43 @@ mod tests {
     }
 
     #[test]
+    fn paper_layers_take_two_by_two_a3_pages() {
+        let d = random_design(preset("paper-fig10").unwrap(), 1);
+        let o = SheetOptions {
+            page: Page::A3,
+            ..SheetOptions::default()
+        };
+        let l = layout(&d, &o).unwrap();
+        assert_eq!(l.sheets[0].tiles, [2, 2]);
+        assert_eq!(l.sheets.len(), 12);
+    }
+
+    #[test]
+    fn labels_stay_inside_the_page_even_with_a_long_name() {
+        let d = random_design(one_page_scene(), 6);
+        for page in [Page::A4, Page::Letter] {
+            let o = SheetOptions {
+                page,
+                name: "a very long design name ".repeat(10),
+                ..SheetOptions::default()
+            };
+            let l = layout(&d, &o).unwrap();
+            for s in &l.sheets {
+                for m in &s.marks {
+                    if let Mark::Text { at, size, text } = m {
+                        let right = at[0] + size * text_width_em(text);
+                        assert!(
+                            right <= l.page[0] - o.margin_mm + 1e-6,
+                            "{text:?} ends at {right}"
+                        );
+                        assert!(*size > 0.5, "still legible");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn registration_marks_are_identical_on_every_layer() {
         let d = random_design(one_page_scene(), 2);
         let l = layout(&d, &SheetOptions::default()).unwrap();
@@ -871,6 +923,9 @@ mod tests {
         o.overlap_mm = 100.0;
         assert!(export(&d, &o).is_err());
         o.overlap_mm = 10.0;
+        let mut huge = d.clone();
+        huge.scene.layers[1].size = [20_000.0, 20_000.0];
+        assert!(export(&huge, &o).is_err(), "too many pages");
         o.page = Page::Custom {
             width_mm: -1.0,
             height_mm: 100.0,
