@@ -145,6 +145,12 @@ fn single_flip_delta_equals_full_render_change() {
             case.target.clone(),
             case.weight.clone(),
         );
+        let mut lazy = PhysicalState::new_on_demand(
+            &case.scene,
+            case.layers.clone(),
+            case.target.clone(),
+            case.weight.clone(),
+        );
         let mut layers = case.layers.clone();
         assert_matches_fresh(&state, &case, &layers, "start");
         for _ in 0..4 {
@@ -160,6 +166,11 @@ fn single_flip_delta_equals_full_render_change() {
             );
             state.flip(k, c);
             assert_matches_fresh(&state, &case, &layers, "after flip");
+            let (d, flipped) = lazy.try_flip(k, c, |_| true);
+            assert!(flipped && close(d, predicted), "seed {seed}: on-demand ΔE {d} vs {predicted}");
+            assert_eq!(lazy.layers(), &layers[..]);
+            assert_eq!(lazy.lit(), state.lit(), "seed {seed}: on-demand image");
+            assert!(close(lazy.energy(), state.energy()), "seed {seed}: on-demand energy");
         }
         Ok(())
     })

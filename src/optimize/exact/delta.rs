@@ -89,14 +89,19 @@ pub struct PhysicalState {
     a: Vec<f64>,
     b: Vec<f64>,
     energy: f64,
-    /// Incremental updates since the last full recompute (float drift stays bounded).
+    /// Pixels updated incrementally since the last full recompute (bounds float drift).
     updates: usize,
+    /// Whether A and B are kept (else every ΔE is computed on demand from the cell's rays).
+    terms: bool,
+    /// (pixel, m) of the last cell evaluated by [`PhysicalState::try_flip`].
+    rays: Vec<(u32, u32)>,
 }
 
 /// Pixels handled by one accumulation chunk; fixed so results do not depend on the thread count.
 const CHUNK_PIXELS: usize = 512;
-/// Full recompute of A and B after this many incremental updates, to bound float drift.
-const REFRESH_EVERY: usize = 64;
+/// Full recompute of A and B once incremental updates have touched this many screens' worth
+/// of pixels, to bound float drift at a few per cent of extra work.
+const REFRESH_SCREENS: usize = 16;
 
 impl PhysicalState {
     /// The state of `layers` (one grid per scene layer) against `target` (one value per screen
@@ -106,6 +111,28 @@ impl PhysicalState {
         layers: Vec<LayerGrid>,
         target: Vec<f64>,
         weight: Option<Vec<f64>>,
+    ) -> PhysicalState {
+        PhysicalState::build(scene, layers, target, weight, true)
+    }
+
+    /// Like [`PhysicalState::new`] but without the per-cell A/B tables: every ΔE is computed on
+    /// demand from the cell's own rays (cheap for one cell, and flips then cost only their
+    /// footprint). The choice for sequential sweeps that look at one cell at a time.
+    pub fn new_on_demand(
+        scene: &Scene,
+        layers: Vec<LayerGrid>,
+        target: Vec<f64>,
+        weight: Option<Vec<f64>>,
+    ) -> PhysicalState {
+        PhysicalState::build(scene, layers, target, weight, false)
+    }
+
+    fn build(
+        scene: &Scene,
+        layers: Vec<LayerGrid>,
+        target: Vec<f64>,
+        weight: Option<Vec<f64>>,
+        terms: bool,
     ) -> PhysicalState {
         let [nx, ny] = scene.screen.pixels;
         assert_eq!(layers.len(), scene.layers.len(), "one grid per scene layer");
@@ -142,10 +169,12 @@ impl PhysicalState {
             geo,
             lit: vec![0; nx * ny],
             resid: vec![0.0; nx * ny],
-            a: vec![0.0; total],
-            b: vec![0.0; total],
+            a: vec![0.0; if terms { total } else { 0 }],
+            b: vec![0.0; if terms { total } else { 0 }],
             energy: 0.0,
             updates: 0,
+            terms,
+            rays: Vec::new(),
         };
         state.recompute();
         state
@@ -197,8 +226,14 @@ impl PhysicalState {
         self.offset[k + 1] - self.offset[k]
     }
 
-    /// Exact change of [`PhysicalState::energy`] if cell `cell` of layer `k` alone flips.
+    /// Exact change of [`PhysicalState::energy`] if cell `cell` of layer `k` alone flips
+    /// (from the A/B tables, or on demand for a state built with `new_on_demand`).
     pub fn delta(&self, k: usize, cell: usize) -> f64 {
+        if !self.terms {
+            let mut rays = Vec::new();
+            self.cell_rays(k, cell, &mut rays);
+            return self.delta_of_rays(k, cell, &rays);
+        }
         let x = self.offset[k] + cell;
         let l = self.lights as f64;
         let s = if self.layers[k].blocker[cell] {
@@ -221,6 +256,142 @@ impl PhysicalState {
         self.apply(&[(k, cell)]);
     }
 
+    /// Compute the exact ΔE of flipping one cell from its own rays and flip it when
+    /// `accept(ΔE)` says so. Returns ΔE and whether the cell flipped. Without A/B tables the
+    /// flip costs only the cell's footprint, reusing the rays just counted.
+    pub fn try_flip(&mut self, k: usize, cell: usize, accept: impl FnOnce(f64) -> bool) -> (f64, bool) {
+        let mut rays = std::mem::take(&mut self.rays);
+        self.cell_rays(k, cell, &mut rays);
+        let d = self.delta_of_rays(k, cell, &rays);
+        let flip = accept(d);
+        if flip {
+            if self.terms {
+                self.apply(&[(k, cell)]);
+            } else {
+                let s: i64 = if self.layers[k].blocker[cell] { 1 } else { -1 };
+                self.toggle(k, cell);
+                let l = self.lights as f64;
+                for &(p, m) in &rays {
+                    let p = p as usize;
+                    self.lit[p] = (self.lit[p] as i64 + s * m as i64) as u32;
+                    self.resid[p] = self.lit[p] as f64 / l - self.target[p];
+                }
+                self.energy += d;
+                self.updates += rays.len();
+                if self.updates >= REFRESH_SCREENS * self.nx * self.ny {
+                    // Re-sum the energy so the running total does not drift.
+                    self.updates = 0;
+                    self.energy = (0..self.resid.len())
+                        .map(|p| self.w(p) * self.resid[p] * self.resid[p])
+                        .sum();
+                }
+            }
+        }
+        self.rays = rays;
+        (d, flip)
+    }
+
+    /// ΔE of flipping the cell given its (pixel, m) rays.
+    fn delta_of_rays(&self, k: usize, cell: usize, rays: &[(u32, u32)]) -> f64 {
+        let l = self.lights as f64;
+        let s = if self.layers[k].blocker[cell] { 1.0 } else { -1.0 };
+        rays.iter()
+            .map(|&(p, m)| {
+                let p = p as usize;
+                let d = s * m as f64 / l;
+                self.w(p) * d * (2.0 * self.resid[p] + d)
+            })
+            .sum()
+    }
+
+    /// For one cell: every pixel p of its footprint with m_p > 0, the number of lights whose ray
+    /// to p crosses the cell and is open in every other layer.
+    fn cell_rays(&self, k: usize, cell: usize, out: &mut Vec<(u32, u32)>) {
+        out.clear();
+        let cols = self.layers[k].cols;
+        let (c, r) = (cell % cols, cell / cols);
+        let (i0, i1) = self.foot_i[k][c];
+        let (j0, j1) = self.foot_j[k][r];
+        let nx = self.nx;
+        match &self.geo {
+            Geo::Grid(g) => {
+                let (nb, words) = (g.nb, g.words);
+                let layer = &g.layers[k];
+                let others: Vec<usize> = (0..g.layers.len()).filter(|&q| q != k).collect();
+                let mut base: Vec<usize> = Vec::new();
+                for j in j0 as usize..j1 as usize {
+                    let runs = &layer.row_run[layer.row_start[j]..layer.row_start[j + 1]];
+                    let Ok(n) = runs.binary_search_by(|run| run.0.cmp(&(r as u32))) else {
+                        continue;
+                    };
+                    let (_, b0, b1) = runs[n];
+                    // Start of the openness words of each other layer for each light row.
+                    base.clear();
+                    for b in b0 as usize..b1 as usize {
+                        for &q in &others {
+                            base.push(g.layers[q].row_of[j * nb + b] as usize * nx * words);
+                        }
+                    }
+                    for i in i0 as usize..i1 as usize {
+                        let cr = layer.col_start[i]..layer.col_start[i + 1];
+                        let Ok(n) = layer.col_cell[cr.clone()].binary_search(&(c as u32)) else {
+                            continue;
+                        };
+                        let run = cr.start + n;
+                        let mut m = 0u32;
+                        for w in 0..words {
+                            let mask = layer.col_mask[run * words + w];
+                            let at = i * words + w;
+                            if others.is_empty() {
+                                m += (b1 - b0) * mask.count_ones();
+                                continue;
+                            }
+                            for bs in base.chunks_exact(others.len()) {
+                                let mut v = mask;
+                                for (&q, &o) in others.iter().zip(bs) {
+                                    v &= g.open[q][o + at];
+                                }
+                                m += v.count_ones();
+                            }
+                        }
+                        if m > 0 {
+                            out.push(((j * nx + i) as u32, m));
+                        }
+                    }
+                }
+            }
+            Geo::Points(pg) => {
+                let nl = pg.lights;
+                for j in j0 as usize..j1 as usize {
+                    for i in i0 as usize..i1 as usize {
+                        let mut m = 0u32;
+                        'light: for l in 0..nl {
+                            if pg.col[k][i * nl + l] != c as i32 || pg.row[k][j * nl + l] != r as i32 {
+                                continue;
+                            }
+                            for q in (0..self.layers.len()).filter(|&q| q != k) {
+                                let cq = pg.col[q][i * nl + l];
+                                let rq = pg.row[q][j * nl + l];
+                                let open = if cq < 0 || rq < 0 {
+                                    self.outside_open
+                                } else {
+                                    !self.layers[q].blocker[rq as usize * self.layers[q].cols + cq as usize]
+                                };
+                                if !open {
+                                    continue 'light;
+                                }
+                            }
+                            m += 1;
+                        }
+                        if m > 0 {
+                            out.push(((j * nx + i) as u32, m));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Flip every cell of `batch` (each at most once) and update exactly what they touch: the
     /// pixels in their footprints and the A/B terms of those pixels.
     pub fn apply(&mut self, batch: &[CellRef]) {
@@ -228,17 +399,19 @@ impl PhysicalState {
             return;
         }
         let pixels = self.footprint(batch);
-        self.updates += 1;
-        if pixels.len() * 2 > self.nx * self.ny || self.updates >= REFRESH_EVERY {
+        self.updates += pixels.len();
+        let screen = self.nx * self.ny;
+        if self.updates >= REFRESH_SCREENS * screen || (self.terms && pixels.len() * 2 > screen) {
             for &(k, cell) in batch {
                 self.toggle(k, cell);
             }
             self.recompute();
             return;
         }
-        let (da, db) = self.accumulate(&pixels);
-        sub_assign(&mut self.a, &da);
-        sub_assign(&mut self.b, &db);
+        let (mut a, mut b) = (std::mem::take(&mut self.a), std::mem::take(&mut self.b));
+        if self.terms {
+            self.accumulate_into(&pixels, -1.0, &mut a, &mut b);
+        }
         for &(k, cell) in batch {
             self.toggle(k, cell);
         }
@@ -255,9 +428,11 @@ impl PhysicalState {
             self.resid[p] = r;
         }
         self.energy += d_energy;
-        let (da, db) = self.accumulate(&pixels);
-        add_assign(&mut self.a, &da);
-        add_assign(&mut self.b, &db);
+        if self.terms {
+            self.accumulate_into(&pixels, 1.0, &mut a, &mut b);
+        }
+        self.a = a;
+        self.b = b;
     }
 
     /// Exact energy after flipping `batch`, leaving the state as it was.
@@ -312,8 +487,12 @@ impl PhysicalState {
         self.energy = (0..n)
             .map(|p| self.w(p) * self.resid[p] * self.resid[p])
             .sum();
+        if !self.terms {
+            return;
+        }
         let all: Vec<u32> = (0..n as u32).collect();
-        let (a, b) = self.accumulate(&all);
+        let (mut a, mut b) = (vec![0.0; self.a.len()], vec![0.0; self.b.len()]);
+        self.accumulate_into(&all, 1.0, &mut a, &mut b);
         self.a = a;
         self.b = b;
     }
@@ -393,39 +572,44 @@ impl PhysicalState {
         }
     }
 
-    /// A and B terms of the given pixels (with the current state), summed in fixed chunks.
-    fn accumulate(&self, pixels: &[u32]) -> (Vec<f64>, Vec<f64>) {
-        let total = self.a.len();
+    /// Add `sign ×` the A and B terms of the given pixels (with the current state) to `a`, `b`.
+    /// Large sets are split in fixed chunks summed in order, so results do not depend on the
+    /// number of threads.
+    fn accumulate_into(&self, pixels: &[u32], sign: f64, a: &mut [f64], b: &mut [f64]) {
+        let terms = |chunk: &[u32], a: &mut [f64], b: &mut [f64]| {
+            let mut scratch = Scratch::default();
+            for &p in chunk {
+                let p = p as usize;
+                let w = sign * self.w(p);
+                let wr = w * self.resid[p];
+                let offset = &self.offset;
+                let mut visit = |k: usize, cell: usize, m: u32| {
+                    let x = offset[k] + cell;
+                    let m = m as f64;
+                    a[x] += wr * m;
+                    b[x] += w * m * m;
+                };
+                self.pixel_terms(p % self.nx, p / self.nx, &mut scratch, Some(&mut visit));
+            }
+        };
+        if pixels.len() <= CHUNK_PIXELS {
+            terms(pixels, a, b);
+            return;
+        }
+        let total = a.len();
         let parts: Vec<(Vec<f64>, Vec<f64>)> = pixels
             .par_chunks(CHUNK_PIXELS.max(pixels.len().div_ceil(16)))
             .map(|chunk| {
-                let mut a = vec![0.0; total];
-                let mut b = vec![0.0; total];
-                let mut scratch = Scratch::default();
-                for &p in chunk {
-                    let p = p as usize;
-                    let (wr, w) = (self.w(p) * self.resid[p], self.w(p));
-                    let offset = &self.offset;
-                    let mut visit = |k: usize, cell: usize, m: u32| {
-                        let x = offset[k] + cell;
-                        let m = m as f64;
-                        a[x] += wr * m;
-                        b[x] += w * m * m;
-                    };
-                    self.pixel_terms(p % self.nx, p / self.nx, &mut scratch, Some(&mut visit));
-                }
-                (a, b)
+                let mut pa = vec![0.0; total];
+                let mut pb = vec![0.0; total];
+                terms(chunk, &mut pa, &mut pb);
+                (pa, pb)
             })
             .collect();
-        let mut it = parts.into_iter();
-        let (mut a, mut b) = it
-            .next()
-            .unwrap_or_else(|| (vec![0.0; total], vec![0.0; total]));
-        for (pa, pb) in it {
-            add_assign(&mut a, &pa);
-            add_assign(&mut b, &pb);
+        for (pa, pb) in parts {
+            add_assign(a, &pa);
+            add_assign(b, &pb);
         }
-        (a, b)
     }
 }
 
@@ -435,11 +619,6 @@ fn add_assign(a: &mut [f64], b: &[f64]) {
     }
 }
 
-fn sub_assign(a: &mut [f64], b: &[f64]) {
-    for (x, y) in a.iter_mut().zip(b) {
-        *x -= y;
-    }
-}
 
 /// Half-open ranges of screen indices whose table entry equals each cell index.
 fn ranges(table: &[i32], per: usize, screen: usize, cells: usize) -> Vec<(u32, u32)> {

@@ -1,0 +1,91 @@
+//! One optimiser run for `scripts/bench`: optimise a picture on a preset scene with one method
+//! and a time limit, print one tab-separated line (picture, preset, method, PSNR, SSIM, seconds,
+//! iterations) and, with a fourth argument, write the physical shadow PNG there.
+//!
+//! Usage: `shadow_bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact).
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use softshadow::LayerGrid;
+use softshadow::imageio::{encode_gray_png, load_picture};
+use softshadow::metrics::Metrics;
+use softshadow::optimize::{Control, Problem, exact};
+use softshadow::render::{Renderer, to_gray8};
+use softshadow::scene::preset;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 5 {
+        eprintln!("usage: shadow_bench PICTURE PRESET METHOD SECONDS [SHADOW.png]");
+        std::process::exit(2);
+    }
+    let (picture, preset_name, method) = (&args[1], &args[2], &args[3]);
+    let seconds: f64 = args[4].parse().expect("SECONDS is a number");
+    let scene = preset(preset_name).expect("a known preset");
+    let bytes = std::fs::read(picture).expect("picture readable");
+    let aspect = scene.screen.size[0] / scene.screen.size[1];
+    let target = load_picture(&bytes, scene.screen.pixels, aspect, 1.0, picture).expect("picture");
+    let problem = Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        scene: scene.clone(),
+        target: target.clone(),
+        user_importance: None,
+    };
+    let control = Control {
+        seed: std::env::var("BENCH_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(1),
+        time_limit: Some(Duration::from_secs_f64(seconds)),
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let verbose = std::env::var_os("BENCH_VERBOSE").is_some();
+    let mut on_step = |s: &softshadow::optimize::Step| {
+        if verbose {
+            eprintln!(
+                "{:6} {:8.3}s batch {:6} E {:10.4} {:6.2} dB",
+                s.iteration, s.seconds, s.batch, s.energy, s.psnr_db
+            );
+        }
+    };
+    let outcome = match method.as_str() {
+        "exact" => {
+            let mut options = exact::ExactOptions::default();
+            if let Some(q) = std::env::var("BENCH_Q").ok().and_then(|v| v.parse().ok()) {
+                options.initial_fraction = q;
+            }
+            exact::optimize(&problem, &options, &control, &mut on_step)
+        }
+        other => panic!("unknown method {other}"),
+    };
+    let renderer = Renderer::new(&scene);
+    let img = renderer.physical(&outcome.layers).brightness();
+    let [nx, ny] = scene.screen.pixels;
+    let m = Metrics::compare(&img, &target, nx, ny);
+    let name = std::path::Path::new(picture)
+        .file_stem()
+        .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+    println!(
+        "{name}\t{preset_name}\t{method}\t{:.2}\t{:.3}\t{:.2}\t{}\t{}",
+        m.psnr_db,
+        m.ssim,
+        outcome.seconds,
+        outcome.iterations,
+        if outcome.stopped_early { "limit" } else { "converged" }
+    );
+    if let Some(out) = args.get(5) {
+        // Target and shadow side by side, enlarged to about 256 pixels high so they can be seen.
+        let z = (256 / ny).max(1);
+        let (t8, s8) = (to_gray8(&target), to_gray8(&img));
+        let (w, h) = (2 * nx * z + z, ny * z);
+        let mut pix = vec![128u8; w * h];
+        for y in 0..h {
+            for x in 0..nx * z {
+                let src = (y / z) * nx + x / z;
+                pix[y * w + x] = t8[src];
+                pix[y * w + nx * z + z + x] = s8[src];
+            }
+        }
+        std::fs::write(out, encode_gray_png(w, h, &pix)).expect("write shadow");
+    }
+}
