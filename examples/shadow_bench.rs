@@ -28,14 +28,24 @@ fn main() {
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     let target = load_picture(&bytes, scene.screen.pixels, aspect, 1.0, picture).expect("picture");
     let problem = Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        init: scene
+            .layers
+            .iter()
+            .map(|l| match std::env::var("BENCH_INIT").as_deref() {
+                Ok("solid") => LayerGrid::solid(l.cells[0], l.cells[1]),
+                _ => LayerGrid::open_for(l),
+            })
+            .collect(),
         fixed: vec![false; scene.layers.len()],
         scene: scene.clone(),
         target: target.clone(),
         user_importance: None,
     };
     let control = Control {
-        seed: std::env::var("BENCH_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(1),
+        seed: std::env::var("BENCH_SEED")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1),
         time_limit: Some(Duration::from_secs_f64(seconds)),
         stop: Arc::new(AtomicBool::new(false)),
     };
@@ -54,6 +64,15 @@ fn main() {
             if let Some(q) = std::env::var("BENCH_Q").ok().and_then(|v| v.parse().ok()) {
                 options.initial_fraction = q;
             }
+            if let Some(v) = std::env::var("BENCH_SWEEPS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+            {
+                options.anneal_sweeps = v;
+            }
+            if let Some(v) = std::env::var("BENCH_TAU").ok().and_then(|v| v.parse().ok()) {
+                options.anneal_temperature = v;
+            }
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
         other => panic!("unknown method {other}"),
@@ -71,7 +90,11 @@ fn main() {
         m.ssim,
         outcome.seconds,
         outcome.iterations,
-        if outcome.stopped_early { "limit" } else { "converged" }
+        if outcome.stopped_early {
+            "limit"
+        } else {
+            "converged"
+        }
     );
     if let Some(out) = args.get(5) {
         // Target and shadow side by side, enlarged to about 256 pixels high so they can be seen.

@@ -74,7 +74,12 @@ fn random_layers(rng: &mut Rng, scene: &Scene) -> Vec<LayerGrid> {
         .collect()
 }
 
-fn weighted_energy(scene: &Scene, layers: &[LayerGrid], target: &[f64], w: &Option<Vec<f64>>) -> f64 {
+fn weighted_energy(
+    scene: &Scene,
+    layers: &[LayerGrid],
+    target: &[f64],
+    w: &Option<Vec<f64>>,
+) -> f64 {
     let img = Renderer::new(scene).physical(layers).brightness();
     img.iter()
         .zip(target)
@@ -121,14 +126,23 @@ fn assert_matches_fresh(state: &PhysicalState, case: &Case, layers: &[LayerGrid]
     let render = Renderer::new(&case.scene).physical(layers);
     assert_eq!(state.lit(), &render.lit[..], "{what}: image");
     let e = weighted_energy(&case.scene, layers, &case.target, &case.weight);
-    assert!(close(state.energy(), e), "{what}: energy {} vs {e}", state.energy());
+    assert!(
+        close(state.energy(), e),
+        "{what}: energy {} vs {e}",
+        state.energy()
+    );
     let fresh = PhysicalState::new(
         &case.scene,
         layers.to_vec(),
         case.target.clone(),
         case.weight.clone(),
     );
-    for (a, b) in state.deltas_all().iter().flatten().zip(fresh.deltas_all().iter().flatten()) {
+    for (a, b) in state
+        .deltas_all()
+        .iter()
+        .flatten()
+        .zip(fresh.deltas_all().iter().flatten())
+    {
         assert!(close(*a, *b), "{what}: incremental ΔE {a} vs fresh {b}");
     }
 }
@@ -167,10 +181,16 @@ fn single_flip_delta_equals_full_render_change() {
             state.flip(k, c);
             assert_matches_fresh(&state, &case, &layers, "after flip");
             let (d, flipped) = lazy.try_flip(k, c, |_| true);
-            assert!(flipped && close(d, predicted), "seed {seed}: on-demand ΔE {d} vs {predicted}");
+            assert!(
+                flipped && close(d, predicted),
+                "seed {seed}: on-demand ΔE {d} vs {predicted}"
+            );
             assert_eq!(lazy.layers(), &layers[..]);
             assert_eq!(lazy.lit(), state.lit(), "seed {seed}: on-demand image");
-            assert!(close(lazy.energy(), state.energy()), "seed {seed}: on-demand energy");
+            assert!(
+                close(lazy.energy(), state.energy()),
+                "seed {seed}: on-demand energy"
+            );
         }
         Ok(())
     })
@@ -201,7 +221,10 @@ fn batch_energy_equals_full_recompute() {
             }
             let e = weighted_energy(&case.scene, &layers, &case.target, &case.weight);
             let predicted = state.energy_if(&batch);
-            assert!(close(predicted, e), "seed {seed}: energy_if {predicted} vs {e}");
+            assert!(
+                close(predicted, e),
+                "seed {seed}: energy_if {predicted} vs {e}"
+            );
             state.apply(&batch);
             assert_matches_fresh(&state, &case, &layers, "after batch");
         }

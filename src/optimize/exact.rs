@@ -16,6 +16,8 @@ pub use delta::{CellRef, PhysicalState};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use super::{Control, Outcome, Problem, Step};
 use crate::rng::Rng;
 
@@ -30,6 +32,11 @@ pub struct ExactOptions {
     pub max_iterations: Option<usize>,
     /// Least seconds between two reported steps (the first and last are always reported).
     pub report_interval: f64,
+    /// Annealing sweeps after the first local minimum (0: none).
+    pub anneal_sweeps: usize,
+    /// Starting temperature of the annealing, as a multiple of the median positive ΔE at the
+    /// first local minimum.
+    pub anneal_temperature: f64,
 }
 
 impl Default for ExactOptions {
@@ -39,6 +46,8 @@ impl Default for ExactOptions {
             min_fraction: 1e-4,
             max_iterations: None,
             report_interval: 0.05,
+            anneal_sweeps: 60,
+            anneal_temperature: 0.3,
         }
     }
 }
@@ -54,110 +63,295 @@ pub fn optimize(
 ) -> Outcome {
     let start = Instant::now();
     let mut rng = Rng::new(control.seed);
-    let mut state = PhysicalState::new(
+    let mut state = PhysicalState::new_on_demand(
         &problem.scene,
         problem.init.clone(),
         problem.target.clone(),
         problem.user_importance.clone(),
     );
-    let free: Vec<usize> = (0..problem.init.len())
+    let cells: Vec<CellRef> = (0..problem.init.len())
         .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
+        .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
         .collect();
-    let mut history = Vec::new();
-    let mut last_report = f64::NEG_INFINITY;
-    let mut report = |it: usize, batch: usize, state: &PhysicalState, force: bool| {
-        let seconds = start.elapsed().as_secs_f64();
-        if force || seconds - last_report >= options.report_interval {
-            last_report = seconds;
+    let mut run = Run {
+        cache: Cache::new(&state, &problem.init),
+        start,
+        control,
+        options,
+        history: Vec::new(),
+        last_report: f64::NEG_INFINITY,
+        on_step,
+        iteration: 0,
+        flips: 0,
+    };
+    run.report(&state, true);
+    let mut order = cells.clone();
+    let mut stopped_early = !run.descend(&mut state, &mut order, &mut rng);
+    let mut best = (state.energy(), state.layers().to_vec());
+    if !stopped_early && options.anneal_sweeps > 0 {
+        let mut pos: Vec<f64> = cells
+            .iter()
+            .filter_map(|&(k, c)| run.cache.get(&state, k, c))
+            .filter(|&d| d > 1e-12)
+            .collect();
+        pos.sort_by(f64::total_cmp);
+        let tau0 = pos.get(pos.len() / 2).copied().unwrap_or(0.0) * options.anneal_temperature;
+        let begin = start.elapsed().as_secs_f64();
+        // With a time limit, annealing ends at 85 % of it, leaving time for the final descent.
+        let end = control.time_limit.map(|t| t.as_secs_f64() * 0.85);
+        for s in 0..options.anneal_sweeps {
+            let mut progress = s as f64 / options.anneal_sweeps as f64;
+            if let Some(end) = end {
+                let now = start.elapsed().as_secs_f64();
+                progress = progress.max((now - begin) / (end - begin).max(1e-9));
+            }
+            if progress >= 1.0 || tau0 <= 0.0 {
+                break;
+            }
+            let tau = tau0 * (1.0 - progress) * (1.0 - progress);
+            shuffle(&mut order, &mut rng);
+            if let Sweep::Stopped = run.sweep(&mut state, &order, Some(tau), &mut rng) {
+                stopped_early = true;
+                break;
+            }
+            if state.energy() < best.0 {
+                best = (state.energy(), state.layers().to_vec());
+            }
+        }
+        if !stopped_early {
+            stopped_early = !run.descend(&mut state, &mut order, &mut rng);
+        }
+    }
+    let layers = if state.energy() <= best.0 {
+        state.layers().to_vec()
+    } else {
+        best.1
+    };
+    run.report(&state, true);
+    Outcome {
+        layers,
+        iterations: run.iteration,
+        seconds: start.elapsed().as_secs_f64(),
+        history: run.history,
+        stopped_early,
+    }
+}
+
+enum Sweep {
+    Stopped,
+    Done { flips: usize },
+}
+
+/// Cells whose rays are counted in parallel before being visited in order.
+const SPECULATE: usize = 64;
+
+/// Tile side in pixels of the change stamps.
+const TILE: usize = 8;
+
+/// Exact ΔE of every cell as last computed, and whether it is still valid: a cell's ΔE depends
+/// only on the pixels of its footprint, so it stays exact until some flip touches a tile of it.
+struct Cache {
+    tiles_x: usize,
+    /// Clock value of the last flip that touched each tile.
+    stamp: Vec<u64>,
+    clock: u64,
+    /// Per layer offset into `delta` / `seen`.
+    offset: Vec<usize>,
+    delta: Vec<f64>,
+    /// Clock value at which `delta` was computed (0: never).
+    seen: Vec<u64>,
+}
+
+impl Cache {
+    fn new(state: &PhysicalState, layers: &[crate::grid::LayerGrid]) -> Cache {
+        let [nx, ny] = state.pixels();
+        let tiles_x = nx.div_ceil(TILE);
+        let mut offset = vec![0];
+        for g in layers {
+            offset.push(offset.last().unwrap() + g.blocker.len());
+        }
+        let total = *offset.last().unwrap();
+        Cache {
+            tiles_x,
+            stamp: vec![1; tiles_x * ny.div_ceil(TILE)],
+            clock: 1,
+            offset,
+            delta: vec![0.0; total],
+            seen: vec![0; total],
+        }
+    }
+
+    fn tiles(&self, state: &PhysicalState, k: usize, c: usize) -> (usize, usize, usize, usize) {
+        let (i0, i1, j0, j1) = state.footprint_rect(k, c);
+        (i0 / TILE, i1.div_ceil(TILE), j0 / TILE, j1.div_ceil(TILE))
+    }
+
+    /// The cached ΔE of the cell if no flip has touched its footprint since it was computed.
+    fn get(&self, state: &PhysicalState, k: usize, c: usize) -> Option<f64> {
+        let x = self.offset[k] + c;
+        let seen = self.seen[x];
+        if seen == 0 {
+            return None;
+        }
+        let (t0, t1, u0, u1) = self.tiles(state, k, c);
+        for u in u0..u1 {
+            let row = &self.stamp[u * self.tiles_x + t0..u * self.tiles_x + t1];
+            if row.iter().any(|&s| s > seen) {
+                return None;
+            }
+        }
+        Some(self.delta[x])
+    }
+
+    fn put(&mut self, k: usize, c: usize, d: f64) {
+        let x = self.offset[k] + c;
+        self.delta[x] = d;
+        self.seen[x] = self.clock;
+    }
+
+    /// Record that the cell flipped (its ΔE was `d`, so it is now −d).
+    fn flipped(&mut self, state: &PhysicalState, k: usize, c: usize, d: f64) {
+        self.clock += 1;
+        let (t0, t1, u0, u1) = self.tiles(state, k, c);
+        for u in u0..u1 {
+            self.stamp[u * self.tiles_x + t0..u * self.tiles_x + t1].fill(self.clock);
+        }
+        self.put(k, c, -d);
+    }
+}
+
+/// Book-keeping shared by the phases of one run: clock, stop checks and step reports.
+struct Run<'a> {
+    cache: Cache,
+    start: Instant,
+    control: &'a Control,
+    options: &'a ExactOptions,
+    history: Vec<Step>,
+    last_report: f64,
+    on_step: &'a mut dyn FnMut(&Step),
+    /// Completed sweeps.
+    iteration: usize,
+    /// Flips since the last report.
+    flips: usize,
+}
+
+impl Run<'_> {
+    /// Greedy sweeps until no single flip improves; false when stopped first.
+    fn descend(&mut self, state: &mut PhysicalState, order: &mut [CellRef], rng: &mut Rng) -> bool {
+        loop {
+            shuffle(order, rng);
+            match self.sweep(state, order, None, rng) {
+                Sweep::Stopped => return false,
+                Sweep::Done { flips: 0 } => return true,
+                Sweep::Done { .. } => {}
+            }
+            if self
+                .options
+                .max_iterations
+                .is_some_and(|m| self.iteration >= m)
+            {
+                return true;
+            }
+        }
+    }
+
+    fn should_stop(&self) -> bool {
+        self.control.stop.load(Ordering::Relaxed)
+            || self
+                .control
+                .time_limit
+                .is_some_and(|t| self.start.elapsed() >= t)
+    }
+
+    fn report(&mut self, state: &PhysicalState, force: bool) {
+        let seconds = self.start.elapsed().as_secs_f64();
+        if force || seconds - self.last_report >= self.options.report_interval {
+            self.last_report = seconds;
             let step = Step {
-                iteration: it,
+                iteration: self.iteration,
                 seconds,
-                batch,
+                batch: self.flips,
                 energy: state.energy(),
                 psnr_db: state.psnr(),
             };
-            on_step(&step);
-            history.push(step);
+            self.flips = 0;
+            (self.on_step)(&step);
+            self.history.push(step);
         }
-    };
-    report(0, 0, &state, true);
+    }
 
-    let mut q = options.initial_fraction;
-    let mut iteration = 0;
-    let mut stopped_early = false;
-    let mut last_batch = 0;
-    loop {
-        if control.stop.load(Ordering::Relaxed)
-            || control
-                .time_limit
-                .is_some_and(|t| start.elapsed() >= t)
-        {
-            stopped_early = true;
-            break;
-        }
-        if options.max_iterations.is_some_and(|m| iteration >= m) {
-            break;
-        }
-        let mut cand: Vec<(f64, CellRef)> = Vec::new();
-        for &k in &free {
-            for c in 0..state.cells(k) {
-                let d = state.delta(k, c);
-                if d < -1e-12 {
-                    cand.push((d, (k, c)));
+    /// One pass over `order`: flip each cell whose exact ΔE is negative, or, at temperature
+    /// `tau`, with the Metropolis probability exp(−ΔE/τ).
+    fn sweep(
+        &mut self,
+        state: &mut PhysicalState,
+        order: &[CellRef],
+        tau: Option<f64>,
+        rng: &mut Rng,
+    ) -> Sweep {
+        let mut flips = 0;
+        for chunk in order.chunks(SPECULATE) {
+            if self.should_stop() {
+                return Sweep::Stopped;
+            }
+            self.report(state, false);
+            // Count the rays of every cell whose cached ΔE is stale, in parallel against the
+            // same state; a count stays usable while no flip touches that cell's footprint,
+            // which the cache checks before each use.
+            let stale: Vec<CellRef> = chunk
+                .iter()
+                .copied()
+                .filter(|&(k, c)| self.cache.get(state, k, c).is_none())
+                .collect();
+            let counted: Vec<(f64, Vec<(u32, u32)>)> = {
+                let shared: &PhysicalState = state;
+                stale.par_iter().map(|&(k, c)| shared.count(k, c)).collect()
+            };
+            let mut counted: Vec<Option<(f64, Vec<(u32, u32)>)>> =
+                counted.into_iter().map(Some).collect();
+            for (&(k, c), cnt) in stale.iter().zip(&counted) {
+                self.cache.put(k, c, cnt.as_ref().expect("just counted").0);
+            }
+            for &(k, c) in chunk {
+                let mut accept = |d: f64| match tau {
+                    None => d < -1e-12,
+                    Some(t) => d < 0.0 || rng.next_f64() < (-d / t).exp(),
+                };
+                let (d, flipped) = match self.cache.get(state, k, c) {
+                    Some(d) if !accept(d) => continue,
+                    Some(d) => {
+                        let rays = stale
+                            .iter()
+                            .position(|&x| x == (k, c))
+                            .and_then(|n| counted[n].take());
+                        match rays {
+                            Some((_, rays)) => {
+                                state.flip_counted(k, c, d, rays);
+                                (d, true)
+                            }
+                            None => state.try_flip(k, c, |_| true),
+                        }
+                    }
+                    None => state.try_flip(k, c, accept),
+                };
+                if flipped {
+                    self.cache.flipped(state, k, c, d);
+                    flips += 1;
+                    self.flips += 1;
+                } else {
+                    self.cache.put(k, c, d);
                 }
             }
         }
-        if cand.is_empty() {
-            break;
-        }
-        iteration += 1;
-        let total_gain: f64 = cand.iter().map(|c| -c.0).sum();
-        let n = cand.len() as f64;
-        // One uniform draw per candidate, shared by every proposal, so the proposals are
-        // nested and their comparison is not blurred by independent noise.
-        let draws: Vec<f64> = cand.iter().map(|_| rng.next_f64()).collect();
-        let propose = |f: f64| -> Vec<CellRef> {
-            cand.iter()
-                .zip(&draws)
-                .filter(|((d, _), u)| **u < (f * n * -d / total_gain).min(1.0))
-                .map(|(c, _)| c.1)
-                .collect()
-        };
-        let mut best: Option<(f64, f64, Vec<CellRef>)> = None;
-        for f in [q * 0.5, q, (q * 2.0).min(1.0)] {
-            let batch = propose(f);
-            if batch.is_empty() {
-                continue;
-            }
-            let e = state.energy_if(&batch);
-            if best.as_ref().is_none_or(|b| e < b.0) {
-                best = Some((e, f, batch));
-            }
-        }
-        match best {
-            Some((e, f, batch)) if e < state.energy() => {
-                q = f.max(options.min_fraction);
-                last_batch = batch.len();
-                state.apply(&batch);
-            }
-            _ => {
-                q = (q * 0.25).max(options.min_fraction);
-                let top = cand
-                    .iter()
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .expect("candidates are not empty");
-                last_batch = 1;
-                state.apply(&[top.1]);
-            }
-        }
-        report(iteration, last_batch, &state, false);
+        self.iteration += 1;
+        Sweep::Done { flips }
     }
-    report(iteration, last_batch, &state, true);
-    Outcome {
-        layers: state.layers().to_vec(),
-        history,
-        iterations: iteration,
-        seconds: start.elapsed().as_secs_f64(),
-        stopped_early,
+}
+
+/// Fisher–Yates shuffle driven by the run's seeded generator.
+fn shuffle<T>(v: &mut [T], rng: &mut Rng) {
+    for i in (1..v.len()).rev() {
+        let j = rng.below(i + 1);
+        v.swap(i, j);
     }
 }

@@ -41,6 +41,10 @@ struct GridLayer {
     row_run: Vec<(u32, u32, u32)>,
     /// Row of the openness table per `j·nb + b` (`rows` = beyond the grid).
     row_of: Vec<u32>,
+    /// Per cell column c: every (pixel column i, run index) whose run crosses c.
+    runs_of_col: Vec<Vec<(u32, u32)>>,
+    /// Per cell row r: every (pixel row j, first light row, end light row) that crosses r.
+    runs_of_row: Vec<Vec<(u32, u32, u32)>>,
 }
 
 #[derive(Debug, Clone)]
@@ -221,6 +225,20 @@ impl PhysicalState {
         }
     }
 
+    /// Screen pixels `[nx, ny]`.
+    pub fn pixels(&self) -> [usize; 2] {
+        [self.nx, self.ny]
+    }
+
+    /// The pixel rectangle `(i0, i1, j0, j1)` (half-open) that contains every pixel the cell
+    /// can shade: flipping it changes nothing outside, and its ΔE depends on nothing outside.
+    pub fn footprint_rect(&self, k: usize, cell: usize) -> (usize, usize, usize, usize) {
+        let cols = self.layers[k].cols;
+        let (i0, i1) = self.foot_i[k][cell % cols];
+        let (j0, j1) = self.foot_j[k][cell / cols];
+        (i0 as usize, i1 as usize, j0 as usize, j1 as usize)
+    }
+
     /// Number of cells of layer k.
     pub fn cells(&self, k: usize) -> usize {
         self.offset[k + 1] - self.offset[k]
@@ -259,12 +277,27 @@ impl PhysicalState {
     /// Compute the exact ΔE of flipping one cell from its own rays and flip it when
     /// `accept(ΔE)` says so. Returns ΔE and whether the cell flipped. Without A/B tables the
     /// flip costs only the cell's footprint, reusing the rays just counted.
-    pub fn try_flip(&mut self, k: usize, cell: usize, accept: impl FnOnce(f64) -> bool) -> (f64, bool) {
+    pub fn try_flip(
+        &mut self,
+        k: usize,
+        cell: usize,
+        accept: impl FnOnce(f64) -> bool,
+    ) -> (f64, bool) {
         let mut rays = std::mem::take(&mut self.rays);
         self.cell_rays(k, cell, &mut rays);
         let d = self.delta_of_rays(k, cell, &rays);
-        let flip = accept(d);
-        if flip {
+        self.rays = rays;
+        if accept(d) {
+            self.flip_with_rays(k, cell, d)
+        } else {
+            (d, false)
+        }
+    }
+
+    /// Flip the cell using the rays in `self.rays` (counted on the current state).
+    fn flip_with_rays(&mut self, k: usize, cell: usize, d: f64) -> (f64, bool) {
+        let rays = std::mem::take(&mut self.rays);
+        {
             if self.terms {
                 self.apply(&[(k, cell)]);
             } else {
@@ -288,13 +321,34 @@ impl PhysicalState {
             }
         }
         self.rays = rays;
-        (d, flip)
+        (d, true)
+    }
+
+    /// The exact ΔE of flipping one cell and the rays it was counted from, without changing
+    /// anything (safe to call from many threads). Pass the result to
+    /// [`PhysicalState::flip_counted`] while no other flip has touched the cell's footprint.
+    pub(crate) fn count(&self, k: usize, cell: usize) -> (f64, Vec<(u32, u32)>) {
+        let mut rays = Vec::new();
+        self.cell_rays(k, cell, &mut rays);
+        (self.delta_of_rays(k, cell, &rays), rays)
+    }
+
+    /// Flip a cell whose rays were counted by [`PhysicalState::count`] on the current state.
+    pub(crate) fn flip_counted(&mut self, k: usize, cell: usize, d: f64, rays: Vec<(u32, u32)>) {
+        let old = std::mem::replace(&mut self.rays, rays);
+        let (_, flipped) = self.flip_with_rays(k, cell, d);
+        debug_assert!(flipped);
+        self.rays = old;
     }
 
     /// ΔE of flipping the cell given its (pixel, m) rays.
     fn delta_of_rays(&self, k: usize, cell: usize, rays: &[(u32, u32)]) -> f64 {
         let l = self.lights as f64;
-        let s = if self.layers[k].blocker[cell] { 1.0 } else { -1.0 };
+        let s = if self.layers[k].blocker[cell] {
+            1.0
+        } else {
+            -1.0
+        };
         rays.iter()
             .map(|&(p, m)| {
                 let p = p as usize;
@@ -319,12 +373,8 @@ impl PhysicalState {
                 let layer = &g.layers[k];
                 let others: Vec<usize> = (0..g.layers.len()).filter(|&q| q != k).collect();
                 let mut base: Vec<usize> = Vec::new();
-                for j in j0 as usize..j1 as usize {
-                    let runs = &layer.row_run[layer.row_start[j]..layer.row_start[j + 1]];
-                    let Ok(n) = runs.binary_search_by(|run| run.0.cmp(&(r as u32))) else {
-                        continue;
-                    };
-                    let (_, b0, b1) = runs[n];
+                for &(j, b0, b1) in &layer.runs_of_row[r] {
+                    let j = j as usize;
                     // Start of the openness words of each other layer for each light row.
                     base.clear();
                     for b in b0 as usize..b1 as usize {
@@ -332,12 +382,8 @@ impl PhysicalState {
                             base.push(g.layers[q].row_of[j * nb + b] as usize * nx * words);
                         }
                     }
-                    for i in i0 as usize..i1 as usize {
-                        let cr = layer.col_start[i]..layer.col_start[i + 1];
-                        let Ok(n) = layer.col_cell[cr.clone()].binary_search(&(c as u32)) else {
-                            continue;
-                        };
-                        let run = cr.start + n;
+                    for &(i, run) in &layer.runs_of_col[c] {
+                        let (i, run) = (i as usize, run as usize);
                         let mut m = 0u32;
                         for w in 0..words {
                             let mask = layer.col_mask[run * words + w];
@@ -366,7 +412,9 @@ impl PhysicalState {
                     for i in i0 as usize..i1 as usize {
                         let mut m = 0u32;
                         'light: for l in 0..nl {
-                            if pg.col[k][i * nl + l] != c as i32 || pg.row[k][j * nl + l] != r as i32 {
+                            if pg.col[k][i * nl + l] != c as i32
+                                || pg.row[k][j * nl + l] != r as i32
+                            {
                                 continue;
                             }
                             for q in (0..self.layers.len()).filter(|&q| q != k) {
@@ -375,7 +423,8 @@ impl PhysicalState {
                                 let open = if cq < 0 || rq < 0 {
                                     self.outside_open
                                 } else {
-                                    !self.layers[q].blocker[rq as usize * self.layers[q].cols + cq as usize]
+                                    !self.layers[q].blocker
+                                        [rq as usize * self.layers[q].cols + cq as usize]
                                 };
                                 if !open {
                                     continue 'light;
@@ -619,7 +668,6 @@ fn add_assign(a: &mut [f64], b: &[f64]) {
     }
 }
 
-
 /// Half-open ranges of screen indices whose table entry equals each cell index.
 fn ranges(table: &[i32], per: usize, screen: usize, cells: usize) -> Vec<(u32, u32)> {
     let mut out = vec![(u32::MAX, 0u32); cells];
@@ -692,7 +740,21 @@ fn build_grid(scene: &Scene, layers: &[LayerGrid]) -> Footprints {
             .collect();
         foot_i.push(ranges(&map.col, na, nx, cols));
         foot_j.push(ranges(&map.row, nb, ny, rows));
+        let mut runs_of_col = vec![Vec::new(); cols];
+        for i in 0..nx {
+            for run in col_start[i]..col_start[i + 1] {
+                runs_of_col[col_cell[run] as usize].push((i as u32, run as u32));
+            }
+        }
+        let mut runs_of_row = vec![Vec::new(); rows];
+        for j in 0..ny {
+            for &(r, b0, b1) in &row_run[row_start[j]..row_start[j + 1]] {
+                runs_of_row[r as usize].push((j as u32, b0, b1));
+            }
+        }
         geo_layers.push(GridLayer {
+            runs_of_col,
+            runs_of_row,
             cols,
             col_start,
             col_cell,
