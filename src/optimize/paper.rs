@@ -1,1 +1,567 @@
-//! The paper's stochastic algorithm (§4.1–4.2, Algorithm 1).
+//! The paper's stochastic algorithm (§4.1–4.2, Algorithm 1), the published baseline.
+//!
+//! Top-down: the change ΔE_i of the squared error (Eq. 2, fractional potential of Eq. 1) for
+//! flipping every free cell comes from the separable structure of the rays ([`geometry`]); the
+//! merit b = ΔE − min ΔE (Eq. 3) gives Boltzmann probabilities (Eq. 4); a batch of B cells is
+//! drawn without replacement and flipped together; the batch is kept if the energy falls, else B
+//! and K halve and the bottom-up phase runs again; the run ends when B reaches 0. Bottom-up:
+//! patch errors and user importance give q(k) (Eq. 5), the K most significant pixels pass their
+//! importance to their gateways, and the cell importance q̂ weights the merit (Eq. 6).
+//!
+//! Two points the paper leaves open are options: which energy the acceptance test uses
+//! ([`Accept`]), and how q̂ enters the probabilities ([`Weighting`]; see there).
+
+pub mod geometry;
+
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::importance;
+use super::{Control, Outcome, Problem, Step};
+use crate::grid::LayerGrid;
+use crate::metrics;
+use crate::render::Renderer;
+use crate::rng::Rng;
+use geometry::Geometry;
+
+/// Which energy decides whether a flipped batch is kept (line 10 of Algorithm 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Accept {
+    /// The squared error of the physical image (what an installation shows).
+    Physical,
+    /// The squared error of the fractional potential Î (the model ΔE is computed in).
+    Fractional,
+}
+
+/// How the cell importance q̂ changes the selection probabilities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weighting {
+    /// Eq. 6 as printed: b̂ = (ΔE − min ΔE)·q̂ replaces b in Eq. 4. Since a larger merit means a
+    /// *smaller* probability, this makes important cells pickier (a lower local temperature)
+    /// rather than more likely to be drawn.
+    Merit,
+    /// The importance multiplies the Boltzmann weight instead: p ∝ q̂·exp(−b/σ), so cells in the
+    /// gateways of important pixels are drawn more often. This is the reading of §4.2's intent
+    /// ("reflect their importance values for batch sampling").
+    Probability,
+}
+
+/// Settings of the paper's method. `Default` gives the paper's §5 values.
+#[derive(Debug, Clone)]
+pub struct PaperOptions {
+    pub accept: Accept,
+    pub weighting: Weighting,
+    /// Temperature relative to the spread of merits: σ = `sigma` × the merit of the B-th best
+    /// cell (B the current batch size), so the B best cells keep at least e^(−1/sigma) of the
+    /// best cell's weight whatever the scale of the energy.
+    pub sigma: f64,
+    /// Starting batch size as a fraction of the free cells (paper: 5 %).
+    pub batch_fraction: f64,
+    /// Starting number of significant pixels as a fraction of all pixels (paper: 5 %).
+    pub pixel_fraction: f64,
+    /// Run the bottom-up (importance) phase; false gives the paper's "top-down only" curve.
+    pub bottom_up: bool,
+    /// Patch side for d(k); `None` scales 5 px at 256² with the image (paper §5).
+    pub patch: Option<usize>,
+}
+
+impl Default for PaperOptions {
+    fn default() -> Self {
+        PaperOptions {
+            accept: Accept::Physical,
+            weighting: Weighting::Probability,
+            sigma: 1.0,
+            batch_fraction: 0.05,
+            pixel_fraction: 0.05,
+            bottom_up: true,
+            patch: None,
+        }
+    }
+}
+
+/// ΔE of flipping each of `free` cells from the current open-ray sums (fractional model).
+/// Each is exactly E(after) − E(before) for that single flip, up to rounding.
+pub fn delta_energy(
+    geo: &Geometry,
+    layers: &[LayerGrid],
+    open: &[u32],
+    target: &[f64],
+    free: &[(usize, usize)],
+) -> Vec<f64> {
+    let nl = (geo.layer_count() * geo.lights) as f64;
+    let residual: Vec<f64> = target
+        .iter()
+        .zip(open)
+        .map(|(t, &s)| t - s as f64 / nl)
+        .collect();
+    let mut wanted = vec![false; geo.layer_count()];
+    for &(k, _) in free {
+        wanted[k] = true;
+    }
+    let g: Vec<Option<Vec<f64>>> = (0..geo.layer_count())
+        .into_par_iter()
+        .map(|k| wanted[k].then(|| geo.correlate(k, &residual)))
+        .collect();
+    free.iter()
+        .map(|&(k, c)| {
+            let delta = if layers[k].blocker[c] { 1.0 } else { -1.0 };
+            let gk = g[k]
+                .as_ref()
+                .expect("correlated every layer with free cells");
+            -2.0 * delta * gk[c] / nl + geo.footprint_sq(k)[c] / (nl * nl)
+        })
+        .collect()
+}
+
+/// Squared error of the fractional potential given open-ray sums.
+pub fn fractional_energy(geo: &Geometry, open: &[u32], target: &[f64]) -> f64 {
+    let nl = (geo.layer_count() * geo.lights) as f64;
+    target
+        .iter()
+        .zip(open)
+        .map(|(t, &s)| {
+            let d = t - s as f64 / nl;
+            d * d
+        })
+        .sum()
+}
+
+/// Apply the open-ray change of flipping `cell` of layer k, whose new state is `blocker`.
+fn apply_flip(geo: &Geometry, open: &mut [u32], k: usize, cell: usize, blocker: bool) {
+    geo.for_each_footprint(k, cell, |p, n| {
+        open[p] = if blocker { open[p] - n } else { open[p] + n };
+    });
+}
+
+/// Uniform in (0, 1), never 0 (for logarithms).
+fn open_unit(rng: &mut Rng) -> f64 {
+    ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Run Algorithm 1 on `problem`. Reports a [`Step`] after the start and after every iteration.
+pub fn optimize(
+    problem: &Problem,
+    options: &PaperOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+) -> Outcome {
+    let start = Instant::now();
+    let scene = &problem.scene;
+    let [w, h] = scene.screen.pixels;
+    let target = &problem.target;
+    let geo = Geometry::new(scene);
+    let renderer = Renderer::new(scene);
+    let mut layers = problem.init.clone();
+
+    let free: Vec<(usize, usize)> = layers
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !problem.fixed[*k])
+        .flat_map(|(k, g)| (0..g.blocker.len()).map(move |c| (k, c)))
+        .collect();
+    let mut batch = if free.is_empty() {
+        0
+    } else {
+        ((options.batch_fraction * free.len() as f64).round() as usize).max(1)
+    };
+    let mut k_pixels = (options.pixel_fraction * (w * h) as f64).round() as usize;
+    let patch = options
+        .patch
+        .unwrap_or_else(|| importance::patch_size(w, h));
+
+    let mut open = geo.open_sum(&layers);
+    let mut physical = renderer.physical(&layers).brightness();
+    let mut e_frac = fractional_energy(&geo, &open, target);
+    let mut e_phys = metrics::energy(&physical, target);
+    let energy_of = |frac: f64, phys: f64| match options.accept {
+        Accept::Physical => phys,
+        Accept::Fractional => frac,
+    };
+    let psnr_of = |e: f64| metrics_psnr_from_energy(e, w * h);
+    let mut best = (e_phys, layers.clone());
+
+    let mut history = Vec::new();
+    let mut log = |s: Step, history: &mut Vec<Step>| {
+        on_step(&s);
+        history.push(s);
+    };
+    log(
+        Step {
+            iteration: 0,
+            seconds: start.elapsed().as_secs_f64(),
+            batch,
+            energy: energy_of(e_frac, e_phys),
+            psnr_db: psnr_of(e_phys),
+        },
+        &mut history,
+    );
+
+    let mut rng = Rng::new(control.seed);
+    let mut iteration = 0usize;
+    let mut stopped_early = false;
+    let should_stop = || {
+        control.stop.load(Ordering::Relaxed)
+            || control.time_limit.is_some_and(|t| start.elapsed() >= t)
+    };
+    let mut log_q = vec![0.0f64; free.len()];
+    let mut keys = vec![0.0f64; free.len()];
+    let mut order: Vec<usize> = (0..free.len()).collect();
+
+    'outer: while batch > 0 {
+        // Bottom-up phase (lines 2–4): pixel importance, K significant pixels, their gateways.
+        log_q.fill(0.0);
+        if options.bottom_up && k_pixels > 0 {
+            let image: Vec<f64> = match options.accept {
+                Accept::Physical => physical.clone(),
+                Accept::Fractional => {
+                    let nl = (geo.layer_count() * geo.lights) as f64;
+                    open.iter().map(|&s| s as f64 / nl).collect()
+                }
+            };
+            let d = importance::patch_errors(&image, target, w, h, patch);
+            let q = importance::pixel_importance(&d, problem.user_importance.as_deref());
+            let top = importance::most_significant(&q, k_pixels);
+            let per_layer: Vec<Option<Vec<f64>>> = (0..layers.len())
+                .into_par_iter()
+                .map(|k| {
+                    if problem.fixed[k] {
+                        return None;
+                    }
+                    let mut acc = vec![0.0f64; layers[k].blocker.len()];
+                    for &p in &top {
+                        let lq = q[p].ln();
+                        geo.for_each_gateway(k, p, |c| acc[c] += lq);
+                    }
+                    Some(acc)
+                })
+                .collect();
+            for (n, &(k, c)) in free.iter().enumerate() {
+                log_q[n] = per_layer[k].as_ref().map_or(0.0, |a| a[c]);
+            }
+        }
+
+        // Top-down phase (lines 5–17).
+        loop {
+            if should_stop() {
+                stopped_early = true;
+                break 'outer;
+            }
+            iteration += 1;
+            let de = delta_energy(&geo, &layers, &open, target, &free);
+            let min = de.iter().cloned().fold(f64::INFINITY, f64::min);
+            let merit: Vec<f64> = match options.weighting {
+                Weighting::Merit => de
+                    .iter()
+                    .zip(&log_q)
+                    .map(|(e, lq)| {
+                        let b = e - min;
+                        if b <= 0.0 { 0.0 } else { b * lq.exp() }
+                    })
+                    .collect(),
+                Weighting::Probability => de.iter().map(|e| e - min).collect(),
+            };
+            let sigma = options.sigma * merit_scale(&merit, batch);
+            for (n, key) in keys.iter_mut().enumerate() {
+                // Gumbel-top-B: the B largest of log-weight + Gumbel noise are a draw of B
+                // items without replacement with probabilities ∝ weight (Eq. 4).
+                let gumbel = -(-open_unit(&mut rng).ln()).ln();
+                let log_w = match options.weighting {
+                    Weighting::Merit => -merit[n] / sigma,
+                    Weighting::Probability => log_q[n] - merit[n] / sigma,
+                };
+                *key = if log_w.is_nan() {
+                    f64::NEG_INFINITY
+                } else {
+                    log_w + gumbel
+                };
+            }
+            let take = batch.min(free.len());
+            let cmp = |a: &usize, b: &usize| keys[*b].total_cmp(&keys[*a]).then(a.cmp(b));
+            if take < order.len() {
+                order.select_nth_unstable_by(take - 1, cmp);
+            }
+            let mut chosen: Vec<usize> = order[..take].to_vec();
+            chosen.sort_unstable();
+
+            let mut cand_open = open.clone();
+            for &n in &chosen {
+                let (k, c) = free[n];
+                layers[k].flip(c);
+                apply_flip(&geo, &mut cand_open, k, c, layers[k].blocker[c]);
+            }
+            let cand_frac = fractional_energy(&geo, &cand_open, target);
+            let (cand_phys_img, cand_phys) = match options.accept {
+                Accept::Physical => {
+                    let img = renderer.physical(&layers).brightness();
+                    let e = metrics::energy(&img, target);
+                    (Some(img), e)
+                }
+                Accept::Fractional => (None, f64::NAN),
+            };
+            let accepted = match options.accept {
+                Accept::Physical => cand_phys < e_phys,
+                Accept::Fractional => cand_frac < e_frac,
+            };
+            if accepted {
+                open = cand_open;
+                e_frac = cand_frac;
+                physical = match cand_phys_img {
+                    Some(img) => img,
+                    None => renderer.physical(&layers).brightness(),
+                };
+                e_phys = metrics::energy(&physical, target);
+                if e_phys < best.0 {
+                    best.0 = e_phys;
+                    if options.accept == Accept::Fractional {
+                        best.1 = layers.clone();
+                    }
+                }
+            } else {
+                for &n in &chosen {
+                    let (k, c) = free[n];
+                    layers[k].flip(c);
+                }
+            }
+            log(
+                Step {
+                    iteration,
+                    seconds: start.elapsed().as_secs_f64(),
+                    batch: take,
+                    energy: energy_of(e_frac, e_phys),
+                    psnr_db: psnr_of(e_phys),
+                },
+                &mut history,
+            );
+            if !accepted {
+                batch /= 2;
+                k_pixels /= 2;
+                break;
+            }
+        }
+    }
+    // Under physical acceptance the current state is the best physical one seen.
+    let layers = match options.accept {
+        Accept::Physical => layers,
+        Accept::Fractional => best.1,
+    };
+    Outcome {
+        layers,
+        history,
+        iterations: iteration,
+        seconds: start.elapsed().as_secs_f64(),
+        stopped_early,
+    }
+}
+
+/// PSNR (peak 1) from a squared-error sum over `n` pixels, as [`metrics::psnr`] computes it.
+fn metrics_psnr_from_energy(energy: f64, n: usize) -> f64 {
+    let mse = energy / n.max(1) as f64;
+    if mse <= 1e-10 {
+        99.0
+    } else {
+        (10.0 * (1.0 / mse).log10()).min(99.0)
+    }
+}
+
+/// The temperature's unit: the merit of the B-th best cell, or failing that the smallest
+/// positive merit, or 1 when every merit is zero.
+fn merit_scale(merit: &[f64], batch: usize) -> f64 {
+    let mut finite: Vec<f64> = merit.iter().cloned().filter(|m| m.is_finite()).collect();
+    if finite.is_empty() {
+        return 1.0;
+    }
+    let at = batch.clamp(1, finite.len()) - 1;
+    finite.select_nth_unstable_by(at, f64::total_cmp);
+    let v = finite[at];
+    if v > 0.0 {
+        return v;
+    }
+    let smallest = merit
+        .iter()
+        .cloned()
+        .filter(|m| m.is_finite() && *m > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    if smallest.is_finite() { smallest } else { 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Lights, Scene, preset};
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+
+    fn random_layers(scene: &Scene, rng: &mut Rng, p: f64) -> Vec<LayerGrid> {
+        scene
+            .layers
+            .iter()
+            .map(|l| {
+                let mut g = LayerGrid::open_for(l);
+                g.blocker.iter_mut().for_each(|b| *b = rng.chance(p));
+                g
+            })
+            .collect()
+    }
+
+    fn points_version(scene: &Scene) -> Scene {
+        let mut s = scene.clone();
+        s.lights = Lights::Points(scene.light_positions());
+        s
+    }
+
+    /// A random small scene (grid or point lights, 1–3 layers, random heights and extents).
+    fn random_scene(rng: &mut Rng, points: bool) -> Scene {
+        use crate::scene::{Layer, LightGrid, Outside, Screen};
+        let lz = 300.0 + rng.next_f64() * 700.0;
+        let layers = (0..1 + rng.below(3))
+            .map(|_| Layer {
+                z: lz * (0.05 + 0.85 * rng.next_f64()),
+                size: [80.0 + rng.next_f64() * 200.0, 80.0 + rng.next_f64() * 200.0],
+                cells: [1 + rng.below(20), 1 + rng.below(20)],
+                center: [rng.next_f64() * 20.0 - 10.0, rng.next_f64() * 20.0 - 10.0],
+            })
+            .collect();
+        let grid = LightGrid {
+            z: lz,
+            size: [10.0 + rng.next_f64() * 200.0, 10.0 + rng.next_f64() * 200.0],
+            count: [1 + rng.below(12), 1 + rng.below(12)],
+            center: [rng.next_f64() * 20.0 - 10.0, 0.0],
+        };
+        let mut s = Scene {
+            screen: Screen {
+                size: [200.0, 150.0 + rng.next_f64() * 100.0],
+                pixels: [4 + rng.below(24), 4 + rng.below(24)],
+                center: [0.0, 0.0],
+            },
+            lights: Lights::Grid(grid),
+            layers,
+            outside: if rng.chance(0.5) {
+                Outside::Open
+            } else {
+                Outside::Blocked
+            },
+        };
+        if points {
+            // Jitter heights so the point path sees a non-separable set of lights.
+            let mut p = s.light_positions();
+            for l in &mut p {
+                l[2] *= 1.0 + 0.5 * rng.next_f64();
+                l[0] += rng.next_f64() * 5.0;
+            }
+            s.lights = Lights::Points(p);
+        }
+        Scene::new(s).unwrap()
+    }
+
+    #[test]
+    fn fast_delta_energy_equals_full_recompute() {
+        arbtest::arbtest(|u| {
+            let mut rng = Rng::new(u.arbitrary()?);
+            let points = u.arbitrary()?;
+            let scene = random_scene(&mut rng, points);
+            let density = rng.next_f64();
+            let layers = random_layers(&scene, &mut rng, density);
+            let [w, h] = scene.screen.pixels;
+            let target: Vec<f64> = (0..w * h).map(|_| rng.next_f64()).collect();
+            let renderer = Renderer::new(&scene);
+            let geo = Geometry::new(&scene);
+            let open = geo.open_sum(&layers);
+            let before = metrics::energy(&renderer.fractional(&layers), &target);
+            let k = rng.below(layers.len());
+            let c = rng.below(layers[k].blocker.len());
+            let de = delta_energy(&geo, &layers, &open, &target, &[(k, c)])[0];
+            let mut flipped = layers.clone();
+            flipped[k].flip(c);
+            let after = metrics::energy(&renderer.fractional(&flipped), &target);
+            let tol = 1e-9 * (1.0 + before.abs());
+            assert!(
+                (de - (after - before)).abs() <= tol,
+                "layer {k} cell {c}: fast {de} vs full {}",
+                after - before
+            );
+            // The incremental open-ray update agrees with a full recompute too.
+            let mut inc = open.clone();
+            apply_flip(&geo, &mut inc, k, c, flipped[k].blocker[c]);
+            assert_eq!(inc, geo.open_sum(&flipped));
+            Ok(())
+        })
+        .budget_ms(1500);
+    }
+
+    #[test]
+    fn grid_and_point_paths_give_the_same_delta_energy() {
+        let scene = preset("small").unwrap();
+        let mut rng = Rng::new(9);
+        let layers = random_layers(&scene, &mut rng, 0.3);
+        let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+        let free: Vec<(usize, usize)> = (0..3)
+            .flat_map(|k| (0..layers[k].blocker.len()).map(move |c| (k, c)))
+            .collect();
+        let grid = Geometry::new(&scene);
+        let point = Geometry::points(&scene);
+        let a = delta_energy(&grid, &layers, &grid.open_sum(&layers), &target, &free);
+        let b = delta_energy(&point, &layers, &point.open_sum(&layers), &target, &free);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs()), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn open_sums_match_the_renderer() {
+        for scene in [
+            preset("small").unwrap(),
+            points_version(&preset("small").unwrap()),
+        ] {
+            for outside in [crate::scene::Outside::Blocked, crate::scene::Outside::Open] {
+                let mut scene = scene.clone();
+                scene.outside = outside;
+                let mut rng = Rng::new(3);
+                let layers = random_layers(&scene, &mut rng, 0.4);
+                let geo = Geometry::new(&scene);
+                let nl = (geo.layer_count() * geo.lights) as f64;
+                let frac: Vec<f64> = geo
+                    .open_sum(&layers)
+                    .iter()
+                    .map(|&s| s as f64 / nl)
+                    .collect();
+                assert_eq!(frac, Renderer::new(&scene).fractional(&layers));
+            }
+        }
+    }
+
+    #[test]
+    fn runs_converge_and_respect_fixed_layers() {
+        let scene = preset("small").unwrap();
+        let [w, h] = scene.screen.pixels;
+        let target: Vec<f64> = (0..w * h)
+            .map(|n| ((n % w) as f64 / w as f64 * 0.8 + 0.1).round() * 0.5 + 0.2)
+            .collect();
+        let mut rng = Rng::new(5);
+        let init = random_layers(&scene, &mut rng, 0.2);
+        let problem = Problem {
+            scene: scene.clone(),
+            target,
+            user_importance: None,
+            init: init.clone(),
+            fixed: vec![false, true, false],
+        };
+        let control = Control {
+            seed: 1,
+            time_limit: None,
+            stop: Arc::new(AtomicBool::new(false)),
+        };
+        let out = optimize(&problem, &PaperOptions::default(), &control, &mut |_| {});
+        assert_eq!(out.layers[1], init[1], "a fixed layer never changes");
+        assert!(!out.stopped_early);
+        let first = out.history[0].psnr_db;
+        let last = out.history.last().unwrap().psnr_db;
+        assert!(last > first + 1.0, "{first} -> {last}");
+        assert_eq!(
+            out.history.last().unwrap().batch,
+            1,
+            "ends after batch 1 fails"
+        );
+    }
+}
