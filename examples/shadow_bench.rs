@@ -2,7 +2,7 @@
 //! and a time limit, print one tab-separated line (picture, preset, method, PSNR, SSIM, seconds,
 //! iterations) and, with a fourth argument, write the physical shadow PNG there.
 //!
-//! Usage: `shadow_bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact).
+//! Usage: `shadow_bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact or paper).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -11,7 +11,7 @@ use std::time::Duration;
 use softshadow::LayerGrid;
 use softshadow::imageio::{encode_gray_png, load_picture};
 use softshadow::metrics::Metrics;
-use softshadow::optimize::{Control, Problem, exact};
+use softshadow::optimize::{Control, Problem, exact, paper};
 use softshadow::render::{Renderer, to_gray8};
 use softshadow::scene::preset;
 
@@ -75,6 +75,12 @@ fn main() {
             }
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
+        "paper" => paper::optimize(
+            &problem,
+            &paper::PaperOptions::default(),
+            &control,
+            &mut on_step,
+        ),
         other => panic!("unknown method {other}"),
     };
     let renderer = Renderer::new(&scene);

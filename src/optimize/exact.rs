@@ -19,7 +19,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::{Control, Outcome, Problem, Step};
+use crate::grid::LayerGrid;
 use crate::rng::Rng;
+use crate::scene::Scene;
 
 /// Tuning of the exact optimiser. `Default` gives the project's default behaviour.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +36,13 @@ pub struct ExactOptions {
     pub report_interval: f64,
     /// Annealing sweeps after the first local minimum (0: none).
     pub anneal_sweeps: usize,
+    /// Anneal only levels with at most this many free cells (annealing a large level costs more
+    /// time than it gains).
+    pub anneal_max_cells: usize,
+    /// Solve a half-resolution problem first and start from its upsampled layers.
+    pub coarse_to_fine: bool,
+    /// Coarsen only while every layer keeps at least this many cells per axis.
+    pub min_coarse_cells: usize,
     /// Starting temperature of the annealing, as a multiple of the median positive ΔE at the
     /// first local minimum.
     pub anneal_temperature: f64,
@@ -48,6 +57,9 @@ impl Default for ExactOptions {
             report_interval: 0.05,
             anneal_sweeps: 60,
             anneal_temperature: 0.3,
+            anneal_max_cells: 16384,
+            coarse_to_fine: true,
+            min_coarse_cells: 24,
         }
     }
 }
@@ -63,18 +75,7 @@ pub fn optimize(
 ) -> Outcome {
     let start = Instant::now();
     let mut rng = Rng::new(control.seed);
-    let mut state = PhysicalState::new_on_demand(
-        &problem.scene,
-        problem.init.clone(),
-        problem.target.clone(),
-        problem.user_importance.clone(),
-    );
-    let cells: Vec<CellRef> = (0..problem.init.len())
-        .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
-        .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
-        .collect();
-    let mut run = Run {
-        cache: Cache::new(&state, &problem.init),
+    let mut log = Log {
         start,
         control,
         options,
@@ -84,11 +85,51 @@ pub fn optimize(
         iteration: 0,
         flips: 0,
     };
-    run.report(&state, true);
+    let (layers, stopped_early) = solve(problem, &mut log, &mut rng);
+    Outcome {
+        layers,
+        iterations: log.iteration,
+        seconds: start.elapsed().as_secs_f64(),
+        history: log.history,
+        stopped_early,
+    }
+}
+
+/// Solve one level: first the next coarser level (when the problem allows one), upsampled as
+/// the start; then exact descent, annealing (on small enough levels) and a final descent.
+/// Returns the layers and whether a stop or the time limit cut it short.
+fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng) -> (Vec<LayerGrid>, bool) {
+    let options = log.options;
+    let mut init = problem.init.clone();
+    if options.coarse_to_fine
+        && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
+    {
+        let (layers, stopped) = solve(&coarse, log, rng);
+        init = layers.iter().map(upsample).collect();
+        if stopped {
+            return (init, true);
+        }
+    }
+    let mut state = PhysicalState::new_on_demand(
+        &problem.scene,
+        init,
+        problem.target.clone(),
+        problem.user_importance.clone(),
+    );
+    let cells: Vec<CellRef> = (0..problem.init.len())
+        .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
+        .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
+        .collect();
+    let mut run = Run {
+        cache: Cache::new(&state, &problem.init),
+        log,
+    };
+    run.log.report(&state, true);
     let mut order = cells.clone();
-    let mut stopped_early = !run.descend(&mut state, &mut order, &mut rng);
+    let mut stopped_early = !run.descend(&mut state, &mut order, rng);
     let mut best = (state.energy(), state.layers().to_vec());
-    if !stopped_early && options.anneal_sweeps > 0 {
+    let anneal = options.anneal_sweeps > 0 && cells.len() <= options.anneal_max_cells;
+    if !stopped_early && anneal {
         let mut pos: Vec<f64> = cells
             .iter()
             .filter_map(|&(k, c)| run.cache.get(&state, k, c))
@@ -96,9 +137,10 @@ pub fn optimize(
             .collect();
         pos.sort_by(f64::total_cmp);
         let tau0 = pos.get(pos.len() / 2).copied().unwrap_or(0.0) * options.anneal_temperature;
+        let start = run.log.start;
         let begin = start.elapsed().as_secs_f64();
         // With a time limit, annealing ends at 85 % of it, leaving time for the final descent.
-        let end = control.time_limit.map(|t| t.as_secs_f64() * 0.85);
+        let end = run.log.control.time_limit.map(|t| t.as_secs_f64() * 0.85);
         for s in 0..options.anneal_sweeps {
             let mut progress = s as f64 / options.anneal_sweeps as f64;
             if let Some(end) = end {
@@ -109,8 +151,8 @@ pub fn optimize(
                 break;
             }
             let tau = tau0 * (1.0 - progress) * (1.0 - progress);
-            shuffle(&mut order, &mut rng);
-            if let Sweep::Stopped = run.sweep(&mut state, &order, Some(tau), &mut rng) {
+            shuffle(&mut order, rng);
+            if let Sweep::Stopped = run.sweep(&mut state, &order, Some(tau), rng) {
                 stopped_early = true;
                 break;
             }
@@ -119,22 +161,69 @@ pub fn optimize(
             }
         }
         if !stopped_early {
-            stopped_early = !run.descend(&mut state, &mut order, &mut rng);
+            stopped_early = !run.descend(&mut state, &mut order, rng);
         }
     }
+    run.log.report(&state, true);
     let layers = if state.energy() <= best.0 {
         state.layers().to_vec()
     } else {
         best.1
     };
-    run.report(&state, true);
-    Outcome {
-        layers,
-        iterations: run.iteration,
-        seconds: start.elapsed().as_secs_f64(),
-        history: run.history,
-        stopped_early,
+    (layers, stopped_early)
+}
+
+/// The same problem at half the resolution (screen pixels and every layer's cells halved, the
+/// target and weights box-averaged), when that is exact to set up: even sizes, no fixed layer,
+/// an all-portal start, and at least `min_cells` cells per axis left on every layer.
+fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
+    let scene = &problem.scene;
+    let [nx, ny] = scene.screen.pixels;
+    let even = |v: usize| v % 2 == 0;
+    if !even(nx) || !even(ny) || problem.fixed.iter().any(|&f| f) {
+        return None;
     }
+    if problem.init.iter().any(|g| g.blocker.iter().any(|&b| b)) {
+        return None;
+    }
+    if scene.layers.iter().any(|l| {
+        !even(l.cells[0]) || !even(l.cells[1]) || l.cells[0].min(l.cells[1]) / 2 < min_cells
+    }) {
+        return None;
+    }
+    let mut coarse = scene.clone();
+    coarse.screen.pixels = [nx / 2, ny / 2];
+    for l in &mut coarse.layers {
+        l.cells = [l.cells[0] / 2, l.cells[1] / 2];
+    }
+    let coarse = Scene::new(coarse).ok()?;
+    let half = |v: &[f64]| -> Vec<f64> {
+        (0..ny / 2)
+            .flat_map(|j| (0..nx / 2).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let at = |di: usize, dj: usize| v[(2 * j + dj) * nx + 2 * i + di];
+                (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4.0
+            })
+            .collect()
+    };
+    Some(Problem {
+        init: coarse.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; coarse.layers.len()],
+        target: half(&problem.target),
+        user_importance: problem.user_importance.as_deref().map(half),
+        scene: coarse,
+    })
+}
+
+/// Each coarse cell becomes the 2×2 fine cells that cover the same area.
+fn upsample(g: &LayerGrid) -> LayerGrid {
+    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
+    for r in 0..fine.rows {
+        for c in 0..fine.cols {
+            fine.set(c, r, g.get(c / 2, r / 2));
+        }
+    }
+    fine
 }
 
 enum Sweep {
@@ -220,9 +309,14 @@ impl Cache {
     }
 }
 
-/// Book-keeping shared by the phases of one run: clock, stop checks and step reports.
-struct Run<'a> {
+/// One level's sweeps: its ΔE cache and the run's log.
+struct Run<'a, 'b> {
     cache: Cache,
+    log: &'a mut Log<'b>,
+}
+
+/// Book-keeping shared by every level of one run: clock, stop checks and step reports.
+struct Log<'a> {
     start: Instant,
     control: &'a Control,
     options: &'a ExactOptions,
@@ -235,26 +329,7 @@ struct Run<'a> {
     flips: usize,
 }
 
-impl Run<'_> {
-    /// Greedy sweeps until no single flip improves; false when stopped first.
-    fn descend(&mut self, state: &mut PhysicalState, order: &mut [CellRef], rng: &mut Rng) -> bool {
-        loop {
-            shuffle(order, rng);
-            match self.sweep(state, order, None, rng) {
-                Sweep::Stopped => return false,
-                Sweep::Done { flips: 0 } => return true,
-                Sweep::Done { .. } => {}
-            }
-            if self
-                .options
-                .max_iterations
-                .is_some_and(|m| self.iteration >= m)
-            {
-                return true;
-            }
-        }
-    }
-
+impl Log<'_> {
     fn should_stop(&self) -> bool {
         self.control.stop.load(Ordering::Relaxed)
             || self
@@ -279,6 +354,28 @@ impl Run<'_> {
             self.history.push(step);
         }
     }
+}
+
+impl Run<'_, '_> {
+    /// Greedy sweeps until no single flip improves; false when stopped first.
+    fn descend(&mut self, state: &mut PhysicalState, order: &mut [CellRef], rng: &mut Rng) -> bool {
+        loop {
+            shuffle(order, rng);
+            match self.sweep(state, order, None, rng) {
+                Sweep::Stopped => return false,
+                Sweep::Done { flips: 0 } => return true,
+                Sweep::Done { .. } => {}
+            }
+            if self
+                .log
+                .options
+                .max_iterations
+                .is_some_and(|m| self.log.iteration >= m)
+            {
+                return true;
+            }
+        }
+    }
 
     /// One pass over `order`: flip each cell whose exact ΔE is negative, or, at temperature
     /// `tau`, with the Metropolis probability exp(−ΔE/τ).
@@ -291,10 +388,10 @@ impl Run<'_> {
     ) -> Sweep {
         let mut flips = 0;
         for chunk in order.chunks(SPECULATE) {
-            if self.should_stop() {
+            if self.log.should_stop() {
                 return Sweep::Stopped;
             }
-            self.report(state, false);
+            self.log.report(state, false);
             // Count the rays of every cell whose cached ΔE is stale, in parallel against the
             // same state; a count stays usable while no flip touches that cell's footprint,
             // which the cache checks before each use.
@@ -337,13 +434,13 @@ impl Run<'_> {
                 if flipped {
                     self.cache.flipped(state, k, c, d);
                     flips += 1;
-                    self.flips += 1;
+                    self.log.flips += 1;
                 } else {
                     self.cache.put(k, c, d);
                 }
             }
         }
-        self.iteration += 1;
+        self.log.iteration += 1;
         Sweep::Done { flips }
     }
 }
