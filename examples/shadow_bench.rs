@@ -70,6 +70,12 @@ fn main() {
             {
                 options.anneal_sweeps = v;
             }
+            if let Some(v) = std::env::var("BENCH_COARSE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+            {
+                options.min_coarse_cells = v;
+            }
             if let Some(v) = std::env::var("BENCH_TAU").ok().and_then(|v| v.parse().ok()) {
                 options.anneal_temperature = v;
             }

@@ -179,7 +179,7 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng) -> (Vec<LayerGrid>, bo
 fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
     let scene = &problem.scene;
     let [nx, ny] = scene.screen.pixels;
-    let even = |v: usize| v % 2 == 0;
+    let even = |v: usize| v.is_multiple_of(2);
     if !even(nx) || !even(ny) || problem.fixed.iter().any(|&f| f) {
         return None;
     }
@@ -230,6 +230,9 @@ enum Sweep {
     Stopped,
     Done { flips: usize },
 }
+
+/// A cell's exact ΔE with the (pixel, m) rays it was counted from.
+type Counted = (f64, Vec<(u32, u32)>);
 
 /// Cells whose rays are counted in parallel before being visited in order.
 const SPECULATE: usize = 64;
@@ -400,12 +403,11 @@ impl Run<'_, '_> {
                 .copied()
                 .filter(|&(k, c)| self.cache.get(state, k, c).is_none())
                 .collect();
-            let counted: Vec<(f64, Vec<(u32, u32)>)> = {
+            let counted: Vec<Counted> = {
                 let shared: &PhysicalState = state;
                 stale.par_iter().map(|&(k, c)| shared.count(k, c)).collect()
             };
-            let mut counted: Vec<Option<(f64, Vec<(u32, u32)>)>> =
-                counted.into_iter().map(Some).collect();
+            let mut counted: Vec<Option<Counted>> = counted.into_iter().map(Some).collect();
             for (&(k, c), cnt) in stale.iter().zip(&counted) {
                 self.cache.put(k, c, cnt.as_ref().expect("just counted").0);
             }

@@ -1,0 +1,123 @@
+//! The exact optimiser on the `small` preset: it beats the paper's method on the physical image
+//! within the same time limit, is deterministic for a seed, leaves fixed layers alone, and stops
+//! on time.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use softshadow::LayerGrid;
+use softshadow::imageio::load_picture;
+use softshadow::metrics::psnr;
+use softshadow::optimize::{Control, Outcome, Problem, exact, paper};
+use softshadow::render::Renderer;
+use softshadow::scene::{Scene, preset};
+
+fn problem(picture: &str) -> Problem {
+    let scene = preset("small").unwrap();
+    let path = format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"));
+    let bytes = std::fs::read(path).unwrap();
+    let target = load_picture(&bytes, scene.screen.pixels, 1.0, 1.0, picture).unwrap();
+    Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        user_importance: None,
+        target,
+        scene,
+    }
+}
+
+fn control(seed: u64, seconds: f64) -> Control {
+    Control {
+        seed,
+        time_limit: Some(Duration::from_secs_f64(seconds)),
+        stop: Arc::new(AtomicBool::new(false)),
+    }
+}
+
+fn physical_psnr(scene: &Scene, outcome: &Outcome, target: &[f64]) -> f64 {
+    psnr(
+        &Renderer::new(scene).physical(&outcome.layers).brightness(),
+        target,
+    )
+}
+
+#[test]
+fn exact_beats_paper_on_small_within_the_same_time_limit() {
+    for picture in ["astronaut.png", "horse.png"] {
+        let p = problem(picture);
+        let c = control(1, 1.5);
+        let e = exact::optimize(&p, &exact::ExactOptions::default(), &c, &mut |_| {});
+        let q = paper::optimize(&p, &paper::PaperOptions::default(), &c, &mut |_| {});
+        let (pe, pq) = (
+            physical_psnr(&p.scene, &e, &p.target),
+            physical_psnr(&p.scene, &q, &p.target),
+        );
+        assert!(
+            pe > pq + 1.0,
+            "{picture}: exact {pe:.2} dB vs paper {pq:.2} dB"
+        );
+        // The last reported step describes the returned design.
+        let last = e.history.last().unwrap();
+        assert!((last.psnr_db - pe).abs() < 1e-6 || e.stopped_early);
+    }
+}
+
+#[test]
+fn same_seed_same_design_and_fixed_layers_stay() {
+    let mut p = problem("camera.png");
+    let mut fixed = LayerGrid::open_for(&p.scene.layers[1]);
+    for c in 0..fixed.blocker.len() {
+        fixed.blocker[c] = c % 7 == 0;
+    }
+    p.init[1] = fixed.clone();
+    p.fixed[1] = true;
+    let options = exact::ExactOptions {
+        anneal_sweeps: 5,
+        ..exact::ExactOptions::default()
+    };
+    let a = exact::optimize(&p, &options, &control(7, 30.0), &mut |_| {});
+    let b = exact::optimize(&p, &options, &control(7, 30.0), &mut |_| {});
+    assert_eq!(a.layers, b.layers);
+    assert_eq!(a.layers[1], fixed);
+    assert!(!a.stopped_early);
+    // Converged means a local minimum: no single free flip lowers the physical error.
+    let state = exact::PhysicalState::new(&p.scene, a.layers.clone(), p.target.clone(), None);
+    for k in [0, 2] {
+        for c in 0..state.cells(k) {
+            assert!(state.delta(k, c) >= -1e-9, "cell {k}/{c} still improves");
+        }
+    }
+}
+
+#[test]
+fn stops_at_the_time_limit_with_the_best_so_far() {
+    let mut p = problem("astronaut.png");
+    p.scene = preset("paper-fig10").unwrap();
+    let bytes = std::fs::read(format!(
+        "{}/fixtures/astronaut.png",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    p.target = load_picture(&bytes, p.scene.screen.pixels, 1.0, 1.0, "t").unwrap();
+    p.init = p.scene.layers.iter().map(LayerGrid::open_for).collect();
+    let start = std::time::Instant::now();
+    let out = exact::optimize(
+        &p,
+        &exact::ExactOptions::default(),
+        &control(1, 0.5),
+        &mut |_| {},
+    );
+    assert!(out.stopped_early);
+    assert!(
+        start.elapsed() < Duration::from_secs(3),
+        "{:?}",
+        start.elapsed()
+    );
+    let open: Vec<LayerGrid> = p.scene.layers.iter().map(LayerGrid::open_for).collect();
+    let r = Renderer::new(&p.scene);
+    assert!(
+        psnr(&r.physical(&out.layers).brightness(), &p.target)
+            > psnr(&r.physical(&open).brightness(), &p.target)
+    );
+}
