@@ -76,6 +76,15 @@ fn main() {
             {
                 options.min_coarse_cells = v;
             }
+            if let Some(v) = std::env::var("BENCH_TOL").ok().and_then(|v| v.parse().ok()) {
+                options.tolerance = v;
+            }
+            if let Some(v) = std::env::var("BENCH_ANNEAL_CELLS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+            {
+                options.anneal_max_cells = v;
+            }
             if let Some(v) = std::env::var("BENCH_TAU").ok().and_then(|v| v.parse().ok()) {
                 options.anneal_temperature = v;
             }

@@ -74,6 +74,7 @@ fn same_seed_same_design_and_fixed_layers_stay() {
     p.fixed[1] = true;
     let options = exact::ExactOptions {
         anneal_sweeps: 5,
+        tolerance: 0.0,
         ..exact::ExactOptions::default()
     };
     let a = exact::optimize(&p, &options, &control(7, 30.0), &mut |_| {});

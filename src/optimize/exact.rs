@@ -34,6 +34,9 @@ pub struct ExactOptions {
     pub max_iterations: Option<usize>,
     /// Least seconds between two reported steps (the first and last are always reported).
     pub report_interval: f64,
+    /// A descent ends when a sweep lowers the energy by less than this fraction of it (0: only
+    /// at a true local minimum, where no single flip improves).
+    pub tolerance: f64,
     /// Annealing sweeps after the first local minimum (0: none).
     pub anneal_sweeps: usize,
     /// Anneal only levels with at most this many free cells (annealing a large level costs more
@@ -55,6 +58,7 @@ impl Default for ExactOptions {
             min_fraction: 1e-4,
             max_iterations: None,
             report_interval: 0.05,
+            tolerance: 1e-4,
             anneal_sweeps: 60,
             anneal_temperature: 0.3,
             anneal_max_cells: 16384,
@@ -360,14 +364,19 @@ impl Log<'_> {
 }
 
 impl Run<'_, '_> {
-    /// Greedy sweeps until no single flip improves; false when stopped first.
+    /// Greedy sweeps until no single flip improves, or a sweep gains less than the tolerance;
+    /// false when stopped first.
     fn descend(&mut self, state: &mut PhysicalState, order: &mut [CellRef], rng: &mut Rng) -> bool {
         loop {
             shuffle(order, rng);
+            let before = state.energy();
             match self.sweep(state, order, None, rng) {
                 Sweep::Stopped => return false,
                 Sweep::Done { flips: 0 } => return true,
                 Sweep::Done { .. } => {}
+            }
+            if before - state.energy() < self.log.options.tolerance * before {
+                return true;
             }
             if self
                 .log
