@@ -2,6 +2,7 @@
 //! paths and terminals; it turns raw flags into validated library values and calls the stages.
 
 mod common;
+mod optimize;
 mod render;
 mod scene;
 
@@ -24,6 +25,8 @@ enum Command {
     Scene(scene::Args),
     /// Render the shadow of a design, or of a scene and layer images.
     Render(render::Args),
+    /// Optimise layers so their physical shadow matches a target picture.
+    Optimize(optimize::Args),
 }
 
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
@@ -59,6 +62,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Scene(a) => scene::run(a),
         Command::Render(a) => render::run(a),
+        Command::Optimize(a) => optimize::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -46,6 +46,10 @@ pub enum Weighting {
     /// gateways of important pixels are drawn more often. This is the reading of §4.2's intent
     /// ("reflect their importance values for batch sampling").
     Probability,
+    /// The K significant pixels weight the squared error that ΔE is computed from (weight
+    /// q(k) on them, 1 elsewhere); the merit of Eq. 3 and the probabilities of Eq. 4 are then
+    /// taken as printed, and q̂ is not used.
+    Energy,
 }
 
 /// Settings of the paper's method. `Default` gives the paper's §5 values.
@@ -65,18 +69,22 @@ pub struct PaperOptions {
     pub bottom_up: bool,
     /// Patch side for d(k); `None` scales 5 px at 256² with the image (paper §5).
     pub patch: Option<usize>,
+    /// Rejected batches in a row, each a fresh draw, before B and K halve. The paper halves at
+    /// the first rejection (1); larger values are an extension that spends more time.
+    pub patience: usize,
 }
 
 impl Default for PaperOptions {
     fn default() -> Self {
         PaperOptions {
             accept: Accept::Physical,
-            weighting: Weighting::Probability,
+            weighting: Weighting::Merit,
             sigma: 1.0,
             batch_fraction: 0.05,
             pixel_fraction: 0.05,
             bottom_up: true,
             patch: None,
+            patience: 1,
         }
     }
 }
@@ -90,27 +98,52 @@ pub fn delta_energy(
     target: &[f64],
     free: &[(usize, usize)],
 ) -> Vec<f64> {
+    weighted_delta_energy(geo, layers, open, target, free, None)
+}
+
+/// ΔE of flipping each of `free` cells for the pixel-weighted error Σ_p w_p·(T_p − Î_p)²
+/// (`weights` = None: all weights 1, the paper's Eq. 2).
+pub fn weighted_delta_energy(
+    geo: &Geometry,
+    layers: &[LayerGrid],
+    open: &[u32],
+    target: &[f64],
+    free: &[(usize, usize)],
+    weights: Option<&[f64]>,
+) -> Vec<f64> {
     let nl = (geo.layer_count() * geo.lights) as f64;
-    let residual: Vec<f64> = target
+    let mut residual: Vec<f64> = target
         .iter()
         .zip(open)
         .map(|(t, &s)| t - s as f64 / nl)
         .collect();
+    if let Some(w) = weights {
+        residual.iter_mut().zip(w).for_each(|(r, w)| *r *= w);
+    }
     let mut wanted = vec![false; geo.layer_count()];
     for &(k, _) in free {
         wanted[k] = true;
     }
-    let g: Vec<Option<Vec<f64>>> = (0..geo.layer_count())
+    type Terms = (Vec<f64>, Option<Vec<f64>>);
+    let g: Vec<Option<Terms>> = (0..geo.layer_count())
         .into_par_iter()
-        .map(|k| wanted[k].then(|| geo.correlate(k, &residual)))
+        .map(|k| {
+            wanted[k].then(|| {
+                (
+                    geo.correlate(k, &residual),
+                    weights.map(|w| geo.correlate_squared(k, w)),
+                )
+            })
+        })
         .collect();
     free.iter()
         .map(|&(k, c)| {
             let delta = if layers[k].blocker[c] { 1.0 } else { -1.0 };
-            let gk = g[k]
+            let (gk, sk) = g[k]
                 .as_ref()
                 .expect("correlated every layer with free cells");
-            -2.0 * delta * gk[c] / nl + geo.footprint_sq(k)[c] / (nl * nl)
+            let sq = sk.as_ref().map_or(geo.footprint_sq(k)[c], |s| s[c]);
+            -2.0 * delta * gk[c] / nl + sq / (nl * nl)
         })
         .collect()
 }
@@ -180,7 +213,6 @@ pub fn optimize(
         Accept::Fractional => frac,
     };
     let psnr_of = |e: f64| metrics_psnr_from_energy(e, w * h);
-    let mut best = (e_phys, layers.clone());
 
     let mut history = Vec::new();
     let mut log = |s: Step, history: &mut Vec<Step>| {
@@ -208,10 +240,13 @@ pub fn optimize(
     let mut log_q = vec![0.0f64; free.len()];
     let mut keys = vec![0.0f64; free.len()];
     let mut order: Vec<usize> = (0..free.len()).collect();
+    let mut rejections = 0usize;
+    let mut pixel_weights: Option<Vec<f64>>;
 
     'outer: while batch > 0 {
         // Bottom-up phase (lines 2–4): pixel importance, K significant pixels, their gateways.
         log_q.fill(0.0);
+        pixel_weights = None;
         if options.bottom_up && k_pixels > 0 {
             let image: Vec<f64> = match options.accept {
                 Accept::Physical => physical.clone(),
@@ -229,6 +264,7 @@ pub fn optimize(
                     if problem.fixed[k] {
                         return None;
                     }
+                    // log q̂ = Σ log q(k) over the gateways the cell lies in (a product).
                     let mut acc = vec![0.0f64; layers[k].blocker.len()];
                     for &p in &top {
                         let lq = q[p].ln();
@@ -240,6 +276,11 @@ pub fn optimize(
             for (n, &(k, c)) in free.iter().enumerate() {
                 log_q[n] = per_layer[k].as_ref().map_or(0.0, |a| a[c]);
             }
+            let mut wts = vec![1.0f64; w * h];
+            for &p in &top {
+                wts[p] = q[p];
+            }
+            pixel_weights = Some(wts);
         }
 
         // Top-down phase (lines 5–17).
@@ -249,7 +290,11 @@ pub fn optimize(
                 break 'outer;
             }
             iteration += 1;
-            let de = delta_energy(&geo, &layers, &open, target, &free);
+            let weights = match options.weighting {
+                Weighting::Energy => pixel_weights.as_deref(),
+                _ => None,
+            };
+            let de = weighted_delta_energy(&geo, &layers, &open, target, &free, weights);
             let min = de.iter().cloned().fold(f64::INFINITY, f64::min);
             let merit: Vec<f64> = match options.weighting {
                 Weighting::Merit => de
@@ -260,7 +305,7 @@ pub fn optimize(
                         if b <= 0.0 { 0.0 } else { b * lq.exp() }
                     })
                     .collect(),
-                Weighting::Probability => de.iter().map(|e| e - min).collect(),
+                Weighting::Probability | Weighting::Energy => de.iter().map(|e| e - min).collect(),
             };
             let sigma = options.sigma * merit_scale(&merit, batch);
             for (n, key) in keys.iter_mut().enumerate() {
@@ -268,7 +313,7 @@ pub fn optimize(
                 // items without replacement with probabilities ∝ weight (Eq. 4).
                 let gumbel = -(-open_unit(&mut rng).ln()).ln();
                 let log_w = match options.weighting {
-                    Weighting::Merit => -merit[n] / sigma,
+                    Weighting::Merit | Weighting::Energy => -merit[n] / sigma,
                     Weighting::Probability => log_q[n] - merit[n] / sigma,
                 };
                 *key = if log_w.is_nan() {
@@ -312,13 +357,9 @@ pub fn optimize(
                     None => renderer.physical(&layers).brightness(),
                 };
                 e_phys = metrics::energy(&physical, target);
-                if e_phys < best.0 {
-                    best.0 = e_phys;
-                    if options.accept == Accept::Fractional {
-                        best.1 = layers.clone();
-                    }
-                }
+                rejections = 0;
             } else {
+                rejections += 1;
                 for &n in &chosen {
                     let (k, c) = free[n];
                     layers[k].flip(c);
@@ -334,18 +375,16 @@ pub fn optimize(
                 },
                 &mut history,
             );
-            if !accepted {
+            if !accepted && rejections >= options.patience.max(1) {
+                rejections = 0;
                 batch /= 2;
                 k_pixels /= 2;
                 break;
             }
         }
     }
-    // Under physical acceptance the current state is the best physical one seen.
-    let layers = match options.accept {
-        Accept::Physical => layers,
-        Accept::Fractional => best.1,
-    };
+    // Only improvements are kept, so the current state is the best one by the acceptance
+    // energy (with fractional acceptance that need not be the best physical one seen).
     Outcome {
         layers,
         history,

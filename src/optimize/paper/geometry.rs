@@ -378,6 +378,53 @@ impl Geometry {
         }
     }
 
+    /// For layer k: `Σ_p n_p(cell)²·v_p` per cell (the quadratic term of a pixel-weighted ΔE).
+    pub fn correlate_squared(&self, k: usize, values: &[f64]) -> Vec<f64> {
+        let (nx, ny) = (self.nx, self.ny);
+        let [cols, rows] = self.cells[k];
+        let sq = |n: u32| (n as f64) * (n as f64);
+        match &self.kind {
+            Kind::Grid { axes, .. } => {
+                let (ax, ay) = &axes[k];
+                let mut m = vec![0.0f64; ny * cols];
+                m.par_chunks_mut(cols).enumerate().for_each(|(j, out)| {
+                    let vrow = &values[j * nx..(j + 1) * nx];
+                    for (c, o) in out.iter_mut().enumerate() {
+                        *o = ax
+                            .inc
+                            .of_cell(c)
+                            .iter()
+                            .map(|&(i, n)| sq(n) * vrow[i as usize])
+                            .sum();
+                    }
+                });
+                let mut g = vec![0.0f64; rows * cols];
+                g.par_chunks_mut(cols).enumerate().for_each(|(r, out)| {
+                    for &(j, n) in ay.inc.of_cell(r) {
+                        let src = &m[j as usize * cols..(j as usize + 1) * cols];
+                        let n = sq(n);
+                        for (o, s) in out.iter_mut().zip(src) {
+                            *o += n * s;
+                        }
+                    }
+                });
+                g
+            }
+            Kind::Points(incs) => {
+                let inc = &incs[k];
+                (0..rows * cols)
+                    .into_par_iter()
+                    .map(|c| {
+                        inc.of_cell(c)
+                            .iter()
+                            .map(|&(p, n)| sq(n) * values[p as usize])
+                            .sum()
+                    })
+                    .collect()
+            }
+        }
+    }
+
     /// Σ_p n_p(cell)² per cell of layer k.
     pub fn footprint_sq(&self, k: usize) -> &[f64] {
         &self.sq[k]
