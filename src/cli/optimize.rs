@@ -24,6 +24,8 @@ use super::common::{check_out_dir, progress, read, read_scene};
 /// Which optimiser runs.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
+    /// Exact physical ΔE: sequential exact sweeps, coarse to fine, annealing (the default).
+    Exact,
     /// The paper's stochastic top-down/bottom-up algorithm (§4.1–4.2, Algorithm 1).
     Paper,
 }
@@ -31,6 +33,7 @@ pub enum Method {
 impl Method {
     fn name(self) -> &'static str {
         match self {
+            Method::Exact => "exact",
             Method::Paper => "paper",
         }
     }
@@ -72,7 +75,7 @@ pub struct Args {
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Optimiser.
-    #[arg(long, value_enum, default_value_t = Method::Paper)]
+    #[arg(long, value_enum, default_value_t = Method::Exact)]
     method: Method,
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
@@ -279,6 +282,12 @@ pub fn run(args: Args) -> Result<()> {
     };
     let outcome: Outcome = match args.method {
         Method::Paper => paper::optimize(&problem, &options, &control, &mut on_step),
+        Method::Exact => softshadow::optimize::exact::optimize(
+            &problem,
+            &softshadow::optimize::exact::ExactOptions::default(),
+            &control,
+            &mut on_step,
+        ),
     };
     bar.finish_and_clear();
 

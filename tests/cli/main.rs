@@ -3,6 +3,7 @@
 mod export;
 mod foundation;
 mod optimize;
+mod optimize_exact;
 mod postprocess;
 
 use std::path::{Path, PathBuf};

@@ -13,8 +13,9 @@ fn portrait() -> String {
 /// Run `optimize --preset small` on the portrait into `dir/name` with extra flags.
 fn optimize(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
     let target = portrait();
+    // These tests cover the paper's method; `exact` became the default (optimize_exact.rs).
     let mut args = vec![
-        "optimize", "--preset", "small", "--target", &target, "-o", name,
+        "optimize", "--preset", "small", "--target", &target, "-o", name, "--method", "paper",
     ];
     args.extend_from_slice(extra);
     run_in(dir, &args)
