@@ -61,7 +61,7 @@ impl Default for ExactOptions {
             tolerance: 1e-4,
             anneal_sweeps: 60,
             anneal_temperature: 0.3,
-            anneal_max_cells: 16384,
+            anneal_max_cells: 4096,
             coarse_to_fine: true,
             min_coarse_cells: 24,
         }

@@ -58,3 +58,54 @@ fn fixed_layer_stays_with_the_exact_method() {
         std::fs::read(tmp.path().join("second/layers/01.png")).unwrap()
     );
 }
+
+/// PSNR over the pixels where `mask` is set.
+fn masked_psnr(a: &[f64], b: &[f64], mask: &[bool]) -> f64 {
+    let (mut e, mut n) = (0.0, 0);
+    for i in 0..a.len() {
+        if mask[i] {
+            e += (a[i] - b[i]).powi(2);
+            n += 1;
+        }
+    }
+    10.0 * (n as f64 / e).log10()
+}
+
+fn gray(path: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    softshadow::imageio::decode_gray(&bytes, "test").unwrap().2
+}
+
+#[test]
+fn a_face_mask_raises_psnr_inside_it() {
+    // The face of the 256² portrait lies in about x 65..150, y 45..140.
+    let face = |x: usize, y: usize| (65..150).contains(&x) && (45..140).contains(&y);
+    let tmp = tempfile::tempdir().unwrap();
+    let mask: Vec<u8> = (0..256 * 256)
+        .map(|n| if face(n % 256, n / 256) { 255 } else { 0 })
+        .collect();
+    std::fs::write(
+        tmp.path().join("mask.png"),
+        softshadow::imageio::encode_gray_png(256, 256, &mask),
+    )
+    .unwrap();
+    run(tmp.path(), "plain", "astronaut.png", &[]);
+    run(
+        tmp.path(),
+        "masked",
+        "astronaut.png",
+        &["--importance", "mask.png"],
+    );
+    let inside: Vec<bool> = (0..64 * 64).map(|n| face(n % 64 * 4, n / 64 * 4)).collect();
+    let target = gray(&tmp.path().join("plain/target.png"));
+    let psnr = |d: &str| {
+        masked_psnr(
+            &gray(&tmp.path().join(d).join("shadow.png")),
+            &target,
+            &inside,
+        )
+    };
+    let (plain, masked) = (psnr("plain"), psnr("masked"));
+    println!("PSNR inside the face: {plain:.2} dB without, {masked:.2} dB with the mask");
+    assert!(masked > plain + 0.5, "{masked} <= {plain} + 0.5");
+}
