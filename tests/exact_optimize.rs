@@ -122,3 +122,32 @@ fn stops_at_the_time_limit_with_the_best_so_far() {
             > psnr(&r.physical(&open).brightness(), &p.target)
     );
 }
+
+#[test]
+fn point_light_scenes_take_the_general_path_to_a_local_minimum() {
+    let mut p = problem("camera.png");
+    let grid = p.scene.light_positions();
+    // Every other light of the 8×8 grid, listed as points: the general path.
+    p.scene.lights = softshadow::scene::Lights::Points(grid.into_iter().step_by(2).collect());
+    p.scene = Scene::new(p.scene).unwrap();
+    let options = exact::ExactOptions {
+        tolerance: 0.0,
+        anneal_sweeps: 3,
+        ..exact::ExactOptions::default()
+    };
+    let out = exact::optimize(&p, &options, &control(3, 30.0), &mut |_| {});
+    assert!(!out.stopped_early);
+    let r = Renderer::new(&p.scene);
+    let open: Vec<LayerGrid> = p.scene.layers.iter().map(LayerGrid::open_for).collect();
+    let (before, after) = (
+        psnr(&r.physical(&open).brightness(), &p.target),
+        psnr(&r.physical(&out.layers).brightness(), &p.target),
+    );
+    assert!(after > before + 5.0, "{before} -> {after}");
+    let state = exact::PhysicalState::new(&p.scene, out.layers.clone(), p.target.clone(), None);
+    for k in 0..3 {
+        for c in 0..state.cells(k) {
+            assert!(state.delta(k, c) >= -1e-9, "cell {k}/{c} still improves");
+        }
+    }
+}
