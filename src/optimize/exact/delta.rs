@@ -646,8 +646,12 @@ impl PhysicalState {
             return;
         }
         let total = a.len();
+        // Each chunk needs its own A/B buffers: at most 16 chunks, and fewer for huge layers so
+        // the buffers stay under about 256 MiB.
+        let chunks = (256usize << 20) / (16 * total.max(1));
+        let chunks = chunks.clamp(1, 16);
         let parts: Vec<(Vec<f64>, Vec<f64>)> = pixels
-            .par_chunks(CHUNK_PIXELS.max(pixels.len().div_ceil(16)))
+            .par_chunks(CHUNK_PIXELS.max(pixels.len().div_ceil(chunks)))
             .map(|chunk| {
                 let mut pa = vec![0.0; total];
                 let mut pb = vec![0.0; total];
