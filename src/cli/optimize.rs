@@ -268,14 +268,11 @@ pub fn run(args: Args) -> Result<()> {
         ..PaperOptions::default()
     };
 
-    // The bar counts batch halvings: the run ends when B has halved down to 0.
-    let bar = progress(
-        0,
-        "{spinner} {elapsed_precise} iteration {pos}  {msg}  (Ctrl-C stops, keeping the best)",
-    );
+    // No known length: the run ends when the batch has halved down to 0, so show the batch.
+    let bar = progress(0, "{spinner} {elapsed_precise} iteration {pos} {msg}");
     let mut on_step = |s: &Step| {
         bar.set_position(s.iteration as u64);
-        bar.set_message(format!("batch {:>5}  PSNR {:.2} dB", s.batch, s.psnr_db));
+        bar.set_message(format!("batch {} PSNR {:.2} dB", s.batch, s.psnr_db));
     };
     let outcome: Outcome = match args.method {
         Method::Paper => paper::optimize(&problem, &options, &control, &mut on_step),
