@@ -1,13 +1,14 @@
 //! The default optimiser, driven by the exact change of the physical error.
 //!
-//! Every iteration reads the exact single-flip ΔE of every free cell from a [`PhysicalState`],
-//! keeps the improving cells as candidates, and proposes nested random batches of them (each
-//! candidate drawn with a probability that grows with its gain, scaled by a batch fraction q).
-//! Flips in one batch interact where their footprints overlap, so every proposal is scored by
-//! the exact physical energy after the whole batch; the best improving proposal is applied and
-//! its q becomes the next iteration's centre. When no proposal improves, the single best cell is
-//! flipped, which always improves because its ΔE is exact. The run ends at a local minimum: no
-//! single flip of a free cell lowers the physical error.
+//! The free cells are visited in a seeded random order; each one's exact single-flip ΔE is
+//! counted from its own rays on the current state ([`PhysicalState::try_flip`]) and the cell
+//! flips when that lowers the physical error, so every accepted move is an exact improvement.
+//! A cell's ΔE depends only on the pixels of its footprint, so it is cached and reused until a
+//! flip touches one of those pixels' tiles; the rays of the next cells are counted in parallel
+//! against the same state and used only while still valid, which keeps results independent of
+//! the thread count. Levels run coarse to fine (half resolution first, upsampled as the start),
+//! small levels are annealed (Metropolis sweeps at a falling temperature), and each level ends
+//! with a descent to a local minimum, or until a sweep gains less than the tolerance.
 
 pub mod delta;
 
