@@ -3,6 +3,7 @@
 
 mod common;
 mod export;
+mod optimize;
 mod render;
 mod scene;
 
@@ -25,6 +26,8 @@ enum Command {
     Scene(scene::Args),
     /// Render the shadow of a design, or of a scene and layer images.
     Render(render::Args),
+    /// Optimise layers so their physical shadow matches a target picture.
+    Optimize(optimize::Args),
     /// Fabrication files: STL layers, transparency sheets, glTF scene, LEGO frame and plan.
     Export(export::Args),
 }
@@ -62,6 +65,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Scene(a) => scene::run(a),
         Command::Render(a) => render::run(a),
+        Command::Optimize(a) => optimize::run(a),
         Command::Export(a) => export::run(a),
     };
     match result {
