@@ -10,7 +10,7 @@ use clap::Args as ClapArgs;
 use serde_json::{Value, json};
 
 use softshadow::atomic::FileSet;
-use softshadow::design::read_design;
+use softshadow::design::{Design, read_design};
 use softshadow::export::sheets::{Page, SheetOptions};
 use softshadow::export::{ExportOptions, TriMesh, gltf, lego, sheets, stl};
 use softshadow::imageio;
@@ -81,6 +81,21 @@ pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     check_out_dir(&args.output)?;
     let design = read_design(&args.design)?;
+    let files = export_files(&args, &design)?;
+    files
+        .commit(&args.output)
+        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    println!(
+        "wrote {} files to {} in {:.2} s",
+        files.files.len(),
+        args.output.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Build every fabrication file of `design` in memory (nothing is written).
+pub fn export_files(args: &Args, design: &Design) -> Result<FileSet> {
     let opts = ExportOptions {
         thickness: args.thickness,
         growth: args.growth,
@@ -264,16 +279,7 @@ pub fn run(args: Args) -> Result<()> {
     text.push('\n');
     files.add("export.json", text.into_bytes());
 
-    files
-        .commit(&args.output)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    println!(
-        "wrote {} files to {} in {:.2} s",
-        files.files.len(),
-        args.output.display(),
-        start.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok(files)
 }
 
 fn scene_value(scene: &Scene) -> Value {

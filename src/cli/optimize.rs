@@ -116,6 +116,10 @@ pub struct Args {
     /// Rejected batches in a row before B and K halve (the paper: 1).
     #[arg(long, value_name = "N", default_value_t = 1)]
     patience: usize,
+    /// The target's bytes when they do not come from a file (`softshadow run`'s embedded
+    /// default picture); `target` then only names it in messages.
+    #[arg(skip)]
+    pub target_bytes: Option<Vec<u8>>,
 }
 
 /// Parse `K=PNG` into the layer index and path.
@@ -184,7 +188,10 @@ fn prepare(args: &Args) -> Result<Prepared> {
     let pixels = scene.screen.pixels;
     let screen_aspect = scene.screen.size[0] / scene.screen.size[1];
 
-    let target_bytes = read(&args.target)?;
+    let target_bytes = match &args.target_bytes {
+        Some(bytes) => bytes.clone(),
+        None => read(&args.target)?,
+    };
     let shown = args.target.display().to_string();
     let target = imageio::load_picture(&target_bytes, pixels, screen_aspect, args.gamma, &shown)?;
     let target_aspect = imageio::aspect_of(&target_bytes, &shown)?;
@@ -241,8 +248,45 @@ fn prepare(args: &Args) -> Result<Prepared> {
     })
 }
 
+/// A finished optimisation: the design folder's files (not yet written), the design and the
+/// optimiser's outcome.
+pub struct Optimized {
+    pub files: FileSet,
+    pub design: Design,
+    pub outcome: Outcome,
+}
+
 pub fn run(args: Args) -> Result<()> {
-    let prepared = prepare(&args)?;
+    let Optimized {
+        files,
+        design,
+        outcome,
+    } = optimize_files(&args)?;
+    files
+        .commit(&args.output)
+        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    let renderer = Renderer::new(&design.scene);
+    if let Some(m) = design.metrics(&renderer) {
+        eprintln!(
+            "{}: {} iterations in {:.1} s{}, physical PSNR {:.2} dB, SSIM {:.4}",
+            display(&args.output),
+            outcome.iterations,
+            outcome.seconds,
+            if outcome.stopped_early {
+                " (stopped early)"
+            } else {
+                ""
+            },
+            m.psnr_db,
+            m.ssim
+        );
+    }
+    Ok(())
+}
+
+/// Read and check every input, optimise, and build the design folder's files in memory.
+pub fn optimize_files(args: &Args) -> Result<Optimized> {
+    let prepared = prepare(args)?;
     let problem = prepared.problem;
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -325,25 +369,11 @@ pub fn run(args: Args) -> Result<()> {
     let mut files: FileSet = design.to_files(&renderer);
     files.add("convergence.csv", convergence_csv(&outcome.history));
     files.add("convergence.svg", convergence_svg(&outcome.history));
-    files
-        .commit(&args.output)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    if let Some(m) = design.metrics(&renderer) {
-        eprintln!(
-            "{}: {} iterations in {:.1} s{}, physical PSNR {:.2} dB, SSIM {:.4}",
-            display(&args.output),
-            outcome.iterations,
-            outcome.seconds,
-            if outcome.stopped_early {
-                " (stopped early)"
-            } else {
-                ""
-            },
-            m.psnr_db,
-            m.ssim
-        );
-    }
-    Ok(())
+    Ok(Optimized {
+        files,
+        design,
+        outcome,
+    })
 }
 
 fn display(p: &Path) -> String {
