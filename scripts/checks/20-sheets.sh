@@ -8,10 +8,11 @@
 set -euo pipefail
 REPO=${REPO:-$(cd "$(dirname "$0")/../.." && pwd)}
 cd "$REPO"
-SOFTSHADOW=${SOFTSHADOW:-$REPO/target/release/softshadow}
+TARGET=${CARGO_TARGET_DIR:-$REPO/target}
+SOFTSHADOW=${SOFTSHADOW:-$TARGET/release/softshadow}
 command -v pdftoppm >/dev/null || { echo "20-sheets: pdftoppm missing (run scripts/setup)"; exit 1; }
 cargo build --release --quiet --example sheet_tool
-tool=$REPO/target/release/examples/sheet_tool
+tool=$TARGET/release/examples/sheet_tool
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 

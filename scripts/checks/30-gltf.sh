@@ -7,10 +7,11 @@
 set -euo pipefail
 REPO=${REPO:-$(cd "$(dirname "$0")/../.." && pwd)}
 cd "$REPO"
-SOFTSHADOW=${SOFTSHADOW:-$REPO/target/release/softshadow}
+TARGET=${CARGO_TARGET_DIR:-$REPO/target}
+SOFTSHADOW=${SOFTSHADOW:-$TARGET/release/softshadow}
 [ -d node_modules/gltf-validator ] || { echo "30-gltf: node_modules/gltf-validator missing (run scripts/setup)"; exit 1; }
 cargo build --release --quiet --example sheet_tool
-tool=$REPO/target/release/examples/sheet_tool
+tool=$TARGET/release/examples/sheet_tool
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 

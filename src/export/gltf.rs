@@ -405,14 +405,21 @@ pub fn scene_glb_with(
         .push(material("layer", [0.06, 0.06, 0.07, 1.0], 0.7, false));
     for (k, (layer, m)) in scene.layers.iter().zip(meshes).enumerate() {
         let prim = layer_prim(k, m)?;
-        let thickness = m.vertices.iter().map(|v| v[2]).fold(0.0, f64::max);
+        // Mid-plane of the mesh's z extent (z ∈ [0, thickness] for a printed layer).
+        let (lo, hi) = m
+            .vertices
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v[2]), b.max(v[2]))
+            });
+        let mid = if lo <= hi { (lo + hi) / 2.0 } else { 0.0 };
         let name = format!("layer-{k:02} (z = {} mm)", layer.z);
         let mesh = if prim.indices.is_empty() {
             None
         } else {
             Some(b.mesh(&format!("layer-{k:02}"), &prim, layer_mat))
         };
-        let lift = to_gltf([0.0, 0.0, layer.z - thickness / 2.0]);
+        let lift = to_gltf([0.0, 0.0, layer.z - mid]);
         nodes.push(b.node(name, mesh, lift));
     }
 
