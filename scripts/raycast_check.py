@@ -10,7 +10,8 @@ by the lamp housing where it crosses a layer's plane beyond that layer's frame. 
 is the renderer's plane model (SPEC "Physical brightness") computed here with numpy for the same
 lights; with --light-step 1 it is checked to equal EXPORT_DIR/shadow.png exactly.
 --light-step N uses every N-th light in each direction of a light grid (fewer rays).
-Prints the PSNR of cast vs ideal (dB) and, with --min-psnr, fails below it.
+Prints the PSNR of cast vs ideal (dB), and of both vs the design's target if it has one; with
+--min-psnr, fails when cast vs ideal is below it. --png writes ideal | cast side by side.
 """
 
 import argparse
@@ -147,6 +148,10 @@ def main():
           f"thickness {opts['thickness_mm']} mm, growth {opts['growth_mm']} mm: "
           f"PSNR cast vs ideal {p:.2f} dB, mean brightness ideal {ideal_lit.mean() / n:.4f}, "
           f"cast {cast_lit.mean() / n:.4f} ({time.time() - t0:.1f} s)")
+    target = design.get("target")
+    if target:
+        t = np.asarray(Image.open(os.path.join(a.design_dir, target)).convert("L")) / 255.0
+        print(f"  vs target: ideal {psnr(ideal_lit / n, t):.2f} dB, cast {psnr(cast_lit / n, t):.2f} dB")
     if a.png:
         both = np.concatenate([ideal_lit, cast_lit], axis=1) / n
         Image.fromarray(np.round(255 * both).astype(np.uint8), "L").save(a.png)
