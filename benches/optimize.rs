@@ -1,0 +1,79 @@
+//! Exact-optimiser benchmarks (issue 4): the ΔE engine's hot routines on `paper-fig10` with
+//! random layers, and a whole default run on `small`. `scripts/bench` compares methods.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use softshadow::optimize::exact::{self, ExactOptions, PhysicalState};
+use softshadow::optimize::{Control, Problem};
+use softshadow::scene::preset;
+use softshadow::{LayerGrid, rng::Rng};
+
+fn random_layers(scene: &softshadow::Scene, rng: &mut Rng) -> Vec<LayerGrid> {
+    scene
+        .layers
+        .iter()
+        .map(|l| {
+            let mut g = LayerGrid::open_for(l);
+            g.blocker.iter_mut().for_each(|b| *b = rng.chance(0.3));
+            g
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut rng = Rng::new(1);
+    let scene = preset("paper-fig10").unwrap();
+    let layers = random_layers(&scene, &mut rng);
+    let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+    let mut g = c.benchmark_group("exact/paper-fig10");
+    g.sample_size(10);
+    g.bench_function("state_on_demand", |b| {
+        b.iter(|| PhysicalState::new_on_demand(&scene, layers.clone(), target.clone(), None))
+    });
+    g.bench_function("state_with_all_deltas", |b| {
+        b.iter(|| PhysicalState::new(&scene, layers.clone(), target.clone(), None))
+    });
+    let mut state = PhysicalState::new_on_demand(&scene, layers.clone(), target.clone(), None);
+    // One cell of each layer near the centre: counting its rays is the unit of a sweep.
+    for k in 0..3 {
+        let cell = 64 * 128 + 64;
+        g.bench_function(format!("delta_layer{k}"), |b| {
+            b.iter(|| state.delta(k, cell))
+        });
+    }
+    g.bench_function("try_flip_layer0_twice", |b| {
+        b.iter(|| {
+            state.try_flip(0, 64 * 128 + 64, |_| true);
+            state.try_flip(0, 64 * 128 + 64, |_| true)
+        })
+    });
+    g.finish();
+
+    let small = preset("small").unwrap();
+    let target: Vec<f64> = (0..small.pixel_count())
+        .map(|p| ((p % 64) as f64 / 63.0 + (p / 64) as f64 / 63.0) / 2.0)
+        .collect();
+    let problem = Problem {
+        init: small.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; 3],
+        user_importance: None,
+        target,
+        scene: small,
+    };
+    let control = Control {
+        seed: 1,
+        time_limit: None,
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let mut g = c.benchmark_group("exact/small");
+    g.sample_size(10);
+    g.bench_function("optimize_default", |b| {
+        b.iter(|| exact::optimize(&problem, &ExactOptions::default(), &control, &mut |_| {}))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
