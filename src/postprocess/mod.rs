@@ -1,1 +1,501 @@
-//! Post-processing for fabrication (§4.3): indecisive cells, one connected piece per layer.
+//! Post-processing for fabrication (§4.3 of the paper): fill indecisive cells, then make every
+//! layer one 8-connected piece held by the frame, at the least cost in physical error.
+//!
+//! Layers are taken from the lights down. For each: (1) every portal cell that no ray reaches
+//! unblocked by the layers nearer the lights (or by their housing) becomes a blocker, which
+//! leaves the physical image unchanged pixel for pixel; (2) the blocker components that do not
+//! touch the frame are taken in descending size and either joined to the main body by the
+//! cheapest path of new blockers (petgraph A* over the cells, 8-connected) or removed, whichever
+//! changes the physical squared error less at that moment. Every cost is an exact change of
+//! Σ (I − T)² of the physical image, computed incrementally by [`delta::Physical`].
+//!
+//! A design without a target is measured against its own physical shadow before
+//! post-processing, so the costs then keep the shadow as it was designed.
+//!
+//! No I/O: [`postprocess`] takes a [`Design`] and returns the new design and a [`PostReport`].
+
+pub mod delta;
+pub mod pieces;
+
+use std::time::Instant;
+
+use petgraph::algo::astar;
+use petgraph::graph::{DiGraph, NodeIndex};
+use petgraph::visit::EdgeRef;
+use serde::Serialize;
+
+use crate::design::Design;
+use crate::grid::LayerGrid;
+use crate::metrics::Metrics;
+
+pub use delta::Physical;
+pub use pieces::{Component, components, floating_pieces, is_one_piece};
+
+/// Tolerances of post-processing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PostOptions {
+    /// Width of the frame around each layer's grid, in cells (at least 1). The frame is not
+    /// drawn into the grid; it is recorded in the design for export.
+    pub frame_width: usize,
+    /// Smallest cost of one new path cell (squared-error units, brightness in [0, 1]): keeps
+    /// paths short where new blockers cost nothing or even help.
+    pub epsilon: f64,
+    /// Passes of the final polish: single-cell flips that lower the physical error and keep
+    /// every layer one piece (0 for the paper's §4.3 alone).
+    pub polish_passes: usize,
+}
+
+impl Default for PostOptions {
+    fn default() -> Self {
+        PostOptions {
+            frame_width: 2,
+            epsilon: DEFAULT_EPSILON,
+            polish_passes: 3,
+        }
+    }
+}
+
+/// Default [`PostOptions::epsilon`]: far below the error change of one ray at one pixel of any
+/// preset (≥ 1/L² ≈ 6·10⁻⁸ for 4096 lights is the smallest nonzero change; typical cells cost
+/// 10⁻³ or more), so it only breaks ties.
+pub const DEFAULT_EPSILON: f64 = 1e-9;
+
+/// Why post-processing was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum PostError {
+    /// An option out of range; the message names it and the rule.
+    #[error("{0}")]
+    Invalid(String),
+    /// The design's layers or target do not match its scene.
+    #[error("design: {0}")]
+    Inconsistent(String),
+}
+
+/// Physical quality after one step.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct StepQuality {
+    /// `input`, `indecisive` or `connect`.
+    pub step: String,
+    /// The layer the step worked on (none for `input`).
+    pub layer: Option<usize>,
+    pub psnr_db: f64,
+    pub ssim: f64,
+    /// Σ (I − T)² of the physical image.
+    pub energy: f64,
+}
+
+/// A component joined to the main body.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Joined {
+    /// Blocker cells of the component.
+    pub size: usize,
+    /// New blocker cells on its path.
+    pub path_cells: usize,
+    /// Exact change of the squared error made by the path (what was done).
+    pub delta_e: f64,
+    /// Exact change removing the component would have made.
+    pub remove_delta_e: f64,
+}
+
+/// A component removed (turned into portals).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Removed {
+    pub size: usize,
+    /// Exact change of the squared error made by the removal (what was done).
+    pub delta_e: f64,
+    /// Exact change the cheapest path would have made, and its length.
+    pub join_delta_e: f64,
+    pub path_cells: usize,
+}
+
+/// What post-processing did to one layer.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct LayerReport {
+    /// Index in the scene's layer list.
+    pub layer: usize,
+    pub z: f64,
+    pub blockers_before: usize,
+    pub blockers_after: usize,
+    /// Portals no ray reaches unblocked, turned into blockers.
+    pub indecisive_filled: usize,
+    /// Components (after filling) that did not touch the frame.
+    pub floating_components: usize,
+    pub joined: Vec<Joined>,
+    pub removed: Vec<Removed>,
+    /// Floating components joined for free by another component's path.
+    pub merged_by_other_paths: usize,
+}
+
+/// What the final polish did.
+#[derive(Debug, Clone, Serialize, PartialEq, Default)]
+pub struct PolishReport {
+    /// Passes run (it stops early when a pass changes nothing).
+    pub passes: usize,
+    /// Blockers turned into portals and portals turned into blockers.
+    pub cleared: usize,
+    pub filled: usize,
+    /// Exact change of the squared error, in all.
+    pub delta_e: f64,
+}
+
+/// The record of a post-processing run (`postprocess.json`).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PostReport {
+    pub frame_width: usize,
+    pub epsilon: f64,
+    /// `design` (the design's target) or `shadow before post-processing` (a design without one).
+    pub target: String,
+    /// Order in which the layers were processed (from the lights down).
+    pub order: Vec<usize>,
+    pub before: StepQuality,
+    pub after: StepQuality,
+    /// Quality after each step, starting with the input.
+    pub steps: Vec<StepQuality>,
+    pub layers: Vec<LayerReport>,
+    pub polish: PolishReport,
+    pub seconds: f64,
+}
+
+impl PostReport {
+    /// The report as pretty JSON.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("report serialises");
+        s.push('\n');
+        s
+    }
+}
+
+fn check(design: &Design, options: &PostOptions) -> Result<(), PostError> {
+    if options.frame_width == 0 {
+        return Err(PostError::Invalid(
+            "frame width 0: must be at least 1 cell (the frame holds each layer together)".into(),
+        ));
+    }
+    if !(options.epsilon.is_finite() && options.epsilon > 0.0) {
+        return Err(PostError::Invalid(format!(
+            "epsilon {}: must be a positive finite number",
+            options.epsilon
+        )));
+    }
+    let scene = &design.scene;
+    if design.layers.len() != scene.layers.len() {
+        return Err(PostError::Inconsistent(format!(
+            "{} layer grids for a scene of {} layers",
+            design.layers.len(),
+            scene.layers.len()
+        )));
+    }
+    for (k, (g, l)) in design.layers.iter().zip(&scene.layers).enumerate() {
+        if [g.cols, g.rows] != l.cells || g.blocker.len() != g.cols * g.rows {
+            return Err(PostError::Inconsistent(format!(
+                "layer {k} has {}×{} cells, the scene says {}×{}",
+                g.cols, g.rows, l.cells[0], l.cells[1]
+            )));
+        }
+    }
+    if let Some(t) = &design.target {
+        if t.len() != scene.pixel_count() {
+            return Err(PostError::Inconsistent(format!(
+                "target has {} values for {} screen pixels",
+                t.len(),
+                scene.pixel_count()
+            )));
+        }
+        if t.iter().any(|v| !v.is_finite()) {
+            return Err(PostError::Inconsistent(
+                "target has a value that is not a finite number".into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn quality(st: &Physical, w: usize, h: usize, step: &str, layer: Option<usize>) -> StepQuality {
+    let m = Metrics::compare(&st.brightness(), st.target(), w, h);
+    StepQuality {
+        step: step.into(),
+        layer,
+        psnr_db: m.psnr_db,
+        ssim: m.ssim,
+        energy: m.energy,
+    }
+}
+
+/// Post-process a design for fabrication: indecisive cells filled, every layer one piece with
+/// the frame. Returns the new design (scene and target unchanged; provenance gains a
+/// `postprocess` entry and the design a `frame` key) and the report.
+pub fn postprocess(
+    design: &Design,
+    options: &PostOptions,
+) -> Result<(Design, PostReport), PostError> {
+    check(design, options)?;
+    let started = Instant::now();
+    let scene = &design.scene;
+    let [w, h] = scene.screen.pixels;
+    let (target, target_name) = match &design.target {
+        Some(t) => (t.clone(), "design"),
+        None => {
+            let st = Physical::new(scene, design.layers.clone(), vec![0.0; scene.pixel_count()]);
+            (st.brightness(), "shadow before post-processing")
+        }
+    };
+    let mut st = Physical::new(scene, design.layers.clone(), target);
+    let order = scene.layers_top_down();
+    let mut steps = vec![quality(&st, w, h, "input", None)];
+    let mut reports = Vec::new();
+    for (n, &k) in order.iter().enumerate() {
+        let blockers_before = st.layers()[k].blocker_count();
+        let filled = fill_indecisive(&mut st, k, &order[..n]);
+        steps.push(quality(&st, w, h, "indecisive", Some(k)));
+        let mut rep = connect_layer(&mut st, k, options.epsilon);
+        steps.push(quality(&st, w, h, "connect", Some(k)));
+        rep.indecisive_filled = filled;
+        rep.blockers_before = blockers_before;
+        rep.blockers_after = st.layers()[k].blocker_count();
+        rep.z = scene.layers[k].z;
+        reports.push(rep);
+    }
+    let polish = polish(&mut st, &order, options.polish_passes);
+    if options.polish_passes > 0 {
+        steps.push(quality(&st, w, h, "polish", None));
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let report = PostReport {
+        frame_width: options.frame_width,
+        epsilon: options.epsilon,
+        target: target_name.into(),
+        order: order.clone(),
+        before: steps[0].clone(),
+        after: steps.last().expect("input step").clone(),
+        steps,
+        layers: reports,
+        polish,
+        seconds,
+    };
+    let mut out = design.clone();
+    out.layers = st.into_layers();
+    let entry = serde_json::json!({
+        "frame_width": options.frame_width,
+        "epsilon": options.epsilon,
+        "polish_passes": options.polish_passes,
+        "target": report.target,
+        "indecisive_filled": report.layers.iter().map(|l| l.indecisive_filled).sum::<usize>(),
+        "joined": report.layers.iter().map(|l| l.joined.len()).sum::<usize>(),
+        "removed": report.layers.iter().map(|l| l.removed.len()).sum::<usize>(),
+        "psnr_db_before": report.before.psnr_db,
+        "psnr_db_after": report.after.psnr_db,
+        "seconds": seconds,
+    });
+    out.provenance.insert("postprocess".into(), entry);
+    out.extra.insert(
+        "frame".into(),
+        serde_json::json!({ "width_cells": options.frame_width }),
+    );
+    Ok((out, report))
+}
+
+/// Turn every portal of layer k that no ray reaches unblocked by the layers in `upper` (those
+/// nearer the lights) into a blocker; returns how many. Cells no ray reaches at all count too.
+/// The image is unchanged: each such cell only ever meets rays that are already stopped, and
+/// the decision for one cell of layer k does not depend on the other cells of layer k.
+pub fn fill_indecisive(st: &mut Physical, k: usize, upper: &[usize]) -> usize {
+    use rayon::prelude::*;
+    let g = &st.layers()[k];
+    let cells: Vec<usize> = (0..g.blocker.len())
+        .into_par_iter()
+        .filter(|&i| !g.blocker[i] && !st.reached_past(k, i, upper))
+        .collect();
+    let de = st.apply(k, &cells, true);
+    debug_assert!(
+        de.abs() < 1e-9,
+        "filling indecisive cells changed the image"
+    );
+    cells.len()
+}
+
+/// The 8-neighbour graph of a `cols × rows` grid plus one node for the frame, reached from
+/// every border cell. Edge costs are looked up when searching, from the layer's current state.
+fn grid_graph(cols: usize, rows: usize) -> DiGraph<(), ()> {
+    let n = cols * rows;
+    let mut g = DiGraph::with_capacity(n + 1, n * 8 + 2 * (cols + rows));
+    for _ in 0..=n {
+        g.add_node(());
+    }
+    let frame = NodeIndex::new(n);
+    for i in 0..n {
+        for j in pieces::neighbours(cols, rows, i) {
+            g.add_edge(NodeIndex::new(i), NodeIndex::new(j), ());
+        }
+        if pieces::on_border(cols, rows, i) {
+            g.add_edge(NodeIndex::new(i), frame, ());
+        }
+    }
+    g
+}
+
+/// Make layer k one piece with the frame (see the module doc). The report's counters other than
+/// the component lists are filled in by the caller.
+fn connect_layer(st: &mut Physical, k: usize, epsilon: f64) -> LayerReport {
+    let (cols, rows) = (st.layers()[k].cols, st.layers()[k].rows);
+    let n = cols * rows;
+    let comps = components(&st.layers()[k]);
+    let mut main = vec![false; n];
+    let mut floating: Vec<&Component> = Vec::new();
+    for c in &comps {
+        if c.touches_border {
+            c.cells.iter().for_each(|&i| main[i] = true);
+        } else {
+            floating.push(c);
+        }
+    }
+    // Descending size; equal sizes keep their (deterministic) scan order.
+    floating.sort_by_key(|c| std::cmp::Reverse(c.cells.len()));
+    let mut rep = LayerReport {
+        layer: k,
+        z: 0.0,
+        blockers_before: 0,
+        blockers_after: 0,
+        indecisive_filled: 0,
+        floating_components: floating.len(),
+        joined: Vec::new(),
+        removed: Vec::new(),
+        merged_by_other_paths: 0,
+    };
+    if floating.is_empty() {
+        return rep;
+    }
+    let graph = grid_graph(cols, rows);
+    let frame = NodeIndex::new(n);
+    // Cost of turning each portal into a blocker, computed when a search first needs it and
+    // forgotten when a flip changes pixels in its footprint.
+    let mut cost = vec![f64::NAN; n];
+    for comp in floating {
+        if main[comp.cells[0]] {
+            rep.merged_by_other_paths += 1;
+            continue;
+        }
+        let remove_de = st.delta_e(k, &comp.cells, false);
+        let found = {
+            let stref: &Physical = st;
+            let blocker = &stref.layers()[k].blocker;
+            astar(
+                &graph,
+                NodeIndex::new(comp.cells[0]),
+                |v| v == frame || main[v.index()],
+                |e| {
+                    let v = e.target().index();
+                    if v == n || blocker[v] {
+                        0.0
+                    } else {
+                        if cost[v].is_nan() {
+                            cost[v] = stref.delta_e(k, &[v], true).max(epsilon);
+                        }
+                        cost[v]
+                    }
+                },
+                |_| 0.0,
+            )
+        };
+        let (_, path) = found.expect("the frame is reachable from every cell");
+        let path_cells: Vec<usize> = path
+            .iter()
+            .map(|v| v.index())
+            .filter(|&v| v < n && !st.layers()[k].blocker[v])
+            .collect();
+        let join_de = st.delta_e(k, &path_cells, true);
+        let flipped: &[usize] = if join_de <= remove_de {
+            st.apply(k, &path_cells, true);
+            mark_main(&st.layers()[k], &mut main, &path_cells, comp.cells[0]);
+            rep.joined.push(Joined {
+                size: comp.cells.len(),
+                path_cells: path_cells.len(),
+                delta_e: join_de,
+                remove_delta_e: remove_de,
+            });
+            &path_cells
+        } else {
+            st.apply(k, &comp.cells, false);
+            rep.removed.push(Removed {
+                size: comp.cells.len(),
+                delta_e: remove_de,
+                join_delta_e: join_de,
+                path_cells: path_cells.len(),
+            });
+            &comp.cells
+        };
+        for &i in flipped {
+            let ((c0, c1), (r0, r1)) = st.neighbourhood(k, i % cols, i / cols);
+            for r in r0..=r1 {
+                for c in c0..=c1 {
+                    cost[r as usize * cols + c as usize] = f64::NAN;
+                }
+            }
+        }
+    }
+    debug_assert!(is_one_piece(&st.layers()[k]));
+    rep
+}
+
+/// Single-cell flips that lower the physical error and keep every layer one piece with the
+/// frame ([`pieces::can_fill`], [`pieces::can_clear`]), layer by layer from the lights down.
+/// Each pass finds the candidates in parallel, then re-checks each one exactly against the
+/// current state before flipping it, so every flip is an exact improvement.
+pub fn polish(st: &mut Physical, order: &[usize], passes: usize) -> PolishReport {
+    use rayon::prelude::*;
+    let mut rep = PolishReport::default();
+    let allowed = |g: &LayerGrid, i: usize| {
+        if g.blocker[i] {
+            pieces::can_clear(g, i)
+        } else {
+            pieces::can_fill(g, i)
+        }
+    };
+    for _ in 0..passes {
+        rep.passes += 1;
+        let mut changed = 0;
+        for &k in order {
+            let stref: &Physical = st;
+            let g = &stref.layers()[k];
+            let candidates: Vec<usize> = (0..g.blocker.len())
+                .into_par_iter()
+                .filter(|&i| allowed(g, i) && stref.delta_e(k, &[i], !g.blocker[i]) < 0.0)
+                .collect();
+            for i in candidates {
+                let g = &st.layers()[k];
+                let to = !g.blocker[i];
+                if allowed(g, i) && st.delta_e(k, &[i], to) < 0.0 {
+                    rep.delta_e += st.apply(k, &[i], to);
+                    changed += 1;
+                    if to {
+                        rep.filled += 1;
+                    } else {
+                        rep.cleared += 1;
+                    }
+                }
+            }
+        }
+        if changed == 0 {
+            break;
+        }
+    }
+    rep
+}
+
+/// After a join: flood the main-body mark over every blocker connected to the new path.
+fn mark_main(g: &LayerGrid, main: &mut [bool], path: &[usize], start: usize) {
+    let mut stack: Vec<usize> = path.iter().copied().chain([start]).collect();
+    for &i in &stack {
+        main[i] = true;
+    }
+    while let Some(i) = stack.pop() {
+        for j in pieces::neighbours(g.cols, g.rows, i) {
+            if g.blocker[j] && !main[j] {
+                main[j] = true;
+                stack.push(j);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,9 +1,9 @@
 //! One integration-test binary that drives the real `softshadow` CLI, one module per area.
 
+mod export;
 mod foundation;
 mod optimize;
 mod postprocess;
-mod export;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -15,7 +15,11 @@ pub fn bin() -> Command {
 
 /// Run the binary with `args` in `dir`.
 pub fn run_in(dir: &Path, args: &[&str]) -> Output {
-    bin().current_dir(dir).args(args).output().expect("binary runs")
+    bin()
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("binary runs")
 }
 
 /// The repository's fixtures folder.
@@ -26,10 +30,20 @@ pub fn fixtures() -> PathBuf {
 /// Assert a failed run: non-zero exit, exactly one line on stderr mentioning `needle`, no panic.
 pub fn assert_user_error(out: &Output, needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success; stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "expected one stderr line, got: {err}");
+    assert!(
+        !out.status.success(),
+        "expected failure, got success; stderr: {err}"
+    );
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "expected one stderr line, got: {err}"
+    );
     assert!(!err.contains("panicked"), "panic: {err}");
-    assert!(err.to_lowercase().contains(&needle.to_lowercase()), "stderr {err:?} does not mention {needle:?}");
+    assert!(
+        err.to_lowercase().contains(&needle.to_lowercase()),
+        "stderr {err:?} does not mention {needle:?}"
+    );
 }
 
 /// Every file under `dir`, relative, sorted.

@@ -1,0 +1,335 @@
+//! Tests of post-processing: the image-neutral fill, the one-piece guarantee, exact accounting.
+
+use serde_json::Map;
+
+use super::*;
+use crate::render::Renderer;
+use crate::rng::Rng;
+use crate::scene::{Outside, Scene, preset};
+
+/// A smooth target with a bright disk: something an optimiser can approach.
+fn target(scene: &Scene) -> Vec<f64> {
+    let [w, h] = scene.screen.pixels;
+    (0..w * h)
+        .map(|p| {
+            let (x, y) = ((p % w) as f64 / w as f64, (p / w) as f64 / h as f64);
+            let disk = ((x - 0.45).powi(2) + (y - 0.5).powi(2) < 0.06) as u8 as f64;
+            (0.2 + 0.3 * x + 0.4 * disk).min(1.0)
+        })
+        .collect()
+}
+
+fn random_layers(scene: &Scene, rng: &mut Rng, p: f64) -> Vec<LayerGrid> {
+    scene
+        .layers
+        .iter()
+        .map(|l| {
+            let mut g = LayerGrid::open_for(l);
+            g.blocker.iter_mut().for_each(|b| *b = rng.chance(p));
+            g
+        })
+        .collect()
+}
+
+fn design(scene: &Scene, layers: Vec<LayerGrid>, target: Option<Vec<f64>>) -> Design {
+    Design {
+        scene: scene.clone(),
+        layers,
+        target,
+        provenance: Map::new(),
+        extra: Map::new(),
+    }
+}
+
+/// A quick greedy optimiser (single-cell flips that lower the physical error, random order):
+/// gives optimised-looking layers with the speckle the paper's post-processing is for.
+fn greedy(scene: &Scene, target: &[f64], passes: usize, seed: u64) -> Vec<LayerGrid> {
+    let layers = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let mut st = Physical::new(scene, layers, target.to_vec());
+    let mut rng = Rng::new(seed);
+    let cells: Vec<(usize, usize)> = (0..scene.layers.len())
+        .flat_map(|k| (0..scene.layers[k].len()).map(move |i| (k, i)))
+        .collect();
+    for _ in 0..passes {
+        let mut order = cells.clone();
+        for n in (1..order.len()).rev() {
+            order.swap(n, rng.below(n + 1));
+        }
+        for (k, i) in order {
+            let to = !st.layers()[k].blocker[i];
+            if st.delta_e(k, &[i], to) < 0.0 {
+                st.apply(k, &[i], to);
+            }
+        }
+    }
+    st.into_layers()
+}
+
+#[test]
+fn filling_indecisive_cells_keeps_the_image_pixel_for_pixel() {
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let mut scene = preset("small").unwrap();
+        if rng.chance(0.3) {
+            scene.outside = Outside::Open;
+        }
+        let density = 0.2 + 0.7 * rng.next_f64();
+        let layers = random_layers(&scene, &mut rng, density);
+        let r = Renderer::new(&scene);
+        let before = r.physical(&layers);
+        let mut st = Physical::new(&scene, layers.clone(), vec![0.5; scene.pixel_count()]);
+        let order = scene.layers_top_down();
+        for n in 0..order.len() {
+            fill_indecisive(&mut st, order[n], &order[..n]);
+        }
+        assert_eq!(r.physical(st.layers()), before);
+        assert_eq!(st.lit(), before.lit.as_slice());
+        Ok(())
+    })
+    .budget_ms(1500);
+}
+
+#[test]
+fn indecisive_cells_exist_and_are_found() {
+    // A solid top layer hides everything below it, so every lower portal is indecisive.
+    let scene = preset("small").unwrap();
+    let order = scene.layers_top_down();
+    let mut rng = Rng::new(4);
+    let mut layers = random_layers(&scene, &mut rng, 0.3);
+    layers[order[0]].blocker.fill(true);
+    let mut st = Physical::new(&scene, layers.clone(), vec![0.5; scene.pixel_count()]);
+    for n in 0..order.len() {
+        let k = order[n];
+        let filled = fill_indecisive(&mut st, k, &order[..n]);
+        assert!(
+            st.layers()[k].blocker.iter().all(|&b| b),
+            "layer {k} not filled"
+        );
+        assert_eq!(filled, layers[k].blocker.len() - layers[k].blocker_count());
+    }
+}
+
+#[test]
+fn cells_no_ray_reaches_are_filled() {
+    // A top layer much wider than the cone of rays: its outer ring meets no ray at all.
+    let mut scene = preset("small").unwrap();
+    let top = scene.layers_top_down()[0];
+    scene.layers[top].size = [600.0, 600.0];
+    let scene = Scene::new(scene).unwrap();
+    let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let mut st = Physical::new(&scene, layers, vec![0.5; scene.pixel_count()]);
+    let filled = fill_indecisive(&mut st, top, &[]);
+    let g = &st.layers()[top];
+    assert!(filled > 0);
+    assert!(g.get(0, 0) && g.get(31, 31) && g.get(0, 16));
+    assert!(!g.get(16, 16));
+}
+
+#[test]
+fn a_lit_cell_is_not_indecisive() {
+    let scene = preset("small").unwrap();
+    let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let mut st = Physical::new(&scene, layers, vec![0.5; scene.pixel_count()]);
+    let order = scene.layers_top_down();
+    let centre = 16 * 32 + 16;
+    for n in 0..order.len() {
+        fill_indecisive(&mut st, order[n], &order[..n]);
+        assert!(!st.layers()[order[n]].blocker[centre]);
+    }
+}
+
+#[test]
+fn every_layer_ends_as_one_piece_on_random_layers() {
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let scene = preset("small").unwrap();
+        let density = 0.05 + 0.6 * rng.next_f64();
+        let layers = random_layers(&scene, &mut rng, density);
+        let t = if rng.chance(0.7) {
+            Some(target(&scene))
+        } else {
+            None
+        };
+        let d = design(&scene, layers, t);
+        let opts = PostOptions {
+            frame_width: 1 + rng.below(3),
+            epsilon: DEFAULT_EPSILON,
+            polish_passes: rng.below(3),
+        };
+        let (out, rep) = postprocess(&d, &opts).unwrap();
+        for (k, g) in out.layers.iter().enumerate() {
+            assert!(is_one_piece(g), "layer {k} floats pieces (seed {seed})");
+        }
+        check_accounting(&d, &out, &rep);
+        Ok(())
+    })
+    .budget_ms(2500);
+}
+
+/// The report's qualities equal a fresh render, and the energy changes add up exactly.
+fn check_accounting(input: &Design, out: &Design, rep: &PostReport) {
+    let scene = &input.scene;
+    let r = Renderer::new(scene);
+    let [w, h] = scene.screen.pixels;
+    let t = match &input.target {
+        Some(t) => t.clone(),
+        None => r.physical(&input.layers).brightness(),
+    };
+    let before = Metrics::compare(&r.physical(&input.layers).brightness(), &t, w, h);
+    let after = Metrics::compare(&r.physical(&out.layers).brightness(), &t, w, h);
+    assert!((rep.before.psnr_db - before.psnr_db).abs() < 1e-9);
+    assert!((rep.after.psnr_db - after.psnr_db).abs() < 1e-9);
+    assert!((rep.after.ssim - after.ssim).abs() < 1e-9);
+    let changes: f64 = rep
+        .layers
+        .iter()
+        .map(|l| {
+            l.joined.iter().map(|j| j.delta_e).sum::<f64>()
+                + l.removed.iter().map(|r| r.delta_e).sum::<f64>()
+        })
+        .sum::<f64>()
+        + rep.polish.delta_e;
+    assert!(
+        (after.energy - before.energy - changes).abs() < 1e-9 * (1.0 + before.energy),
+        "energy {} → {}, reported changes {changes}",
+        before.energy,
+        after.energy
+    );
+    for l in &rep.layers {
+        assert!(l.joined.iter().all(|j| j.delta_e <= j.remove_delta_e));
+        assert!(l.removed.iter().all(|r| r.delta_e < r.join_delta_e));
+        assert_eq!(
+            l.floating_components,
+            l.joined.len() + l.removed.len() + l.merged_by_other_paths
+        );
+    }
+}
+
+#[test]
+fn optimised_design_of_small_stays_close_and_becomes_one_piece() {
+    let scene = preset("small").unwrap();
+    let t = target(&scene);
+    let layers = greedy(&scene, &t, 3, 1);
+    let d = design(&scene, layers, Some(t));
+    let floating: usize = d.layers.iter().map(floating_pieces).sum();
+    assert!(
+        floating > 5,
+        "the greedy design should have floating pieces ({floating})"
+    );
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert!(out.layers.iter().all(is_one_piece));
+    check_accounting(&d, &out, &rep);
+    let loss = rep.before.psnr_db - rep.after.psnr_db;
+    eprintln!(
+        "small, greedy design: {:.2} dB -> {:.2} dB",
+        rep.before.psnr_db, rep.after.psnr_db
+    );
+    assert!(loss < 0.5, "post-processing cost {loss:.3} dB");
+    assert!(out.provenance.contains_key("postprocess"));
+    assert_eq!(out.extra["frame"]["width_cells"], 2);
+}
+
+#[test]
+fn a_design_without_target_is_kept_close_to_its_own_shadow() {
+    let scene = preset("small").unwrap();
+    let layers = greedy(&scene, &target(&scene), 2, 3);
+    let d = design(&scene, layers, None);
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert_eq!(rep.target, "shadow before post-processing");
+    assert_eq!(rep.before.psnr_db, 99.0);
+    assert!(rep.after.psnr_db > 25.0, "{}", rep.after.psnr_db);
+    assert!(out.target.is_none());
+    assert!(out.layers.iter().all(is_one_piece));
+}
+
+#[test]
+fn an_island_that_matters_is_joined_and_one_that_hurts_is_removed() {
+    let scene = preset("small").unwrap();
+    let r = Renderer::new(&scene);
+    let bottom = *scene.layers_top_down().last().unwrap();
+    let mut layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    // A bar from the border to the middle, with one cell missing: the island beyond the gap.
+    for c in 0..=17 {
+        layers[bottom].set(c, 16, true);
+    }
+    // The target is the shadow of the whole bar: closing the gap helps, removing the island
+    // hurts, so the island is joined through the gap.
+    let t = r.physical(&layers).brightness();
+    layers[bottom].set(14, 16, false);
+    let d = design(&scene, layers.clone(), Some(t));
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    let lr = rep.layers.iter().find(|l| l.layer == bottom).unwrap();
+    assert_eq!(lr.joined.len(), 1, "{lr:?}");
+    assert_eq!(lr.joined[0].path_cells, 1);
+    assert!(lr.joined[0].delta_e < 0.0);
+    // The gap is closed by one cell next to it (straight or diagonal).
+    assert!(out.layers[bottom].get(15, 16));
+    assert!(out.layers[bottom].get(17, 16));
+    assert!(is_one_piece(&out.layers[bottom]));
+    // With an all-bright target the island only hurts: it goes, the bar (main body) stays.
+    let d = design(&scene, layers, Some(vec![1.0; scene.pixel_count()]));
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    let lr = rep.layers.iter().find(|l| l.layer == bottom).unwrap();
+    assert_eq!(lr.removed.len(), 1, "{lr:?}");
+    assert!(!out.layers[bottom].get(16, 16));
+    assert!(out.layers[bottom].get(10, 16));
+}
+
+#[test]
+fn bad_options_and_inconsistent_designs_are_refused() {
+    let scene = preset("small").unwrap();
+    let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let d = design(&scene, layers.clone(), None);
+    for opts in [
+        PostOptions {
+            frame_width: 0,
+            ..PostOptions::default()
+        },
+        PostOptions {
+            epsilon: 0.0,
+            ..PostOptions::default()
+        },
+        PostOptions {
+            epsilon: f64::NAN,
+            ..PostOptions::default()
+        },
+    ] {
+        assert!(matches!(postprocess(&d, &opts), Err(PostError::Invalid(_))));
+    }
+    let mut bad = d.clone();
+    bad.layers.pop();
+    assert!(matches!(
+        postprocess(&bad, &PostOptions::default()),
+        Err(PostError::Inconsistent(_))
+    ));
+    let mut bad = d.clone();
+    bad.layers[0] = LayerGrid::open(3, 3);
+    assert!(matches!(
+        postprocess(&bad, &PostOptions::default()),
+        Err(PostError::Inconsistent(_))
+    ));
+    let mut bad = d;
+    bad.target = Some(vec![0.5; 7]);
+    assert!(matches!(
+        postprocess(&bad, &PostOptions::default()),
+        Err(PostError::Inconsistent(_))
+    ));
+}
+
+#[test]
+fn post_processing_is_deterministic_and_a_second_run_only_improves() {
+    let scene = preset("small").unwrap();
+    let t = target(&scene);
+    let d = design(&scene, greedy(&scene, &t, 2, 5), Some(t));
+    let (a, ra) = postprocess(&d, &PostOptions::default()).unwrap();
+    let (b, rb) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert_eq!(a.layers, b.layers);
+    assert_eq!(ra.layers, rb.layers);
+    // A second run has nothing to join; it may only polish further.
+    let (c, rc) = postprocess(&a, &PostOptions::default()).unwrap();
+    assert!(c.layers.iter().all(is_one_piece));
+    assert!(rc.after.energy <= ra.after.energy + 1e-9);
+    assert!(rc.layers.iter().all(|l| l.joined.is_empty()));
+}
