@@ -2,6 +2,7 @@
 //! paths and terminals; it turns raw flags into validated library values and calls the stages.
 
 mod common;
+mod postprocess;
 mod render;
 mod scene;
 
@@ -24,6 +25,8 @@ enum Command {
     Scene(scene::Args),
     /// Render the shadow of a design, or of a scene and layer images.
     Render(render::Args),
+    /// Make a design fabrication-ready: indecisive cells filled, every layer one piece.
+    Postprocess(postprocess::Args),
 }
 
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
@@ -59,6 +62,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Scene(a) => scene::run(a),
         Command::Render(a) => render::run(a),
+        Command::Postprocess(a) => postprocess::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

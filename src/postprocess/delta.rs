@@ -88,6 +88,8 @@ pub struct Physical {
     foot_cols: Vec<Vec<Range>>,
     /// Per layer, per cell row: the pixel rows its rays can reach.
     foot_rows: Vec<Vec<Range>>,
+    /// Every cell flipped since the log was last taken: (layer, cell).
+    flips: Vec<(usize, usize)>,
 }
 
 impl Physical {
@@ -120,9 +122,15 @@ impl Physical {
             geo,
             foot_cols,
             foot_rows,
+            flips: Vec::new(),
         };
         s.lit = s.full_counts();
         s
+    }
+
+    /// Screen pixel columns.
+    pub fn nx(&self) -> usize {
+        self.nx
     }
 
     /// The layers as they are now.
@@ -170,6 +178,11 @@ impl Physical {
         (self.foot_cols[k][c], self.foot_rows[k][r])
     }
 
+    /// The cells flipped since the last call, as (layer, cell), in order.
+    pub fn take_flips(&mut self) -> Vec<(usize, usize)> {
+        std::mem::take(&mut self.flips)
+    }
+
     /// Cell columns of layer k whose footprint columns overlap those of cell column c (and the
     /// same for rows): the cells whose cost can change when (c, r) flips.
     pub fn neighbourhood(&self, k: usize, c: usize, r: usize) -> (Range, Range) {
@@ -180,14 +193,14 @@ impl Physical {
     }
 
     /// Visit every ray through cell `cell` of layer k that the layers in `sel` all let through,
-    /// as `(pixel, number of such rays to it)`; a pixel may be reported more than once. With an
-    /// empty `sel` every ray through the cell counts.
+    /// as `(pixel column, pixel row, number of such rays to it)`; a pixel may be reported more
+    /// than once. With an empty `sel` every ray through the cell counts.
     fn visit(
         &self,
         k: usize,
         cell: usize,
         sel: &[usize],
-        mut f: impl FnMut(usize, u32) -> ControlFlow<()>,
+        mut f: impl FnMut(usize, usize, u32) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
         let cols = self.layers[k].cols;
         let (c, r) = (cell % cols, cell / cols);
@@ -196,30 +209,68 @@ impl Physical {
             Geo::Grid(g) => {
                 let (nb, nw) = (g.maps.nb, g.maps.words);
                 let cr = &g.col_rays[k][c];
-                let mut bases = vec![0usize; sel.len()];
-                for &(j, b) in &g.row_rays[k][r] {
-                    let (j, b) = (j as usize, b as usize);
-                    for (base, &m) in bases.iter_mut().zip(sel) {
-                        let rm = g.maps.layers[m].row[j * nb + b];
-                        let rm = if rm < 0 {
-                            self.layers[m].rows
-                        } else {
-                            rm as usize
-                        };
-                        *base = rm * nx * nw;
-                    }
-                    for (e, &i) in cr.i.iter().enumerate() {
-                        let i = i as usize;
-                        let mut n = 0u32;
-                        for w in 0..nw {
-                            let mut x = cr.mask[e * nw + w];
-                            for (base, &m) in bases.iter().zip(sel) {
-                                x &= g.words[m][base + i * nw + w];
-                            }
-                            n += x.count_ones();
+                if cr.i.is_empty() {
+                    return ControlFlow::Continue(());
+                }
+                // Consecutive light rows b of one pixel row j often meet the same cell rows in
+                // every selected layer; such a run is evaluated once and counted `mult` times.
+                let rr = &g.row_rays[k][r];
+                let mut cur: Vec<usize> = vec![0; sel.len()];
+                let mut next: Vec<usize> = vec![0; sel.len()];
+                let mut rows_of: Vec<&[u64]> = Vec::with_capacity(sel.len());
+                let mut q = 0;
+                while q < rr.len() {
+                    let j = rr[q].0 as usize;
+                    let rows_at = |b: usize, out: &mut Vec<usize>| {
+                        for (o, &m) in out.iter_mut().zip(sel) {
+                            let rm = g.maps.layers[m].row[j * nb + b];
+                            *o = if rm < 0 {
+                                self.layers[m].rows
+                            } else {
+                                rm as usize
+                            };
                         }
-                        if n > 0 {
-                            f(j * nx + i, n)?;
+                    };
+                    rows_at(rr[q].1 as usize, &mut cur);
+                    let mut mult = 1u32;
+                    q += 1;
+                    while q < rr.len() && rr[q].0 as usize == j {
+                        rows_at(rr[q].1 as usize, &mut next);
+                        if next != cur {
+                            break;
+                        }
+                        mult += 1;
+                        q += 1;
+                    }
+                    rows_of.clear();
+                    for (&rm, &m) in cur.iter().zip(sel) {
+                        rows_of.push(&g.words[m][rm * nx * nw..(rm + 1) * nx * nw]);
+                    }
+                    if nw == 1 {
+                        for (&i, &mask) in cr.i.iter().zip(&cr.mask) {
+                            let i = i as usize;
+                            let mut x = mask;
+                            for w in &rows_of {
+                                x &= w[i];
+                            }
+                            if x != 0 {
+                                f(i, j, mult * x.count_ones())?;
+                            }
+                        }
+                    } else {
+                        for (e, &i) in cr.i.iter().enumerate() {
+                            let i = i as usize;
+                            let mut n = 0u32;
+                            for wi in 0..nw {
+                                let mut x = cr.mask[e * nw + wi];
+                                for w in &rows_of {
+                                    x &= w[i * nw + wi];
+                                }
+                                n += x.count_ones();
+                            }
+                            if n > 0 {
+                                f(i, j, mult * n)?;
+                            }
                         }
                     }
                 }
@@ -248,7 +299,7 @@ impl Physical {
                                     }
                                 });
                                 if open {
-                                    f(j * nx + i, 1)?;
+                                    f(i, j, 1)?;
                                 }
                             }
                         }
@@ -263,7 +314,7 @@ impl Physical {
     /// Whether any ray through cell `cell` of layer k gets past every layer in `sel` (and their
     /// housing). A cell no ray reaches at all is never reached.
     pub fn reached_past(&self, k: usize, cell: usize, sel: &[usize]) -> bool {
-        self.visit(k, cell, sel, |_, _| ControlFlow::Break(()))
+        self.visit(k, cell, sel, |_, _, _| ControlFlow::Break(()))
             .is_break()
     }
 
@@ -306,10 +357,8 @@ impl Physical {
         let mut d = vec![0i32; w * h];
         let sel: Vec<usize> = (0..self.layers.len()).filter(|&m| m != k).collect();
         let sign = if to_blocker { -1 } else { 1 };
-        let nx = self.nx;
         for &cell in &todo {
-            let _ = self.visit(k, cell, &sel, |p, n| {
-                let (i, j) = (p % nx, p / nx);
+            let _ = self.visit(k, cell, &sel, |i, j, n| {
                 d[(j - j0) * w + (i - i0)] += sign * n as i32;
                 ControlFlow::Continue(())
             });
@@ -321,15 +370,21 @@ impl Physical {
     /// (cell indices r·cols + c) became blockers (`to_blocker`) or portals, all at once.
     pub fn delta_e(&self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
         let (i0, j0, w, d) = self.count_change(k, cells, to_blocker);
+        if w == 0 {
+            return 0.0;
+        }
         let l = self.lights as f64;
         let mut de = 0.0;
-        for (n, &dn) in d.iter().enumerate() {
-            if dn != 0 {
-                let p = (j0 + n / w) * self.nx + i0 + n % w;
-                let t = self.target[p];
-                let before = self.lit[p] as f64 / l - t;
-                let after = (self.lit[p] as i64 + dn as i64) as f64 / l - t;
-                de += after * after - before * before;
+        for (jj, drow) in d.chunks_exact(w).enumerate() {
+            let base = (j0 + jj) * self.nx + i0;
+            let (lit, target) = (&self.lit[base..base + w], &self.target[base..base + w]);
+            for ((&dn, &n), &t) in drow.iter().zip(lit).zip(target) {
+                if dn != 0 {
+                    // ((n + dn)/L − t)² − (n/L − t)² = (dn/L)·(2(n/L − t) + dn/L)
+                    let e = n as f64 / l - t;
+                    let dv = dn as f64 / l;
+                    de += dv * (2.0 * e + dv);
+                }
             }
         }
         de
@@ -341,16 +396,20 @@ impl Physical {
         let (i0, j0, w, d) = self.count_change(k, cells, to_blocker);
         let l = self.lights as f64;
         let mut de = 0.0;
-        for (n, &dn) in d.iter().enumerate() {
-            if dn != 0 {
-                let p = (j0 + n / w) * self.nx + i0 + n % w;
-                let t = self.target[p];
-                let before = self.lit[p] as f64 / l - t;
-                let new = self.lit[p] as i64 + dn as i64;
-                debug_assert!(new >= 0 && new as usize <= self.lights);
-                self.lit[p] = new as u32;
-                let after = new as f64 / l - t;
-                de += after * after - before * before;
+        if w > 0 {
+            for (jj, drow) in d.chunks_exact(w).enumerate() {
+                let base = (j0 + jj) * self.nx + i0;
+                for (ii, &dn) in drow.iter().enumerate() {
+                    if dn != 0 {
+                        let p = base + ii;
+                        let e = self.lit[p] as f64 / l - self.target[p];
+                        let dv = dn as f64 / l;
+                        de += dv * (2.0 * e + dv);
+                        let new = self.lit[p] as i64 + dn as i64;
+                        debug_assert!(new >= 0 && new as usize <= self.lights);
+                        self.lit[p] = new as u32;
+                    }
+                }
             }
         }
         let cols = self.layers[k].cols;
@@ -359,6 +418,7 @@ impl Physical {
                 continue;
             }
             self.layers[k].blocker[cell] = to_blocker;
+            self.flips.push((k, cell));
             if let Geo::Grid(g) = &mut self.geo {
                 let (c, r) = (cell % cols, cell / cols);
                 let nw = g.maps.words;

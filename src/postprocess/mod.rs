@@ -50,7 +50,7 @@ impl Default for PostOptions {
         PostOptions {
             frame_width: 2,
             epsilon: DEFAULT_EPSILON,
-            polish_passes: 3,
+            polish_passes: 10,
         }
     }
 }
@@ -255,7 +255,8 @@ pub fn postprocess(
         rep.z = scene.layers[k].z;
         reports.push(rep);
     }
-    let polish = polish(&mut st, &order, options.polish_passes);
+    let changed = st.take_flips();
+    let polish = polish(&mut st, &order, options.polish_passes, changed);
     if options.polish_passes > 0 {
         steps.push(quality(&st, w, h, "polish", None));
     }
@@ -367,7 +368,8 @@ fn connect_layer(st: &mut Physical, k: usize, epsilon: f64) -> LayerReport {
     let graph = grid_graph(cols, rows);
     let frame = NodeIndex::new(n);
     // Cost of turning each portal into a blocker, computed when a search first needs it and
-    // forgotten when a flip changes pixels in its footprint.
+    // forgotten when a flip changes pixels in its footprint. (Computing all of them up front
+    // in parallel was tried: the searches need fewer than that, so it cost more CPU time.)
     let mut cost = vec![f64::NAN; n];
     for comp in floating {
         if main[comp.cells[0]] {
@@ -437,10 +439,18 @@ fn connect_layer(st: &mut Physical, k: usize, epsilon: f64) -> LayerReport {
 }
 
 /// Single-cell flips that lower the physical error and keep every layer one piece with the
-/// frame ([`pieces::can_fill`], [`pieces::can_clear`]), layer by layer from the lights down.
-/// Each pass finds the candidates in parallel, then re-checks each one exactly against the
-/// current state before flipping it, so every flip is an exact improvement.
-pub fn polish(st: &mut Physical, order: &[usize], passes: usize) -> PolishReport {
+/// frame ([`pieces::can_fill`], [`pieces::can_clear`]), where post-processing changed things:
+/// a cell is looked at when its footprint meets a pixel whose count changed, or a cell next to
+/// it flipped, since it was last looked at. (Elsewhere nothing it depends on has changed, so
+/// the design is as its optimiser left it.) `changed` lists the flips so far, as (layer, cell).
+/// Each pass finds the candidates of a layer in parallel, then re-checks each one exactly
+/// against the current state before flipping it, so every flip is an exact improvement.
+pub fn polish(
+    st: &mut Physical,
+    order: &[usize],
+    passes: usize,
+    changed: Vec<(usize, usize)>,
+) -> PolishReport {
     use rayon::prelude::*;
     let mut rep = PolishReport::default();
     let allowed = |g: &LayerGrid, i: usize| {
@@ -450,22 +460,41 @@ pub fn polish(st: &mut Physical, order: &[usize], passes: usize) -> PolishReport
             pieces::can_fill(g, i)
         }
     };
-    for _ in 0..passes {
+    let mut recent = changed;
+    while rep.passes < passes && !recent.is_empty() {
         rep.passes += 1;
-        let mut changed = 0;
+        let dirty = DirtyPixels::new(st, &recent);
+        let mut near: Vec<Vec<bool>> = st
+            .layers()
+            .iter()
+            .map(|g| vec![false; g.blocker.len()])
+            .collect();
+        for &(k, i) in &recent {
+            let g = &st.layers()[k];
+            near[k][i] = true;
+            for j in pieces::neighbours(g.cols, g.rows, i) {
+                near[k][j] = true;
+            }
+        }
         for &k in order {
             let stref: &Physical = st;
             let g = &stref.layers()[k];
+            let cols = g.cols;
             let candidates: Vec<usize> = (0..g.blocker.len())
                 .into_par_iter()
-                .filter(|&i| allowed(g, i) && stref.delta_e(k, &[i], !g.blocker[i]) < 0.0)
+                .filter(|&i| {
+                    (near[k][i] || {
+                        let ((i0, i1), (j0, j1)) = stref.footprint(k, i % cols, i / cols);
+                        dirty.any(i0, i1, j0, j1)
+                    }) && allowed(g, i)
+                        && stref.delta_e(k, &[i], !g.blocker[i]) < 0.0
+                })
                 .collect();
             for i in candidates {
                 let g = &st.layers()[k];
                 let to = !g.blocker[i];
                 if allowed(g, i) && st.delta_e(k, &[i], to) < 0.0 {
                     rep.delta_e += st.apply(k, &[i], to);
-                    changed += 1;
                     if to {
                         rep.filled += 1;
                     } else {
@@ -474,11 +503,53 @@ pub fn polish(st: &mut Physical, order: &[usize], passes: usize) -> PolishReport
                 }
             }
         }
-        if changed == 0 {
-            break;
-        }
+        recent = st.take_flips();
     }
     rep
+}
+
+/// Pixels whose visible-light count may have changed, with a summed-area table so that "does
+/// this rectangle hold one" is answered in constant time.
+struct DirtyPixels {
+    nx: usize,
+    sums: Vec<u32>,
+}
+
+impl DirtyPixels {
+    fn new(st: &Physical, flips: &[(usize, usize)]) -> DirtyPixels {
+        let nx = st.nx();
+        let ny = st.lit().len() / nx;
+        let mut mark = vec![0u32; nx * ny];
+        for &(k, i) in flips {
+            let cols = st.layers()[k].cols;
+            let ((i0, i1), (j0, j1)) = st.footprint(k, i % cols, i / cols);
+            for j in j0..=j1 {
+                for p in i0..=i1 {
+                    mark[j as usize * nx + p as usize] = 1;
+                }
+            }
+        }
+        let mut sums = vec![0u32; (nx + 1) * (ny + 1)];
+        for j in 0..ny {
+            for i in 0..nx {
+                sums[(j + 1) * (nx + 1) + i + 1] =
+                    mark[j * nx + i] + sums[j * (nx + 1) + i + 1] + sums[(j + 1) * (nx + 1) + i]
+                        - sums[j * (nx + 1) + i];
+            }
+        }
+        DirtyPixels { nx, sums }
+    }
+
+    /// Whether the inclusive pixel rectangle holds a dirty pixel (false when it is empty).
+    fn any(&self, i0: u32, i1: u32, j0: u32, j1: u32) -> bool {
+        if i0 > i1 || j0 > j1 {
+            return false;
+        }
+        let w = self.nx + 1;
+        let (i0, i1, j0, j1) = (i0 as usize, i1 as usize + 1, j0 as usize, j1 as usize + 1);
+        self.sums[j1 * w + i1] + self.sums[j0 * w + i0]
+            > self.sums[j0 * w + i1] + self.sums[j1 * w + i0]
+    }
 }
 
 /// After a join: flood the main-body mark over every blocker connected to the new path.

@@ -246,6 +246,11 @@ fn a_design_without_target_is_kept_close_to_its_own_shadow() {
 
 #[test]
 fn an_island_that_matters_is_joined_and_one_that_hurts_is_removed() {
+    // The §4.3 decisions alone, without the polish that would go on to thin the bar.
+    let paper_only = PostOptions {
+        polish_passes: 0,
+        ..PostOptions::default()
+    };
     let scene = preset("small").unwrap();
     let r = Renderer::new(&scene);
     let bottom = *scene.layers_top_down().last().unwrap();
@@ -259,7 +264,7 @@ fn an_island_that_matters_is_joined_and_one_that_hurts_is_removed() {
     let t = r.physical(&layers).brightness();
     layers[bottom].set(14, 16, false);
     let d = design(&scene, layers.clone(), Some(t));
-    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    let (out, rep) = postprocess(&d, &paper_only).unwrap();
     let lr = rep.layers.iter().find(|l| l.layer == bottom).unwrap();
     assert_eq!(lr.joined.len(), 1, "{lr:?}");
     assert_eq!(lr.joined[0].path_cells, 1);
@@ -270,7 +275,7 @@ fn an_island_that_matters_is_joined_and_one_that_hurts_is_removed() {
     assert!(is_one_piece(&out.layers[bottom]));
     // With an all-bright target the island only hurts: it goes, the bar (main body) stays.
     let d = design(&scene, layers, Some(vec![1.0; scene.pixel_count()]));
-    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    let (out, rep) = postprocess(&d, &paper_only).unwrap();
     let lr = rep.layers.iter().find(|l| l.layer == bottom).unwrap();
     assert_eq!(lr.removed.len(), 1, "{lr:?}");
     assert!(!out.layers[bottom].get(16, 16));

@@ -1,0 +1,76 @@
+//! A tiny greedy optimiser that makes optimised-looking designs for trying post-processing before
+//! the real optimisers land: single-cell flips that lower the exact physical error, in a seeded
+//! random order, for a few passes. Not an optimiser to use: it stops in the first local minimum.
+//!
+//! `cargo run --release --example greedy_design -- PRESET TARGET.png PASSES OUT_DIR [SEED]`
+
+use std::path::Path;
+
+use serde_json::{Map, json};
+use softshadow::design::Design;
+use softshadow::postprocess::Physical;
+use softshadow::rng::Rng;
+use softshadow::scene::preset;
+use softshadow::{LayerGrid, Renderer, imageio};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 5 {
+        eprintln!("usage: greedy_design PRESET TARGET.png PASSES OUT_DIR [SEED]");
+        std::process::exit(2);
+    }
+    let scene = preset(&args[1]).expect("a preset name");
+    let bytes = std::fs::read(&args[2]).expect("target readable");
+    let aspect = scene.screen.size[0] / scene.screen.size[1];
+    let target = imageio::load_picture(&bytes, scene.screen.pixels, aspect, 1.0, &args[2])
+        .expect("target decodes");
+    let passes: usize = args[3].parse().expect("PASSES is a number");
+    let seed: u64 = args
+        .get(5)
+        .map_or(1, |s| s.parse().expect("SEED is a number"));
+    let started = std::time::Instant::now();
+    let layers = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let mut st = Physical::new(&scene, layers, target.clone());
+    let mut rng = Rng::new(seed);
+    let mut cells: Vec<(usize, usize)> = (0..scene.layers.len())
+        .flat_map(|k| (0..scene.layers[k].len()).map(move |i| (k, i)))
+        .collect();
+    for pass in 0..passes {
+        for n in (1..cells.len()).rev() {
+            cells.swap(n, rng.below(n + 1));
+        }
+        let mut flips = 0;
+        for &(k, i) in &cells {
+            let to = !st.layers()[k].blocker[i];
+            if st.delta_e(k, &[i], to) < 0.0 {
+                st.apply(k, &[i], to);
+                flips += 1;
+            }
+        }
+        eprintln!("pass {pass}: {flips} flips, energy {:.3}", st.energy());
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let mut provenance = Map::new();
+    provenance.insert("method".into(), json!("greedy-example"));
+    provenance.insert("seed".into(), json!(seed));
+    provenance.insert("iterations".into(), json!(passes));
+    provenance.insert("seconds".into(), json!(seconds));
+    let design = Design {
+        scene: scene.clone(),
+        layers: st.into_layers(),
+        target: Some(target),
+        provenance,
+        extra: Map::new(),
+    };
+    let renderer = Renderer::new(&scene);
+    if let Some(m) = design.metrics(&renderer) {
+        eprintln!(
+            "psnr {:.2} dB, ssim {:.3}, {seconds:.1} s",
+            m.psnr_db, m.ssim
+        );
+    }
+    design
+        .to_files(&renderer)
+        .commit(Path::new(&args[4]))
+        .expect("design written");
+}
