@@ -4,7 +4,9 @@
 mod common;
 mod export;
 mod optimize;
+mod postprocess;
 mod render;
+mod run;
 mod scene;
 
 use std::process::ExitCode;
@@ -28,8 +30,12 @@ enum Command {
     Render(render::Args),
     /// Optimise layers so their physical shadow matches a target picture.
     Optimize(optimize::Args),
+    /// Make a design fabrication-ready: indecisive cells filled, every layer one piece.
+    Postprocess(postprocess::Args),
     /// Fabrication files: STL layers, transparency sheets, glTF scene, LEGO frame and plan.
     Export(export::Args),
+    /// The whole pipeline: optimize, post-process, export and an HTML report in one folder.
+    Run(run::Args),
 }
 
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
@@ -66,7 +72,9 @@ pub fn main() -> ExitCode {
         Command::Scene(a) => scene::run(a),
         Command::Render(a) => render::run(a),
         Command::Optimize(a) => optimize::run(a),
+        Command::Postprocess(a) => postprocess::run(a),
         Command::Export(a) => export::run(a),
+        Command::Run(a) => run::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
