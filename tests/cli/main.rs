@@ -5,6 +5,7 @@ mod foundation;
 mod optimize;
 mod optimize_exact;
 mod postprocess;
+mod run;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
