@@ -24,7 +24,7 @@ use crate::grid::LayerGrid;
 use crate::metrics;
 use crate::render::Renderer;
 use crate::rng::Rng;
-use geometry::Geometry;
+use geometry::{Geometry, PhysicalCache};
 
 /// Which energy decides whether a flipped batch is kept (line 10 of Algorithm 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -206,6 +206,7 @@ pub fn optimize(
 
     let mut open = geo.open_sum(&layers);
     let mut physical = renderer.physical(&layers).brightness();
+    let mut cache = PhysicalCache::new(scene, &layers);
     let mut e_frac = fractional_energy(&geo, &open, target);
     let mut e_phys = metrics::energy(&physical, target);
     let energy_of = |frac: f64, phys: f64| match options.accept {
@@ -337,9 +338,10 @@ pub fn optimize(
                 apply_flip(&geo, &mut cand_open, k, c, layers[k].blocker[c]);
             }
             let cand_frac = fractional_energy(&geo, &cand_open, target);
+            let flipped: Vec<(usize, usize)> = chosen.iter().map(|&n| free[n]).collect();
             let (cand_phys_img, cand_phys) = match options.accept {
                 Accept::Physical => {
-                    let img = renderer.physical(&layers).brightness();
+                    let img = physical_after(&mut cache, &geo, &renderer, &layers, &flipped);
                     let e = metrics::energy(&img, target);
                     (Some(img), e)
                 }
@@ -354,15 +356,18 @@ pub fn optimize(
                 e_frac = cand_frac;
                 physical = match cand_phys_img {
                     Some(img) => img,
-                    None => renderer.physical(&layers).brightness(),
+                    None => physical_after(&mut cache, &geo, &renderer, &layers, &flipped),
                 };
                 e_phys = metrics::energy(&physical, target);
                 rejections = 0;
             } else {
                 rejections += 1;
-                for &n in &chosen {
-                    let (k, c) = free[n];
+                for &(k, c) in &flipped {
                     layers[k].flip(c);
+                }
+                if cand_phys_img.is_some() {
+                    // Put the cache back in step with the restored layers.
+                    physical_after(&mut cache, &geo, &renderer, &layers, &flipped);
                 }
             }
             log(
@@ -391,6 +396,28 @@ pub fn optimize(
         iterations: iteration,
         seconds: start.elapsed().as_secs_f64(),
         stopped_early,
+    }
+}
+
+/// The physical brightness after the cells `flipped` have taken their states in `layers`:
+/// incrementally for grid lights, by a full render for point lights.
+fn physical_after(
+    cache: &mut Option<PhysicalCache>,
+    geo: &Geometry,
+    renderer: &Renderer,
+    layers: &[LayerGrid],
+    flipped: &[(usize, usize)],
+) -> Vec<f64> {
+    match cache {
+        Some(cache) => {
+            for &(k, c) in flipped {
+                cache.set_cell(geo, k, c, layers[k].blocker[c]);
+            }
+            cache.refresh(geo, flipped);
+            let l = geo.lights as f64;
+            cache.lit.iter().map(|&n| n as f64 / l).collect()
+        }
+        None => renderer.physical(layers).brightness(),
     }
 }
 
@@ -527,6 +554,34 @@ mod tests {
             Ok(())
         })
         .budget_ms(1500);
+    }
+
+    #[test]
+    fn incremental_physical_image_equals_a_full_render() {
+        arbtest::arbtest(|u| {
+            let mut rng = Rng::new(u.arbitrary()?);
+            let scene = random_scene(&mut rng, false);
+            let mut layers = random_layers(&scene, &mut rng, 0.4);
+            let geo = Geometry::new(&scene);
+            let renderer = Renderer::new(&scene);
+            let mut cache = PhysicalCache::new(&scene, &layers).expect("grid lights");
+            for _ in 0..1 + rng.below(4) {
+                let flips: Vec<(usize, usize)> = (0..1 + rng.below(6))
+                    .map(|_| {
+                        let k = rng.below(layers.len());
+                        (k, rng.below(layers[k].blocker.len()))
+                    })
+                    .collect();
+                for &(k, c) in &flips {
+                    layers[k].flip(c);
+                    cache.set_cell(&geo, k, c, layers[k].blocker[c]);
+                }
+                cache.refresh(&geo, &flips);
+                assert_eq!(cache.lit, renderer.physical(&layers).lit);
+            }
+            Ok(())
+        })
+        .budget_ms(1000);
     }
 
     #[test]

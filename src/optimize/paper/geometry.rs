@@ -10,7 +10,7 @@
 use rayon::prelude::*;
 
 use crate::grid::LayerGrid;
-use crate::render::grid_maps;
+use crate::render::{GridMaps, grid_maps, open_words};
 use crate::scene::{Lights, Outside, Scene, crossing};
 
 /// A sparse incidence in both directions: for each "pixel" the (cell, count) pairs and for each
@@ -477,4 +477,135 @@ impl Geometry {
 
 fn idx(v: Option<usize>) -> i32 {
     v.map_or(-1, |c| c as i32)
+}
+
+/// The physical image of a grid-light scene kept up to date cell flip by cell flip: the
+/// renderer's openness words ([`open_words`]) per layer, changed in place for a flipped cell,
+/// and visible-light counts recomputed only for the pixels in that cell's footprint. It gives
+/// exactly [`crate::render::Renderer::physical`]'s counts.
+#[derive(Debug, Clone)]
+pub struct PhysicalCache {
+    maps: GridMaps,
+    words: Vec<Vec<u64>>,
+    rows: Vec<usize>,
+    nx: usize,
+    ny: usize,
+    /// Visible-light count per pixel.
+    pub lit: Vec<u32>,
+    stamp: Vec<u32>,
+    epoch: u32,
+}
+
+impl PhysicalCache {
+    /// For grid-light scenes only (`None` for point lights).
+    pub fn new(scene: &Scene, layers: &[LayerGrid]) -> Option<PhysicalCache> {
+        if !matches!(scene.lights, Lights::Grid(_)) {
+            return None;
+        }
+        let maps = grid_maps(scene);
+        let words = (0..layers.len())
+            .map(|k| open_words(scene, &maps, k, &layers[k]))
+            .collect();
+        let [nx, ny] = scene.screen.pixels;
+        let mut cache = PhysicalCache {
+            maps,
+            words,
+            rows: scene.layers.iter().map(|l| l.cells[1]).collect(),
+            nx,
+            ny,
+            lit: vec![0; nx * ny],
+            stamp: vec![0; nx * ny],
+            epoch: 0,
+        };
+        cache.refresh_all();
+        Some(cache)
+    }
+
+    fn count(&self, i: usize, j: usize) -> u32 {
+        let (nb, words) = (self.maps.nb, self.maps.words);
+        let mut total = 0;
+        for b in 0..nb {
+            for w in 0..words {
+                let mut acc = u64::MAX;
+                for (k, m) in self.words.iter().enumerate() {
+                    let r = self.maps.layers[k].row[j * nb + b];
+                    let r = if r < 0 { self.rows[k] } else { r as usize };
+                    acc &= m[(r * self.nx + i) * words + w];
+                }
+                total += acc.count_ones();
+            }
+        }
+        total
+    }
+
+    /// Recompute every pixel.
+    pub fn refresh_all(&mut self) {
+        let nx = self.nx;
+        let mut lit = std::mem::take(&mut self.lit);
+        lit.par_chunks_mut(nx).enumerate().for_each(|(j, out)| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = self.count(i, j);
+            }
+        });
+        self.lit = lit;
+    }
+
+    /// Set the openness bits of `cell` of layer k to its new state (`blocker`); pixels are not
+    /// recomputed until [`PhysicalCache::refresh`].
+    pub fn set_cell(&mut self, geo: &Geometry, k: usize, cell: usize, blocker: bool) {
+        let Kind::Grid { axes, na, .. } = &geo.kind else {
+            unreachable!("a physical cache exists only for grid lights")
+        };
+        let (ax, _) = &axes[k];
+        let cols = geo.cells[k][0];
+        let (c, r) = ((cell % cols) as i32, cell / cols);
+        let words = self.maps.words;
+        let map = &self.maps.layers[k].col;
+        let m = &mut self.words[k];
+        for &(i, _) in ax.inc.of_cell(c as usize) {
+            let i = i as usize;
+            for a in 0..*na {
+                if map[i * na + a] == c {
+                    let w = &mut m[(r * self.nx + i) * words + a / 64];
+                    if blocker {
+                        *w &= !(1u64 << (a % 64));
+                    } else {
+                        *w |= 1u64 << (a % 64);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Recompute the pixels in the footprints of `cells` (layer, cell), or all pixels when the
+    /// footprints cover a large part of the screen.
+    pub fn refresh(&mut self, geo: &Geometry, cells: &[(usize, usize)]) {
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.stamp.fill(0);
+            self.epoch = 1;
+        }
+        let mut todo = Vec::new();
+        let limit = self.nx * self.ny / 4;
+        for &(k, cell) in cells {
+            let (stamp, epoch) = (&mut self.stamp, self.epoch);
+            geo.for_each_footprint(k, cell, |p, _| {
+                if stamp[p] != epoch {
+                    stamp[p] = epoch;
+                    todo.push(p);
+                }
+            });
+            if todo.len() > limit {
+                self.refresh_all();
+                return;
+            }
+        }
+        let counts: Vec<u32> = todo
+            .par_iter()
+            .map(|&p| self.count(p % self.nx, p / self.nx))
+            .collect();
+        for (&p, n) in todo.iter().zip(counts) {
+            self.lit[p] = n;
+        }
+    }
 }
