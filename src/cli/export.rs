@@ -19,6 +19,14 @@ use softshadow::{Renderer, Scene};
 
 use super::common::check_out_dir;
 
+/// Print a line of the report on stdout; a closed pipe (`| head`) is not an error of the export.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 #[derive(ClapArgs, Debug)]
 pub struct Args {
     /// A design folder or its design.json (usually post-processed).
@@ -173,12 +181,16 @@ pub fn run(args: Args) -> Result<()> {
             "psnr_db_snapped_vs_target": metrics.map(|m| m.psnr_db),
         });
         for s in &snaps {
-            println!(
+            say!(
                 "layer {}: z {:.3} -> {:.1} mm (moved {:+.3} mm, {} plates)",
-                s.layer, s.z_mm, s.snapped_z_mm, s.moved_mm, s.plates
+                s.layer,
+                s.z_mm,
+                s.snapped_z_mm,
+                s.moved_mm,
+                s.plates
             );
         }
-        println!(
+        say!(
             "shadow at snapped heights vs designed heights: PSNR {}",
             fmt_db(vs_designed)
         );
@@ -224,7 +236,7 @@ pub fn run(args: Args) -> Result<()> {
             "holes": l.topology.holes,
             "euler_number": l.topology.euler(),
         }));
-        println!(
+        say!(
             "layer {}: {} triangles, {} bytes, print {:.1} × {:.1} × {:.2} mm, open area lost to growth {:.1} %",
             l.layer,
             l.mesh.mesh.triangles.len(),
@@ -267,7 +279,7 @@ pub fn run(args: Args) -> Result<()> {
     files
         .commit(&args.output)
         .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    println!(
+    say!(
         "wrote {} files to {} in {:.2} s",
         files.files.len(),
         args.output.display(),

@@ -203,7 +203,8 @@ pub fn snap_heights(
     let mut out = scene.clone();
     let mut snaps = Vec::new();
     for (k, layer) in out.layers.iter_mut().enumerate() {
-        let z = plates[k] as f64 * PLATE;
+        // 32·n / 10 is the double nearest to n·3.2 (n·3.2 itself can be off by an ulp).
+        let z = (plates[k] * 32) as f64 / 10.0;
         if z + opts.thickness >= lowest_light {
             return Err(ExportError::Invalid(format!(
                 "--lego: layer {k} snapped to z = {z:.1} mm does not fit below the lights at z = {lowest_light} mm"
@@ -213,7 +214,7 @@ pub fn snap_heights(
             layer: k,
             z_mm: layer.z,
             snapped_z_mm: z,
-            moved_mm: z - layer.z,
+            moved_mm: ((z - layer.z) * 1e6).round() / 1e6,
             plates: plates[k],
         });
         layer.z = z;
