@@ -538,7 +538,8 @@ mod tests {
         let scene = preset("paper-fig10").unwrap();
         let (snapped, snaps) = snap_heights(&scene, &ExportOptions::default()).unwrap();
         for (s, l) in snaps.iter().zip(&snapped.layers) {
-            assert_eq!(l.z, s.plates as f64 * PLATE);
+            assert_eq!(l.z, (s.plates * 32) as f64 / 10.0);
+            assert!((l.z - s.plates as f64 * PLATE).abs() < 1e-9);
             assert!(s.moved_mm.abs() <= PLATE / 2.0 + 1e-9, "{s:?}");
         }
         let mut plates: Vec<usize> = snaps.iter().map(|s| s.plates).collect();
