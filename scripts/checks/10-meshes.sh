@@ -49,6 +49,7 @@ if "$SOFTSHADOW" optimize --scene small.json --target "$REPO/fixtures/horse.png"
   export_and_check optimized d-opt "" --
   if "$SOFTSHADOW" postprocess --design d-opt -o d-post > /dev/null 2>&1; then
     export_and_check postprocessed d-post --one-body --
+    "$PY" "$REPO/scripts/raycast_check.py" d-post out-postprocessed --min-psnr 20
   else
     echo "note: postprocess not available in this build; post-processed-like fixtures only"
   fi
