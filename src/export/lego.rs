@@ -203,7 +203,8 @@ pub fn snap_heights(
     let mut out = scene.clone();
     let mut snaps = Vec::new();
     for (k, layer) in out.layers.iter_mut().enumerate() {
-        let z = plates[k] as f64 * PLATE;
+        // 32·n / 10 is the double nearest to n·3.2 (n·3.2 itself can be off by an ulp).
+        let z = (plates[k] * 32) as f64 / 10.0;
         if z + opts.thickness >= lowest_light {
             return Err(ExportError::Invalid(format!(
                 "--lego: layer {k} snapped to z = {z:.1} mm does not fit below the lights at z = {lowest_light} mm"
@@ -213,7 +214,7 @@ pub fn snap_heights(
             layer: k,
             z_mm: layer.z,
             snapped_z_mm: z,
-            moved_mm: z - layer.z,
+            moved_mm: ((z - layer.z) * 1e6).round() / 1e6,
             plates: plates[k],
         });
         layer.z = z;
@@ -537,7 +538,8 @@ mod tests {
         let scene = preset("paper-fig10").unwrap();
         let (snapped, snaps) = snap_heights(&scene, &ExportOptions::default()).unwrap();
         for (s, l) in snaps.iter().zip(&snapped.layers) {
-            assert_eq!(l.z, s.plates as f64 * PLATE);
+            assert_eq!(l.z, (s.plates * 32) as f64 / 10.0);
+            assert!((l.z - s.plates as f64 * PLATE).abs() < 1e-9);
             assert!(s.moved_mm.abs() <= PLATE / 2.0 + 1e-9, "{s:?}");
         }
         let mut plates: Vec<usize> = snaps.iter().map(|s| s.plates).collect();
