@@ -28,18 +28,19 @@ pub struct Args {
     epsilon: f64,
     /// Passes of the final polish (single-cell flips that lower the physical error and keep
     /// every layer one piece); 0 runs the paper's §4.3 alone.
-    #[arg(long, value_name = "PASSES", default_value_t = 10)]
+    #[arg(long, value_name = "PASSES", default_value_t = 4)]
     polish: usize,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    check_out_dir(&args.output)?;
-    let design = read_design(&args.design)?;
     let options = PostOptions {
         frame_width: args.frame_width,
         epsilon: args.epsilon,
         polish_passes: args.polish,
     };
+    options.check()?;
+    check_out_dir(&args.output)?;
+    let design = read_design(&args.design)?;
     let (out, report) =
         postprocess(&design, &options).with_context(|| args.design.display().to_string())?;
     let renderer = Renderer::new(&out.scene);

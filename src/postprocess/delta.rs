@@ -369,6 +369,14 @@ impl Physical {
     /// The exact change of the physical squared error if the cells of layer k listed in `cells`
     /// (cell indices r·cols + c) became blockers (`to_blocker`) or portals, all at once.
     pub fn delta_e(&self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
+        if let ([cell], Geo::Grid(g)) = (cells, &self.geo) {
+            return self.grid_cell_delta_e(g, k, *cell, to_blocker);
+        }
+        self.set_delta_e(k, cells, to_blocker)
+    }
+
+    /// [`Physical::delta_e`] through the rectangle of count changes (any cells, any lights).
+    fn set_delta_e(&self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
         let (i0, j0, w, d) = self.count_change(k, cells, to_blocker);
         if w == 0 {
             return 0.0;
@@ -383,6 +391,96 @@ impl Physical {
                     // ((n + dn)/L − t)² − (n/L − t)² = (dn/L)·(2(n/L − t) + dn/L)
                     let e = n as f64 / l - t;
                     let dv = dn as f64 / l;
+                    de += dv * (2.0 * e + dv);
+                }
+            }
+        }
+        de
+    }
+
+    /// [`Physical::delta_e`] of one cell of a grid-light scene, the hot path of the searches and
+    /// the polish: the rays to one pixel row are counted into a small buffer and turned into
+    /// the error change at once, without the rectangle of counts a set of cells needs.
+    fn grid_cell_delta_e(&self, g: &GridGeo, k: usize, cell: usize, to_blocker: bool) -> f64 {
+        let layer = &self.layers[k];
+        if layer.blocker[cell] == to_blocker {
+            return 0.0;
+        }
+        let (c, r) = (cell % layer.cols, cell / layer.cols);
+        let (nx, nb, nw) = (self.nx, g.maps.nb, g.maps.words);
+        let cr = &g.col_rays[k][c];
+        let rr = &g.row_rays[k][r];
+        if cr.i.is_empty() || rr.is_empty() {
+            return 0.0;
+        }
+        let sel: Vec<usize> = (0..self.layers.len()).filter(|&m| m != k).collect();
+        let inv_l = 1.0 / self.lights as f64;
+        let step = if to_blocker { -inv_l } else { inv_l };
+        let mut acc = vec![0u32; cr.i.len()];
+        let mut cur: Vec<usize> = vec![0; sel.len()];
+        let mut next: Vec<usize> = vec![0; sel.len()];
+        let mut rows_of: Vec<&[u64]> = Vec::with_capacity(sel.len());
+        let rows_at = |j: usize, b: usize, out: &mut Vec<usize>| {
+            for (o, &m) in out.iter_mut().zip(&sel) {
+                let rm = g.maps.layers[m].row[j * nb + b];
+                *o = if rm < 0 {
+                    self.layers[m].rows
+                } else {
+                    rm as usize
+                };
+            }
+        };
+        let mut de = 0.0;
+        let mut q = 0;
+        while q < rr.len() {
+            let j = rr[q].0 as usize;
+            acc.fill(0);
+            while q < rr.len() && rr[q].0 as usize == j {
+                rows_at(j, rr[q].1 as usize, &mut cur);
+                let mut mult = 1u32;
+                q += 1;
+                while q < rr.len() && rr[q].0 as usize == j {
+                    rows_at(j, rr[q].1 as usize, &mut next);
+                    if next.iter().zip(&cur).any(|(x, y)| x != y) {
+                        break;
+                    }
+                    mult += 1;
+                    q += 1;
+                }
+                rows_of.clear();
+                for (&rm, &m) in cur.iter().zip(&sel) {
+                    rows_of.push(&g.words[m][rm * nx * nw..(rm + 1) * nx * nw]);
+                }
+                match (nw, rows_of.as_slice()) {
+                    // Three layers and at most 64 light columns: the common case, kept tight.
+                    (1, [w0, w1]) => {
+                        for ((&i, &mask), a) in cr.i.iter().zip(&cr.mask).zip(acc.iter_mut()) {
+                            let i = i as usize;
+                            *a += mult * (mask & w0[i] & w1[i]).count_ones();
+                        }
+                    }
+                    _ => {
+                        for (e, (&i, a)) in cr.i.iter().zip(acc.iter_mut()).enumerate() {
+                            let i = i as usize;
+                            let mut n = 0;
+                            for wi in 0..nw {
+                                let mut x = cr.mask[e * nw + wi];
+                                for w in &rows_of {
+                                    x &= w[i * nw + wi];
+                                }
+                                n += x.count_ones();
+                            }
+                            *a += mult * n;
+                        }
+                    }
+                }
+            }
+            let base = j * nx;
+            for (&i, &a) in cr.i.iter().zip(&acc) {
+                if a > 0 {
+                    let p = base + i as usize;
+                    let e = self.lit[p] as f64 * inv_l - self.target[p];
+                    let dv = step * a as f64;
                     de += dv * (2.0 * e + dv);
                 }
             }
@@ -809,6 +907,25 @@ mod tests {
             Ok(())
         })
         .budget_ms(1500);
+    }
+
+    #[test]
+    fn the_one_cell_fast_path_agrees_with_the_general_one() {
+        for scene in [preset("small").unwrap(), wide_scene()] {
+            let mut rng = Rng::new(11);
+            let layers = random_layers(&scene, &mut rng, 0.35);
+            let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+            let st = Physical::new(&scene, layers, target);
+            for k in 0..scene.layers.len() {
+                for i in 0..scene.layers[k].len() {
+                    for to in [false, true] {
+                        let fast = st.delta_e(k, &[i], to);
+                        let general = st.set_delta_e(k, &[i], to);
+                        assert!((fast - general).abs() < 1e-12, "{fast} vs {general}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -50,7 +50,7 @@ impl Default for PostOptions {
         PostOptions {
             frame_width: 2,
             epsilon: DEFAULT_EPSILON,
-            polish_passes: 10,
+            polish_passes: 4,
         }
     }
 }
@@ -165,18 +165,27 @@ impl PostReport {
     }
 }
 
+impl PostOptions {
+    /// Refuse options out of range (before any work).
+    pub fn check(&self) -> Result<(), PostError> {
+        if self.frame_width == 0 {
+            return Err(PostError::Invalid(
+                "frame width 0: must be at least 1 cell (the frame holds each layer together)"
+                    .into(),
+            ));
+        }
+        if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
+            return Err(PostError::Invalid(format!(
+                "epsilon {}: must be a positive finite number",
+                self.epsilon
+            )));
+        }
+        Ok(())
+    }
+}
+
 fn check(design: &Design, options: &PostOptions) -> Result<(), PostError> {
-    if options.frame_width == 0 {
-        return Err(PostError::Invalid(
-            "frame width 0: must be at least 1 cell (the frame holds each layer together)".into(),
-        ));
-    }
-    if !(options.epsilon.is_finite() && options.epsilon > 0.0) {
-        return Err(PostError::Invalid(format!(
-            "epsilon {}: must be a positive finite number",
-            options.epsilon
-        )));
-    }
+    options.check()?;
     let scene = &design.scene;
     if design.layers.len() != scene.layers.len() {
         return Err(PostError::Inconsistent(format!(
@@ -455,7 +464,7 @@ pub fn polish(
     let mut rep = PolishReport::default();
     let allowed = |g: &LayerGrid, i: usize| {
         if g.blocker[i] {
-            pieces::can_clear(g, i)
+            pieces::can_clear_exactly(g, i)
         } else {
             pieces::can_fill(g, i)
         }
@@ -486,14 +495,15 @@ pub fn polish(
                     (near[k][i] || {
                         let ((i0, i1), (j0, j1)) = stref.footprint(k, i % cols, i / cols);
                         dirty.any(i0, i1, j0, j1)
-                    }) && allowed(g, i)
-                        && stref.delta_e(k, &[i], !g.blocker[i]) < 0.0
+                    }) && (g.blocker[i] || pieces::can_fill(g, i))
+                        && stref.delta_e(k, &[i], !g.blocker[i]) < -MIN_GAIN
+                        && allowed(g, i)
                 })
                 .collect();
             for i in candidates {
                 let g = &st.layers()[k];
                 let to = !g.blocker[i];
-                if allowed(g, i) && st.delta_e(k, &[i], to) < 0.0 {
+                if allowed(g, i) && st.delta_e(k, &[i], to) < -MIN_GAIN {
                     rep.delta_e += st.apply(k, &[i], to);
                     if to {
                         rep.filled += 1;
@@ -507,6 +517,10 @@ pub fn polish(
     }
     rep
 }
+
+/// The least error decrease the polish acts on: below it a "gain" may be rounding alone (the
+/// same change summed in another order), and acting on it could flip a cell back and forth.
+const MIN_GAIN: f64 = 1e-12;
 
 /// Pixels whose visible-light count may have changed, with a summed-area table so that "does
 /// this rectangle hold one" is answered in constant time.

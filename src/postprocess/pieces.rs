@@ -145,6 +145,53 @@ pub fn can_clear(grid: &LayerGrid, i: usize) -> bool {
     ring_pieces(ring(grid, i)) <= 1
 }
 
+/// Whether blocker `i` can become a portal without leaving a floating piece, decided exactly:
+/// the local test first, and where it is unsure, a search from each blocker piece around `i`
+/// for the frame that does not pass through `i`.
+pub fn can_clear_exactly(grid: &LayerGrid, i: usize) -> bool {
+    if can_clear(grid, i) {
+        return true;
+    }
+    let (cols, rows) = (grid.cols, grid.rows);
+    // Which search first met each cell (0: none). A cell met by an earlier search is joined to
+    // the frame without `i`, because every earlier search succeeded.
+    let mut met = vec![0u32; grid.blocker.len()];
+    met[i] = u32::MAX;
+    let mut stack = Vec::new();
+    let mut search = 0;
+    for start in neighbours(cols, rows, i) {
+        if !grid.blocker[start] || met[start] != 0 {
+            continue;
+        }
+        search += 1;
+        stack.clear();
+        stack.push(start);
+        met[start] = search;
+        let mut reached = false;
+        'search: while let Some(v) = stack.pop() {
+            if on_border(cols, rows, v) {
+                reached = true;
+                break;
+            }
+            for n in neighbours(cols, rows, v) {
+                if !grid.blocker[n] || met[n] == search || met[n] == u32::MAX {
+                    continue;
+                }
+                if met[n] != 0 {
+                    reached = true;
+                    break 'search;
+                }
+                met[n] = search;
+                stack.push(n);
+            }
+        }
+        if !reached {
+            return false;
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,9 +249,16 @@ mod tests {
             }
             for i in 0..g.blocker.len() {
                 let mut h = g.clone();
+                h.flip(i);
                 if g.blocker[i] && can_clear(&g, i) || !g.blocker[i] && can_fill(&g, i) {
-                    h.flip(i);
                     assert!(is_one_piece(&h), "{g:?} flip {i}");
+                }
+                if g.blocker[i] {
+                    assert_eq!(
+                        can_clear_exactly(&g, i),
+                        is_one_piece(&h),
+                        "{g:?} clear {i}"
+                    );
                 }
             }
             Ok(())
