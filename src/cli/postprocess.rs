@@ -54,8 +54,8 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn quality(q: &StepQuality) -> String {
-    format!("psnr {:6.2} dB  ssim {:.3}", q.psnr_db, q.ssim)
+fn line(q: &StepQuality, what: &str) -> String {
+    format!("  psnr {:6.2} dB  ssim {:.3}  {what}\n", q.psnr_db, q.ssim)
 }
 
 /// The printed summary: per layer the cells filled, components joined (with path lengths) and
@@ -67,36 +67,45 @@ fn summary(r: &PostReport) -> String {
     );
     let mut steps = r.steps.iter();
     if let Some(q) = steps.next() {
-        s += &format!("  {:<62} {}\n", "input", quality(q));
+        s += &line(q, "input");
     }
     for l in &r.layers {
         let name = format!("layer {} (z {})", l.layer, l.z);
         if let Some(q) = steps.next() {
-            let what = format!("{name}: {} indecisive cells filled", l.indecisive_filled);
-            s += &format!("  {what:<62} {}\n", quality(q));
+            s += &line(
+                q,
+                &format!("{name}: {} indecisive cells filled", l.indecisive_filled),
+            );
         }
         if let Some(q) = steps.next() {
             let cells: usize = l.joined.iter().map(|j| j.path_cells).sum();
             let longest = l.joined.iter().map(|j| j.path_cells).max().unwrap_or(0);
-            let what = format!(
-                "{name}: {} floating, {} joined ({cells} path cells, longest {longest}), {} removed",
-                l.floating_components,
-                l.joined.len() + l.merged_by_other_paths,
-                l.removed.len()
+            s += &line(
+                q,
+                &format!(
+                    "{name}: {} floating pieces: {} joined by paths ({cells} cells, longest {longest}), \
+                     {} joined on the way, {} removed",
+                    l.floating_components,
+                    l.joined.len(),
+                    l.merged_by_other_paths,
+                    l.removed.len()
+                ),
             );
-            s += &format!("  {what:<62} {}\n", quality(q));
         }
     }
     if let Some(q) = steps.next() {
         let p = &r.polish;
-        let what = format!(
-            "polish ({} passes): {} cleared, {} filled",
-            p.passes, p.cleared, p.filled
+        s += &line(
+            q,
+            &format!(
+                "polish ({} passes): {} blockers cleared, {} filled",
+                p.passes, p.cleared, p.filled
+            ),
         );
-        s += &format!("  {what:<62} {}\n", quality(q));
     }
     s += &format!(
-        "result: psnr {:.2} -> {:.2} dB ({:+.2} dB), ssim {:.3} -> {:.3}, {:.1} s; every layer is one piece with its frame\n",
+        "result: psnr {:.2} -> {:.2} dB ({:+.2} dB), ssim {:.3} -> {:.3}, {:.1} s; \
+         every layer is one piece with its frame\n",
         r.before.psnr_db,
         r.after.psnr_db,
         r.after.psnr_db - r.before.psnr_db,
