@@ -95,6 +95,10 @@ pub struct Physical {
 impl Physical {
     /// Build the state of `layers` (one per scene layer, sizes matching) against `target`
     /// (one value per screen pixel). The counts come from a full evaluation of every ray.
+    ///
+    /// # Panics
+    /// If the layers or the target do not match the scene ([`crate::postprocess::postprocess`]
+    /// checks this and returns an error instead).
     pub fn new(scene: &Scene, layers: Vec<LayerGrid>, target: Vec<f64>) -> Physical {
         assert_eq!(layers.len(), scene.layers.len(), "one grid per layer");
         for (g, l) in layers.iter().zip(&scene.layers) {

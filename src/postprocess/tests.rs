@@ -338,3 +338,52 @@ fn post_processing_is_deterministic_and_a_second_run_only_improves() {
     assert!(rc.after.energy <= ra.after.energy + 1e-9);
     assert!(rc.layers.iter().all(|l| l.joined.is_empty()));
 }
+
+#[test]
+fn point_lights_and_open_outside_work_too() {
+    let mut scene = preset("small").unwrap();
+    let mut pts = Vec::new();
+    for b in 0..4 {
+        for a in 0..5 {
+            pts.push([
+                -140.0 + 70.0 * a as f64,
+                120.0 - 80.0 * b as f64,
+                1100.0 + 30.0 * a as f64,
+            ]);
+        }
+    }
+    scene.lights = crate::scene::Lights::Points(pts);
+    scene.outside = Outside::Open;
+    let scene = Scene::new(scene).unwrap();
+    let t = target(&scene);
+    let d = design(&scene, greedy(&scene, &t, 2, 8), Some(t));
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert!(out.layers.iter().all(is_one_piece));
+    assert!(
+        rep.layers
+            .iter()
+            .map(|l| l.floating_components)
+            .sum::<usize>()
+            > 0
+    );
+    check_accounting(&d, &out, &rep);
+}
+
+#[test]
+fn optimised_design_of_the_lego_lamp_becomes_one_piece_cheaply() {
+    let scene = preset("lego-lamp").unwrap();
+    let t = target(&scene);
+    let d = design(&scene, greedy(&scene, &t, 3, 2), Some(t));
+    let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert!(out.layers.iter().all(is_one_piece));
+    check_accounting(&d, &out, &rep);
+    let loss = rep.before.psnr_db - rep.after.psnr_db;
+    assert!(loss < 0.5, "post-processing cost {loss:.3} dB");
+    // Behind the housing the bottom layer's outer cells are hidden: they are filled.
+    let bottom = *rep.order.last().unwrap();
+    assert!(
+        rep.layers
+            .iter()
+            .any(|l| l.layer == bottom && l.indecisive_filled > 0)
+    );
+}
