@@ -190,15 +190,14 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(plan) = files
         .get("export/lego/plan.json")
         .and_then(|b| serde_json::from_slice::<Value>(b).ok())
+        && let Some(parts) = plan.get("parts").and_then(Value::as_array)
     {
-        if let Some(parts) = plan.get("parts").and_then(Value::as_array) {
-            for p in parts {
-                if let (Some(name), Some(n)) = (
-                    p.get(0).and_then(Value::as_str),
-                    p.get(1).and_then(Value::as_u64),
-                ) {
-                    input.lego_parts.push((name.to_string(), n));
-                }
+        for p in parts {
+            if let (Some(name), Some(n)) = (
+                p.get(0).and_then(Value::as_str),
+                p.get(1).and_then(Value::as_u64),
+            ) {
+                input.lego_parts.push((name.to_string(), n));
             }
         }
     }
