@@ -120,6 +120,10 @@ pub struct Args {
     /// default picture); `target` then only names it in messages.
     #[arg(skip)]
     pub target_bytes: Option<Vec<u8>>,
+    /// A progress display owned by a caller (`softshadow run`'s one display across stages);
+    /// the optimiser then writes into it instead of drawing its own.
+    #[arg(skip)]
+    pub progress: Option<indicatif::ProgressBar>,
 }
 
 /// Parse `K=PNG` into the layer index and path.
@@ -316,10 +320,17 @@ pub fn optimize_files(args: &Args) -> Result<Optimized> {
     };
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
-    let bar = progress(0, "{spinner} {elapsed_precise} iteration {pos} {msg}");
+    let own_bar = args.progress.is_none();
+    let bar = args
+        .progress
+        .clone()
+        .unwrap_or_else(|| progress(0, "{spinner} {elapsed_precise} iteration {pos} {msg}"));
     let mut on_step = |s: &Step| {
         bar.set_position(s.iteration as u64);
-        bar.set_message(format!("batch {} PSNR {:.2} dB", s.batch, s.psnr_db));
+        bar.set_message(format!(
+            "iteration {} batch {} PSNR {:.2} dB",
+            s.iteration, s.batch, s.psnr_db
+        ));
     };
     let outcome: Outcome = match args.method {
         Method::Paper => paper::optimize(&problem, &options, &control, &mut on_step),
@@ -330,7 +341,9 @@ pub fn optimize_files(args: &Args) -> Result<Optimized> {
             &mut on_step,
         ),
     };
-    bar.finish_and_clear();
+    if own_bar {
+        bar.finish_and_clear();
+    }
 
     let renderer = Renderer::new(&problem.scene);
     let mut provenance = Map::new();

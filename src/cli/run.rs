@@ -5,7 +5,6 @@
 //! design and `postprocess.json`), `DIR/export/` (STL, sheets, glTF, LEGO plan) and
 //! `DIR/report.html`.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -18,7 +17,9 @@ use softshadow::atomic::FileSet;
 use softshadow::postprocess::{PostOptions, postprocess};
 use softshadow::report::{self, ConvergencePoint, PrintSize, ReportInput, StlRow};
 
-use super::common::check_out_dir;
+use indicatif::ProgressBar;
+
+use super::common::{check_out_dir, progress};
 use super::{export, optimize};
 
 /// The picture `softshadow run` uses when given none: the NASA portrait of astronaut Eileen
@@ -70,10 +71,20 @@ fn stage_args<T: clap::Args + clap::FromArgMatches>(argv: &[String]) -> Result<T
     T::from_arg_matches(&matches).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-fn stage(n: usize, what: &str) {
-    if std::io::stderr().is_terminal() {
-        eprintln!("[{n}/4] {what}");
+/// Clears the progress display however the run ends, so an error line stands alone.
+struct ClearOnDrop(ProgressBar);
+
+impl Drop for ClearOnDrop {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
     }
+}
+
+/// Show which stage is running on the run's one progress display.
+fn stage(bar: &ProgressBar, n: usize, what: &str) {
+    bar.set_prefix(format!("[{n}/4] {what}"));
+    bar.set_message("");
+    bar.tick();
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -118,13 +129,18 @@ pub fn run(args: Args) -> Result<()> {
     if args.target.is_none() {
         opt_args.target_bytes = Some(DEFAULT_PICTURE.to_vec());
     }
-    stage(1, &format!("optimize {target_name}"));
+    // One display across the stages (drawn only when stderr is a terminal).
+    let bar = progress(0, "{spinner} {elapsed_precise} {prefix} {msg}");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let _clear = ClearOnDrop(bar.clone());
+    opt_args.progress = Some(bar.clone());
+    stage(&bar, 1, "optimize");
     let optimized = optimize::optimize_files(&opt_args)?;
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files);
 
     // 2. Post-process.
-    stage(2, "post-process");
+    stage(&bar, 2, "post-process");
     let (post_design, post_report) =
         postprocess(&optimized.design, &PostOptions::default()).context("post-processing")?;
     let renderer = Renderer::new(&post_design.scene);
@@ -133,7 +149,7 @@ pub fn run(args: Args) -> Result<()> {
     files.merge("postprocess", post_files);
 
     // 3. Export.
-    stage(3, "export");
+    stage(&bar, 3, "export");
     let mut exp_argv = vec![
         "--design".to_string(),
         format!("{out}/postprocess/design.json"),
@@ -147,7 +163,7 @@ pub fn run(args: Args) -> Result<()> {
     files.merge("export", export::export_files(&exp_args, &post_design)?);
 
     // 4. Report.
-    stage(4, "report");
+    stage(&bar, 4, "report");
     let mut input = ReportInput::from_design_files(&post_design.scene, &files, "postprocess");
     input.title = format!("softshadow: {target_name}");
     input.convergence = optimized
@@ -204,9 +220,10 @@ pub fn run(args: Args) -> Result<()> {
     input.files = report::file_links(&files);
     files.add("report.html", report::html(&input).into_bytes());
 
-    files
-        .commit(&args.output)
-        .with_context(|| format!("{out}: cannot write"))?;
+    stage(&bar, 4, "writing");
+    let committed = files.commit(&args.output);
+    bar.finish_and_clear();
+    committed.with_context(|| format!("{out}: cannot write"))?;
 
     let m = input.metrics;
     println!(
