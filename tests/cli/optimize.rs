@@ -162,6 +162,52 @@ fn a_mask_over_the_face_raises_psnr_inside_it() {
     assert!(masked > plain + 0.5, "{masked} <= {plain} + 0.5");
 }
 
+/// The paper's own set-up (Fig. 10: paper-fig10, 256² pixels): mean in-face PSNR over seeds
+/// 1..=3 with and without the face mask.
+#[test]
+fn on_the_papers_set_up_a_face_mask_raises_psnr_inside_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    write_face_mask(dir);
+    let target = portrait();
+    let inside: Vec<bool> = (0..256 * 256).map(|n| face(n % 256, n / 256)).collect();
+    let seeds = 3;
+    let (mut plain, mut masked) = (0.0, 0.0);
+    for seed in 1..=seeds {
+        let s = seed.to_string();
+        for (name, mask) in [("plain", false), ("masked", true)] {
+            let out = format!("{name}{seed}");
+            let mut args = vec![
+                "optimize",
+                "--preset",
+                "paper-fig10",
+                "--target",
+                &target,
+                "-o",
+                &out,
+                "--method",
+                "paper",
+                "--seed",
+                &s,
+            ];
+            if mask {
+                args.extend(["--importance", "mask.png"]);
+            }
+            ok(&run_in(dir, &args));
+            let t = gray(&dir.join(&out).join("target.png"));
+            let p = masked_psnr(&gray(&dir.join(&out).join("shadow.png")), &t, &inside);
+            if mask { masked += p } else { plain += p }
+        }
+    }
+    let (plain, masked) = (plain / seeds as f64, masked / seeds as f64);
+    println!(
+        "paper-fig10, PSNR inside the face mask (mean of {seeds} seeds): {plain:.2} dB without, \
+         {masked:.2} dB with the mask ({:+.2} dB)",
+        masked - plain
+    );
+    assert!(masked > plain, "{masked} <= {plain}");
+}
+
 #[test]
 fn the_mask_reaches_the_optimiser() {
     let tmp = tempfile::tempdir().unwrap();
