@@ -4,74 +4,22 @@
 
 use softshadow::optimize::exact::{CellRef, PhysicalState};
 use softshadow::render::Renderer;
-use softshadow::scene::{Layer, LightGrid, Lights, Outside, Scene, Screen};
+mod common;
+
+use common::{Bounds, random_layers};
+use softshadow::scene::Scene;
 use softshadow::{LayerGrid, rng::Rng};
 
-fn random_scene(rng: &mut Rng, points: bool) -> Scene {
-    let lz = 200.0 + rng.next_f64() * 800.0;
-    let n_layers = 1 + rng.below(4);
-    let layers = (0..n_layers)
-        .map(|_| Layer {
-            z: lz * (0.05 + 0.9 * rng.next_f64()),
-            size: [50.0 + rng.next_f64() * 300.0, 50.0 + rng.next_f64() * 300.0],
-            cells: [1 + rng.below(20), 1 + rng.below(20)],
-            center: [rng.next_f64() * 40.0 - 20.0, rng.next_f64() * 40.0 - 20.0],
-        })
-        .collect();
-    let lights = if points {
-        Lights::Points(
-            (0..1 + rng.below(60))
-                .map(|_| {
-                    [
-                        rng.next_f64() * 300.0 - 150.0,
-                        rng.next_f64() * 300.0 - 150.0,
-                        lz * (1.0 + rng.next_f64()),
-                    ]
-                })
-                .collect(),
-        )
-    } else {
-        // Up to 140 light columns, so masks span several 64-bit words.
-        Lights::Grid(LightGrid {
-            z: lz,
-            size: [10.0 + rng.next_f64() * 300.0, 10.0 + rng.next_f64() * 300.0],
-            count: [1 + rng.below(140), 1 + rng.below(8)],
-            center: [rng.next_f64() * 20.0 - 10.0, 0.0],
-        })
-    };
-    Scene::new(Scene {
-        screen: Screen {
-            size: [
-                100.0 + rng.next_f64() * 300.0,
-                100.0 + rng.next_f64() * 300.0,
-            ],
-            pixels: [1 + rng.below(16), 1 + rng.below(16)],
-            center: [0.0, 5.0],
-        },
-        lights,
-        layers,
-        outside: if rng.chance(0.5) {
-            Outside::Open
-        } else {
-            Outside::Blocked
-        },
-    })
-    .unwrap()
-}
+// Up to 140 light columns, so masks span several 64-bit words.
+const BOUNDS: Bounds = Bounds {
+    cells: 20,
+    points: 60,
+    grid: [140, 8],
+    pixels: 16,
+};
 
-fn random_layers(rng: &mut Rng, scene: &Scene) -> Vec<LayerGrid> {
-    let p = rng.next_f64();
-    scene
-        .layers
-        .iter()
-        .map(|l| {
-            let mut g = LayerGrid::open_for(l);
-            for b in g.blocker.iter_mut() {
-                *b = rng.chance(p);
-            }
-            g
-        })
-        .collect()
+fn random_scene(rng: &mut Rng, points: bool) -> Scene {
+    common::random_scene(rng, points, &BOUNDS)
 }
 
 fn weighted_energy(

@@ -2,77 +2,21 @@
 //! agree exactly on random scenes and layers.
 
 use softshadow::render::{Renderer, reference};
-use softshadow::scene::{Layer, LightGrid, Lights, Outside, Scene, Screen};
+mod common;
+
+use common::{Bounds, random_layers};
+use softshadow::scene::{Outside, Scene};
 use softshadow::{LayerGrid, rng::Rng};
 
-fn random_scene(rng: &mut Rng, points: bool) -> Scene {
-    let lz = 200.0 + rng.next_f64() * 800.0;
-    let n_layers = 1 + rng.below(4);
-    let layers = (0..n_layers)
-        .map(|_| {
-            let z = lz * (0.05 + 0.9 * rng.next_f64());
-            Layer {
-                z,
-                size: [50.0 + rng.next_f64() * 300.0, 50.0 + rng.next_f64() * 300.0],
-                cells: [1 + rng.below(40), 1 + rng.below(40)],
-                center: [rng.next_f64() * 40.0 - 20.0, rng.next_f64() * 40.0 - 20.0],
-            }
-        })
-        .collect();
-    let lights = if points {
-        let n = 1 + rng.below(90);
-        Lights::Points(
-            (0..n)
-                .map(|_| {
-                    [
-                        rng.next_f64() * 300.0 - 150.0,
-                        rng.next_f64() * 300.0 - 150.0,
-                        lz * (1.0 + rng.next_f64()),
-                    ]
-                })
-                .collect(),
-        )
-    } else {
-        Lights::Grid(LightGrid {
-            z: lz,
-            size: [10.0 + rng.next_f64() * 300.0, 10.0 + rng.next_f64() * 300.0],
-            count: [1 + rng.below(70), 1 + rng.below(12)],
-            center: [rng.next_f64() * 20.0 - 10.0, 0.0],
-        })
-    };
-    Scene::new(Scene {
-        screen: Screen {
-            size: [
-                100.0 + rng.next_f64() * 300.0,
-                100.0 + rng.next_f64() * 300.0,
-            ],
-            pixels: [1 + rng.below(24), 1 + rng.below(24)],
-            center: [0.0, 5.0],
-        },
-        lights,
-        layers,
-        outside: if rng.chance(0.5) {
-            Outside::Open
-        } else {
-            Outside::Blocked
-        },
-    })
-    .unwrap()
-}
+const BOUNDS: Bounds = Bounds {
+    cells: 40,
+    points: 90,
+    grid: [70, 12],
+    pixels: 24,
+};
 
-fn random_layers(rng: &mut Rng, scene: &Scene) -> Vec<LayerGrid> {
-    let p = rng.next_f64();
-    scene
-        .layers
-        .iter()
-        .map(|l| {
-            let mut g = LayerGrid::open_for(l);
-            for b in g.blocker.iter_mut() {
-                *b = rng.chance(p);
-            }
-            g
-        })
-        .collect()
+fn random_scene(rng: &mut Rng, points: bool) -> Scene {
+    common::random_scene(rng, points, &BOUNDS)
 }
 
 #[test]
