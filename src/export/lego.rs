@@ -11,6 +11,7 @@
 
 use serde::Serialize;
 
+pub use super::frame::{footprint, reach};
 use super::mesh::{Footprint, RectUm, cell_edges_um, to_um};
 use super::{ExportError, ExportOptions};
 use crate::scene::Scene;
@@ -82,136 +83,6 @@ impl Body {
             (2 * self.half_um[0] / STUD_UM + 2) as usize,
             (2 * self.half_um[1] / STUD_UM + 2) as usize,
         ]
-    }
-}
-
-/// Where rays that reach the screen cross layer `k`'s slab, in micrometres: the bounding box of
-/// every segment from a light to a point of the screen rectangle, between the heights `z` and
-/// `z + thickness` (the slab's faces). Outside it no such ray passes, so a frame that covers it
-/// blocks everything the model's `outside: blocked` says is blocked.
-///
-/// The crossing `p + (l − p)·z/l_z` is affine in the screen point p and in z, so its extremes over
-/// the screen rectangle and the slab lie at the screen's edges and the slab's faces; the box is
-/// rounded outwards to whole micrometres.
-pub fn reach(scene: &Scene, k: usize, thickness: f64) -> RectUm {
-    let s = &scene.screen;
-    let sx = [s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0];
-    let sy = [s.center[1] - s.size[1] / 2.0, s.center[1] + s.size[1] / 2.0];
-    let z0 = scene.layers[k].z;
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for l in scene.light_positions() {
-        for z in [z0, z0 + thickness] {
-            // Slabs end below the lowest light (the scene's build rule); clamp for scenes
-            // without a build whose export thickness is only checked later.
-            let t = (z / l[2]).min(1.0);
-            for (a, edges) in [sx, sy].iter().enumerate() {
-                for p in edges {
-                    let x = p + (l[a] - p) * t;
-                    lo[a] = lo[a].min(x);
-                    hi[a] = hi[a].max(x);
-                }
-            }
-        }
-    }
-    RectUm {
-        x0: (lo[0] * 1000.0).floor() as i64,
-        y0: (lo[1] * 1000.0).floor() as i64,
-        x1: (hi[0] * 1000.0).ceil() as i64,
-        y1: (hi[1] * 1000.0).ceil() as i64,
-    }
-}
-
-/// The frame, four tabs and their stud holes of layer `k`. The frame is solid from the cell grid
-/// out to the body's inner wall less the clearance, so no light passes between a layer and the
-/// wall; the tabs go on through the wall's gaps to its outer face.
-pub fn footprint(scene: &Scene, k: usize, body: &Body, opts: &ExportOptions) -> Footprint {
-    let (ex, ey) = cell_edges_um(&scene.layers[k]);
-    let f = to_um(opts.frame_width);
-    let c = to_um(opts.clearance);
-    let [bx, by] = body.center_um;
-    let [hx, hy] = body.half_um;
-    let frame_outer = RectUm {
-        x0: bx - hx + c,
-        y0: by - hy + c,
-        x1: bx + hx - c,
-        y1: by + hy - c,
-    };
-    // `Body::for_scene` sized the wall so that every frame is at least `frame_width` wide.
-    debug_assert!(
-        frame_outer.x0 <= ex[0] - f
-            && frame_outer.y0 <= ey[0] - f
-            && frame_outer.x1 >= ex[ex.len() - 1] + f
-            && frame_outer.y1 >= ey[ey.len() - 1] + f,
-        "layer {k}: the body is too small for its frame"
-    );
-    let n = opts.tab_studs as i64;
-    let half_w = n * STUD_UM / 2 - c;
-    let hole = to_um(STUD_DIAMETER) / 2 + c;
-    let mut tabs = Vec::new();
-    let mut holes = Vec::new();
-    // Tabs start inside the frame (half its width) so tab and frame overlap, and end at the
-    // wall's outer face.
-    for side in 0..4 {
-        let (tab, centres): (RectUm, Vec<(i64, i64)>) = match side {
-            0 => (
-                RectUm {
-                    x0: frame_outer.x1 - f / 2,
-                    x1: bx + hx + STUD_UM,
-                    y0: by - half_w,
-                    y1: by + half_w,
-                },
-                (0..n)
-                    .map(|i| (bx + hx + STUD_UM / 2, by + STUD_UM / 2 * (2 * i - n + 1)))
-                    .collect(),
-            ),
-            1 => (
-                RectUm {
-                    x0: bx - hx - STUD_UM,
-                    x1: frame_outer.x0 + f / 2,
-                    y0: by - half_w,
-                    y1: by + half_w,
-                },
-                (0..n)
-                    .map(|i| (bx - hx - STUD_UM / 2, by + STUD_UM / 2 * (2 * i - n + 1)))
-                    .collect(),
-            ),
-            2 => (
-                RectUm {
-                    x0: bx - half_w,
-                    x1: bx + half_w,
-                    y0: frame_outer.y1 - f / 2,
-                    y1: by + hy + STUD_UM,
-                },
-                (0..n)
-                    .map(|i| (bx + STUD_UM / 2 * (2 * i - n + 1), by + hy + STUD_UM / 2))
-                    .collect(),
-            ),
-            _ => (
-                RectUm {
-                    x0: bx - half_w,
-                    x1: bx + half_w,
-                    y0: by - hy - STUD_UM,
-                    y1: frame_outer.y0 + f / 2,
-                },
-                (0..n)
-                    .map(|i| (bx + STUD_UM / 2 * (2 * i - n + 1), by - hy - STUD_UM / 2))
-                    .collect(),
-            ),
-        };
-        tabs.push(tab);
-        for (x, y) in centres {
-            holes.push(RectUm {
-                x0: x - hole,
-                x1: x + hole,
-                y0: y - hole,
-                y1: y + hole,
-            });
-        }
-    }
-    Footprint {
-        frame_outer,
-        tabs,
-        holes,
     }
 }
 

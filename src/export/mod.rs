@@ -8,6 +8,7 @@
 //! any work starts, so the stages below trust them.
 
 pub mod build;
+pub mod frame;
 pub mod gltf;
 pub mod lego;
 pub mod mesh;

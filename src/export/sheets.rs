@@ -2,17 +2,19 @@
 //!
 //! [`export`] lays the design out once ([`layout`]) and hands the same page descriptions to two
 //! writers, [`pdf`] and [`svg`], so both formats show the same marks at the same place. A page
-//! shows a window of the installation plane: every layer uses the same grid of windows over the
-//! union of all layers (plus a ring for marks), so registration marks sit at the same place on
-//! the page and relative to the layers on every sheet, and a layer larger than the page is tiled
-//! over several pages that overlap by [`SheetOptions::overlap_mm`].
+//! shows a window of the installation plane. Each sheet carries the film frame of its layer
+//! (`export::frame`, the same frame and tabs as the printed layer's STL): opaque from the grid
+//! out to the lamp's wall, a tab through the wall's gap on each side, and a thin cut outline
+//! around frame, tabs and stud holes. Each layer is laid out on its own (`tiling`): on one page
+//! where it fits, portrait or landscape, else on the fewest tiles, which overlap by
+//! [`SheetOptions::overlap_mm`] and carry overlap ticks and registration marks.
 //!
 //! Page coordinates are millimetres from the page's top-left corner, v growing downwards, before
 //! mirroring; the writers mirror the whole page (text included) when [`SheetOptions::mirror`] is
 //! set. All numbers are rounded to 1 µm before they are written, so output is deterministic.
 //!
-//! By concern: `tiling` (page window, tile grid, the size and page-count limits, [`check`]),
-//! `layout` (outlines and marks per page), `marks` (crop, registration, overlap ticks, scale
+//! By concern: `tiling` (extents, page windows, each layer's tile grid, the size and page-count
+//! limits, [`check`]), `layout` (outlines, frame, cut outline and marks per page), `marks` (crop, registration, overlap ticks, scale
 //! bars), `text` (label lines and font metrics), `manifest` (`sheets.json`).
 
 mod layout;
@@ -33,7 +35,7 @@ pub use tiling::check;
 
 use crate::atomic::FileSet;
 use crate::design::Design;
-use crate::export::ExportError;
+use crate::export::{ExportError, ExportOptions};
 
 /// Paper size of the sheets.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -90,9 +92,16 @@ pub struct SheetOptions {
     pub margin_mm: f64,
     /// How far neighbouring tiles of a layer larger than the page overlap (10 mm).
     pub overlap_mm: f64,
-    /// Width of the ring around the union of the layers that holds crop and registration
-    /// marks (12 mm; crop marks take 7 mm, registration marks 11 mm of it).
+    /// Width of the ring around a sheet's extent (its cut outline, or its trim without a
+    /// frame) that holds crop and registration marks (12 mm; crop marks take 7 mm,
+    /// registration marks 11 mm of it). A framed layer that fits one page only without it gets
+    /// a 3 mm ring and no registration marks (its cut outline places it).
     pub mark_ring_mm: f64,
+    /// The frame the sheets carry: the export's frame, tab and clearance options (and the
+    /// sheet's thickness, which sets how far rays cross it). `None` prints the cells and crop
+    /// marks only, as the sheets were before the frame (cut at the crop marks, light passes
+    /// beside the grid).
+    pub frame: Option<ExportOptions>,
 }
 
 impl Default for SheetOptions {
@@ -104,6 +113,7 @@ impl Default for SheetOptions {
             margin_mm: 10.0,
             overlap_mm: 10.0,
             mark_ring_mm: 12.0,
+            frame: Some(ExportOptions::default()),
         }
     }
 }
@@ -115,10 +125,13 @@ pub const MAX_PAGE_MM: f64 = 5080.0;
 
 /// Width of the strip left of the window holding the vertical scale bar.
 const LEFT_STRIP: f64 = 12.0;
-/// Height of the band below the window holding the horizontal scale bar and the label.
-const BOTTOM_BAND: f64 = 30.0;
-/// Hairlines: registration marks.
+/// Height of the band below the window holding the horizontal scale bar and the label's five
+/// lines.
+const BOTTOM_BAND: f64 = 34.0;
+/// Hairlines: registration marks and the cut outline.
 const HAIR: f64 = 0.1;
+/// The ring kept around a framed sheet's cut outline when the full mark ring does not fit.
+const CUT_RING: f64 = 3.0;
 /// Crop marks, scale bars and the 10 mm square.
 const THIN: f64 = 0.15;
 /// Crop marks start this far beyond the trim corner and are this long.
@@ -167,6 +180,8 @@ pub(crate) struct Sheet {
     /// 1-based page number (PDF page, `sheets/NN.svg`).
     pub number: usize,
     pub layer: usize,
+    /// Page width and height as printed (landscape pages are wider than tall).
+    pub page: [f64; 2],
     /// Tile row and column (0-based) and the tile grid's rows and columns.
     pub tile: [usize; 2],
     pub tiles: [usize; 2],
@@ -178,6 +193,11 @@ pub(crate) struct Sheet {
     pub cells: [usize; 4],
     /// Blocker outlines in page mm, each loop closed implicitly.
     pub outlines: Vec<Vec<[f64; 2]>>,
+    /// The printed film frame and tabs (opaque, holes wound the other way), in page mm.
+    pub frame: Vec<Vec<[f64; 2]>>,
+    /// Where the sheet is cut (frame and tabs with their stud holes, or the trim without a
+    /// frame), in page mm; the whole outline, also where it runs beyond this tile's window.
+    pub cut: Vec<Vec<[f64; 2]>>,
     /// Marks clipped to the window (crop and registration marks).
     pub clipped: Vec<Mark>,
     /// Marks outside the window (scale bars, square, overlap ticks, labels).
@@ -193,7 +213,8 @@ pub(crate) struct Sheet {
 /// All pages of a design.
 #[derive(Debug, Clone)]
 pub(crate) struct Layout {
-    pub page: [f64; 2],
+    /// The paper in portrait (each sheet has its own orientation).
+    pub paper: [f64; 2],
     pub page_name: String,
     pub mirror: bool,
     pub title: String,

@@ -79,7 +79,7 @@ pub fn layers(
     (0..scene.layers.len())
         .into_par_iter()
         .map(|k| {
-            let fp = super::lego::footprint(scene, k, &body, opts);
+            let fp = super::frame::footprint(scene, k, &body, opts);
             let mesh = super::mesh::layer_mesh(&scene.layers[k], &grids[k], &fp, opts)?;
             let topology = super::mesh::topology(&grids[k], fp.holes.len());
             let stl = stl_bytes(&mesh.mesh);

@@ -96,6 +96,7 @@ pub fn check(
         scene,
         &SheetOptions {
             page: settings.page,
+            frame: Some(options.clone()),
             ..SheetOptions::default()
         },
     )?;
@@ -127,6 +128,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         page: settings.page,
         mirror: settings.mirror,
         name,
+        frame: Some(opts.clone()),
         ..SheetOptions::default()
     };
     let mut files = FileSet::new();

@@ -5,8 +5,8 @@ use super::{
     CROP_GAP, CROP_LEN, HAIR, Mark, REG_CROSS, REG_OFFSET, REG_RADII, SMALL_SIZE, THIN, q,
 };
 
-/// Centres of the four registration marks around the union of the layers
-/// [x0, y0, x1, y1] (installation mm): above, below, left, right.
+/// Centres of the four registration marks around a sheet's extent [x0, y0, x1, y1]
+/// (installation mm): above, below, left, right.
 pub(super) fn registration(union: [f64; 4]) -> [[f64; 2]; 4] {
     let centre_u = (union[0] + union[2]) / 2.0;
     let centre_v = (union[1] + union[3]) / 2.0;
@@ -18,33 +18,36 @@ pub(super) fn registration(union: [f64; 4]) -> [[f64; 2]; 4] {
     ]
 }
 
-/// Crop marks at the corners of `trim` and the registration marks, in page mm through
-/// `to_page`; the writers clip them to the window.
+/// Crop marks at the corners of `trim` (none for a framed sheet, which is cut along its cut
+/// outline) and the registration marks, in page mm through `to_page`; the writers clip them to
+/// the window.
 pub(super) fn clipped(
-    trim: [f64; 4],
+    trim: Option<[f64; 4]>,
     registration: &[[f64; 2]],
     to_page: impl Fn(f64, f64) -> [f64; 2],
 ) -> Vec<Mark> {
     let reach = CROP_GAP + CROP_LEN;
     let mut clipped = Vec::new();
-    for &[x, y] in &[
-        [trim[0], trim[1]],
-        [trim[0], trim[3]],
-        [trim[2], trim[1]],
-        [trim[2], trim[3]],
-    ] {
-        let sx = if x == trim[0] { -1.0 } else { 1.0 };
-        let sy = if y == trim[1] { -1.0 } else { 1.0 };
-        clipped.push(Mark::Line {
-            from: to_page(x + sx * CROP_GAP, y),
-            to: to_page(x + sx * reach, y),
-            width: THIN,
-        });
-        clipped.push(Mark::Line {
-            from: to_page(x, y + sy * CROP_GAP),
-            to: to_page(x, y + sy * reach),
-            width: THIN,
-        });
+    if let Some(trim) = trim {
+        for [x, y] in [
+            [trim[0], trim[1]],
+            [trim[0], trim[3]],
+            [trim[2], trim[1]],
+            [trim[2], trim[3]],
+        ] {
+            let sx = if x == trim[0] { -1.0 } else { 1.0 };
+            let sy = if y == trim[1] { -1.0 } else { 1.0 };
+            clipped.push(Mark::Line {
+                from: to_page(x + sx * CROP_GAP, y),
+                to: to_page(x + sx * reach, y),
+                width: THIN,
+            });
+            clipped.push(Mark::Line {
+                from: to_page(x, y + sy * CROP_GAP),
+                to: to_page(x, y + sy * reach),
+                width: THIN,
+            });
+        }
     }
     for &[x, y] in registration {
         for r in REG_RADII {

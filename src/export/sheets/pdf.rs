@@ -13,7 +13,7 @@ use flate2::Compression;
 use flate2::write::ZlibEncoder;
 use pdf_writer::{Content, Filter, Finish, Name, Pdf, Rect, Ref, Str, TextStr};
 
-use super::{Layout, Mark, q};
+use super::{HAIR, Layout, Mark, Sheet, q};
 
 /// Points per millimetre.
 pub(crate) const PT_PER_MM: f64 = 72.0 / 25.4;
@@ -66,6 +66,47 @@ fn draw_marks(c: &mut Content, marks: &[Mark]) {
     }
 }
 
+/// Fill closed loops with the nonzero rule (holes are wound the other way).
+fn fill_loops(c: &mut Content, loops: &[Vec<[f64; 2]>]) {
+    if loops.is_empty() {
+        return;
+    }
+    for l in loops {
+        c.move_to(f(l[0][0]), f(l[0][1]));
+        for p in &l[1..] {
+            c.line_to(f(p[0]), f(p[1]));
+        }
+        c.close_path();
+    }
+    c.fill_nonzero();
+}
+
+/// This layer's cells: the one place a page's cells are drawn.
+fn draw_cells(c: &mut Content, s: &Sheet) {
+    fill_loops(c, &s.outlines);
+}
+
+/// The cut outline, then the film frame and tabs over it: the outline is a hairline at 50 %
+/// gray centred on the frame's edge, so the black covers its inner half and only the outer half
+/// shows: "cut here", outside the print, never lightening the frame.
+fn draw_frame(c: &mut Content, s: &Sheet) {
+    if s.frame.is_empty() {
+        return;
+    }
+    c.set_stroke_gray(0.5);
+    c.set_line_width(f(HAIR));
+    for l in &s.cut {
+        c.move_to(f(l[0][0]), f(l[0][1]));
+        for p in &l[1..] {
+            c.line_to(f(p[0]), f(p[1]));
+        }
+        c.close_path();
+    }
+    c.stroke();
+    c.set_stroke_gray(0.0);
+    fill_loops(c, &s.frame);
+}
+
 fn compress(bytes: &[u8]) -> Vec<u8> {
     let mut z = ZlibEncoder::new(Vec::new(), Compression::new(6));
     z.write_all(bytes).expect("writing to memory");
@@ -99,9 +140,9 @@ pub(crate) fn write(layout: &Layout) -> Vec<u8> {
         .creator(TextStr("softshadow"))
         .producer(TextStr("softshadow (pdf-writer)"));
 
-    let [w, h] = layout.page;
-    let media = Rect::new(0.0, 0.0, (w * PT_PER_MM) as f32, (h * PT_PER_MM) as f32);
     for (n, s) in layout.sheets.iter().enumerate() {
+        let [w, h] = s.page;
+        let media = Rect::new(0.0, 0.0, (w * PT_PER_MM) as f32, (h * PT_PER_MM) as f32);
         let mut c = Content::new();
         let k = PT_PER_MM as f32;
         let (a, e) = if layout.mirror {
@@ -118,16 +159,8 @@ pub(crate) fn write(layout: &Layout) -> Vec<u8> {
         c.rect(f(u0), f(v0), f(u1 - u0), f(v1 - v0));
         c.clip_nonzero();
         c.end_path();
-        if !s.outlines.is_empty() {
-            for l in &s.outlines {
-                c.move_to(f(l[0][0]), f(l[0][1]));
-                for p in &l[1..] {
-                    c.line_to(f(p[0]), f(p[1]));
-                }
-                c.close_path();
-            }
-            c.fill_nonzero();
-        }
+        draw_cells(&mut c, s);
+        draw_frame(&mut c, s);
         draw_marks(&mut c, &s.clipped);
         c.restore_state();
         draw_marks(&mut c, &s.marks);

@@ -9,7 +9,7 @@ use svg::node::element::{
     Circle, ClipPath, Group, Line, Path, Rectangle, Text as TextElement, Title,
 };
 
-use super::{Layout, Mark, Sheet, num};
+use super::{HAIR, Layout, Mark, Sheet, num};
 
 /// Gap between pages in the overview.
 const GAP: f64 = 10.0;
@@ -91,6 +91,20 @@ fn marks_group(marks: &[Mark]) -> (Group, Group) {
     (strokes, texts)
 }
 
+/// This layer's cells on the page: the one place a page's cells are drawn.
+fn cells_path(s: &Sheet) -> Option<Path> {
+    if s.outlines.is_empty() {
+        return None;
+    }
+    Some(
+        Path::new()
+            .set("d", path_data(&s.outlines))
+            .set("fill", "#000")
+            .set("fill-rule", "nonzero")
+            .set("stroke", "none"),
+    )
+}
+
 /// One page as a group in page millimetres; ids inside are prefixed with the page number.
 fn page_group(layout: &Layout, s: &Sheet) -> Group {
     let clip_id = format!("window-{:02}", s.number);
@@ -104,14 +118,29 @@ fn page_group(layout: &Layout, s: &Sheet) -> Group {
     );
     let (clipped_strokes, _) = marks_group(&s.clipped);
     let mut inside = Group::new().set("clip-path", format!("url(#{clip_id})"));
-    if !s.outlines.is_empty() {
-        inside = inside.add(
-            Path::new()
-                .set("d", path_data(&s.outlines))
-                .set("fill", "#000")
-                .set("fill-rule", "nonzero")
-                .set("stroke", "none"),
-        );
+    if let Some(cells) = cells_path(s) {
+        inside = inside.add(cells);
+    }
+    if !s.frame.is_empty() {
+        // The cut outline under the frame, so the frame's black covers its inner half (as in
+        // the PDF).
+        inside = inside
+            .add(
+                Path::new()
+                    .set("id", format!("cut-{:02}", s.number))
+                    .set("d", path_data(&s.cut))
+                    .set("fill", "none")
+                    .set("stroke", "#808080")
+                    .set("stroke-width", num(HAIR)),
+            )
+            .add(
+                Path::new()
+                    .set("id", format!("frame-{:02}", s.number))
+                    .set("d", path_data(&s.frame))
+                    .set("fill", "#000")
+                    .set("fill-rule", "nonzero")
+                    .set("stroke", "none"),
+            );
     }
     inside = inside.add(clipped_strokes);
     let (strokes, texts) = marks_group(&s.marks);
@@ -124,7 +153,7 @@ fn page_group(layout: &Layout, s: &Sheet) -> Group {
     if layout.mirror {
         g = g.set(
             "transform",
-            format!("matrix(-1 0 0 1 {} 0)", num(layout.page[0])),
+            format!("matrix(-1 0 0 1 {} 0)", num(s.page[0])),
         );
     }
     g
@@ -144,7 +173,7 @@ fn finish(doc: Document) -> Vec<u8> {
 
 /// `sheets/NN.svg`: one page at its paper size.
 pub(crate) fn page(layout: &Layout, s: &Sheet) -> Vec<u8> {
-    let [w, h] = layout.page;
+    let [w, h] = s.page;
     let title = format!(
         "{} - layer {} - page {} of {}",
         layout.title,
@@ -165,27 +194,39 @@ pub(crate) fn page(layout: &Layout, s: &Sheet) -> Vec<u8> {
 }
 
 /// `sheets.svg`: all pages at 1 unit = 1 mm, each layer's tiles in their grid (so a tiled layer
-/// appears assembled), layers one below the other.
+/// appears assembled), layers one below the other; each page at its own size and orientation.
 pub(crate) fn overview(layout: &Layout) -> Vec<u8> {
-    let [w, h] = layout.page;
-    let [rows, cols] = layout.sheets.first().map_or([1, 1], |s| s.tiles);
-    let layers = layout
-        .sheets
-        .iter()
-        .map(|s| s.layer)
-        .max()
-        .map_or(0, |m| m + 1);
-    let placed: Vec<(&Sheet, usize, usize)> = layout
-        .sheets
-        .iter()
-        .map(|s| (s, s.tile[1], s.layer * rows + s.tile[0]))
-        .collect();
-    let (nc, nr) = (cols.max(1), (layers * rows).max(1));
-    let total_w = nc as f64 * w + (nc - 1) as f64 * GAP;
-    let total_h = nr as f64 * h + (nr - 1) as f64 * GAP;
+    // Per layer: its tile grid and page size (every page of a layer has the same).
+    let mut bands: Vec<([usize; 2], [f64; 2])> = Vec::new();
+    for s in &layout.sheets {
+        if s.layer >= bands.len() {
+            bands.resize(s.layer + 1, ([0, 0], [0.0, 0.0]));
+        }
+        bands[s.layer] = (s.tiles, s.page);
+    }
+    let band_w = |&([_, cols], [w, _]): &([usize; 2], [f64; 2])| {
+        cols as f64 * w + cols.saturating_sub(1) as f64 * GAP
+    };
+    let band_h = |&([rows, _], [_, h]): &([usize; 2], [f64; 2])| {
+        rows as f64 * h + rows.saturating_sub(1) as f64 * GAP
+    };
+    let mut tops = Vec::new();
+    let mut y = 0.0;
+    for b in &bands {
+        tops.push(y);
+        if band_h(b) > 0.0 {
+            y += band_h(b) + GAP;
+        }
+    }
+    let total_w = bands.iter().map(band_w).fold(layout.paper[0], f64::max);
+    let total_h = (y - GAP).max(layout.paper[1]);
     let mut doc = document(total_w, total_h, format!("{} - all sheets", layout.title));
-    for (s, c, r) in placed {
-        let (ox, oy) = (c as f64 * (w + GAP), r as f64 * (h + GAP));
+    for s in &layout.sheets {
+        let [w, h] = s.page;
+        let (ox, oy) = (
+            s.tile[1] as f64 * (w + GAP),
+            tops[s.layer] + s.tile[0] as f64 * (h + GAP),
+        );
         doc = doc.add(
             Group::new()
                 .set("transform", format!("translate({} {})", num(ox), num(oy)))

@@ -56,9 +56,12 @@ pub(super) struct LabelPage<'a> {
     /// Tile row and column (0-based) and the tile grid's rows and columns.
     pub tile: [usize; 2],
     pub tiles: [usize; 2],
+    /// Whether the sheet carries the film frame, and the LEGO course its tabs go through.
+    pub framed: bool,
+    pub course: Option<usize>,
 }
 
-/// The four label lines below the horizontal scale bar starting at (`bar_u`, `bar_v`), each
+/// The five label lines below the horizontal scale bar starting at (`bar_u`, `bar_v`), each
 /// shrunk where it would run past the right margin of a page `page_width` mm wide.
 pub(super) fn label(
     marks: &mut Vec<Mark>,
@@ -76,6 +79,8 @@ pub(super) fn label(
         total,
         tile: [tr, tc],
         tiles: [rows, cols],
+        framed,
+        course,
     } = *p;
     let side = if opts.mirror {
         "MIRRORED print: lay the ink side down, away from the lights. This text reads \
@@ -118,13 +123,24 @@ pub(super) fn label(
             ),
         ),
         (SMALL_SIZE, side.to_string()),
+        (
+            SMALL_SIZE,
+            match (framed, course) {
+                (true, Some(c)) => format!(
+                    "Cut along the thin outline (frame, tabs, stud holes). The tabs go through \
+                     the gaps of LEGO course {c}, their holes over the studs of the course below."
+                ),
+                (true, None) => "Cut along the thin outline (frame, tabs, stud holes).".into(),
+                (false, _) => "Cut at the crop marks.".into(),
+            },
+        ),
     ];
     let room = page_width - opts.margin_mm - bar_u;
     for (i, (size, text)) in lines.into_iter().enumerate() {
         // Shrink a line that would run past the right margin (a long design name).
         let size = size.min(room / text_width_em(&text));
         marks.push(Mark::Text {
-            at: [q(bar_u), q(bar_v + [3.5, 8.0, 11.5, 15.0][i])],
+            at: [q(bar_u), q(bar_v + [3.5, 8.0, 11.5, 15.0, 18.5][i])],
             size: (size * 1000.0).floor() / 1000.0,
             text,
         });

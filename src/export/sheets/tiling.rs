@@ -1,14 +1,23 @@
-//! The page window and the tile grid: which part of the page shows the installation plane,
-//! how the union of the layers is tiled with overlapping windows, and which tiles show each
-//! layer; refuses page sizes and page counts beyond the limits before any page is listed.
+//! Where each layer goes on paper: what a sheet must show (its extent: the cut outline of frame
+//! and tabs, or the trim and its marks without a frame), the page window in portrait and in
+//! landscape, and each layer's own tile grid — one page where the extent fits, else the fewest
+//! tiles that overlap by [`SheetOptions::overlap_mm`]. Refuses page sizes and page counts beyond
+//! the limits before any page is listed.
+//!
+//! Layers sit at different heights and are aligned by the lamp's body, not by stacking the
+//! sheets, so each layer is laid out on its own. With a frame out to the wall every layer's cut
+//! outline is the body's, so every layer still gets the same layout and its registration marks
+//! the same place on the page.
 
-use super::{
-    BOTTOM_BAND, CROP_GAP, CROP_LEN, LEFT_STRIP, MAX_PAGE_MM, MAX_PAGES, SheetOptions, num,
-};
+use super::{BOTTOM_BAND, CUT_RING, LEFT_STRIP, MAX_PAGE_MM, MAX_PAGES, SheetOptions, num};
+use crate::export::frame::{SheetFrame, sheet_frame};
+use crate::export::lego::Body;
 use crate::export::{ExportError, show};
-use crate::scene::Scene;
+use crate::scene::{Outside, Scene};
 
-pub(super) fn check_options(opts: &SheetOptions) -> Result<[f64; 2], ExportError> {
+/// The windows of a portrait page and, when the scale bars fit it, of a landscape one:
+/// (page size, window size) each.
+pub(super) fn check_options(opts: &SheetOptions) -> Result<Vec<([f64; 2], [f64; 2])>, ExportError> {
     let [w, h] = opts.page.size_mm();
     let in_range = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_PAGE_MM;
     if !in_range(w) || !in_range(h) {
@@ -30,10 +39,16 @@ pub(super) fn check_options(opts: &SheetOptions) -> Result<[f64; 2], ExportError
             )));
         }
     }
-    let ww = w - 2.0 * opts.margin_mm - LEFT_STRIP;
-    let wh = h - 2.0 * opts.margin_mm - BOTTOM_BAND;
+    let window = |[w, h]: [f64; 2]| {
+        [
+            w - 2.0 * opts.margin_mm - LEFT_STRIP,
+            h - 2.0 * opts.margin_mm - BOTTOM_BAND,
+        ]
+    };
     // The scale bar, the square and its caption need 135 mm across; the vertical bar 100 mm.
-    if ww < 135.0 || wh < 105.0 {
+    let fits = |[ww, wh]: [f64; 2]| ww >= 135.0 && wh >= 105.0;
+    let [ww, wh] = window([w, h]);
+    if !fits([ww, wh]) {
         return Err(ExportError::Invalid(format!(
             "--page {}: a page with {} mm margins leaves a {} × {} mm window; the 100 mm scale \
              bars need at least 135 × 105 mm",
@@ -51,7 +66,12 @@ pub(super) fn check_options(opts: &SheetOptions) -> Result<[f64; 2], ExportError
             num(wh)
         )));
     }
-    Ok([ww, wh])
+    let mut out = vec![([w, h], [ww, wh])];
+    let land = window([h, w]);
+    if w != h && fits(land) && opts.overlap_mm * 2.0 < land[0].min(land[1]) {
+        out.push(([h, w], land));
+    }
+    Ok(out)
 }
 
 /// Number of tiles of length `win` overlapping by `overlap` needed to cover `len`.
@@ -64,127 +84,172 @@ fn tile_count(len: f64, win: f64, overlap: f64) -> usize {
     }
 }
 
-/// The tile grid shared by every layer and the pages it yields, in page order.
-pub(super) struct Tiling {
-    /// Trim rectangles [x0, y0, x1, y1] of the layers in installation mm, and their union.
-    pub trims: Vec<[f64; 4]>,
-    pub union: [f64; 4],
+/// The film frames of every layer, when the sheets carry one: `opts.frame` is set and the scene
+/// says `outside: blocked` (with `outside: open` nothing is meant to stop light beside a grid,
+/// so no frame is printed and the sheet is cut at the grid).
+pub(super) fn frames(
+    scene: &Scene,
+    opts: &SheetOptions,
+) -> Result<Option<Vec<SheetFrame>>, ExportError> {
+    let Some(eo) = &opts.frame else {
+        return Ok(None);
+    };
+    if scene.outside == Outside::Open {
+        return Ok(None);
+    }
+    eo.check(scene)?;
+    let body = Body::for_scene(scene, eo);
+    Ok(Some(
+        (0..scene.layers.len())
+            .map(|k| sheet_frame(scene, k, &body, eo))
+            .collect(),
+    ))
+}
+
+/// One layer's pages: its page orientation, window and tile grid.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct LayerTiles {
+    /// Page size as printed (width, height) and its window.
+    pub page: [f64; 2],
+    pub window: [f64; 2],
+    /// What the sheet must show [x0, y0, x1, y1] (installation mm), before the ring.
+    pub extent: [f64; 4],
+    /// The ring around the extent kept on the pages (marks live in it).
+    pub ring: f64,
     pub rows: usize,
     pub cols: usize,
     /// Installation x of tile column 0's left edge, y of tile row 0's top edge.
     pub x_start: f64,
     pub y_top: f64,
-    /// (layer, tile row, tile column) of every page.
-    pub tiles: Vec<(usize, usize, usize)>,
 }
 
-/// First index in `0..n` where the monotone (false…true) predicate holds, `n` if none: the
-/// tile loops look only at the ends of each layer's run of tiles, so a layer far from the others
-/// costs O(log n), not O(n) (issue 15: a centre at 1e9 mm walked ~10¹⁴ tiles).
-fn first_true(n: usize, pred: impl Fn(usize) -> bool) -> usize {
-    let (mut lo, mut hi) = (0usize, n);
-    while lo < hi {
-        let mid = lo + (hi - lo) / 2;
-        if pred(mid) {
-            hi = mid;
-        } else {
-            lo = mid + 1;
+impl LayerTiles {
+    pub fn pages(&self) -> usize {
+        self.rows.saturating_mul(self.cols)
+    }
+
+    /// Installation window [x0, y0, x1, y1] of tile (row, column).
+    pub fn tile_window(&self, tr: usize, tc: usize, overlap: f64) -> [f64; 4] {
+        let [ww, wh] = self.window;
+        let x0 = self.x_start + tc as f64 * (ww - overlap);
+        let y1 = self.y_top - tr as f64 * (wh - overlap);
+        [x0, y1 - wh, x0 + ww, y1]
+    }
+}
+
+/// The fewest pages for one extent: over portrait and landscape and over the full mark ring
+/// (registration marks) or, where only that makes the layer fit one page, the thin ring around
+/// the cut outline. Ties keep the marks, then portrait.
+fn plan_layer(
+    extent: [f64; 4],
+    windows: &[([f64; 2], [f64; 2])],
+    rings: &[f64],
+    overlap: f64,
+) -> LayerTiles {
+    let mut best: Option<LayerTiles> = None;
+    for &ring in rings {
+        for &(page, [ww, wh]) in windows {
+            let (aw, ah) = (
+                extent[2] - extent[0] + 2.0 * ring,
+                extent[3] - extent[1] + 2.0 * ring,
+            );
+            let cols = tile_count(aw, ww, overlap);
+            let rows = tile_count(ah, wh, overlap);
+            let t = LayerTiles {
+                page,
+                window: [ww, wh],
+                extent,
+                ring,
+                rows,
+                cols,
+                x_start: 0.0,
+                y_top: 0.0,
+            };
+            if best.as_ref().is_none_or(|b| t.pages() < b.pages()) {
+                best = Some(t);
+            }
         }
     }
-    lo
+    let mut t = best.expect("at least one window and one ring");
+    // The tile grid is centred on the extent.
+    let span_x = t.cols as f64 * t.window[0] - (t.cols - 1) as f64 * overlap;
+    let span_y = t.rows as f64 * t.window[1] - (t.rows - 1) as f64 * overlap;
+    t.x_start = (extent[0] + extent[2]) / 2.0 - span_x / 2.0;
+    t.y_top = (extent[1] + extent[3]) / 2.0 + span_y / 2.0;
+    t
 }
 
-/// Tile the union of the layers; refuses more than [`MAX_PAGES`] pages before listing any.
-pub(super) fn tiling(
-    scene: &Scene,
-    opts: &SheetOptions,
-    [ww, wh]: [f64; 2],
-) -> Result<Tiling, ExportError> {
-    let trims: Vec<[f64; 4]> = scene
+/// Each layer's extent: the bounding box of its cut outline, or its trim without a frame.
+pub(super) fn extents(scene: &Scene, frames: Option<&[SheetFrame]>) -> Vec<[f64; 4]> {
+    scene
         .layers
         .iter()
-        .map(|l| {
-            [
+        .enumerate()
+        .map(|(k, l)| match frames {
+            Some(f) => {
+                let pts = f[k].cut.iter().flatten();
+                let mm = |v: i64| v as f64 / 1000.0;
+                [
+                    mm(pts.clone().map(|p| p[0]).min().unwrap_or(0)),
+                    mm(pts.clone().map(|p| p[1]).min().unwrap_or(0)),
+                    mm(pts.clone().map(|p| p[0]).max().unwrap_or(0)),
+                    mm(pts.map(|p| p[1]).max().unwrap_or(0)),
+                ]
+            }
+            None => [
                 l.center[0] - l.size[0] / 2.0,
                 l.center[1] - l.size[1] / 2.0,
                 l.center[0] + l.size[0] / 2.0,
                 l.center[1] + l.size[1] / 2.0,
-            ]
+            ],
         })
-        .collect();
-    let mut union = trims[0];
-    for t in &trims {
-        union = [
-            union[0].min(t[0]),
-            union[1].min(t[1]),
-            union[2].max(t[2]),
-            union[3].max(t[3]),
-        ];
-    }
-    let ring = opts.mark_ring_mm;
-    let area = [
-        union[0] - ring,
-        union[1] - ring,
-        union[2] + ring,
-        union[3] + ring,
-    ];
-    let (aw, ah) = (area[2] - area[0], area[3] - area[1]);
-    let cols = tile_count(aw, ww, opts.overlap_mm);
-    let rows = tile_count(ah, wh, opts.overlap_mm);
-    let span_x = cols as f64 * ww - (cols - 1) as f64 * opts.overlap_mm;
-    let span_y = rows as f64 * wh - (rows - 1) as f64 * opts.overlap_mm;
-    // Tile (0, 0) is top-left; the tile grid is centred on the marked area.
-    let x_start = area[0] - (span_x - aw) / 2.0;
-    let y_top = area[3] + (span_y - ah) / 2.0;
-    let reach = CROP_GAP + CROP_LEN;
-    // A tile shows something of a layer (its cells or its crop marks) when its window overlaps
-    // the trim grown by the crop marks' reach. Tile edges grow with the index, so along each
-    // axis the tiles that do form one run; find its ends.
-    let x0 = |tc: usize| x_start + tc as f64 * (ww - opts.overlap_mm);
-    let y1 = |tr: usize| y_top - tr as f64 * (wh - opts.overlap_mm);
-    let runs: Vec<([usize; 2], [usize; 2])> = trims
-        .iter()
-        .map(|trim| {
-            let c0 = first_true(cols, |tc| x0(tc) + ww > trim[0] - reach);
-            let c1 = first_true(cols, |tc| x0(tc) >= trim[2] + reach).max(c0);
-            let r0 = first_true(rows, |tr| y1(tr) - wh < trim[3] + reach);
-            let r1 = first_true(rows, |tr| y1(tr) <= trim[1] - reach).max(r0);
-            ([r0, r1], [c0, c1])
-        })
-        .collect();
-    let total: u128 = runs
-        .iter()
-        .map(|([r0, r1], [c0, c1])| ((r1 - r0) as u128) * ((c1 - c0) as u128))
-        .sum();
-    if total > MAX_PAGES as u128 {
-        return Err(ExportError::Invalid(format!(
-            "--page {}: the layers would need {total} pages ({rows} × {cols} per layer); use a \
-             larger page (the limit is {MAX_PAGES})",
-            opts.page.name()
-        )));
-    }
-    let mut tiles = Vec::new();
-    for (k, ([r0, r1], [c0, c1])) in runs.into_iter().enumerate() {
-        for tr in r0..r1 {
-            for tc in c0..c1 {
-                tiles.push((k, tr, tc));
-            }
-        }
-    }
-    Ok(Tiling {
-        trims,
-        union,
-        rows,
-        cols,
-        x_start,
-        y_top,
-        tiles,
-    })
+        .collect()
 }
 
-/// Check the sheet options against a scene before any export work: the page size and the
-/// number of pages the layers need. Returns that number of pages.
+/// Every layer's tile grid; refuses more than [`MAX_PAGES`] pages before listing any.
+pub(super) fn tiling(
+    scene: &Scene,
+    opts: &SheetOptions,
+    frames: Option<&[SheetFrame]>,
+) -> Result<Vec<LayerTiles>, ExportError> {
+    let windows = check_options(opts)?;
+    // Crop marks need the full ring; a framed sheet's cut line needs only a thin one.
+    let rings: Vec<f64> = if frames.is_some() {
+        vec![opts.mark_ring_mm, CUT_RING.min(opts.mark_ring_mm)]
+    } else {
+        vec![opts.mark_ring_mm]
+    };
+    let layers: Vec<LayerTiles> = extents(scene, frames)
+        .into_iter()
+        .map(|e| plan_layer(e, &windows, &rings, opts.overlap_mm))
+        .collect();
+    let total = layers
+        .iter()
+        .fold(0usize, |a, t| a.saturating_add(t.pages()));
+    if total > MAX_PAGES {
+        let t = &layers[0];
+        return Err(ExportError::Invalid(format!(
+            "--page {}: the layers would need {} pages ({} × {} for layer 0); use a larger page \
+             (the limit is {MAX_PAGES})",
+            opts.page.name(),
+            if total == usize::MAX {
+                "too many".to_string()
+            } else {
+                total.to_string()
+            },
+            t.rows,
+            t.cols
+        )));
+    }
+    Ok(layers)
+}
+
+/// Check the sheet options against a scene before any export work: the page size, the frame
+/// and the number of pages the layers need. Returns that number of pages.
 pub fn check(scene: &Scene, opts: &SheetOptions) -> Result<usize, ExportError> {
-    let window = check_options(opts)?;
-    Ok(tiling(scene, opts, window)?.tiles.len())
+    let frames = frames(scene, opts)?;
+    Ok(tiling(scene, opts, frames.as_deref())?
+        .iter()
+        .map(LayerTiles::pages)
+        .sum())
 }
