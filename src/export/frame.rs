@@ -147,8 +147,8 @@ pub fn footprint(scene: &Scene, k: usize, body: &Body, opts: &ExportOptions) -> 
     }
 }
 
-/// A closed polygon in installation micrometres, without the closing repeat; outer boundaries
-/// run counter-clockwise (material on the left), holes clockwise.
+/// A closed polygon in installation micrometres, without the closing repeat; holes are wound
+/// the other way from outer boundaries, so the nonzero rule fills exactly the material.
 pub type LoopUm = Vec<[i64; 2]>;
 
 /// What a film sheet carries beyond its cells, in installation micrometres.
@@ -256,8 +256,10 @@ mod tests {
             for k in 0..scene.layers.len() {
                 let f = sheet_frame(&scene, k, &body, &opts);
                 let fp = &f.footprint;
-                // One outer loop and one loop per stud hole.
-                let outer: Vec<&LoopUm> = f.cut.iter().filter(|l| area2(l) > 0).collect();
+                // One outer loop and one loop per stud hole, wound the other way.
+                let sign = area2(f.cut.iter().max_by_key(|l| area2(l).abs()).unwrap()).signum();
+                let outer: Vec<&LoopUm> =
+                    f.cut.iter().filter(|l| area2(l).signum() == sign).collect();
                 assert_eq!(outer.len(), 1, "{name} layer {k}");
                 assert_eq!(f.cut.len(), 1 + fp.holes.len());
                 // Area: frame plus the tab parts beyond it, less the holes.
@@ -272,12 +274,22 @@ mod tests {
                     };
                     want += t.area_mm2() - inside.area_mm2();
                 }
-                let got: f64 = f.cut.iter().map(|l| area2(l) as f64 / 2e6).sum();
+                let got: f64 = f
+                    .cut
+                    .iter()
+                    .map(|l| area2(l) as f64 / 2e6)
+                    .sum::<f64>()
+                    .abs();
                 assert!(
                     (got - want).abs() < 1e-6,
                     "{name} layer {k}: {got} vs {want}"
                 );
-                let print: f64 = f.print.iter().map(|l| area2(l) as f64 / 2e6).sum();
+                let print: f64 = f
+                    .print
+                    .iter()
+                    .map(|l| area2(l) as f64 / 2e6)
+                    .sum::<f64>()
+                    .abs();
                 assert!((got - f.grid.area_mm2() - print).abs() < 1e-6);
                 // The outline's extreme points are the tabs' outer ends.
                 let xmax = outer[0].iter().map(|p| p[0]).max().unwrap();

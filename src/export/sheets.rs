@@ -252,23 +252,54 @@ pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportErr
 #[cfg(test)]
 mod tests {
     use super::text::text_width_em;
-    use super::tiling::{check_options, tiling};
+    use super::tiling::{check_options, frames, tiling};
     use super::*;
-    use crate::scene::{Scene, preset};
+    use crate::scene::preset;
     use crate::testkit::{one_page_scene, random_design};
+
+    /// The sheets as they were before the frame: cells and crop marks only.
+    fn unframed() -> SheetOptions {
+        SheetOptions {
+            frame: None,
+            ..SheetOptions::default()
+        }
+    }
+
+    fn film(page: Page) -> SheetOptions {
+        SheetOptions {
+            page,
+            frame: Some(ExportOptions {
+                thickness: 0.1,
+                ..ExportOptions::default()
+            }),
+            ..SheetOptions::default()
+        }
+    }
+
+    fn pages_per_layer(l: &Layout, layers: usize) -> Vec<usize> {
+        (0..layers)
+            .map(|k| l.sheets.iter().filter(|s| s.layer == k).count())
+            .collect()
+    }
 
     #[test]
     fn small_layers_take_one_page_each_and_large_ones_tile() {
         let d = random_design(one_page_scene(), 1);
-        let l = layout(&d, &SheetOptions::default()).unwrap();
+        let l = layout(&d, &unframed()).unwrap();
         assert_eq!(l.sheets.len(), 2);
         assert!(l.sheets.iter().all(|s| s.tiles == [1, 1]));
 
         let d = random_design(preset("small").unwrap(), 1);
-        let l = layout(&d, &SheetOptions::default()).unwrap();
-        // 366.7 mm + 2 × 12 mm ring over a 178 × 247 mm A4 window: 3 columns, 2 rows.
-        assert_eq!(l.sheets[0].tiles, [2, 3]);
-        assert_eq!(l.sheets.len(), 18);
+        let l = layout(&d, &unframed()).unwrap();
+        // 300, 333 and 367 mm + 2 × 12 mm ring: on A4 (178 × 243 mm portrait window, 265 ×
+        // 156 mm landscape) 324 mm takes 2 × 2 tiles, 357 and 391 mm take 3 × 2 (portrait) or
+        // 2 × 3 (landscape), portrait first on a tie.
+        assert_eq!(pages_per_layer(&l, 3), [4, 6, 6]);
+        assert!(
+            l.sheets
+                .iter()
+                .all(|s| s.page == [210.0, 297.0])
+        );
         for s in &l.sheets {
             let [_, _, cols, rows] = s.cells;
             assert!(cols > 0 && rows > 0, "every tile shows part of its layer");
@@ -276,15 +307,134 @@ mod tests {
     }
 
     #[test]
+    fn lego_lamp_film_sheets_take_one_a3_page_or_two_a4_tiles_per_layer() {
+        let d = random_design(preset("lego-lamp-film").unwrap(), 1);
+        // With the frame out to the 208 mm wall and the tabs through it, a sheet is 224 mm.
+        let l = layout(&d, &film(Page::A3)).unwrap();
+        assert_eq!(pages_per_layer(&l, 3), [1, 1, 1]);
+        let l4 = layout(&d, &film(Page::A4)).unwrap();
+        assert_eq!(pages_per_layer(&l4, 3), [2, 2, 2]);
+        // Two A4 tiles, landscape (265 mm across, two rows), with room for registration marks.
+        assert!(
+            l4.sheets
+                .iter()
+                .all(|s| s.page == [297.0, 210.0] && s.tiles == [2, 1])
+        );
+        let l = layout(&d, &film(Page::Letter)).unwrap();
+        assert_eq!(pages_per_layer(&l, 3), [2, 2, 2]);
+        // Before the frame: a 128 mm layer fits one A4 page on its own.
+        let before = layout(
+            &d,
+            &SheetOptions {
+                frame: None,
+                ..film(Page::A4)
+            },
+        )
+        .unwrap();
+        assert_eq!(pages_per_layer(&before, 3), [1, 2, 2]);
+    }
+
+    #[test]
     fn paper_layers_take_two_by_two_a3_pages() {
-        let d = random_design(preset("paper-fig10").unwrap(), 1);
-        let o = SheetOptions {
-            page: Page::A3,
-            ..SheetOptions::default()
-        };
-        let l = layout(&d, &o).unwrap();
+        let d = random_design(preset("paper-fig10-film").unwrap(), 1);
+        let l = layout(&d, &film(Page::A3)).unwrap();
         assert_eq!(l.sheets[0].tiles, [2, 2]);
         assert_eq!(l.sheets.len(), 12);
+        let l = layout(&d, &film(Page::A4)).unwrap();
+        assert_eq!(l.sheets.len(), 18);
+    }
+
+    #[test]
+    fn the_frame_is_the_stl_frame_and_is_printed_on_every_tile() {
+        let d = random_design(preset("lego-lamp-film").unwrap(), 3);
+        let o = film(Page::A4);
+        let eo = o.frame.clone().unwrap();
+        let body = crate::export::lego::Body::for_scene(&d.scene, &eo);
+        let fr = frames(&d.scene, &o).unwrap().unwrap();
+        for (k, f) in fr.iter().enumerate() {
+            assert_eq!(
+                f.footprint,
+                crate::export::frame::footprint(&d.scene, k, &body, &eo),
+                "the sheet's frame is the STL's footprint"
+            );
+        }
+        let l = layout(&d, &o).unwrap();
+        for s in &l.sheets {
+            assert!(!s.frame.is_empty(), "page {} prints its frame", s.number);
+            assert_eq!(s.cut.len(), 1 + fr[s.layer].footprint.holes.len());
+        }
+        // `outside: open`: nothing is meant to stop light beside a grid, so no frame.
+        let mut open = d.clone();
+        open.scene.outside = crate::scene::Outside::Open;
+        let l = layout(&open, &o).unwrap();
+        assert!(
+            l.sheets
+                .iter()
+                .all(|s| s.frame.is_empty() && s.cut.len() == 1)
+        );
+    }
+
+    #[test]
+    fn each_layer_gets_the_fewest_pages_that_cover_it() {
+        // Whole millimetres drawn from `u`: a failure shrinks towards small layers at the origin.
+        arbtest::arbtest(|u| {
+            let mut scene = one_page_scene();
+            for l in &mut scene.layers {
+                l.center = [
+                    f64::from(u.int_in_range(-1000..=1000)?),
+                    f64::from(u.int_in_range(-1000..=1000)?),
+                ];
+                l.size = [
+                    f64::from(u.int_in_range(1..=900)?),
+                    f64::from(u.int_in_range(1..=900)?),
+                ];
+            }
+            let opts = SheetOptions {
+                page: *u.choose(&[Page::A4, Page::A3, Page::Letter])?,
+                frame: None,
+                ..SheetOptions::default()
+            };
+            let windows = check_options(&opts).unwrap();
+            let t = tiling(&scene, &opts, None).unwrap();
+            for (k, lt) in t.iter().enumerate() {
+                let e = lt.extent;
+                let ring = lt.ring;
+                let want = [e[0] - ring, e[1] - ring, e[2] + ring, e[3] + ring];
+                // The tiles cover the extent and its ring; the last ones still overlap it.
+                let first = lt.tile_window(0, 0, opts.overlap_mm);
+                let last = lt.tile_window(lt.rows - 1, lt.cols - 1, opts.overlap_mm);
+                assert!(
+                    first[0] <= want[0] + 1e-9 && first[3] >= want[3] - 1e-9,
+                    "layer {k}"
+                );
+                assert!(
+                    last[2] >= want[2] - 1e-9 && last[1] <= want[1] + 1e-9,
+                    "layer {k}"
+                );
+                assert!(
+                    last[0] < want[2] && last[3] > want[1],
+                    "layer {k}: a tile shows nothing"
+                );
+                // No orientation takes fewer pages.
+                for &(_, [ww, wh]) in &windows {
+                    let n = |len: f64, win: f64| {
+                        if len <= win {
+                            1
+                        } else {
+                            ((len - win) / (win - opts.overlap_mm)).ceil() as usize + 1
+                        }
+                    };
+                    let other = n(want[2] - want[0], ww) * n(want[3] - want[1], wh);
+                    assert!(
+                        lt.pages() <= other,
+                        "layer {k}: {} pages, {other} turned",
+                        lt.pages()
+                    );
+                }
+            }
+            Ok(())
+        })
+        .budget_ms(300);
     }
 
     #[test]
@@ -296,13 +446,14 @@ mod tests {
                 name: "a very long design name ".repeat(10),
                 ..SheetOptions::default()
             };
+            assert!(o.frame.is_some());
             let l = layout(&d, &o).unwrap();
             for s in &l.sheets {
                 for m in &s.marks {
                     if let Mark::Text { at, size, text } = m {
                         let right = at[0] + size * text_width_em(text);
                         assert!(
-                            right <= l.page[0] - o.margin_mm + 1e-6,
+                            right <= s.page[0] - o.margin_mm + 1e-6,
                             "{text:?} ends at {right}"
                         );
                         assert!(*size > 0.5, "still legible");
@@ -314,8 +465,9 @@ mod tests {
 
     #[test]
     fn registration_marks_are_identical_on_every_layer() {
-        let d = random_design(one_page_scene(), 2);
-        let l = layout(&d, &SheetOptions::default()).unwrap();
+        // With the frame out to the wall every layer's extent is the body's.
+        let d = random_design(preset("lego-lamp-film").unwrap(), 2);
+        let l = layout(&d, &film(Page::A3)).unwrap();
         let regs = |s: &Sheet| -> Vec<Mark> {
             s.clipped
                 .iter()
@@ -325,6 +477,7 @@ mod tests {
         };
         assert_eq!(regs(&l.sheets[0]).len(), 8);
         assert_eq!(regs(&l.sheets[0]), regs(&l.sheets[1]));
+        assert_eq!(regs(&l.sheets[0]), regs(&l.sheets[2]));
     }
 
     #[test]
@@ -339,7 +492,7 @@ mod tests {
     }
 
     fn outlines_cover(d: &Design) {
-        let l = layout(d, &SheetOptions::default()).unwrap();
+        let l = layout(d, &unframed()).unwrap();
         let s = &l.sheets[0];
         let layer = &d.scene.layers[0];
         // Shoelace area of the loops (v down: positive = blocker) equals the blocker area.
@@ -390,73 +543,21 @@ mod tests {
         assert!(export(&d, &o).is_err());
     }
 
-    /// The old full walk over every tile of every layer, the reference for [`tiling`]'s runs.
-    fn walk_every_tile(scene: &Scene, opts: &SheetOptions) -> Vec<(usize, usize, usize)> {
-        let [ww, wh] = check_options(opts).unwrap();
-        let t = tiling(scene, opts, [ww, wh]).unwrap();
-        let reach = CROP_GAP + CROP_LEN;
-        let mut tiles = Vec::new();
-        for (k, trim) in t.trims.iter().enumerate() {
-            for tr in 0..t.rows {
-                for tc in 0..t.cols {
-                    let x0 = t.x_start + tc as f64 * (ww - opts.overlap_mm);
-                    let y1 = t.y_top - tr as f64 * (wh - opts.overlap_mm);
-                    let (x1, y0) = (x0 + ww, y1 - wh);
-                    if x1 > trim[0] - reach
-                        && x0 < trim[2] + reach
-                        && y1 > trim[1] - reach
-                        && y0 < trim[3] + reach
-                    {
-                        tiles.push((k, tr, tc));
-                    }
-                }
-            }
-        }
-        tiles
-    }
-
-    #[test]
-    fn tile_runs_equal_the_full_walk() {
-        // Whole millimetres drawn from `u`: a failure shrinks towards small layers at the origin.
-        arbtest::arbtest(|u| {
-            let mut scene = one_page_scene();
-            for l in &mut scene.layers {
-                l.center = [
-                    f64::from(u.int_in_range(-1000..=1000)?),
-                    f64::from(u.int_in_range(-1000..=1000)?),
-                ];
-                l.size = [
-                    f64::from(u.int_in_range(1..=900)?),
-                    f64::from(u.int_in_range(1..=900)?),
-                ];
-            }
-            let opts = SheetOptions {
-                page: *u.choose(&[Page::A4, Page::A3, Page::Letter])?,
-                ..SheetOptions::default()
-            };
-            let want = walk_every_tile(&scene, &opts);
-            let got = tiling(&scene, &opts, check_options(&opts).unwrap())
-                .unwrap()
-                .tiles;
-            assert_eq!(got, want, "{scene:?} on {opts:?}");
-            Ok(())
-        })
-        .budget_ms(300);
-    }
-
     #[test]
     fn far_apart_layers_are_refused_without_walking_the_tiles() {
         // Issue 15: a layer centred at 1e9 mm walked rows × cols (~10¹⁴) tiles first.
         let mut scene = one_page_scene();
         scene.layers[0].center = [1e9, 1e9];
+        // A frame out to a wall round both is refused: beyond the 10 m export range.
+        assert!(check(&scene, &SheetOptions::default()).is_err());
         let t0 = std::time::Instant::now();
-        let pages = check(&scene, &SheetOptions::default()).unwrap();
+        let pages = check(&scene, &unframed()).unwrap();
         assert!(t0.elapsed().as_secs_f64() < 1.0);
-        // Each layer is smaller than a window, so it needs at most 2 × 2 tiles.
-        assert!((2..=8).contains(&pages), "{pages} pages");
+        // Each layer is laid out on its own and fits one page.
+        assert_eq!(pages, 2);
         let mut huge = one_page_scene();
         huge.layers[0].size = [1e300, 1e300];
-        let e = check(&huge, &SheetOptions::default()).unwrap_err();
+        let e = check(&huge, &unframed()).unwrap_err();
         assert!(e.to_string().contains("--page"), "{e}");
         let big = SheetOptions {
             page: Page::Custom {

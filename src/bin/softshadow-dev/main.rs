@@ -27,7 +27,7 @@ usage: softshadow-dev COMMAND ...
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
-        Some("design" | "sheets" | "glb" | "check") => sheet::run(&args),
+        Some("design" | "sheets" | "glb" | "check" | "proof") => sheet::run(&args),
         Some("bench") => bench::run(&args[1..]),
         Some("report-fixture") => report_fixture::run(&args[1..]),
         Some("help" | "--help" | "-h") => {

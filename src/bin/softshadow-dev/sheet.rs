@@ -3,25 +3,29 @@
 //!
 //! ```text
 //! softshadow-dev design OUT (--preset NAME | --one-page) [--seed N]   random design folder
-//! softshadow-dev sheets DESIGN OUT [--mirror] [--page a4|a3|letter]   sheets through the library
+//! softshadow-dev sheets DESIGN OUT [--mirror] [--page a4|a3|letter] [--no-frame]
+//!                                                sheets through the library (film frame unless
+//!                                                --no-frame: cells and crop marks only)
 //! softshadow-dev glb DESIGN OUT.glb                                   glTF, one box per blocker
 //! softshadow-dev check DESIGN SHEETS_DIR RASTER_DIR DPI               compare page rasters
 //!     (RASTER_DIR holds NAME-N.pgm from `pdftoppm -gray` or NAME-N.png screenshots, N = page)
+//! softshadow-dev proof DESIGN SHEETS_DIR RASTER_DIR DPI [--min-db X]  the lamp rebuilt from the
+//!     rasters, rendered, against the design's shadow (fails below X dB)
 //! ```
 //!
 //! `sheets` and `glb` stand in for `softshadow export` where that command is not built; the
 //! glTF's box meshes are a simple stand-in for the printable layer meshes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde_json::Map;
 use softshadow::Renderer;
 use softshadow::atomic::write_file;
 use softshadow::design::{Design, read_design};
-use softshadow::export::TriMesh;
 use softshadow::export::gltf::scene_glb;
 use softshadow::export::sheets::verify::{self, Raster};
 use softshadow::export::sheets::{self, Manifest, Page, SheetOptions};
+use softshadow::export::{ExportOptions, TriMesh};
 use softshadow::grid::LayerGrid;
 use softshadow::rng::Rng;
 use softshadow::scene::{Scene, preset};
@@ -100,7 +104,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let mut i = 1;
         while i < args.len() {
             if args[i].starts_with("--") {
-                i += if args[i] == "--mirror" || args[i] == "--one-page" {
+                i += if args[i] == "--mirror" || args[i] == "--one-page" || args[i] == "--no-frame"
+                {
                     1
                 } else {
                     2
@@ -159,10 +164,19 @@ pub fn run(args: &[String]) -> Result<(), String> {
             let name = softshadow::design::design_dir(Path::new(pos[0]))
                 .file_name()
                 .map_or("design".into(), |n| n.to_string_lossy().into_owned());
+            // The frame as `softshadow export` makes it: the sheet's thickness from the build.
+            let frame = (!args.iter().any(|a| a == "--no-frame")).then(|| ExportOptions {
+                thickness: d
+                    .scene
+                    .build
+                    .map_or(ExportOptions::default().thickness, |b| b.thickness()),
+                ..ExportOptions::default()
+            });
             let opts = SheetOptions {
                 page,
                 mirror: args.iter().any(|a| a == "--mirror"),
                 name,
+                frame,
                 ..SheetOptions::default()
             };
             let t = std::time::Instant::now();
@@ -193,47 +207,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         "check" => {
             need(4)?;
             let d = read_design(Path::new(pos[0])).map_err(|e| e.to_string())?;
-            let dir = PathBuf::from(pos[1]);
-            let text = std::fs::read(dir.join("sheets.json"))
-                .map_err(|e| format!("{}: {e}", dir.join("sheets.json").display()))?;
-            let manifest: Manifest = serde_json::from_slice(&text).map_err(|e| e.to_string())?;
+            let manifest = read_manifest(Path::new(pos[1]))?;
             let dpi: f64 = pos[3].parse().map_err(|_| "bad dpi")?;
-            // pdftoppm names pages PREFIX-N.pgm with N zero-padded to the page count's width.
-            let mut rasters: Vec<(usize, Raster)> = Vec::new();
-            for e in std::fs::read_dir(pos[2]).map_err(|e| format!("{}: {e}", pos[2]))? {
-                let p = e.map_err(|e| e.to_string())?.path();
-                let stem = p
-                    .file_stem()
-                    .unwrap_or_default()
-                    .to_string_lossy()
-                    .into_owned();
-                let ext = p.extension().map(|x| x.to_string_lossy().into_owned());
-                if !matches!(ext.as_deref(), Some("pgm") | Some("png")) {
-                    continue;
-                }
-                let n: usize = stem
-                    .rsplit('-')
-                    .next()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or(format!("{}: no page number", p.display()))?;
-                let raster = if ext.as_deref() == Some("pgm") {
-                    let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
-                    verify::parse_pgm(&bytes)?
-                } else {
-                    // Screenshots (headless chromium rendering the SVG pages).
-                    let img = image::open(&p)
-                        .map_err(|e| format!("{}: {e}", p.display()))?
-                        .to_luma8();
-                    Raster {
-                        width: img.width() as usize,
-                        height: img.height() as usize,
-                        gray: img.into_raw(),
-                    }
-                };
-                rasters.push((n, raster));
-            }
-            rasters.sort_by_key(|r| r.0);
-            let rasters: Vec<Raster> = rasters.into_iter().map(|r| r.1).collect();
+            let rasters = load_rasters(pos[2])?;
             let report = verify::check_all(&d, &manifest, &rasters, dpi)?;
             let reports = &report.pages;
             for r in reports {
@@ -265,6 +241,91 @@ pub fn run(args: &[String]) -> Result<(), String> {
             );
             Ok(())
         }
+        "proof" => {
+            need(4)?;
+            let d = read_design(Path::new(pos[0])).map_err(|e| e.to_string())?;
+            let manifest = read_manifest(Path::new(pos[1]))?;
+            let dpi: f64 = pos[3].parse().map_err(|_| "bad dpi")?;
+            let rasters = load_rasters(pos[2])?;
+            let t = std::time::Instant::now();
+            let p = verify::proof(&d, &manifest, &rasters, dpi)?;
+            for k in 0..p.cells.len() {
+                println!(
+                    "layer {k}: {} × {} cells of {:.4} mm, {} inside the cut, {:.1} % ink, {}",
+                    p.cells[k][0],
+                    p.cells[k][1],
+                    p.pitch_mm,
+                    p.inside[k],
+                    100.0 * p.ink[k] as f64 / p.inside[k].max(1) as f64,
+                    if p.framed[k] { "framed" } else { "no frame" }
+                );
+            }
+            println!(
+                "proof: PSNR {:.2} dB, SSIM {:.4} against the design's shadow ({} pages at {dpi} dpi, {:.1} s)",
+                p.psnr_db,
+                p.ssim,
+                rasters.len(),
+                t.elapsed().as_secs_f64()
+            );
+            if let Some(min) = flag(args, "--min-db") {
+                let min: f64 = min.parse().map_err(|_| "bad --min-db")?;
+                if p.psnr_db < min {
+                    return Err(format!(
+                        "proof: {:.2} dB is below the goal of {min} dB",
+                        p.psnr_db
+                    ));
+                }
+            }
+            Ok(())
+        }
         _ => Err(format!("{cmd}: not a sheet command")),
     }
+}
+
+/// `sheets.json` of a sheets folder.
+fn read_manifest(dir: &Path) -> Result<Manifest, String> {
+    let path = dir.join("sheets.json");
+    let text = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_slice(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Page rasters of a folder, in page order.
+fn load_rasters(dir: &str) -> Result<Vec<Raster>, String> {
+    // pdftoppm names pages PREFIX-N.pgm with N zero-padded to the page count's width.
+    let mut rasters: Vec<(usize, Raster)> = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir))? {
+        let p = e.map_err(|e| e.to_string())?.path();
+        let stem = p
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        let ext = p.extension().map(|x| x.to_string_lossy().into_owned());
+        if !matches!(ext.as_deref(), Some("pgm") | Some("png")) {
+            continue;
+        }
+        let n: usize = stem
+            .rsplit('-')
+            .next()
+            .and_then(|s| s.parse().ok())
+            .ok_or(format!("{}: no page number", p.display()))?;
+        let raster = if ext.as_deref() == Some("pgm") {
+            let bytes = std::fs::read(&p).map_err(|e| e.to_string())?;
+            verify::parse_pgm(&bytes)?
+        } else {
+            // Screenshots (headless chromium rendering the SVG pages).
+            let img = image::open(&p)
+                .map_err(|e| format!("{}: {e}", p.display()))?
+                .to_luma8();
+            Raster {
+                width: img.width() as usize,
+                height: img.height() as usize,
+                gray: img.into_raw(),
+            }
+        };
+        rasters.push((n, raster));
+    }
+    rasters.sort_by_key(|r| r.0);
+    let rasters: Vec<Raster> = rasters.into_iter().map(|r| r.1).collect();
+    Ok(rasters)
 }
