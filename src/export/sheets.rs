@@ -15,13 +15,15 @@
 //!
 //! By concern: `tiling` (extents, page windows, each layer's tile grid, the size and page-count
 //! limits, [`check`]), `layout` (outlines, frame, cut outline and marks per page), `marks` (crop, registration, overlap ticks, scale
-//! bars), `text` (label lines and font metrics), `manifest` (`sheets.json`).
+//! bars), `text` (label lines and font metrics), `manifest` (`sheets.json`), `preview` (one
+//! sheet as cut for the report, the film part of the LEGO plan).
 
 mod layout;
 mod manifest;
 mod marks;
 pub(crate) mod outline;
 mod pdf;
+mod preview;
 mod svg;
 mod text;
 mod tiling;
@@ -31,6 +33,7 @@ pub mod verify;
 
 pub(crate) use layout::layout;
 pub use manifest::{MANIFEST_FORMAT, Manifest, ManifestPage, ManifestPaper};
+pub use preview::{cut_preview, plan_section};
 pub use tiling::check;
 
 use crate::atomic::FileSet;
@@ -295,11 +298,7 @@ mod tests {
         // 156 mm landscape) 324 mm takes 2 × 2 tiles, 357 and 391 mm take 3 × 2 (portrait) or
         // 2 × 3 (landscape), portrait first on a tie.
         assert_eq!(pages_per_layer(&l, 3), [4, 6, 6]);
-        assert!(
-            l.sheets
-                .iter()
-                .all(|s| s.page == [210.0, 297.0])
-        );
+        assert!(l.sheets.iter().all(|s| s.page == [210.0, 297.0]));
         for s in &l.sheets {
             let [_, _, cols, rows] = s.cells;
             assert!(cols > 0 && rows > 0, "every tile shows part of its layer");

@@ -157,7 +157,12 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     });
     let body = lego::Body::for_scene(&scene, opts);
     let plan = lego::plan(&scene, &body, opts);
-    files.add("lego/plan.md", plan.to_markdown(&snaps).into_bytes());
+    let mut plan_md = plan.to_markdown(&snaps);
+    // A film lamp is built from the sheets: say which sheet goes into which course.
+    if used_build.kind == "film" {
+        plan_md.push_str(&sheets::plan_section(&placed, &sheet_options, &plan)?);
+    }
+    files.add("lego/plan.md", plan_md.into_bytes());
     files.add("lego/plan.json", plan.to_json().into_bytes());
     // The clearance coupon is a print at the layers' thickness: none for film.
     let mut coupon_summary = None;

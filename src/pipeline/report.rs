@@ -93,8 +93,36 @@ pub fn report_input(
         .iter()
         .map(|(name, n)| (name.clone(), *n as u64))
         .collect();
+    input.sheet = sheet_as_cut(post, exported);
     input.files = files;
     input
+}
+
+/// Layer 0's film sheet as it will be cut, for a film build (its sheets are the lamp).
+fn sheet_as_cut(post: &PostProcessed, exported: &Exported) -> Option<report::Picture> {
+    let s = &exported.summary;
+    if s.build.kind != "film" {
+        return None;
+    }
+    let o = &s.options;
+    let opts = crate::export::sheets::SheetOptions {
+        frame: Some(crate::export::ExportOptions {
+            thickness: o.thickness_mm,
+            growth: o.growth_mm,
+            frame_width: o.frame_width_mm,
+            tab_studs: o.tab_studs,
+            clearance: o.clearance_mm,
+        }),
+        ..Default::default()
+    };
+    let png = crate::export::sheets::cut_preview(&post.design, &opts, 0).ok()?;
+    Some(report::Picture {
+        label: format!(
+            "layer 0 (z {} mm) as cut from its sheet",
+            post.design.scene.layers[0].z
+        ),
+        png,
+    })
 }
 
 /// The page of [`report_input`].

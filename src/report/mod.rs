@@ -66,6 +66,8 @@ pub struct ReportInput {
     pub open_area_lost: Vec<(String, f64)>,
     /// LEGO parts list: part name and count.
     pub lego_parts: Vec<(String, u64)>,
+    /// One film sheet as it will be cut (frame, tabs and stud holes), captioned.
+    pub sheet: Option<Picture>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
 }

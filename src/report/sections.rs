@@ -258,11 +258,26 @@ pub(super) fn fabrication(input: &ReportInput) -> String {
         );
     }
     out.push_str("</div>");
+    if let Some(sheet) = sheet_as_cut(input) {
+        out.push_str(&sheet);
+        any = true;
+    }
     if any {
         out
     } else {
         empty("This run made no fabrication files.")
     }
+}
+
+/// One film sheet as it will be cut: white is cut away, gray the clear film, black the print.
+fn sheet_as_cut(input: &ReportInput) -> Option<String> {
+    let p = input.sheet.as_ref()?;
+    Some(format!(
+        "<figure class=\"sheet\">{}<figcaption>{} (white: cut away; gray: clear film; black: \
+         printed)</figcaption></figure>",
+        img(&p.png, &p.label, "", MAIN_PX),
+        escape(&p.label)
+    ))
 }
 
 pub(super) fn files(files: &[FileLink]) -> String {

@@ -7,10 +7,11 @@
 
 use crate::design::Design;
 
+use super::preview::inside_spans;
 use super::{Manifest, ManifestPage};
 
 /// Scale bars and the square must measure within this of their nominal length.
-pub const SCALE_TOLERANCE_MM: f64 = 0.2;
+pub const SCALE_TOLERANCE_MM: f64 = 0.1;
 
 /// An 8-bit gray raster of one page.
 #[derive(Debug, Clone)]
@@ -390,35 +391,6 @@ pub struct Proof {
 fn to_installation(p: &ManifestPage, [u, v]: [f64; 2]) -> [f64; 2] {
     let [a, _, _, d, e, f] = p.to_page;
     [(u - e) / a, (v - f) / d]
-}
-
-/// Installation x intervals inside `loops` (nonzero rule) along the line y.
-fn inside_spans(loops: &[Vec<[f64; 2]>], y: f64) -> Vec<(f64, f64)> {
-    let mut cross: Vec<(f64, i32)> = Vec::new();
-    for l in loops {
-        for i in 0..l.len() {
-            let (a, b) = (l[i], l[(i + 1) % l.len()]);
-            // Half-open in y, so a vertex on the line counts once.
-            if (a[1] <= y) != (b[1] <= y) {
-                let x = a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
-                cross.push((x, if b[1] > a[1] { 1 } else { -1 }));
-            }
-        }
-    }
-    cross.sort_by(|p, q| p.0.total_cmp(&q.0));
-    let mut spans = Vec::new();
-    let mut w = 0;
-    let mut start = 0.0;
-    for (x, d) in cross {
-        let was = w != 0;
-        w += d;
-        match (was, w != 0) {
-            (false, true) => start = x,
-            (true, false) => spans.push((start, x)),
-            _ => {}
-        }
-    }
-    spans
 }
 
 /// The proof of the printed sheets: rebuild every layer from its rasterised pages (`dpi`, as
