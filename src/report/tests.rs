@@ -52,6 +52,7 @@ fn full() -> ReportInput {
         }],
         open_area_lost: vec![("layer 0".into(), 0.0312)],
         lego_parts: vec![("Brick 1 × 2".into(), 40), ("Plate 2 × 4".into(), 8)],
+        sheet: Some(pic("layer 0 <as cut>")),
         files: vec![
             FileLink {
                 path: "design.json".into(),
@@ -134,9 +135,9 @@ fn every_section_is_present_and_filled() {
     ] {
         assert!(page.contains(needle), "missing {needle:?}");
     }
-    // Two main pictures, two cumulative, two layers: all embedded, scaled 256× (2 px wide
-    // into a 512 box) with crisp pixels.
-    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 6);
+    // Two main pictures, two cumulative, two layers and the film sheet as cut: all embedded,
+    // scaled 256× (2 px wide into a 512 box) with crisp pixels.
+    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 7);
     assert!(page.contains("class=\"px\" alt=\"Target\" width=\"512\" height=\"256\""));
     assert!(!page.contains("class=\"empty\""));
 }
@@ -280,4 +281,19 @@ fn a_built_scene_shows_its_ideal_image_beside_the_built_one() {
     assert!(built.contains("Physical shadow as built"), "{built}");
     assert!(built.contains("Ideal layers (zero thickness)"));
     assert!(built.matches("<img").count() > plain.matches("<img").count());
+}
+
+#[test]
+fn the_film_sheet_as_cut_is_shown_with_its_caption_escaped() {
+    let page = html(&full());
+    assert!(
+        page.contains("<figure class=\"sheet\">"),
+        "the sheet's figure"
+    );
+    assert!(page.contains("layer 0 &lt;as cut&gt; (white: cut away"));
+    let none = html(&ReportInput {
+        sheet: None,
+        ..full()
+    });
+    assert!(!none.contains("class=\"sheet\""));
 }

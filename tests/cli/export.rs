@@ -228,3 +228,44 @@ fn sheets_and_gltf_come_with_the_export() {
     assert_eq!(s["options"]["page"], "Letter");
     assert_eq!(s["options"]["mirror"], true);
 }
+
+#[test]
+fn film_sheets_carry_the_frame_one_a3_page_per_layer_and_the_plan_says_where_they_go() {
+    let tmp = tempfile::tempdir().unwrap();
+    make_design_of(
+        &tmp.path().join("d"),
+        preset("lego-lamp-film").unwrap(),
+        testkit::comb,
+    );
+    for (page, pages) in [("a3", 3), ("a4", 6)] {
+        let out_dir = format!("x-{page}");
+        let out = run_in(
+            tmp.path(),
+            &["export", "--design", "d", "-o", &out_dir, "--page", page],
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let dir = tmp.path().join(&out_dir);
+        let m: Value =
+            serde_json::from_slice(&std::fs::read(dir.join("sheets.json")).unwrap()).unwrap();
+        assert_eq!(m["format"], "softshadow-sheets/2");
+        let ps = m["pages"].as_array().unwrap();
+        assert_eq!(ps.len(), pages, "{page}");
+        for p in ps {
+            assert_eq!(p["framed"], true);
+            // The outline of frame and tabs plus a square hole per stud under the four tabs.
+            assert_eq!(p["cut_mm"].as_array().unwrap().len(), 1 + 4 * 2);
+        }
+        if page == "a3" {
+            assert!(ps.iter().all(|p| p["tiles"] == serde_json::json!([1, 1])));
+        }
+        let plan = std::fs::read_to_string(dir.join("lego/plan.md")).unwrap();
+        assert!(plan.contains("## Film sheets"), "{plan}");
+        // Layer 0 at z = 64 mm: its tabs go through course 9 (bottom 64.0 mm).
+        assert!(plan.contains("| 0 | 64 |"), "{plan}");
+        assert!(plan.contains("gaps of course 9"), "{plan}");
+    }
+}

@@ -4,7 +4,7 @@
 //! `cargo build --release --features testkit --bin softshadow-dev`.
 //!
 //! ```text
-//! softshadow-dev design|sheets|glb|check ...          sheet and glTF fixtures (sheet.rs)
+//! softshadow-dev design|sheets|glb|check|proof ...    sheet and glTF fixtures (sheet.rs)
 //! softshadow-dev bench PICTURE PRESET METHOD SECONDS  one optimiser run (bench.rs)
 //! softshadow-dev report-fixture OUT_DIR [ITERATIONS]  a complete report (report_fixture.rs)
 //! ```
@@ -18,9 +18,10 @@ use std::process::ExitCode;
 const USAGE: &str = "\
 usage: softshadow-dev COMMAND ...
   design OUT (--preset NAME | --one-page) [--seed N]   random design folder
-  sheets DESIGN OUT [--mirror] [--page a4|a3|letter]   sheets through the library
+  sheets DESIGN OUT [--mirror] [--page a4|a3|letter] [--no-frame]   sheets through the library
   glb DESIGN OUT.glb                                   glTF, one box per blocker cell
   check DESIGN SHEETS_DIR RASTER_DIR DPI               compare page rasters with the layers
+  proof DESIGN SHEETS_DIR RASTER_DIR DPI [--min-db X]  the lamp rebuilt from the rasters, rendered
   bench PICTURE PRESET METHOD SECONDS [SHADOW.png]     one optimiser run, one TSV line
   report-fixture OUT_DIR [ITERATIONS]                  a complete report from fixture data";
 

@@ -12,6 +12,9 @@ use super::{Manifest, ManifestPage};
 
 /// Scale bars and the square must measure within this of their nominal length.
 pub const SCALE_TOLERANCE_MM: f64 = 0.1;
+/// The x bar's 0 tick must lie within this of where the manifest puts it: a rasteriser snaps
+/// a 0.15 mm stroke by up to a pixel (0.17 mm at 150 dpi), whatever the geometry.
+pub const POSITION_TOLERANCE_MM: f64 = 0.2;
 
 /// An 8-bit gray raster of one page.
 #[derive(Debug, Clone)]
@@ -276,7 +279,7 @@ pub fn check_page(
             ));
         }
     }
-    if report.position_error_mm > SCALE_TOLERANCE_MM {
+    if report.position_error_mm > POSITION_TOLERANCE_MM {
         return Err(format!(
             "page {}: the x scale bar starts {:.3} mm from where it should",
             p.page, report.position_error_mm
@@ -663,10 +666,10 @@ mod tests {
             let files = export(&d, &opts).unwrap();
             let manifest: Manifest =
                 serde_json::from_slice(files.get("sheets.json").unwrap()).unwrap();
-            let Some(rasters) = rasterise(files.get("sheets.pdf").unwrap(), 120) else {
+            let Some(rasters) = rasterise(files.get("sheets.pdf").unwrap(), 150) else {
                 return;
             };
-            let report = check_all(&d, &manifest, &rasters, 120.0).unwrap();
+            let report = check_all(&d, &manifest, &rasters, 150.0).unwrap();
             assert_eq!(report.pages.len(), 2);
             for p in &report.pages {
                 assert!((p.scale_x_mm - 100.0).abs() <= SCALE_TOLERANCE_MM);
@@ -675,7 +678,7 @@ mod tests {
             // The same rasters against a design with one cell flipped must fail.
             let mut wrong = d.clone();
             wrong.layers[1].flip(17);
-            assert!(check_all(&wrong, &manifest, &rasters, 120.0).is_err());
+            assert!(check_all(&wrong, &manifest, &rasters, 150.0).is_err());
         }
     }
 
