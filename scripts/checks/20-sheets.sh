@@ -82,7 +82,7 @@ fi
 "$tool" design "$work/fig10" --preset paper-fig10-film --seed 10
 for page in a3 a4; do
   "$tool" sheets "$work/lego" "$work/lego-$page" --page "$page" 2>/dev/null
-  check_pdf "$work/lego" "$work/lego-$page" 150
+  check_pdf "$work/lego" "$work/lego-$page" 300
   proof "$work/lego" "$work/lego-$page" 600 --min-db 35
 done
 "$tool" sheets "$work/lego" "$work/lego-before" --no-frame 2>/dev/null
