@@ -58,7 +58,8 @@ pub fn cut_preview(design: &Design, opts: &SheetOptions, k: usize) -> Result<Png
             .map(|p| [p[0] as f64 / 1000.0, p[1] as f64 / 1000.0])
             .collect()
     };
-    let (cut, print): (Vec<Vec<[f64; 2]>>, Vec<Vec<[f64; 2]>>) = match &frames {
+    type Loops = Vec<Vec<[f64; 2]>>;
+    let (cut, print): (Loops, Loops) = match &frames {
         Some(f) => (
             f[k].cut.iter().map(mm).collect(),
             f[k].print.iter().map(mm).collect(),

@@ -15,9 +15,11 @@ use crate::export::lego::Body;
 use crate::export::{ExportError, show};
 use crate::scene::{Outside, Scene};
 
-/// The windows of a portrait page and, when the scale bars fit it, of a landscape one:
-/// (page size, window size) each.
-pub(super) fn check_options(opts: &SheetOptions) -> Result<Vec<([f64; 2], [f64; 2])>, ExportError> {
+/// A page size as printed and its window, (width, height) each in mm.
+pub(super) type PageWindow = ([f64; 2], [f64; 2]);
+
+/// The windows of a portrait page and, when the scale bars fit it, of a landscape one.
+pub(super) fn check_options(opts: &SheetOptions) -> Result<Vec<PageWindow>, ExportError> {
     let [w, h] = opts.page.size_mm();
     let in_range = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_PAGE_MM;
     if !in_range(w) || !in_range(h) {
@@ -140,12 +142,7 @@ impl LayerTiles {
 /// The fewest pages for one extent: over portrait and landscape and over the full mark ring
 /// (registration marks) or, where only that makes the layer fit one page, the thin ring around
 /// the cut outline. Ties keep the marks, then portrait.
-fn plan_layer(
-    extent: [f64; 4],
-    windows: &[([f64; 2], [f64; 2])],
-    rings: &[f64],
-    overlap: f64,
-) -> LayerTiles {
+fn plan_layer(extent: [f64; 4], windows: &[PageWindow], rings: &[f64], overlap: f64) -> LayerTiles {
     let mut best: Option<LayerTiles> = None;
     for &ring in rings {
         for &(page, [ww, wh]) in windows {

@@ -424,7 +424,7 @@ pub fn proof(
             manifest.pages.len()
         ));
     }
-    if !(dpi.is_finite() && dpi >= 50.0 && dpi <= 2400.0) {
+    if !(dpi.is_finite() && (50.0..=2400.0).contains(&dpi)) {
         return Err(format!("proof: {dpi} dpi must be between 50 and 2400"));
     }
     let scene = &design.scene;
