@@ -30,6 +30,7 @@ mod proof;
 mod svg;
 mod text;
 mod tiling;
+#[cfg(any(test, feature = "testkit"))]
 pub mod verify;
 
 pub(crate) use layout::layout;
