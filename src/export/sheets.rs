@@ -24,12 +24,12 @@ mod marks;
 pub(crate) mod outline;
 mod pdf;
 mod preview;
-/// Checks page rasters against the layers: for the tests and `softshadow-dev check` only.
 #[cfg(any(test, feature = "testkit"))]
 mod proof;
 mod svg;
 mod text;
 mod tiling;
+/// Checks page rasters against the layers: for the tests and `softshadow-dev check` only.
 #[cfg(any(test, feature = "testkit"))]
 pub mod verify;
 
