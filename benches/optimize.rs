@@ -1,11 +1,12 @@
 //! Exact-optimiser benchmarks (issue 4): the ΔE engine's hot routines on `paper-fig10` with
-//! random layers, and a whole default run on `small`. `scripts/bench` compares methods.
+//! random layers, and a whole run on `small` at each effort level. `scripts/bench` compares
+//! methods and levels.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use softshadow::optimize::exact::{self, ExactOptions};
+use softshadow::optimize::exact::{self, Effort, ExactOptions};
 use softshadow::optimize::{Control, Problem};
 use softshadow::render::Engine;
 use softshadow::scene::preset;
@@ -59,9 +60,12 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("exact/small");
     g.sample_size(10);
-    g.bench_function("optimize_default", |b| {
-        b.iter(|| exact::optimize(&problem, &ExactOptions::default(), &control, &mut |_| {}))
-    });
+    for effort in [Effort::Fast, Effort::Default] {
+        let options = ExactOptions::of(effort);
+        g.bench_function(format!("optimize_{effort:?}").to_lowercase(), |b| {
+            b.iter(|| exact::optimize(&problem, &options, &control, &mut |_| {}))
+        });
+    }
     g.finish();
 }
 

@@ -216,18 +216,26 @@ pub struct Panel<'a> {
     pub values: &'a [f64],
 }
 
-/// A stand-alone SVG file (640 × 480) of panels stacked over one shared x axis, each panel
-/// scaled to its own range with its ends labelled; like the paper's Fig. 11 (physical PSNR over
-/// energy against time). `x` are the shared abscissae (from 0), `x_unit` their unit.
+/// A stand-alone SVG file (640 wide; 480 high for two panels, 230 more per further panel) of
+/// panels stacked over one shared x axis, each panel scaled to its own range with its ends
+/// labelled; like the paper's Fig. 11 (physical PSNR over energy against time). `x` are the
+/// shared abscissae (from 0), `x_unit` their unit; non-finite values are left out.
 pub fn stacked_chart(
     x: &[f64],
     x_unit: &'static str,
     x_label: &'static str,
     panels: &[Panel],
 ) -> String {
-    let (w, h) = (640.0, 480.0);
+    // Each panel 150 high, 80 between panels (room for the next label), 60 below the last.
+    let n = panels.len().max(1);
+    let boxes: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let top = 40.0 + 230.0 * k as f64;
+            (top, top + 150.0)
+        })
+        .collect();
+    let (w, h) = (640.0, boxes[n - 1].1 + 60.0);
     let (left, right) = (70.0, 20.0);
-    let boxes = [(40.0, 190.0), (270.0, 420.0)];
     let x_max = x.iter().copied().fold(0.0, f64::max).max(1e-3);
     let mut doc = el(
         "svg",
@@ -248,7 +256,7 @@ pub fn stacked_chart(
             ("fill", "white".into()),
         ],
     ));
-    for (panel, (top, bottom)) in panels.iter().zip(boxes) {
+    for (panel, &(top, bottom)) in panels.iter().zip(&boxes) {
         let (lo, hi) = range(panel.values.iter().copied());
         let (lo, hi) = if lo.is_finite() && hi > lo {
             (lo, hi)
@@ -302,7 +310,7 @@ pub fn stacked_chart(
             ],
         ));
     }
-    let base = boxes[1].1;
+    let base = boxes[n - 1].1;
     doc.append(text(
         &[("x", s(left)), ("y", s(base + 18.0))],
         &format!("0 {x_unit}"),

@@ -152,3 +152,123 @@ fn point_light_scenes_take_the_general_path_to_a_local_minimum() {
         }
     }
 }
+
+/// The run with `threads` worker threads.
+fn on_threads(threads: usize, f: impl FnOnce() -> Outcome + Send) -> Outcome {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// The log without its clock column.
+fn rows(o: &Outcome) -> Vec<(usize, usize, f64, f64, Option<f64>, Option<f64>)> {
+    o.history
+        .iter()
+        .map(|s| {
+            (
+                s.iteration,
+                s.batch,
+                s.energy,
+                s.psnr_db,
+                s.temperature,
+                s.acceptance,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn every_effort_gives_the_same_layers_and_log_at_any_thread_count() {
+    let p = problem("astronaut.png");
+    let no_limit = Control {
+        time_limit: None,
+        ..control(5, 1.0)
+    };
+    for effort in [
+        exact::Effort::Fast,
+        exact::Effort::Default,
+        exact::Effort::Best,
+    ] {
+        let options = exact::ExactOptions {
+            reheats: 1,
+            ..exact::ExactOptions::of(effort)
+        };
+        let one = on_threads(1, || exact::optimize(&p, &options, &no_limit, &mut |_| {}));
+        let two = on_threads(2, || exact::optimize(&p, &options, &no_limit, &mut |_| {}));
+        let four = on_threads(4, || exact::optimize(&p, &options, &no_limit, &mut |_| {}));
+        assert_eq!(one.layers, two.layers, "{effort:?}");
+        assert_eq!(one.layers, four.layers, "{effort:?}");
+        assert_eq!(rows(&one), rows(&two), "{effort:?}");
+        assert_eq!(rows(&one), rows(&four), "{effort:?}");
+        assert!(!one.stopped_early);
+        if effort != exact::Effort::Fast {
+            // Annealing sweeps are logged with their temperature and acceptance.
+            assert!(
+                one.history
+                    .iter()
+                    .any(|s| s.temperature.is_some_and(|t| t > 0.0))
+            );
+            assert!(
+                one.history
+                    .iter()
+                    .all(|s| s.acceptance.is_none_or(|a| (0.0..=1.0).contains(&a)))
+            );
+        }
+    }
+}
+
+#[test]
+fn default_and_best_end_at_a_local_minimum_with_exact_bookkeeping_and_best_is_no_worse() {
+    let p = problem("horse.png");
+    let no_limit = Control {
+        time_limit: None,
+        ..control(2, 1.0)
+    };
+    let mut energies = Vec::new();
+    for effort in [exact::Effort::Default, exact::Effort::Best] {
+        let options = exact::ExactOptions {
+            reheats: 2,
+            ..exact::ExactOptions::of(effort)
+        };
+        let out = exact::optimize(&p, &options, &no_limit, &mut |_| {});
+        let state =
+            softshadow::render::Engine::new(&p.scene, out.layers.clone(), p.target.clone(), None);
+        // The running energy after every flip, swap and undone swap equals a fresh build.
+        let logged = out.history.last().unwrap().energy;
+        assert!(
+            (logged - state.energy()).abs() < 1e-6 * state.energy(),
+            "{effort:?}: logged {logged} vs fresh {}",
+            state.energy()
+        );
+        for k in 0..3 {
+            for c in 0..state.cells(k) {
+                assert!(
+                    state.delta(k, c) >= -1e-9,
+                    "{effort:?}: cell {k}/{c} improves"
+                );
+            }
+        }
+        energies.push(state.energy());
+    }
+    // Best runs default's schedule first and keeps the best design it finds after it.
+    assert!(energies[1] <= energies[0] + 1e-9, "{energies:?}");
+}
+
+#[test]
+fn best_stops_at_the_time_limit_with_its_best_design() {
+    let p = problem("camera.png");
+    let start = std::time::Instant::now();
+    let out = exact::optimize(
+        &p,
+        &exact::ExactOptions::of(exact::Effort::Best),
+        &control(1, 1.5),
+        &mut |_| {},
+    );
+    let took = start.elapsed();
+    assert!(out.stopped_early);
+    assert!(took < Duration::from_secs(4), "{took:?}");
+    let pe = physical_psnr(&p.scene, &out, &p.target);
+    assert!(pe > 19.0, "{pe}");
+}

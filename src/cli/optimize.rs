@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow, bail};
 use clap::Args as ClapArgs;
 
+use softshadow::optimize::exact::ExactOptions;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemBuilder, layer_spec};
+use softshadow::pipeline::{self, Effort, Method, OptimizeOptions, ProblemBuilder, layer_spec};
 
 use super::common::{
     check_gamma, check_not_input, check_out_dir, commit, control, load_scene, named, progress,
@@ -33,6 +34,11 @@ pub struct Args {
     /// Optimiser.
     #[arg(long, value_parser = named::<Method>(), default_value = "exact")]
     method: Method,
+    /// How long the exact method searches past its first local minimum: fast (the greedy
+    /// descents), default (annealing and swap moves on every level), best (then reheats until
+    /// --time-limit).
+    #[arg(long, value_parser = named::<Effort>(), default_value = "default")]
+    effort: Effort,
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -120,7 +126,7 @@ pub fn run(args: Args) -> Result<()> {
             patience: args.patience,
             ..PaperOptions::default()
         },
-        ..OptimizeOptions::default()
+        exact: ExactOptions::of(args.effort),
     };
     check_gamma(args.gamma)?;
     options.check().map_err(anyhow::Error::msg)?;

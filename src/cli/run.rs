@@ -13,7 +13,7 @@ use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::pipeline::{
-    self, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
+    self, Effort, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
 };
 
 use super::common::{
@@ -46,6 +46,9 @@ pub struct Args {
     /// Optimiser: exact (default) or paper.
     #[arg(long, value_name = "METHOD", value_parser = str::parse::<Method>, default_value = "exact")]
     method: Method,
+    /// Search effort of the exact method: fast, default or best (best runs to --time-limit).
+    #[arg(long, value_name = "LEVEL", value_parser = str::parse::<Effort>, default_value = "default")]
+    effort: Effort,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -85,6 +88,7 @@ pub fn run(args: Args) -> Result<()> {
     let options = RunOptions {
         optimize: OptimizeOptions {
             method: args.method,
+            exact: softshadow::optimize::exact::ExactOptions::of(args.effort),
             ..OptimizeOptions::default()
         },
         export: ExportSettings {

@@ -52,6 +52,10 @@ pub struct Step {
     pub energy: f64,
     /// PSNR of the physical image against the target.
     pub psnr_db: f64,
+    /// Temperature of the sweep this row follows (0: greedy); None for methods without one.
+    pub temperature: Option<f64>,
+    /// Share of the moves that sweep tried that were made; None for methods without sweeps.
+    pub acceptance: Option<f64>,
 }
 
 /// What an optimiser returns.

@@ -226,6 +226,8 @@ pub fn optimize(
             batch,
             energy: energy_of(e_frac, e_phys),
             psnr_db: psnr_of(e_phys),
+            temperature: None,
+            acceptance: None,
         },
         &mut history,
     );
@@ -376,6 +378,8 @@ pub fn optimize(
                     batch: take,
                     energy: energy_of(e_frac, e_phys),
                     psnr_db: psnr_of(e_phys),
+                    temperature: None,
+                    acceptance: None,
                 },
                 &mut history,
             );

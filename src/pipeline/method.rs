@@ -1,11 +1,12 @@
-//! The names of the library's choices: the optimiser [`Method`], the render [`Model`], and the
-//! paper method's [`Accept`] and [`Weighting`], each with `FromStr`/`Display` on one table of
+//! The names of the library's choices: the optimiser [`Method`], the exact method's
+//! [`Effort`], the render [`Model`], and the paper method's [`Accept`] and [`Weighting`], each with `FromStr`/`Display` on one table of
 //! names, so a command line, a design file and a report spell them the same way.
 
 use std::fmt;
 use std::str::FromStr;
 
 use super::render::Model;
+pub use crate::optimize::exact::Effort;
 use crate::optimize::paper::{Accept, Weighting};
 
 /// Which optimiser runs.
@@ -85,6 +86,12 @@ named!(Method {
     Paper => "paper", "The paper's stochastic top-down/bottom-up algorithm (§4.1–4.2, Algorithm 1)";
 });
 
+named!(Effort {
+    Fast => "fast", "The exact method's greedy descents as before annealing scaled (annealing only on small coarse levels): the quickest";
+    Default => "default", "Every level annealed on a fixed schedule of sweeps, then swap moves: what a user waits for";
+    Best => "best", "The default, then the finest level reheated from its best design until --time-limit";
+});
+
 named!(Model {
     Physical => "physical", "What the installation as built shows: the light reaching each pixel through the layers as the scene's build section makes them";
     Ideal => "ideal", "The same with the paper's ideal layers (zero thickness, exact opaque cells), as if the scene had no build section";
@@ -115,6 +122,10 @@ mod tests {
             assert_eq!(w.to_string().parse::<Weighting>(), Ok(*w));
         }
         assert_eq!("fractional".parse::<Accept>(), Ok(Accept::Fractional));
+        for e in Effort::ALL {
+            assert_eq!(e.to_string().parse::<Effort>(), Ok(*e));
+        }
+        assert_eq!(Effort::default().to_string(), "default");
         let e = "Exact".parse::<Method>().unwrap_err();
         assert_eq!(e.to_string(), "\"Exact\" is not one of exact, paper");
     }

@@ -18,7 +18,8 @@ pub struct OptimizeOptions {
     pub method: Method,
     /// Used when `method` is [`Method::Paper`].
     pub paper: PaperOptions,
-    /// Used when `method` is [`Method::Exact`].
+    /// Used when `method` is [`Method::Exact`]; its `effort` is recorded in the provenance
+    /// (`ExactOptions::of` gives each level's options).
     pub exact: ExactOptions,
 }
 
@@ -83,13 +84,14 @@ pub fn optimize(
         Method::Paper => paper::optimize(problem, &options.paper, control, on_step),
         Method::Exact => exact::optimize(problem, &options.exact, control, on_step),
     };
-    let provenance = Provenance::of(
+    let mut provenance = Provenance::of(
         options.method,
         &options.paper,
         control.seed,
         problem,
         &outcome,
     );
+    provenance.effort = (options.method == Method::Exact).then_some(options.exact.effort);
     let design = Design {
         scene: problem.scene.clone(),
         layers: outcome.layers,

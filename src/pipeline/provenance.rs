@@ -9,12 +9,14 @@ use crate::format::round3;
 use crate::optimize::paper::{Accept, PaperOptions, Weighting};
 use crate::optimize::{Outcome, Problem};
 
-use super::method::Method;
+use super::method::{Effort, Method};
 
 /// The record of one optimisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Provenance {
     pub method: Method,
+    /// The exact method's effort level; `None` for the paper method.
+    pub effort: Option<Effort>,
     pub seed: u64,
     pub iterations: usize,
     /// Wall time of the optimiser, as measured (written rounded to 1 ms).
@@ -60,6 +62,7 @@ impl Provenance {
     ) -> Provenance {
         Provenance {
             method,
+            effort: None,
             seed,
             iterations: outcome.iterations,
             seconds: outcome.seconds,
@@ -75,6 +78,9 @@ impl Provenance {
     pub fn to_map(&self) -> Map<String, Value> {
         let mut m = Map::new();
         m.insert("method".into(), json!(self.method.to_string()));
+        if let Some(e) = self.effort {
+            m.insert("effort".into(), json!(e.to_string()));
+        }
         m.insert("seed".into(), json!(self.seed));
         m.insert("iterations".into(), json!(self.iterations));
         m.insert("seconds".into(), json!(round3(self.seconds)));

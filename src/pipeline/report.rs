@@ -20,7 +20,10 @@ pub fn report_input(
     let mut input = ReportInput::for_design(&post.design.scene, &post.images);
     let p = &optimized.provenance;
     input.title = title.to_string();
-    input.method = Some(p.method.to_string());
+    input.method = Some(match p.effort {
+        Some(e) => format!("{} (effort {e})", p.method),
+        None => p.method.to_string(),
+    });
     input.seed = Some(p.seed);
     input.iterations = Some(p.iterations as u64);
     input.seconds = Some(round3(p.seconds));

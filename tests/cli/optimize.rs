@@ -55,7 +55,7 @@ fn psnr_rises_well_above_the_all_portal_start() {
     let mut rows = csv.lines();
     assert_eq!(
         rows.next().unwrap(),
-        "iteration,seconds,batch,energy,psnr_db"
+        "iteration,seconds,batch,energy,psnr_db,temperature,acceptance"
     );
     let start: f64 = rows
         .next()

@@ -3,7 +3,8 @@
 //! iterations) and, with a fifth argument, write the target and physical shadow side by side there.
 //!
 //! Usage: `softshadow-dev bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact or
-//! paper); `BENCH_*` environment variables override the exact method's options for sweeps.
+//! paper); `BENCH_*` environment variables override the exact method's options for sweeps
+//! (`BENCH_EFFORT=fast|default|best` the effort level).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -83,6 +84,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
             override_from_env("BENCH_TOL", &mut options.tolerance)?;
             override_from_env("BENCH_ANNEAL_CELLS", &mut options.anneal_max_cells)?;
             override_from_env("BENCH_TAU", &mut options.anneal_temperature)?;
+            override_from_env("BENCH_EFFORT", &mut options.effort)?;
+            override_from_env("BENCH_LEVEL_WORK", &mut options.level_work)?;
+            override_from_env("BENCH_MIN_SWEEPS", &mut options.min_sweeps)?;
+            override_from_env("BENCH_ACCEPT0", &mut options.start_acceptance)?;
+            override_from_env("BENCH_COOL", &mut options.cool_to)?;
+            override_from_env("BENCH_SWAPS", &mut options.swaps)?;
+            override_from_env("BENCH_REHEATS", &mut options.reheats)?;
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
         "paper" => paper::optimize(
@@ -93,6 +101,21 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         other => return Err(format!("unknown method {other} (exact or paper)")),
     };
+    if std::env::var_os("BENCH_HISTORY").is_some() {
+        // The log rows (one per sweep, the same for the same seed), with the annealing's state.
+        for s in &outcome.history {
+            eprintln!(
+                "{:6} {:8.3}s flips {:6} E {:10.4} {:6.2} dB tau {:10.3e} acc {:.4}",
+                s.iteration,
+                s.seconds,
+                s.batch,
+                s.energy,
+                s.psnr_db,
+                s.temperature.unwrap_or(f64::NAN),
+                s.acceptance.unwrap_or(f64::NAN)
+            );
+        }
+    }
     let renderer = Renderer::new(&scene);
     let img = renderer.physical(&outcome.layers).brightness();
     let [nx, ny] = scene.screen.pixels;

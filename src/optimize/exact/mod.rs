@@ -3,12 +3,22 @@
 //! The free cells are visited in a seeded random order; each one's exact single-flip ΔE is
 //! counted from its own rays on the current state ([`Engine::try_flip`]) and the cell
 //! flips when that lowers the physical error, so every accepted move is an exact improvement.
-//! A cell's ΔE depends only on the pixels of its footprint, so it is cached and reused until a
-//! flip touches one of those pixels' tiles; the rays of the next cells are counted in parallel
-//! against the same state and used only while still valid, which keeps results independent of
-//! the thread count. Levels run coarse to fine (half resolution first, upsampled as the start),
-//! small levels are annealed (Metropolis sweeps at a falling temperature), and each level ends
-//! with a descent to a local minimum, or until a sweep gains less than the tolerance.
+//! A cell's ΔE depends only on the pixels of its footprint, so it is cached ([`cache`]) and
+//! reused until a flip touches one of those pixels' tiles; the rays of the next cells are
+//! counted in parallel against the same state and used only while still valid, which keeps
+//! results independent of the thread count. Levels run coarse to fine (half resolution first,
+//! upsampled as the start) and each level ends with a descent to a local minimum, or until a
+//! sweep gains less than the tolerance.
+//!
+//! How far past that first local minimum a level goes is the [`Effort`]: `fast` is the method
+//! as it was before issue 12 (annealing only on levels of at most 4 096 free cells, a schedule
+//! paced by the clock); `default` anneals every level with a schedule counted in sweeps
+//! ([`anneal`]: start temperature from the level's ΔE distribution, geometric cooling) and then
+//! tries swap moves (pairs of flips evaluated exactly as two dependent flips); `best` does the
+//! same and then reheats the finest level from its best design until the time limit.
+
+mod anneal;
+mod cache;
 
 pub use crate::render::{CellRef, Engine};
 
@@ -21,8 +31,25 @@ use super::{Control, Outcome, Problem, Step};
 use crate::grid::LayerGrid;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use cache::Cache;
 
-/// Tuning of the exact optimiser. `Default` gives the project's default behaviour.
+/// How much work the exact optimiser spends past the first local minimum of single flips.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Effort {
+    /// The method before annealing scaled: greedy descents, annealing only on levels of at
+    /// most `anneal_max_cells` free cells (today's speed).
+    Fast,
+    /// Every level annealed on a schedule counted in sweeps, then swap moves: what a user
+    /// waits for.
+    #[default]
+    Default,
+    /// `Default`, then the finest level reheated from its best design until the time limit
+    /// (or `reheats` times without one).
+    Best,
+}
+
+/// Tuning of the exact optimiser. `Default` gives the project's default behaviour; `fast()`,
+/// `best()` the other effort levels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExactOptions {
     /// Batch fraction of the first iteration (expected share of the improving cells flipped).
@@ -36,18 +63,37 @@ pub struct ExactOptions {
     /// A descent ends when a sweep lowers the energy by less than this fraction of it (0: only
     /// at a true local minimum, where no single flip improves).
     pub tolerance: f64,
-    /// Annealing sweeps after the first local minimum (0: none).
+    /// `Fast`: annealing sweeps after the first local minimum (0: none).
     pub anneal_sweeps: usize,
-    /// Anneal only levels with at most this many free cells (annealing a large level costs more
-    /// time than it gains).
+    /// `Fast`: anneal only levels with at most this many free cells.
     pub anneal_max_cells: usize,
     /// Solve a half-resolution problem first and start from its upsampled layers.
     pub coarse_to_fine: bool,
     /// Coarsen only while every layer keeps at least this many cells per axis.
     pub min_coarse_cells: usize,
-    /// Starting temperature of the annealing, as a multiple of the median positive ΔE at the
-    /// first local minimum.
+    /// `Fast`: starting temperature of the annealing, as a multiple of the median positive ΔE
+    /// at the first local minimum.
     pub anneal_temperature: f64,
+    /// What the time past the first local minimum goes to.
+    pub effort: Effort,
+    /// `Default`/`Best`: cell visits of annealing per level: a level of n free cells gets
+    /// `level_work / n` Metropolis sweeps (at least `min_sweeps`, at most `max_sweeps`), so
+    /// coarse levels, whose sweeps cost a sixteenth of the next finer one's, anneal longer;
+    /// counted in visits, not seconds, so the schedule is the same on any machine.
+    pub level_work: usize,
+    /// Fewest and most annealing sweeps of a level.
+    pub min_sweeps: usize,
+    pub max_sweeps: usize,
+    /// `Default`/`Best`: the mean Metropolis acceptance of the level's uphill flips at the
+    /// start temperature (which is solved for from the level's ΔE at its local minimum).
+    pub start_acceptance: f64,
+    /// `Default`/`Best`: the last sweep's temperature as a fraction of the first (geometric
+    /// cooling in between).
+    pub cool_to: f64,
+    /// `Default`/`Best`: try swap moves after the toggles converge.
+    pub swaps: bool,
+    /// `Best` without a time limit: reheats of the finest level.
+    pub reheats: usize,
 }
 
 impl Default for ExactOptions {
@@ -63,6 +109,24 @@ impl Default for ExactOptions {
             anneal_max_cells: 4096,
             coarse_to_fine: true,
             min_coarse_cells: 24,
+            effort: Effort::Default,
+            level_work: 200_000,
+            min_sweeps: 4,
+            max_sweeps: 200,
+            start_acceptance: 0.1,
+            cool_to: 0.05,
+            swaps: true,
+            reheats: 4,
+        }
+    }
+}
+
+impl ExactOptions {
+    /// The options of an effort level.
+    pub fn of(effort: Effort) -> ExactOptions {
+        ExactOptions {
+            effort,
+            ..ExactOptions::default()
         }
     }
 }
@@ -88,8 +152,10 @@ pub fn optimize(
         iteration: 0,
         flips: 0,
         logged: None,
+        temperature: None,
+        acceptance: None,
     };
-    let (layers, stopped_early) = solve(problem, &mut log, &mut rng);
+    let (layers, stopped_early) = solve(problem, &mut log, &mut rng, 0);
     Outcome {
         layers,
         iterations: log.iteration,
@@ -99,16 +165,17 @@ pub fn optimize(
     }
 }
 
-/// Solve one level: first the next coarser level (when the problem allows one), upsampled as
-/// the start; then exact descent, annealing (on small enough levels) and a final descent.
-/// Returns the layers and whether a stop or the time limit cut it short.
-fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng) -> (Vec<LayerGrid>, bool) {
+/// Solve one level (`depth` 0 is the problem itself, 1 its half resolution, …): first the next
+/// coarser level (when the problem allows one), upsampled as the start; then exact descent and
+/// what the effort adds past it. Returns the layers and whether a stop or the time limit cut
+/// it short.
+fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<LayerGrid>, bool) {
     let options = log.options;
     let mut init = problem.init.clone();
     if options.coarse_to_fine
         && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
     {
-        let (layers, stopped) = solve(&coarse, log, rng);
+        let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
         init = layers.iter().map(upsample).collect();
         if stopped {
             return (init, true);
@@ -132,41 +199,20 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng) -> (Vec<LayerGrid>, bo
     let mut order = cells.clone();
     let mut stopped_early = !run.descend(&mut state, &mut order, rng);
     let mut best = (state.energy(), state.layers().to_vec());
-    let anneal = options.anneal_sweeps > 0 && cells.len() <= options.anneal_max_cells;
-    if !stopped_early && anneal {
-        let mut pos: Vec<f64> = cells
-            .iter()
-            .filter_map(|&(k, c)| run.cache.get(&state, k, c))
-            .filter(|&d| d > 1e-12)
-            .collect();
-        pos.sort_by(f64::total_cmp);
-        let tau0 = pos.get(pos.len() / 2).copied().unwrap_or(0.0) * options.anneal_temperature;
-        let start = run.log.start;
-        let begin = start.elapsed().as_secs_f64();
-        // With a time limit, annealing ends at 85 % of it, leaving time for the final descent.
-        let end = run.log.control.time_limit.map(|t| t.as_secs_f64() * 0.85);
-        for s in 0..options.anneal_sweeps {
-            let mut progress = s as f64 / options.anneal_sweeps as f64;
-            if let Some(end) = end {
-                let now = start.elapsed().as_secs_f64();
-                progress = progress.max((now - begin) / (end - begin).max(1e-9));
+    if !stopped_early {
+        stopped_early = match options.effort {
+            Effort::Fast => !run.legacy_anneal(&mut state, &mut order, rng, &mut best),
+            Effort::Default | Effort::Best => {
+                let sweeps = (options.level_work / cells.len().max(1)).clamp(
+                    options.min_sweeps,
+                    options.max_sweeps.max(options.min_sweeps),
+                );
+                let reheat = options.effort == Effort::Best && depth == 0;
+                !anneal::level(
+                    &mut run, problem, &mut state, &mut order, rng, &mut best, sweeps, reheat,
+                )
             }
-            if progress >= 1.0 || tau0 <= 0.0 {
-                break;
-            }
-            let tau = tau0 * (1.0 - progress) * (1.0 - progress);
-            shuffle(&mut order, rng);
-            if let Sweep::Stopped = run.sweep(&mut state, &order, Some(tau), rng) {
-                stopped_early = true;
-                break;
-            }
-            if state.energy() < best.0 {
-                best = (state.energy(), state.layers().to_vec());
-            }
-        }
-        if !stopped_early {
-            stopped_early = !run.descend(&mut state, &mut order, rng);
-        }
+        };
     }
     if state.energy() > best.0 {
         // Annealing ended above the best design it passed and the final descent did not get
@@ -235,7 +281,56 @@ fn upsample(g: &LayerGrid) -> LayerGrid {
     fine
 }
 
-enum Sweep {
+impl Run<'_, '_> {
+    /// `Fast`'s annealing, as before issue 12: on levels of at most `anneal_max_cells` free
+    /// cells, `anneal_sweeps` Metropolis sweeps from 0.3 × the median positive ΔE, cooling as
+    /// (1 − progress)² where progress is the larger of the sweep share and (with a time limit)
+    /// the share of 85 % of it; then a descent. False when stopped first.
+    fn legacy_anneal(
+        &mut self,
+        state: &mut Engine,
+        order: &mut [CellRef],
+        rng: &mut Rng,
+        best: &mut (f64, Vec<LayerGrid>),
+    ) -> bool {
+        let options = self.log.options;
+        if options.anneal_sweeps == 0 || order.len() > options.anneal_max_cells {
+            return true;
+        }
+        let mut pos: Vec<f64> = order
+            .iter()
+            .filter_map(|&(k, c)| self.cache.get(state, k, c))
+            .filter(|&d| d > 1e-12)
+            .collect();
+        pos.sort_by(f64::total_cmp);
+        let tau0 = pos.get(pos.len() / 2).copied().unwrap_or(0.0) * options.anneal_temperature;
+        let start = self.log.start;
+        let begin = start.elapsed().as_secs_f64();
+        // With a time limit, annealing ends at 85 % of it, leaving time for the final descent.
+        let end = self.log.control.time_limit.map(|t| t.as_secs_f64() * 0.85);
+        for s in 0..options.anneal_sweeps {
+            let mut progress = s as f64 / options.anneal_sweeps as f64;
+            if let Some(end) = end {
+                let now = start.elapsed().as_secs_f64();
+                progress = progress.max((now - begin) / (end - begin).max(1e-9));
+            }
+            if progress >= 1.0 || tau0 <= 0.0 {
+                break;
+            }
+            let tau = tau0 * (1.0 - progress) * (1.0 - progress);
+            shuffle(order, rng);
+            if let Sweep::Stopped = self.sweep(state, order, Some(tau), rng) {
+                return false;
+            }
+            if state.energy() < best.0 {
+                *best = (state.energy(), state.layers().to_vec());
+            }
+        }
+        self.descend(state, order, rng)
+    }
+}
+
+pub(super) enum Sweep {
     Stopped,
     Done { flips: usize },
 }
@@ -244,82 +339,7 @@ enum Sweep {
 type Counted = (f64, Vec<(u32, f64)>);
 
 /// Cells whose rays are counted in parallel before being visited in order.
-const SPECULATE: usize = 64;
-
-/// Tile side in pixels of the change stamps.
-const TILE: usize = 8;
-
-/// Exact ΔE of every cell as last computed, and whether it is still valid: a cell's ΔE depends
-/// only on the pixels of its footprint, so it stays exact until some flip touches a tile of it.
-struct Cache {
-    tiles_x: usize,
-    /// Clock value of the last flip that touched each tile.
-    stamp: Vec<u64>,
-    clock: u64,
-    /// Per layer offset into `delta` / `seen`.
-    offset: Vec<usize>,
-    delta: Vec<f64>,
-    /// Clock value at which `delta` was computed (0: never).
-    seen: Vec<u64>,
-}
-
-impl Cache {
-    fn new(state: &Engine, layers: &[crate::grid::LayerGrid]) -> Cache {
-        let [nx, ny] = state.pixels();
-        let tiles_x = nx.div_ceil(TILE);
-        let mut offset = vec![0];
-        for g in layers {
-            offset.push(offset.last().unwrap() + g.blocker.len());
-        }
-        let total = *offset.last().unwrap();
-        Cache {
-            tiles_x,
-            stamp: vec![1; tiles_x * ny.div_ceil(TILE)],
-            clock: 1,
-            offset,
-            delta: vec![0.0; total],
-            seen: vec![0; total],
-        }
-    }
-
-    fn tiles(&self, state: &Engine, k: usize, c: usize) -> (usize, usize, usize, usize) {
-        let (i0, i1, j0, j1) = state.footprint_rect(k, c);
-        (i0 / TILE, i1.div_ceil(TILE), j0 / TILE, j1.div_ceil(TILE))
-    }
-
-    /// The cached ΔE of the cell if no flip has touched its footprint since it was computed.
-    fn get(&self, state: &Engine, k: usize, c: usize) -> Option<f64> {
-        let x = self.offset[k] + c;
-        let seen = self.seen[x];
-        if seen == 0 {
-            return None;
-        }
-        let (t0, t1, u0, u1) = self.tiles(state, k, c);
-        for u in u0..u1 {
-            let row = &self.stamp[u * self.tiles_x + t0..u * self.tiles_x + t1];
-            if row.iter().any(|&s| s > seen) {
-                return None;
-            }
-        }
-        Some(self.delta[x])
-    }
-
-    fn put(&mut self, k: usize, c: usize, d: f64) {
-        let x = self.offset[k] + c;
-        self.delta[x] = d;
-        self.seen[x] = self.clock;
-    }
-
-    /// Record that the cell flipped (its ΔE was `d`, so it is now −d).
-    fn flipped(&mut self, state: &Engine, k: usize, c: usize, d: f64) {
-        self.clock += 1;
-        let (t0, t1, u0, u1) = self.tiles(state, k, c);
-        for u in u0..u1 {
-            self.stamp[u * self.tiles_x + t0..u * self.tiles_x + t1].fill(self.clock);
-        }
-        self.put(k, c, -d);
-    }
-}
+pub(super) const SPECULATE: usize = 64;
 
 /// One level's sweeps: its ΔE cache and the run's log.
 struct Run<'a, 'b> {
@@ -341,10 +361,22 @@ struct Log<'a> {
     flips: usize,
     /// The sweep count of the last history row.
     logged: Option<usize>,
+    /// Temperature of the last completed sweep (0: greedy; None before the first).
+    temperature: Option<f64>,
+    /// Share of the moves tried in the last completed sweep that were made.
+    acceptance: Option<f64>,
 }
 
 impl Log<'_> {
-    fn should_stop(&self) -> bool {
+    /// Count a completed sweep (or swap pass) at temperature `tau` that made `made` of `tried`
+    /// moves; the next history row carries both.
+    fn end_sweep(&mut self, tau: f64, made: usize, tried: usize) {
+        self.iteration += 1;
+        self.temperature = Some(tau);
+        self.acceptance = Some(made as f64 / tried.max(1) as f64);
+    }
+
+    pub(super) fn should_stop(&self) -> bool {
         self.control.stop.load(Ordering::Relaxed)
             || self
                 .control
@@ -355,7 +387,7 @@ impl Log<'_> {
     /// The history gets one row per sweep (the first report after each completed sweep, plus
     /// the forced first and last), so it is the same for the same inputs whatever the clock or
     /// thread count (issue 15); only the progress callback is paced by the clock.
-    fn report(&mut self, state: &Engine, force: bool) {
+    pub(super) fn report(&mut self, state: &Engine, force: bool) {
         let seconds = self.start.elapsed().as_secs_f64();
         let sampled = force || self.logged != Some(self.iteration);
         let shown = force || seconds - self.last_report >= self.options.report_interval;
@@ -368,6 +400,8 @@ impl Log<'_> {
             batch: self.flips,
             energy: state.energy(),
             psnr_db: state.psnr(),
+            temperature: self.temperature,
+            acceptance: self.acceptance,
         };
         if shown {
             self.last_report = seconds;
@@ -384,7 +418,12 @@ impl Log<'_> {
 impl Run<'_, '_> {
     /// Greedy sweeps until no single flip improves, or a sweep gains less than the tolerance;
     /// false when stopped first.
-    fn descend(&mut self, state: &mut Engine, order: &mut [CellRef], rng: &mut Rng) -> bool {
+    pub(super) fn descend(
+        &mut self,
+        state: &mut Engine,
+        order: &mut [CellRef],
+        rng: &mut Rng,
+    ) -> bool {
         loop {
             shuffle(order, rng);
             let before = state.energy();
@@ -409,7 +448,7 @@ impl Run<'_, '_> {
 
     /// One pass over `order`: flip each cell whose exact ΔE is negative, or, at temperature
     /// `tau`, with the Metropolis probability exp(−ΔE/τ).
-    fn sweep(
+    pub(super) fn sweep(
         &mut self,
         state: &mut Engine,
         order: &[CellRef],
@@ -417,6 +456,7 @@ impl Run<'_, '_> {
         rng: &mut Rng,
     ) -> Sweep {
         let mut flips = 0;
+        let legacy = self.log.options.effort == Effort::Fast;
         for chunk in order.chunks(SPECULATE) {
             if self.log.should_stop() {
                 return Sweep::Stopped;
@@ -441,7 +481,10 @@ impl Run<'_, '_> {
             for &(k, c) in chunk {
                 let mut accept = |d: f64| match tau {
                     None => d < -1e-12,
-                    Some(t) => d < 0.0 || rng.next_f64() < (-d / t).exp(),
+                    Some(t) if legacy => d < 0.0 || rng.next_f64() < (-d / t).exp(),
+                    // A flip that changes nothing (a cell no open ray meets) is no move: it
+                    // would only invalidate its neighbours' cached ΔE, and count as accepted.
+                    Some(t) => d < -1e-12 || (d > 1e-12 && rng.next_f64() < (-d / t).exp()),
                 };
                 let (d, flipped) = match self.cache.get(state, k, c) {
                     Some(d) if !accept(d) => continue,
@@ -469,13 +512,13 @@ impl Run<'_, '_> {
                 }
             }
         }
-        self.log.iteration += 1;
+        self.log.end_sweep(tau.unwrap_or(0.0), flips, order.len());
         Sweep::Done { flips }
     }
 }
 
 /// Fisher–Yates shuffle driven by the run's seeded generator.
-fn shuffle<T>(v: &mut [T], rng: &mut Rng) {
+pub(super) fn shuffle<T>(v: &mut [T], rng: &mut Rng) {
     for i in (1..v.len()).rev() {
         let j = rng.below(i + 1);
         v.swap(i, j);
