@@ -163,19 +163,10 @@ fn on_threads(threads: usize, f: impl FnOnce() -> Outcome + Send) -> Outcome {
 }
 
 /// The log without its clock column.
-fn rows(o: &Outcome) -> Vec<(usize, usize, f64, f64, Option<f64>, Option<f64>)> {
+fn rows(o: &Outcome) -> Vec<softshadow::optimize::Step> {
     o.history
         .iter()
-        .map(|s| {
-            (
-                s.iteration,
-                s.batch,
-                s.energy,
-                s.psnr_db,
-                s.temperature,
-                s.acceptance,
-            )
-        })
+        .map(|s| softshadow::optimize::Step { seconds: 0.0, ..*s })
         .collect()
 }
 

@@ -77,16 +77,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
     };
     let outcome = match method.as_str() {
         "exact" => {
-            let mut options = exact::ExactOptions::default();
+            let mut effort = exact::Effort::default();
+            override_from_env("BENCH_EFFORT", &mut effort)?;
+            let mut options = exact::ExactOptions::of(effort);
             override_from_env("BENCH_Q", &mut options.initial_fraction)?;
             override_from_env("BENCH_SWEEPS", &mut options.anneal_sweeps)?;
             override_from_env("BENCH_COARSE", &mut options.min_coarse_cells)?;
             override_from_env("BENCH_TOL", &mut options.tolerance)?;
             override_from_env("BENCH_ANNEAL_CELLS", &mut options.anneal_max_cells)?;
             override_from_env("BENCH_TAU", &mut options.anneal_temperature)?;
-            override_from_env("BENCH_EFFORT", &mut options.effort)?;
             override_from_env("BENCH_LEVEL_WORK", &mut options.level_work)?;
             override_from_env("BENCH_MIN_SWEEPS", &mut options.min_sweeps)?;
+            override_from_env("BENCH_REHEAT_SWEEPS", &mut options.reheat_sweeps)?;
             override_from_env("BENCH_ACCEPT0", &mut options.start_acceptance)?;
             override_from_env("BENCH_COOL", &mut options.cool_to)?;
             override_from_env("BENCH_SWAPS", &mut options.swaps)?;

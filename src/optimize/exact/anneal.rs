@@ -55,6 +55,7 @@ pub(super) fn level(
                 return false;
             }
         }
+        let sweeps = sweeps.max(options.reheat_sweeps);
         if !anneal(run, state, order, rng, best, sweeps)
             || !settle(run, state, order, rng, &partners)
         {

@@ -76,21 +76,27 @@ pub struct ExactOptions {
     pub anneal_temperature: f64,
     /// What the time past the first local minimum goes to.
     pub effort: Effort,
-    /// `Default`/`Best`: cell visits of annealing per level: a level of n free cells gets
-    /// `level_work / n` Metropolis sweeps (at least `min_sweeps`, at most `max_sweeps`), so
-    /// coarse levels, whose sweeps cost a sixteenth of the next finer one's, anneal longer;
-    /// counted in visits, not seconds, so the schedule is the same on any machine.
-    pub level_work: usize,
-    /// Fewest and most annealing sweeps of a level.
+    /// `Default`/`Best`: annealing work per level, in cell visits × screen pixels (a visit's
+    /// ray count grows with the screen): a level of n free cells and p pixels gets
+    /// `level_work / (n·p)` Metropolis sweeps, none when that is under `min_sweeps`, at most
+    /// `max_sweeps`. Coarse levels, whose sweeps cost a sixteenth of the next finer one's,
+    /// anneal; the schedule is counted in sweeps, never seconds, so it is the same on any
+    /// machine.
+    pub level_work: f64,
+    /// A level anneals only when its share of `level_work` gives at least this many sweeps.
     pub min_sweeps: usize,
+    /// Most annealing sweeps of a level.
     pub max_sweeps: usize,
+    /// `Best`: Metropolis sweeps of each reheat of the finest level.
+    pub reheat_sweeps: usize,
     /// `Default`/`Best`: the mean Metropolis acceptance of the level's uphill flips at the
     /// start temperature (which is solved for from the level's ΔE at its local minimum).
     pub start_acceptance: f64,
     /// `Default`/`Best`: the last sweep's temperature as a fraction of the first (geometric
     /// cooling in between).
     pub cool_to: f64,
-    /// `Default`/`Best`: try swap moves after the toggles converge.
+    /// Try swap moves after the toggles of a level converge (on for `Best`: on `small` they
+    /// gained 0.01–0.04 dB for about a third more time, so `Default` leaves them out).
     pub swaps: bool,
     /// `Best` without a time limit: reheats of the finest level.
     pub reheats: usize,
@@ -110,12 +116,13 @@ impl Default for ExactOptions {
             coarse_to_fine: true,
             min_coarse_cells: 24,
             effort: Effort::Default,
-            level_work: 200_000,
-            min_sweeps: 4,
+            level_work: 8e8,
+            min_sweeps: 8,
             max_sweeps: 200,
+            reheat_sweeps: 8,
             start_acceptance: 0.1,
             cool_to: 0.05,
-            swaps: true,
+            swaps: false,
             reheats: 4,
         }
     }
@@ -126,6 +133,7 @@ impl ExactOptions {
     pub fn of(effort: Effort) -> ExactOptions {
         ExactOptions {
             effort,
+            swaps: effort == Effort::Best,
             ..ExactOptions::default()
         }
     }
@@ -203,10 +211,13 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
         stopped_early = match options.effort {
             Effort::Fast => !run.legacy_anneal(&mut state, &mut order, rng, &mut best),
             Effort::Default | Effort::Best => {
-                let sweeps = (options.level_work / cells.len().max(1)).clamp(
-                    options.min_sweeps,
-                    options.max_sweeps.max(options.min_sweeps),
-                );
+                let [nx, ny] = problem.scene.screen.pixels;
+                let share = options.level_work / (cells.len().max(1) * nx * ny) as f64;
+                let sweeps = if share >= options.min_sweeps as f64 {
+                    (share as usize).min(options.max_sweeps)
+                } else {
+                    0
+                };
                 let reheat = options.effort == Effort::Best && depth == 0;
                 !anneal::level(
                     &mut run, problem, &mut state, &mut order, rng, &mut best, sweeps, reheat,
