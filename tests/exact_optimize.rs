@@ -263,3 +263,28 @@ fn best_stops_at_the_time_limit_with_its_best_design() {
     let pe = physical_psnr(&p.scene, &out, &p.target);
     assert!(pe > 19.0, "{pe}");
 }
+
+/// What a colouring of cells by footprint could run in parallel: per layer of each preset, the
+/// cells whose footprints overlap a centre cell's (they must not be evaluated together), and
+/// so about how many cells of the layer could be evaluated at once. Prints; run with
+/// `cargo test --release --test exact_optimize footprint -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn footprint_overlap_per_layer() {
+    for name in ["small", "lego-lamp", "paper-fig10"] {
+        let scene = preset(name).unwrap();
+        let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+        let state =
+            softshadow::render::Engine::new(&scene, layers, vec![0.5; scene.pixel_count()], None);
+        for (k, l) in scene.layers.iter().enumerate() {
+            let [cols, rows] = l.cells;
+            let ((c0, c1), (r0, r1)) = state.neighbourhood(k, cols / 2, rows / 2);
+            let (w, h) = (c1 - c0, r1 - r0);
+            println!(
+                "{name} layer {k}: {cols}×{rows} cells, footprint overlaps {w}×{h} cells, \
+                 about {} footprint-disjoint cells at once",
+                cols.div_ceil(w) * rows.div_ceil(h)
+            );
+        }
+    }
+}

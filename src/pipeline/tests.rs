@@ -134,7 +134,7 @@ fn a_run_lays_out_its_folder_and_reports_from_the_typed_results() {
         &run.exported,
         links,
     );
-    assert_eq!(input.method.as_deref(), Some("exact"));
+    assert_eq!(input.method.as_deref(), Some("exact (effort default)"));
     assert_eq!(
         input.iterations,
         Some(run.optimized.provenance.iterations as u64)

@@ -43,6 +43,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     let target = load_picture(&bytes, scene.screen.pixels, aspect, 1.0, picture)
         .map_err(|e| e.to_string())?;
+    // BENCH_MASK=M.png: importance 1 (black) to 8 (white), and the PSNR inside (> 0.5) printed.
+    let mask: Option<Vec<f64>> = match std::env::var("BENCH_MASK") {
+        Ok(path) => {
+            let b = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
+            Some(
+                load_picture(&b, scene.screen.pixels, aspect, 1.0, &path)
+                    .map_err(|e| e.to_string())?,
+            )
+        }
+        Err(_) => None,
+    };
     let problem = Problem {
         init: scene
             .layers
@@ -55,7 +66,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         fixed: vec![false; scene.layers.len()],
         scene: scene.clone(),
         target: target.clone(),
-        user_importance: None,
+        user_importance: mask
+            .as_ref()
+            .map(|m| m.iter().map(|&v| 1.0 + 7.0 * v).collect()),
     };
     let control = Control {
         seed: {
@@ -92,6 +105,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             override_from_env("BENCH_ACCEPT0", &mut options.start_acceptance)?;
             override_from_env("BENCH_COOL", &mut options.cool_to)?;
             override_from_env("BENCH_SWAPS", &mut options.swaps)?;
+            override_from_env("BENCH_COLOUR", &mut options.colour)?;
             override_from_env("BENCH_REHEATS", &mut options.reheats)?;
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
@@ -122,6 +136,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let img = renderer.physical(&outcome.layers).brightness();
     let [nx, ny] = scene.screen.pixels;
     let m = Metrics::compare(&img, &target, nx, ny);
+    if let Some(mask) = &mask {
+        let inside: Vec<usize> = (0..mask.len()).filter(|&p| mask[p] > 0.5).collect();
+        let mse = inside
+            .iter()
+            .map(|&p| (img[p] - target[p]).powi(2))
+            .sum::<f64>()
+            / inside.len().max(1) as f64;
+        eprintln!("PSNR inside the mask: {:.2} dB", 10.0 * (1.0 / mse).log10());
+    }
     let name = std::path::Path::new(picture)
         .file_stem()
         .map_or("?".into(), |s| s.to_string_lossy().into_owned());

@@ -19,7 +19,7 @@
 //! **Reheats** (`best`, finest level): from the best design so far, anneal again from the
 //! temperature solved for at that design, descend, swap, until the time limit.
 
-use super::{Cache, CellRef, Engine, Run, SPECULATE, Sweep, shuffle};
+use super::{Cache, CellRef, Engine, Run, Sweep};
 use crate::grid::LayerGrid;
 use crate::optimize::Problem;
 use crate::rng::Rng;
@@ -137,7 +137,7 @@ fn anneal(
     }
     for s in 0..sweeps {
         let tau = tau0 * options.cool_to.powf(s as f64 / (sweeps.max(2) - 1) as f64);
-        shuffle(order, rng);
+        run.arrange(order, rng);
         if let Sweep::Stopped = run.sweep(state, order, Some(tau), rng) {
             return false;
         }
@@ -257,9 +257,9 @@ fn swap_pass(
     rng: &mut Rng,
     partners: &Partners,
 ) -> Sweep {
-    shuffle(order, rng);
+    run.arrange(order, rng);
     let (mut made, mut tried) = (0, 0);
-    for chunk in order.chunks(SPECULATE) {
+    for chunk in run.chunks(order) {
         if run.log.should_stop() {
             return Sweep::Stopped;
         }

@@ -19,6 +19,7 @@
 
 mod anneal;
 mod cache;
+mod colour;
 
 pub use crate::render::{CellRef, Engine};
 
@@ -32,6 +33,7 @@ use crate::grid::LayerGrid;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use cache::Cache;
+use colour::Colouring;
 
 /// How much work the exact optimiser spends past the first local minimum of single flips.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -95,6 +97,9 @@ pub struct ExactOptions {
     /// `Default`/`Best`: the last sweep's temperature as a fraction of the first (geometric
     /// cooling in between).
     pub cool_to: f64,
+    /// `Default`/`Best`: visit cells grouped by footprint class so that parallel ray counts
+    /// stay valid ([`colour`]).
+    pub colour: bool,
     /// Try swap moves after the toggles of a level converge (on for `Best`: on `small` they
     /// gained 0.01–0.04 dB for about a third more time, so `Default` leaves them out).
     pub swaps: bool,
@@ -120,9 +125,10 @@ impl Default for ExactOptions {
             min_sweeps: 8,
             max_sweeps: 200,
             reheat_sweeps: 8,
-            start_acceptance: 0.1,
+            start_acceptance: 0.3,
             cool_to: 0.05,
             swaps: false,
+            colour: true,
             reheats: 4,
         }
     }
@@ -199,9 +205,12 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
         .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
         .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
         .collect();
+    let colouring =
+        (options.effort != Effort::Fast && options.colour).then(|| Colouring::new(&state));
     let mut run = Run {
         cache: Cache::new(&state, &problem.init),
         log,
+        colouring,
     };
     run.log.report(&state, true);
     let mut order = cells.clone();
@@ -356,6 +365,8 @@ pub(super) const SPECULATE: usize = 64;
 struct Run<'a, 'b> {
     cache: Cache,
     log: &'a mut Log<'b>,
+    /// `Default`/`Best`: sweeps visit cells grouped by footprint class ([`colour`]).
+    colouring: Option<Colouring>,
 }
 
 /// Book-keeping shared by every level of one run: clock, stop checks and step reports.
@@ -436,7 +447,7 @@ impl Run<'_, '_> {
         rng: &mut Rng,
     ) -> bool {
         loop {
-            shuffle(order, rng);
+            self.arrange(order, rng);
             let before = state.energy();
             match self.sweep(state, order, None, rng) {
                 Sweep::Stopped => return false,
@@ -457,6 +468,34 @@ impl Run<'_, '_> {
         }
     }
 
+    /// Shuffle the order of the next sweep (grouped by footprint class with a colouring).
+    pub(super) fn arrange(&self, order: &mut [CellRef], rng: &mut Rng) {
+        shuffle(order, rng);
+        if let Some(c) = &self.colouring {
+            c.arrange(order, rng);
+        }
+    }
+
+    /// The chunks of `order` whose rays are counted in parallel: `SPECULATE` cells, and with a
+    /// colouring never across a class boundary.
+    fn chunks<'o>(&self, order: &'o [CellRef]) -> Vec<&'o [CellRef]> {
+        let Some(col) = &self.colouring else {
+            return order.chunks(SPECULATE).collect();
+        };
+        let mut out = Vec::new();
+        let mut start = 0;
+        for n in 1..=order.len() {
+            let end = n == order.len()
+                || n - start == SPECULATE
+                || col.class(order[n]) != col.class(order[start]);
+            if end {
+                out.push(&order[start..n]);
+                start = n;
+            }
+        }
+        out
+    }
+
     /// One pass over `order`: flip each cell whose exact ΔE is negative, or, at temperature
     /// `tau`, with the Metropolis probability exp(−ΔE/τ).
     pub(super) fn sweep(
@@ -468,7 +507,7 @@ impl Run<'_, '_> {
     ) -> Sweep {
         let mut flips = 0;
         let legacy = self.log.options.effort == Effort::Fast;
-        for chunk in order.chunks(SPECULATE) {
+        for chunk in self.chunks(order) {
             if self.log.should_stop() {
                 return Sweep::Stopped;
             }
