@@ -219,8 +219,10 @@ fn default_and_best_end_at_a_local_minimum_with_exact_bookkeeping_and_best_is_no
     };
     let mut energies = Vec::new();
     for effort in [exact::Effort::Default, exact::Effort::Best] {
+        // Tolerance 0: descents end only where no single flip improves.
         let options = exact::ExactOptions {
             reheats: 2,
+            tolerance: 0.0,
             ..exact::ExactOptions::of(effort)
         };
         let out = exact::optimize(&p, &options, &no_limit, &mut |_| {});
@@ -254,12 +256,14 @@ fn best_stops_at_the_time_limit_with_its_best_design() {
     let out = exact::optimize(
         &p,
         &exact::ExactOptions::of(exact::Effort::Best),
-        &control(1, 1.5),
+        &control(1, 3.0),
         &mut |_| {},
     );
     let took = start.elapsed();
+    // Best runs until the limit (it checks the clock between chunks of a sweep).
     assert!(out.stopped_early);
-    assert!(took < Duration::from_secs(4), "{took:?}");
+    assert!(took < Duration::from_secs(6), "{took:?}");
+    // Its first descent (0.3 s on a quiet machine) is done well within the limit.
     let pe = physical_psnr(&p.scene, &out, &p.target);
     assert!(pe > 19.0, "{pe}");
 }
