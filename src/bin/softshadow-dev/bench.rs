@@ -3,7 +3,8 @@
 //! iterations) and, with a fifth argument, write the target and physical shadow side by side there.
 //!
 //! Usage: `softshadow-dev bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact or
-//! paper); `BENCH_*` environment variables override the exact method's options for sweeps.
+//! paper); `BENCH_*` environment variables override the exact method's options for sweeps
+//! (`BENCH_EFFORT=fast|default|best` the effort level).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -42,6 +43,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     let target = load_picture(&bytes, scene.screen.pixels, aspect, 1.0, picture)
         .map_err(|e| e.to_string())?;
+    // BENCH_MASK=M.png: importance 1 (black) to 8 (white), and the PSNR inside (> 0.5) printed.
+    let mask: Option<Vec<f64>> = match std::env::var("BENCH_MASK") {
+        Ok(path) => {
+            let b = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
+            Some(
+                load_picture(&b, scene.screen.pixels, aspect, 1.0, &path)
+                    .map_err(|e| e.to_string())?,
+            )
+        }
+        Err(_) => None,
+    };
     let problem = Problem {
         init: scene
             .layers
@@ -54,7 +66,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         fixed: vec![false; scene.layers.len()],
         scene: scene.clone(),
         target: target.clone(),
-        user_importance: None,
+        user_importance: mask
+            .as_ref()
+            .map(|m| m.iter().map(|&v| 1.0 + 7.0 * v).collect()),
     };
     let control = Control {
         seed: {
@@ -76,13 +90,23 @@ pub fn run(args: &[String]) -> Result<(), String> {
     };
     let outcome = match method.as_str() {
         "exact" => {
-            let mut options = exact::ExactOptions::default();
+            let mut effort = exact::Effort::default();
+            override_from_env("BENCH_EFFORT", &mut effort)?;
+            let mut options = exact::ExactOptions::of(effort);
             override_from_env("BENCH_Q", &mut options.initial_fraction)?;
             override_from_env("BENCH_SWEEPS", &mut options.anneal_sweeps)?;
             override_from_env("BENCH_COARSE", &mut options.min_coarse_cells)?;
             override_from_env("BENCH_TOL", &mut options.tolerance)?;
             override_from_env("BENCH_ANNEAL_CELLS", &mut options.anneal_max_cells)?;
             override_from_env("BENCH_TAU", &mut options.anneal_temperature)?;
+            override_from_env("BENCH_LEVEL_WORK", &mut options.level_work)?;
+            override_from_env("BENCH_MIN_SWEEPS", &mut options.min_sweeps)?;
+            override_from_env("BENCH_REHEAT_SWEEPS", &mut options.reheat_sweeps)?;
+            override_from_env("BENCH_ACCEPT0", &mut options.start_acceptance)?;
+            override_from_env("BENCH_COOL", &mut options.cool_to)?;
+            override_from_env("BENCH_SWAPS", &mut options.swaps)?;
+            override_from_env("BENCH_COLOUR", &mut options.colour)?;
+            override_from_env("BENCH_REHEATS", &mut options.reheats)?;
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
         "paper" => paper::optimize(
@@ -93,10 +117,34 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         other => return Err(format!("unknown method {other} (exact or paper)")),
     };
+    if std::env::var_os("BENCH_HISTORY").is_some() {
+        // The log rows (one per sweep, the same for the same seed), with the annealing's state.
+        for s in &outcome.history {
+            eprintln!(
+                "{:6} {:8.3}s flips {:6} E {:10.4} {:6.2} dB tau {:10.3e} acc {:.4}",
+                s.iteration,
+                s.seconds,
+                s.batch,
+                s.energy,
+                s.psnr_db,
+                s.temperature.unwrap_or(f64::NAN),
+                s.acceptance.unwrap_or(f64::NAN)
+            );
+        }
+    }
     let renderer = Renderer::new(&scene);
     let img = renderer.physical(&outcome.layers).brightness();
     let [nx, ny] = scene.screen.pixels;
     let m = Metrics::compare(&img, &target, nx, ny);
+    if let Some(mask) = &mask {
+        let inside: Vec<usize> = (0..mask.len()).filter(|&p| mask[p] > 0.5).collect();
+        let mse = inside
+            .iter()
+            .map(|&p| (img[p] - target[p]).powi(2))
+            .sum::<f64>()
+            / inside.len().max(1) as f64;
+        eprintln!("PSNR inside the mask: {:.2} dB", 10.0 * (1.0 / mse).log10());
+    }
     let name = std::path::Path::new(picture)
         .file_stem()
         .map_or("?".into(), |s| s.to_string_lossy().into_owned());
