@@ -56,6 +56,7 @@ fn main() {
     provenance.insert("iterations".into(), json!(passes));
     provenance.insert("seconds".into(), json!(seconds));
     let design = Design {
+        gray: Vec::new(),
         scene: scene.clone(),
         layers: st.into_layers(),
         target: Some(target),

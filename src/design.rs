@@ -9,14 +9,18 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::atomic::FileSet;
-use crate::grid::LayerGrid;
+use crate::grid::{GrayGrid, LayerGrid, LayerKind};
 use crate::imageio::{self, ImageIoError};
 use crate::metrics::Metrics;
 use crate::render::Renderer;
 use crate::scene::{Scene, SceneError};
 
-/// The format tag written in `design.json`: version 2, whose scene may carry a `build`.
+/// The format tag written in `design.json` of a design whose layers are all binary: version 2,
+/// whose scene may carry a `build`. Such designs are written exactly as before gray layers.
 pub const FORMAT: &str = "softshadow-design/2";
+/// The format tag of a design with at least one gray layer: version 3 adds `layer_kinds`. A
+/// reader that knows only version 2 refuses it instead of reading gray levels as blockers.
+pub const FORMAT_V3: &str = "softshadow-design/3";
 /// The first version, written before the build model (so its scenes have none and read as the
 /// ideal model); still read, and rendered as before. Reading is not stricter than that: a
 /// version-1 file whose scene has a build (a hand-made fixture) is read with it.
@@ -47,6 +51,11 @@ pub enum DesignError {
 pub struct Design {
     pub scene: Scene,
     pub layers: Vec<LayerGrid>,
+    /// The gray layers: empty when every layer is binary, else one entry per layer, `Some` for
+    /// a gray layer (whose `layers[k]` is then its binary view, [`GrayGrid::threshold`], for
+    /// stages that know only blocker/portal cells). Renders, metrics and the layer PNGs use the
+    /// gray levels.
+    pub gray: Vec<Option<GrayGrid>>,
     /// Target brightness per screen pixel in [0, 1] (8-bit levels), if the design has one.
     pub target: Option<Vec<f64>>,
     /// How the design was made (`method`, `seed`, `iterations`, `seconds`, ...).
@@ -60,6 +69,9 @@ struct DesignFile {
     format: String,
     scene: Value,
     layers: Vec<String>,
+    /// Per layer `binary` or `gray` (version 3 only; absent means every layer is binary).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    layer_kinds: Option<Vec<LayerKind>>,
     #[serde(default)]
     target: Option<String>,
     #[serde(default)]
@@ -78,10 +90,56 @@ pub fn layer_path(k: usize) -> String {
 }
 
 impl Design {
+    /// A design of binary layers.
+    pub fn binary(scene: Scene, layers: Vec<LayerGrid>, target: Option<Vec<f64>>) -> Design {
+        Design {
+            scene,
+            layers,
+            gray: Vec::new(),
+            target,
+            provenance: Map::new(),
+            extra: Map::new(),
+        }
+    }
+
+    /// Layer `k` as gray levels, if it is a gray layer.
+    pub fn gray_layer(&self, k: usize) -> Option<&GrayGrid> {
+        self.gray.get(k).and_then(Option::as_ref)
+    }
+
+    /// Whether any layer is gray.
+    pub fn has_gray(&self) -> bool {
+        self.gray.iter().any(Option::is_some)
+    }
+
+    /// Each layer's kind, in scene order.
+    pub fn kinds(&self) -> Vec<LayerKind> {
+        (0..self.layers.len())
+            .map(|k| {
+                if self.gray_layer(k).is_some() {
+                    LayerKind::Gray
+                } else {
+                    LayerKind::Binary
+                }
+            })
+            .collect()
+    }
+
+    /// Make layer `k` gray with these levels (its binary view follows them).
+    pub fn set_gray(&mut self, k: usize, grid: GrayGrid) {
+        if self.gray.is_empty() {
+            self.gray = vec![None; self.layers.len()];
+        }
+        self.layers[k] = grid.threshold();
+        self.gray[k] = Some(grid);
+    }
+
     /// Physical metrics of the layers against the target, if there is one.
     pub fn metrics(&self, renderer: &Renderer) -> Option<Metrics> {
         let target = self.target.as_ref()?;
-        let shadow = renderer.physical(&self.layers).brightness();
+        let shadow = renderer
+            .physical_mixed(&self.layers, &self.gray)
+            .brightness();
         let [w, h] = self.scene.screen.pixels;
         Some(Metrics::compare(&shadow, target, w, h))
     }
@@ -94,7 +152,7 @@ impl Design {
         let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
         // The last cumulative image has every layer engaged: it is the physical shadow, so the
         // scene is rendered once per layer, not once more.
-        let cumulative_shadows = renderer.cumulative(&self.layers);
+        let cumulative_shadows = renderer.cumulative_mixed(&self.layers, &self.gray);
         let shadow = cumulative_shadows
             .last()
             .expect("a valid scene has at least one layer")
@@ -103,13 +161,21 @@ impl Design {
             .iter()
             .map(|s| screen(s.to_gray8()))
             .collect();
-        let layers = self
-            .layers
-            .iter()
-            .map(|g| Png {
-                width: g.cols as u32,
-                height: g.rows as u32,
-                bytes: imageio::encode_layer(g),
+        let layers = (0..self.layers.len())
+            .map(|k| match self.gray_layer(k) {
+                Some(g) => Png {
+                    width: g.cols as u32,
+                    height: g.rows as u32,
+                    bytes: imageio::encode_gray_layer(g),
+                },
+                None => {
+                    let g = &self.layers[k];
+                    Png {
+                        width: g.cols as u32,
+                        height: g.rows as u32,
+                        bytes: imageio::encode_layer(g),
+                    }
+                }
             })
             .collect();
         let target = self
@@ -124,7 +190,7 @@ impl Design {
             .scene
             .build
             .is_some()
-            .then(|| screen(renderer.ideal(&self.layers).to_gray8()));
+            .then(|| screen(renderer.ideal_mixed(&self.layers, &self.gray).to_gray8()));
         DesignImages {
             ideal,
             shadow: screen(shadow.to_gray8()),
@@ -156,10 +222,12 @@ impl Design {
         if let Some(t) = &images.target {
             files.add("target.png", t.bytes.clone());
         }
+        let gray = self.has_gray();
         let file = DesignFile {
-            format: FORMAT.into(),
+            format: if gray { FORMAT_V3 } else { FORMAT }.into(),
             scene: serde_json::to_value(&self.scene).expect("scene serialises"),
             layers: layer_names,
+            layer_kinds: gray.then(|| self.kinds()),
             target: self.target.as_ref().map(|_| "target.png".into()),
             shadow: Some("shadow.png".into()),
             metrics: images
@@ -265,13 +333,19 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let file: DesignFile =
         serde_json::from_str(text).map_err(|e| DesignError::Json(shown.clone(), e.to_string()))?;
-    if file.format != FORMAT && file.format != FORMAT_V1 {
+    if file.format != FORMAT && file.format != FORMAT_V1 && file.format != FORMAT_V3 {
         return Err(DesignError::Json(
             shown,
             format!(
-                "format is {:?}, expected {FORMAT:?} or {FORMAT_V1:?}",
+                "format is {:?}, expected {FORMAT_V3:?}, {FORMAT:?} or {FORMAT_V1:?}",
                 file.format
             ),
+        ));
+    }
+    if file.layer_kinds.is_some() != (file.format == FORMAT_V3) {
+        return Err(DesignError::Json(
+            shown,
+            format!("\"layer_kinds\" is given exactly when the format is {FORMAT_V3:?}"),
         ));
     }
     let scene = Scene::from_json(&file.scene.to_string())
@@ -286,7 +360,27 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
             ),
         ));
     }
+    let kinds = file
+        .layer_kinds
+        .clone()
+        .unwrap_or_else(|| vec![LayerKind::Binary; file.layers.len()]);
+    if kinds.len() != file.layers.len() {
+        return Err(DesignError::Inconsistent(
+            shown,
+            format!(
+                "gives {} layer kinds for {} layer images",
+                kinds.len(),
+                file.layers.len()
+            ),
+        ));
+    }
+    if kinds.contains(&LayerKind::Gray) {
+        if let Err(e) = crate::render::gray::check_scene(&scene) {
+            return Err(DesignError::Inconsistent(shown, e));
+        }
+    }
     let mut layers = Vec::new();
+    let mut gray = Vec::new();
     // Paths in design.json stay inside the design folder; only capped regular files are read.
     let inside = |rel: &str, field: &str| {
         crate::input::confined(&dir, rel, field)
@@ -299,11 +393,21 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     for (k, rel) in file.layers.iter().enumerate() {
         let p = inside(rel, &format!("layers[{k}]"))?;
         let bytes = read(&p)?;
-        layers.push(imageio::decode_layer(
-            &bytes,
-            scene.layers[k].cells,
-            &p.display().to_string(),
-        )?);
+        let what = p.display().to_string();
+        match kinds[k] {
+            LayerKind::Binary => {
+                layers.push(imageio::decode_layer(&bytes, scene.layers[k].cells, &what)?);
+                gray.push(None);
+            }
+            LayerKind::Gray => {
+                let g = imageio::decode_gray_layer(&bytes, scene.layers[k].cells, &what)?;
+                layers.push(g.threshold());
+                gray.push(Some(g));
+            }
+        }
+    }
+    if file.layer_kinds.is_none() {
+        gray.clear();
     }
     let target = match &file.target {
         None => None,
@@ -326,6 +430,7 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     Ok(Design {
         scene,
         layers,
+        gray,
         target,
         provenance: file.provenance,
         extra: file.extra,
@@ -346,6 +451,7 @@ mod tests {
         let d = Design {
             scene: scene.clone(),
             layers,
+            gray: Vec::new(),
             target,
             provenance: Map::new(),
             extra: Map::new(),
@@ -370,6 +476,7 @@ mod tests {
         let d = Design {
             scene: scene.clone(),
             layers: scene.layers.iter().map(LayerGrid::open_for).collect(),
+            gray: Vec::new(),
             target: None,
             provenance: Map::new(),
             extra: Map::new(),

@@ -9,7 +9,7 @@ use std::io::Cursor;
 
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader, Limits};
 
-use crate::grid::LayerGrid;
+use crate::grid::{GrayGrid, LayerGrid};
 
 /// Largest picture we decode: 100 megapixels (an 8-bit gray copy is 100 MB).
 pub const MAX_IMAGE_PIXELS: u64 = 100_000_000;
@@ -89,6 +89,34 @@ pub fn decode_layer(
     cells: [usize; 2],
     what: &str,
 ) -> Result<LayerGrid, ImageIoError> {
+    let levels = decode_levels(bytes, cells, what)?;
+    Ok(LayerGrid {
+        cols: cells[0],
+        rows: cells[1],
+        blocker: levels.iter().map(|&v| v < 0x8000).collect(),
+    })
+}
+
+/// Decode a gray layer image of `cells = [cols, rows]`: each pixel's 8-bit level (16-bit
+/// images rounded to the nearest), 0 the medium's darkest, 255 clear.
+pub fn decode_gray_layer(
+    bytes: &[u8],
+    cells: [usize; 2],
+    what: &str,
+) -> Result<GrayGrid, ImageIoError> {
+    let levels = decode_levels(bytes, cells, what)?;
+    Ok(GrayGrid {
+        cols: cells[0],
+        rows: cells[1],
+        level: levels
+            .iter()
+            .map(|&v| ((v as u32 + 128) / 257) as u8)
+            .collect(),
+    })
+}
+
+/// The 16-bit gray values of an opaque gray layer image of exactly `cells` pixels.
+fn decode_levels(bytes: &[u8], cells: [usize; 2], what: &str) -> Result<Vec<u16>, ImageIoError> {
     let img = decode(bytes, what)?;
     let (w, h) = (img.width(), img.height());
     if [w as usize, h as usize] != cells {
@@ -102,7 +130,7 @@ pub fn decode_layer(
     }
     let has_alpha = img.color().has_alpha();
     let rgba = img.to_rgba16();
-    let mut grid = LayerGrid::open(cells[0], cells[1]);
+    let mut out = Vec::with_capacity(cells[0] * cells[1]);
     for (n, p) in rgba.pixels().enumerate() {
         let [r, g, b, a] = p.0;
         if has_alpha && a != u16::MAX {
@@ -125,9 +153,9 @@ pub fn decode_layer(
                 ),
             ));
         }
-        grid.blocker[n] = r < 0x8000;
+        out.push(r);
     }
-    Ok(grid)
+    Ok(out)
 }
 
 /// Encode an 8-bit gray PNG.
@@ -144,6 +172,11 @@ pub fn encode_gray_png(width: usize, height: usize, pixels: &[u8]) -> Vec<u8> {
 /// Encode a layer as its PNG (blocker black, portal white).
 pub fn encode_layer(grid: &LayerGrid) -> Vec<u8> {
     encode_gray_png(grid.cols, grid.rows, &grid.to_gray8())
+}
+
+/// Encode a gray layer as its PNG: one 8-bit gray pixel per cell, its level.
+pub fn encode_gray_layer(grid: &GrayGrid) -> Vec<u8> {
+    encode_gray_png(grid.cols, grid.rows, &grid.level)
 }
 
 /// Decode an 8-bit (or deeper) image into gray values in [0, 1] with its size, for design

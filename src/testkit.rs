@@ -250,6 +250,7 @@ pub fn picture(g: &LayerGrid) -> String {
 /// A design of `scene` with these layers, no target and empty provenance.
 pub fn design(scene: Scene, layers: Vec<LayerGrid>) -> Design {
     Design {
+        gray: Vec::new(),
         scene,
         layers,
         target: None,

@@ -91,6 +91,7 @@ pub fn optimize(
         &outcome,
     );
     let design = Design {
+        gray: Vec::new(),
         scene: problem.scene.clone(),
         layers: outcome.layers,
         target: Some(problem.target.clone()),

@@ -25,6 +25,7 @@ fn random_layers(scene: &Scene, rng: &mut Rng, p: f64) -> Vec<LayerGrid> {
 
 fn design(scene: &Scene, layers: Vec<LayerGrid>, target: Option<Vec<f64>>) -> Design {
     Design {
+        gray: Vec::new(),
         scene: scene.clone(),
         layers,
         target,

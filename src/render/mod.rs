@@ -29,13 +29,14 @@
 //! lookups, as does the ray-by-ray [`reference`] evaluation the tests compare with.
 
 pub mod engine;
+pub mod gray;
 pub mod reference;
 pub mod tables;
 
 pub use engine::{CellRef, Engine};
 pub use tables::{Model, Tables};
 
-use crate::grid::LayerGrid;
+use crate::grid::{GrayGrid, LayerGrid};
 use crate::scene::{Scene, crossing};
 
 /// A physical render: for each screen pixel, how much light it gets.
@@ -275,6 +276,52 @@ impl Renderer {
             .collect()
     }
 
+    /// The physical image of a stack whose layers may be gray (`gray` empty, or one entry per
+    /// layer, `Some` for a gray layer; see [`gray`]). With no gray layer this is exactly
+    /// [`Renderer::physical`].
+    pub fn physical_mixed(&self, layers: &[LayerGrid], gray: &[Option<GrayGrid>]) -> Shadow {
+        let active = vec![true; layers.len()];
+        self.physical_mixed_subset(layers, gray, &active)
+    }
+
+    /// [`Renderer::physical_subset`] of a stack whose layers may be gray.
+    pub fn physical_mixed_subset(
+        &self,
+        layers: &[LayerGrid],
+        gray: &[Option<GrayGrid>],
+        active: &[bool],
+    ) -> Shadow {
+        if !gray.iter().any(Option::is_some) {
+            return self.physical_subset(layers, active);
+        }
+        self.check(layers);
+        let act: Vec<usize> = (0..layers.len()).filter(|&k| active[k]).collect();
+        self.shadow(mixed_image(&self.built.t, layers, gray, &act))
+    }
+
+    /// [`Renderer::ideal`] of a stack whose layers may be gray (level 0 passing nothing).
+    pub fn ideal_mixed(&self, layers: &[LayerGrid], gray: &[Option<GrayGrid>]) -> Shadow {
+        if !gray.iter().any(Option::is_some) {
+            return self.ideal(layers);
+        }
+        self.check(layers);
+        let all: Vec<usize> = (0..layers.len()).collect();
+        self.shadow(mixed_image(&self.ideal_path().t, layers, gray, &all))
+    }
+
+    /// [`Renderer::cumulative`] of a stack whose layers may be gray.
+    pub fn cumulative_mixed(&self, layers: &[LayerGrid], gray: &[Option<GrayGrid>]) -> Vec<Shadow> {
+        let order = self.scene.layers_top_down();
+        let mut active = vec![false; layers.len()];
+        order
+            .iter()
+            .map(|&k| {
+                active[k] = true;
+                self.physical_mixed_subset(layers, gray, &active)
+            })
+            .collect()
+    }
+
     /// The physical images with layers engaged one by one from the lights down (Fig. 12):
     /// element n shows the n + 1 highest layers.
     pub fn cumulative(&self, layers: &[LayerGrid]) -> Vec<Shadow> {
@@ -288,6 +335,19 @@ impl Renderer {
             })
             .collect()
     }
+}
+
+/// Light per pixel of a mixed stack on single-cell `tables`, layers in `active` present.
+fn mixed_image(
+    tables: &Tables,
+    layers: &[LayerGrid],
+    gray_layers: &[Option<GrayGrid>],
+    active: &[usize],
+) -> Vec<f64> {
+    let model = gray::GrayModel::new(tables);
+    let trans = gray::stack_transmittances(layers, gray_layers, model.tau());
+    let refs: Vec<&[f64]> = trans.iter().map(Vec::as_slice).collect();
+    model.image(&refs, active)
 }
 
 /// The shadow basis of one blocker cell (Fig. 6): the brightness each pixel gets when cell

@@ -206,3 +206,44 @@ fn ray_open(scene: &Scene, layers: &[LayerGrid], k: usize, px: f64, py: f64, l: 
         None => scene.outside == Outside::Open,
     }
 }
+
+/// Light per pixel of per-cell transmittances `trans[k][r·cols + c]` on a film scene (or one
+/// without a build), in units of one light: `Σ_l Π_k t_k`, each ray traced alone through every
+/// layer at the cell [`crate::scene::Layer::cell_at`] gives; the housing passes the film's τ
+/// where `outside` is blocked (0 without a build) and 1 where open. The reference for
+/// `render::gray`.
+pub fn gray(scene: &Scene, trans: &[Vec<f64>]) -> Vec<f64> {
+    let (xs, ys) = scene.pixel_centers();
+    let lights = scene.light_positions();
+    let tau = match scene.build {
+        None => 0.0,
+        Some(Build::Film(f)) => f.blocker_transmittance,
+        Some(Build::Printed(_)) => panic!("gray layers need a film build or none"),
+    };
+    let housing = if scene.outside == Outside::Open {
+        1.0
+    } else {
+        tau
+    };
+    ys.par_iter()
+        .flat_map_iter(|&py| {
+            let lights = &lights;
+            xs.iter().map(move |&px| {
+                let mut v = 0.0;
+                for l in lights {
+                    let mut t = 1.0;
+                    for (k, layer) in scene.layers.iter().enumerate() {
+                        let x = crossing(px, l[0], layer.z, l[2]);
+                        let y = crossing(py, l[1], layer.z, l[2]);
+                        t *= match layer.cell_at(x, y) {
+                            Some((c, r)) => trans[k][r * layer.cells[0] + c],
+                            None => housing,
+                        };
+                    }
+                    v += t;
+                }
+                v
+            })
+        })
+        .collect()
+}

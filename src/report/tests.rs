@@ -212,6 +212,7 @@ fn design_images_fill_pictures_metrics_and_setup() {
         .collect();
     layers[1].flip(5);
     let design = Design {
+        gray: Vec::new(),
         target: Some(vec![0.5; scene.pixel_count()]),
         scene: scene.clone(),
         layers,

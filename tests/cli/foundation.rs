@@ -17,6 +17,7 @@ fn random_layers(scene: &Scene, seed: u64, p: f64) -> Vec<LayerGrid> {
 
 fn write_design(dir: &Path, scene: &Scene, layers: Vec<LayerGrid>) {
     let d = Design {
+        gray: Vec::new(),
         target: Some(vec![0.5; scene.pixel_count()]),
         ..softshadow::testkit::design(scene.clone(), layers)
     };

@@ -25,6 +25,7 @@ fn write_design(dir: &Path, name: &str, with_target: bool) -> PathBuf {
     provenance.insert("method".into(), json!("hand"));
     provenance.insert("seed".into(), json!(7));
     let d = Design {
+        gray: Vec::new(),
         scene: scene.clone(),
         layers,
         target,

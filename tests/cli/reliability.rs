@@ -79,6 +79,7 @@ fn write_design(dir: &Path, scene: &Scene, seed: u64) {
         })
         .collect();
     let d = Design {
+        gray: Vec::new(),
         target: Some(vec![0.5; scene.pixel_count()]),
         ..softshadow::testkit::design(scene.clone(), layers)
     };

@@ -22,6 +22,7 @@ fn write_design(dir: &Path, name: &str, with_target: bool) {
             .collect()
     });
     let d = Design {
+        gray: Vec::new(),
         target,
         ..testkit::design(scene.clone(), layers)
     };

@@ -74,6 +74,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     provenance.insert("iterations".into(), json!(iterations));
     provenance.insert("seconds".into(), Value::from(seconds));
     let design = Design {
+        gray: Vec::new(),
         scene: scene.clone(),
         layers,
         target: Some(target),

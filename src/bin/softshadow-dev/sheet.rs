@@ -137,6 +137,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             provenance.insert("method".into(), "sheet_tool random".into());
             provenance.insert("seed".into(), seed.into());
             let d = Design {
+                gray: Vec::new(),
                 scene: scene.clone(),
                 layers,
                 target: None,

@@ -133,6 +133,7 @@ mod tests {
             .collect();
         let shadow = Renderer::new(&scene).physical(&layers);
         let d = Design {
+            gray: Vec::new(),
             scene,
             layers,
             target: None,

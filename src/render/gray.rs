@@ -1,0 +1,357 @@
+//! The physical image of gray layers (and of mixed stacks) under the film build model, and the
+//! exact gradient of its weighted squared error (docs/gray-film.md).
+//!
+//! A gray cell passes a fraction `t ∈ [τ_min, 1]` of the light that reaches it
+//! ([`crate::grid::transmittance`]); a binary cell passes τ_min (blocker) or 1 (portal). On film
+//! (and on the ideal plane, τ_min = 0) every ray meets exactly one cell or the housing of each
+//! layer ([`Model::single_cell`]), so the light a pixel gets is `Σ_l Π_k t_k(cell_k(p, l))`, in
+//! units of one light, with the cell indices taken from the same ray tables ([`Tables`]) as
+//! every other render path. Printed slabs are binary by nature (a printed cell is plastic or
+//! air), so gray layers are refused there ([`check_scene`]).
+//!
+//! Each layer's transmittances are kept in a table padded by one housing cell on every side
+//! (τ_min where the housing is blocked, 1 where it is open), so the inner loops do one lookup
+//! per ray and layer and no bounds test. Work is split over pixel rows; gradients are summed
+//! per fixed block of rows and the blocks added in order, so results do not depend on the
+//! number of threads.
+
+use rayon::prelude::*;
+
+use super::tables::{Model, Tables};
+use crate::grid::{GrayGrid, LayerGrid};
+use crate::scene::{Build, Scene};
+
+/// Why a scene cannot hold gray layers (`None` is fine), in words for the user.
+pub fn check_scene(scene: &Scene) -> Result<(), String> {
+    match scene.build {
+        Some(Build::Printed(_)) => Err(
+            "gray layers need a film build (or none): a printed cell is solid or empty, so the \
+             scene's \"printed\" build cannot hold them"
+                .into(),
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// The darkest transmittance of the scene's medium: the film's `blocker_transmittance`, 0 for
+/// the ideal plane.
+pub fn tau_min(scene: &Scene) -> f64 {
+    Model::of(scene).tau
+}
+
+/// Per-cell transmittances of a mixed stack: gray layers through their levels, binary layers
+/// τ (blocker) or 1 (portal). `gray` is empty (all binary) or one entry per layer.
+pub fn stack_transmittances(
+    layers: &[LayerGrid],
+    gray: &[Option<GrayGrid>],
+    tau: f64,
+) -> Vec<Vec<f64>> {
+    layers
+        .iter()
+        .enumerate()
+        .map(|(k, g)| match gray.get(k).and_then(Option::as_ref) {
+            Some(gg) => gg.transmittances(tau),
+            None => g
+                .blocker
+                .iter()
+                .map(|&b| if b { tau } else { 1.0 })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Pixel rows per gradient block: fixed, so the order of the sums is too.
+const BLOCK_ROWS: usize = 4;
+
+/// The ray geometry of one single-cell model, arranged for transmittance images.
+#[derive(Debug, Clone)]
+pub struct GrayModel {
+    nx: usize,
+    ny: usize,
+    na: usize,
+    nb: usize,
+    grid: bool,
+    lights: usize,
+    /// Transmittance of the housing beyond the grid.
+    housing: f64,
+    tau: f64,
+    layers: Vec<LayerMap>,
+}
+
+#[derive(Debug, Clone)]
+struct LayerMap {
+    cols: usize,
+    rows: usize,
+    /// Padded column (c + 1) per (pixel column, light column / light).
+    col: Vec<u32>,
+    /// Padded row (r + 1) per (pixel row, light row / light).
+    row: Vec<u32>,
+}
+
+impl LayerMap {
+    fn stride(&self) -> usize {
+        self.cols + 2
+    }
+}
+
+impl GrayModel {
+    /// The geometry of `tables`, whose model must meet one cell per ray and layer.
+    pub fn new(tables: &Tables) -> GrayModel {
+        assert!(
+            tables.model.single_cell(),
+            "gray layers need a single-cell model (film or ideal)"
+        );
+        let pad = |s: (i32, i32), n: usize| (s.0.clamp(-1, n as i32) + 1) as u32;
+        let layers = tables
+            .layers
+            .iter()
+            .map(|l| LayerMap {
+                cols: l.cols,
+                rows: l.rows,
+                col: l.col.iter().map(|&s| pad(s, l.cols)).collect(),
+                row: l.row.iter().map(|&s| pad(s, l.rows)).collect(),
+            })
+            .collect();
+        let tau = tables.model.tau;
+        GrayModel {
+            nx: tables.nx,
+            ny: tables.ny,
+            na: tables.na,
+            nb: tables.nb,
+            grid: tables.grid,
+            lights: if tables.grid {
+                tables.na * tables.nb
+            } else {
+                tables.na
+            },
+            housing: if tables.outside_open { 1.0 } else { tau },
+            tau,
+            layers,
+        }
+    }
+
+    /// The medium's darkest transmittance.
+    pub fn tau(&self) -> f64 {
+        self.tau
+    }
+
+    /// Number of point lights.
+    pub fn lights(&self) -> usize {
+        self.lights
+    }
+
+    /// Screen pixels `[nx, ny]`.
+    pub fn pixels(&self) -> [usize; 2] {
+        [self.nx, self.ny]
+    }
+
+    /// Cells per layer.
+    pub fn cells(&self, k: usize) -> usize {
+        self.layers[k].cols * self.layers[k].rows
+    }
+
+    /// Each layer's transmittances padded by the housing (inactive layers: all clear).
+    fn padded(&self, trans: &[&[f64]], active: &[usize]) -> Vec<Vec<f64>> {
+        self.layers
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let st = l.stride();
+                if !active.contains(&k) {
+                    return vec![1.0; st * (l.rows + 2)];
+                }
+                assert_eq!(trans[k].len(), l.cols * l.rows, "one value per cell");
+                let mut p = vec![self.housing; st * (l.rows + 2)];
+                for r in 0..l.rows {
+                    p[(r + 1) * st + 1..(r + 1) * st + 1 + l.cols]
+                        .copy_from_slice(&trans[k][r * l.cols..(r + 1) * l.cols]);
+                }
+                p
+            })
+            .collect()
+    }
+
+    /// Light per pixel (units of one light, row-major) with per-cell transmittances `trans`
+    /// and only the layers in `active` present.
+    pub fn image(&self, trans: &[&[f64]], active: &[usize]) -> Vec<f64> {
+        let padded = self.padded(trans, active);
+        let mut lit = vec![0.0; self.nx * self.ny];
+        lit.par_chunks_mut(self.nx)
+            .enumerate()
+            .for_each(|(j, out)| self.row_image(&padded, active, j, out));
+        lit
+    }
+
+    fn row_image(&self, padded: &[Vec<f64>], active: &[usize], j: usize, out: &mut [f64]) {
+        let (nx, na, nb) = (self.nx, self.na, self.nb);
+        out.fill(0.0);
+        if self.grid {
+            for b in 0..nb {
+                let rows: Vec<&[f64]> = active
+                    .iter()
+                    .map(|&k| {
+                        let l = &self.layers[k];
+                        let r = l.row[j * nb + b] as usize;
+                        &padded[k][r * l.stride()..(r + 1) * l.stride()]
+                    })
+                    .collect();
+                let cols: Vec<&[u32]> = active.iter().map(|&k| &self.layers[k].col[..]).collect();
+                for (i, o) in out.iter_mut().enumerate() {
+                    let base = i * na;
+                    let mut s = 0.0;
+                    for a in 0..na {
+                        let mut t = 1.0;
+                        for (row, col) in rows.iter().zip(&cols) {
+                            t *= row[col[base + a] as usize];
+                        }
+                        s += t;
+                    }
+                    *o += s;
+                }
+            }
+        } else {
+            let nl = na;
+            for (i, o) in out.iter_mut().enumerate().take(nx) {
+                let mut s = 0.0;
+                for l in 0..nl {
+                    let mut t = 1.0;
+                    for &k in active {
+                        let m = &self.layers[k];
+                        let c = m.col[i * nl + l] as usize;
+                        let r = m.row[j * nl + l] as usize;
+                        t *= padded[k][r * m.stride() + c];
+                    }
+                    s += t;
+                }
+                *o = s;
+            }
+        }
+    }
+
+    /// The weighted squared error `E = Σ_p w_p (I_p − T_p)²` of the brightness `I = lit / L`
+    /// with every layer present, and its exact gradient with respect to every cell's
+    /// transmittance (`grad[k][cell]`). `weight` is empty for uniform weights.
+    pub fn energy_gradient(
+        &self,
+        trans: &[&[f64]],
+        target: &[f64],
+        weight: &[f64],
+    ) -> (f64, Vec<Vec<f64>>) {
+        let all: Vec<usize> = (0..self.layers.len()).collect();
+        let padded = self.padded(trans, &all);
+        let l = self.lights as f64;
+        let blocks: Vec<(f64, Vec<Vec<f64>>)> = (0..self.ny.div_ceil(BLOCK_ROWS))
+            .into_par_iter()
+            .map(|blk| {
+                let mut grads: Vec<Vec<f64>> = self
+                    .layers
+                    .iter()
+                    .map(|m| vec![0.0; m.stride() * (m.rows + 2)])
+                    .collect();
+                let mut e = 0.0;
+                let mut row = vec![0.0; self.nx];
+                let mut g = vec![0.0; self.nx];
+                for j in blk * BLOCK_ROWS..((blk + 1) * BLOCK_ROWS).min(self.ny) {
+                    self.row_image(&padded, &all, j, &mut row);
+                    for i in 0..self.nx {
+                        let p = j * self.nx + i;
+                        let w = if weight.is_empty() { 1.0 } else { weight[p] };
+                        let d = row[i] / l - target[p];
+                        e += w * d * d;
+                        g[i] = 2.0 * w * d / l;
+                    }
+                    self.row_scatter(&padded, j, &g, &mut grads);
+                }
+                (e, grads)
+            })
+            .collect();
+        let mut energy = 0.0;
+        let mut total: Vec<Vec<f64>> = self
+            .layers
+            .iter()
+            .map(|m| vec![0.0; m.stride() * (m.rows + 2)])
+            .collect();
+        for (e, g) in blocks {
+            energy += e;
+            for (t, s) in total.iter_mut().zip(g) {
+                for (a, b) in t.iter_mut().zip(s) {
+                    *a += b;
+                }
+            }
+        }
+        let grads = self
+            .layers
+            .iter()
+            .zip(total)
+            .map(|(m, t)| {
+                let st = m.stride();
+                (0..m.rows)
+                    .flat_map(|r| t[(r + 1) * st + 1..(r + 1) * st + 1 + m.cols].to_vec())
+                    .collect()
+            })
+            .collect();
+        (energy, grads)
+    }
+
+    /// Add `g_i · ∂lit_i/∂t` of pixel row `j` into the padded gradients (the housing cells
+    /// collect some too; they are dropped).
+    fn row_scatter(&self, padded: &[Vec<f64>], j: usize, g: &[f64], grads: &mut [Vec<f64>]) {
+        let n = self.layers.len();
+        let (na, nb) = (self.na, self.nb);
+        let mut val = vec![0.0; n];
+        let mut idx = vec![0usize; n];
+        let mut pre = vec![0.0; n + 1];
+        if self.grid {
+            for b in 0..nb {
+                let rbase: Vec<usize> = self
+                    .layers
+                    .iter()
+                    .map(|m| m.row[j * nb + b] as usize * m.stride())
+                    .collect();
+                for (i, &gi) in g.iter().enumerate() {
+                    if gi == 0.0 {
+                        continue;
+                    }
+                    for a in 0..na {
+                        for (k, m) in self.layers.iter().enumerate() {
+                            idx[k] = rbase[k] + m.col[i * na + a] as usize;
+                            val[k] = padded[k][idx[k]];
+                        }
+                        scatter_ray(gi, &val, &idx, &mut pre, grads);
+                    }
+                }
+            }
+        } else {
+            let nl = na;
+            for (i, &gi) in g.iter().enumerate() {
+                if gi == 0.0 {
+                    continue;
+                }
+                for l in 0..nl {
+                    for (k, m) in self.layers.iter().enumerate() {
+                        idx[k] =
+                            m.row[j * nl + l] as usize * m.stride() + m.col[i * nl + l] as usize;
+                        val[k] = padded[k][idx[k]];
+                    }
+                    scatter_ray(gi, &val, &idx, &mut pre, grads);
+                }
+            }
+        }
+    }
+}
+
+/// One ray's share of the gradient: `∂(Π t)/∂t_k = Π_{k' ≠ k} t_k'`, by prefix and suffix
+/// products (no division, so a zero transmittance is fine).
+#[inline]
+fn scatter_ray(g: f64, val: &[f64], idx: &[usize], pre: &mut [f64], grads: &mut [Vec<f64>]) {
+    let n = val.len();
+    pre[0] = 1.0;
+    for k in 0..n {
+        pre[k + 1] = pre[k] * val[k];
+    }
+    let mut suf = g;
+    for k in (0..n).rev() {
+        grads[k][idx[k]] += pre[k] * suf;
+        suf *= val[k];
+    }
+}
