@@ -7,7 +7,7 @@ use anyhow::{Result, anyhow, bail};
 use clap::Args as ClapArgs;
 
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemBuilder, layer_spec};
+use softshadow::pipeline::{self, Layers, Method, OptimizeOptions, ProblemBuilder, layer_spec};
 
 use super::common::{
     check_gamma, check_not_input, check_out_dir, commit, control, load_scene, named, progress,
@@ -33,6 +33,10 @@ pub struct Args {
     /// Optimiser.
     #[arg(long, value_parser = named::<Method>(), default_value = "exact")]
     method: Method,
+    /// Layer kind: binary cells, or gray film cells (film builds or none; fixed layers stay
+    /// binary).
+    #[arg(long, value_parser = named::<Layers>(), default_value = "binary")]
+    layers: Layers,
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -112,6 +116,7 @@ fn problem(args: &Args) -> Result<softshadow::optimize::Problem> {
 pub fn run(args: Args) -> Result<()> {
     let options = OptimizeOptions {
         method: args.method,
+        layers: args.layers,
         paper: PaperOptions {
             accept: args.accept,
             weighting: args.weighting,
@@ -142,6 +147,9 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     check_not_input("-o", &args.output, &inputs)?;
     let problem = problem(&args)?;
+    options
+        .check_scene(&problem.scene)
+        .map_err(anyhow::Error::msg)?;
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");

@@ -13,7 +13,7 @@ use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::pipeline::{
-    self, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
+    self, ExportSettings, Layers, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
 };
 
 use super::common::{
@@ -46,6 +46,9 @@ pub struct Args {
     /// Optimiser: exact (default) or paper.
     #[arg(long, value_name = "METHOD", value_parser = str::parse::<Method>, default_value = "exact")]
     method: Method,
+    /// Layer kind: binary (default) or gray film cells (film builds or none).
+    #[arg(long, value_name = "KIND", value_parser = str::parse::<Layers>, default_value = "binary")]
+    layers: Layers,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -85,6 +88,7 @@ pub fn run(args: Args) -> Result<()> {
     let options = RunOptions {
         optimize: OptimizeOptions {
             method: args.method,
+            layers: args.layers,
             ..OptimizeOptions::default()
         },
         export: ExportSettings {
@@ -94,6 +98,10 @@ pub fn run(args: Args) -> Result<()> {
         title: format!("softshadow: {target_name}"),
         ..RunOptions::default()
     };
+    options
+        .optimize
+        .check_scene(&problem.scene)
+        .map_err(anyhow::Error::msg)?;
     // The export's flags and ranges are checked against the scene now, not after optimising.
     pipeline::check_export(&problem.scene, &options.export)
         .context("run exports with export's default flags, which this scene does not allow")?;

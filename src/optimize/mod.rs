@@ -2,12 +2,14 @@
 //!
 //! - [`paper`]: the published stochastic algorithm (§4.1–4.2, Algorithm 1), the baseline.
 //! - [`exact`]: the default, driven by the exact change of the physical error.
+//! - [`gray`]: gray film layers, every cell's transmittance in [τ_min, 1], by exact gradients.
 //! - [`importance`]: pixel importance (patch errors, user masks, edges) and gateways.
 //!
 //! Optimisers do no I/O: they take a [`Problem`] and a [`Control`], report each step through a
 //! callback, and return an [`Outcome`].
 
 pub mod exact;
+pub mod gray;
 pub mod importance;
 pub mod paper;
 

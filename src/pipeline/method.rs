@@ -18,6 +18,15 @@ pub enum Method {
     Paper,
 }
 
+/// What kind of layers the optimiser makes: binary cells (the chosen [`Method`]) or gray film
+/// cells (the gray optimiser, `optimize::gray`; fixed layers stay binary).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layers {
+    #[default]
+    Binary,
+    Gray,
+}
+
 /// A choice spelled by a fixed table of names: `ALL` in order, each with its name and a
 /// one-line description (what a `--help` lists).
 pub trait Named: Copy + Sized + 'static {
@@ -83,6 +92,11 @@ macro_rules! named {
 named!(Method {
     Exact => "exact", "Exact physical ΔE: sequential exact sweeps, coarse to fine, annealing (the default)";
     Paper => "paper", "The paper's stochastic top-down/bottom-up algorithm (§4.1–4.2, Algorithm 1)";
+});
+
+named!(Layers {
+    Binary => "binary", "Blocker/portal cells, by the chosen --method (the default)";
+    Gray => "gray", "Gray film cells of any transmittance between the film's darkest and clear (film builds or none)";
 });
 
 named!(Model {

@@ -31,7 +31,7 @@ mod tests;
 
 pub use convergence::ConvergenceLog;
 pub use export::{ExportSettings, Exported, check as check_export, export};
-pub use method::{Method, Named, UnknownName, parse_named};
+pub use method::{Layers, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};
 pub use problem::{ProblemBuilder, layer_spec};

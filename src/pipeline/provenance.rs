@@ -9,7 +9,7 @@ use crate::format::round3;
 use crate::optimize::paper::{Accept, PaperOptions, Weighting};
 use crate::optimize::{Outcome, Problem};
 
-use super::method::Method;
+use super::method::{Layers, Method};
 
 /// The record of one optimisation.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +25,9 @@ pub struct Provenance {
     pub paper: Option<PaperSettings>,
     /// Layers kept exactly as given (`--fixed-layer`).
     pub fixed_layers: Vec<usize>,
+    /// Binary layers (by `method`) or gray layers (by the gray optimiser, which then names
+    /// the method: `"gray"`).
+    pub layers: Layers,
 }
 
 /// The settings of the paper's method that change its result.
@@ -68,13 +71,39 @@ impl Provenance {
             fixed_layers: (0..problem.fixed.len())
                 .filter(|&k| problem.fixed[k])
                 .collect(),
+            layers: Layers::Binary,
+        }
+    }
+
+    /// The record of a run of the gray optimiser.
+    pub fn of_gray(seed: u64, problem: &Problem, outcome: &Outcome) -> Provenance {
+        Provenance {
+            layers: Layers::Gray,
+            ..Provenance::of(
+                Method::Exact,
+                &PaperOptions::default(),
+                seed,
+                problem,
+                outcome,
+            )
+        }
+    }
+
+    /// The name of what made the layers: the binary method's, or `"gray"`.
+    pub fn method_name(&self) -> String {
+        match self.layers {
+            Layers::Binary => self.method.to_string(),
+            Layers::Gray => "gray".into(),
         }
     }
 
     /// The `provenance` object of `design.json`.
     pub fn to_map(&self) -> Map<String, Value> {
         let mut m = Map::new();
-        m.insert("method".into(), json!(self.method.to_string()));
+        m.insert("method".into(), json!(self.method_name()));
+        if self.layers == Layers::Gray {
+            m.insert("layers".into(), json!("gray"));
+        }
         m.insert("seed".into(), json!(self.seed));
         m.insert("iterations".into(), json!(self.iterations));
         m.insert("seconds".into(), json!(round3(self.seconds)));

@@ -20,7 +20,7 @@ pub fn report_input(
     let mut input = ReportInput::for_design(&post.design.scene, &post.images);
     let p = &optimized.provenance;
     input.title = title.to_string();
-    input.method = Some(p.method.to_string());
+    input.method = Some(p.method_name());
     input.seed = Some(p.seed);
     input.iterations = Some(p.iterations as u64);
     input.seconds = Some(round3(p.seconds));
@@ -40,7 +40,24 @@ pub fn report_input(
             format!("{:.4} → {:.4}", b.ssim, a.ssim),
         ));
     }
-    if let Some(target) = &post.design.target {
+    let design = &post.design;
+    for (k, pic) in input.layers.iter_mut().enumerate() {
+        if let Some(g) = design.gray_layer(k) {
+            // Say what the picture is: film levels, not blocker/portal cells.
+            let tau = crate::render::gray::tau_min(&design.scene);
+            let mean = g.transmittances(tau).iter().sum::<f64>() / g.level.len().max(1) as f64;
+            pic.label = format!("{} · gray film, mean transmittance {:.2}", pic.label, mean);
+        }
+    }
+    if design.has_gray() {
+        input.postprocess.push((
+            "gray layers".into(),
+            "passed through: each film layer is one sheet, nothing to fill or join".into(),
+        ));
+    }
+    // The tolerance study moves binary cells; it does not model gray ones, so a design with a
+    // gray layer has none rather than a misleading one.
+    if let Some(target) = post.design.target.as_ref().filter(|_| !design.has_gray()) {
         let t = crate::tolerance::tolerance(
             &post.design.scene,
             &post.design.layers,

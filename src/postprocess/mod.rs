@@ -238,6 +238,9 @@ pub fn postprocess(
     options: &PostOptions,
 ) -> Result<(Design, PostReport), PostError> {
     check(design, options)?;
+    if design.has_gray() {
+        return Ok(pass_gray(design, options));
+    }
     let started = Instant::now();
     let scene = &design.scene;
     let [w, h] = scene.screen.pixels;
@@ -307,6 +310,60 @@ pub fn postprocess(
         serde_json::json!({ "width_cells": options.frame_width }),
     );
     Ok((out, report))
+}
+
+/// A design with gray layers is film: each layer is printed on one transparent sheet, so it is
+/// one piece whatever its cells, and there is nothing to fill or join (filling an indecisive
+/// gray cell would change nothing either, and the binary engine does not model gray cells).
+/// The design passes through unchanged; the report says so with its quality before and after
+/// (the same) and no layer steps.
+fn pass_gray(design: &Design, options: &PostOptions) -> (Design, PostReport) {
+    let scene = &design.scene;
+    let [w, h] = scene.screen.pixels;
+    let renderer = crate::render::Renderer::new(scene);
+    let shadow = renderer
+        .physical_mixed(&design.layers, &design.gray)
+        .brightness();
+    let (target, target_name) = match &design.target {
+        Some(t) => (t.clone(), "design"),
+        None => (shadow.clone(), "shadow before post-processing"),
+    };
+    let m = Metrics::compare(&shadow, &target, w, h);
+    let input = StepQuality {
+        step: "input".into(),
+        layer: None,
+        psnr_db: m.psnr_db,
+        ssim: m.ssim,
+        energy: m.energy,
+    };
+    let report = PostReport {
+        frame_width: options.frame_width,
+        epsilon: options.epsilon,
+        target: target_name.into(),
+        order: scene.layers_top_down(),
+        before: input.clone(),
+        after: input.clone(),
+        steps: vec![input],
+        layers: Vec::new(),
+        polish: PolishReport::default(),
+        seconds: 0.0,
+    };
+    let mut out = design.clone();
+    out.provenance.insert(
+        "postprocess".into(),
+        serde_json::json!({
+            "frame_width": options.frame_width,
+            "gray_layers": "passed through: each film layer is one sheet, nothing to join",
+            "target": report.target,
+            "psnr_db_before": report.before.psnr_db,
+            "psnr_db_after": report.after.psnr_db,
+        }),
+    );
+    out.extra.insert(
+        "frame".into(),
+        serde_json::json!({ "width_cells": options.frame_width }),
+    );
+    (out, report)
 }
 
 /// Turn every portal of layer k that no ray reaches unblocked by the layers in `upper` (those

@@ -60,6 +60,17 @@ pub fn stack_transmittances(
         .collect()
 }
 
+/// The error of a transmittance image and its gradient ([`GrayModel::energy_gradient`]).
+#[derive(Debug, Clone)]
+pub struct ErrorGradient {
+    /// `Σ_p w_p (I_p − T_p)²`.
+    pub energy: f64,
+    /// `Σ_p (I_p − T_p)²`, unweighted (for PSNR).
+    pub sse: f64,
+    /// `∂energy/∂t` per layer and cell.
+    pub grad: Vec<Vec<f64>>,
+}
+
 /// Pixel rows per gradient block: fixed, so the order of the sums is too.
 const BLOCK_ROWS: usize = 4;
 
@@ -236,11 +247,11 @@ impl GrayModel {
         trans: &[&[f64]],
         target: &[f64],
         weight: &[f64],
-    ) -> (f64, Vec<Vec<f64>>) {
+    ) -> ErrorGradient {
         let all: Vec<usize> = (0..self.layers.len()).collect();
         let padded = self.padded(trans, &all);
         let l = self.lights as f64;
-        let blocks: Vec<(f64, Vec<Vec<f64>>)> = (0..self.ny.div_ceil(BLOCK_ROWS))
+        let blocks: Vec<(f64, f64, Vec<Vec<f64>>)> = (0..self.ny.div_ceil(BLOCK_ROWS))
             .into_par_iter()
             .map(|blk| {
                 let mut grads: Vec<Vec<f64>> = self
@@ -249,6 +260,7 @@ impl GrayModel {
                     .map(|m| vec![0.0; m.stride() * (m.rows + 2)])
                     .collect();
                 let mut e = 0.0;
+                let mut sse = 0.0;
                 let mut row = vec![0.0; self.nx];
                 let mut g = vec![0.0; self.nx];
                 for j in blk * BLOCK_ROWS..((blk + 1) * BLOCK_ROWS).min(self.ny) {
@@ -258,21 +270,24 @@ impl GrayModel {
                         let w = if weight.is_empty() { 1.0 } else { weight[p] };
                         let d = row[i] / l - target[p];
                         e += w * d * d;
+                        sse += d * d;
                         g[i] = 2.0 * w * d / l;
                     }
                     self.row_scatter(&padded, j, &g, &mut grads);
                 }
-                (e, grads)
+                (e, sse, grads)
             })
             .collect();
         let mut energy = 0.0;
+        let mut sse = 0.0;
         let mut total: Vec<Vec<f64>> = self
             .layers
             .iter()
             .map(|m| vec![0.0; m.stride() * (m.rows + 2)])
             .collect();
-        for (e, g) in blocks {
+        for (e, q, g) in blocks {
             energy += e;
+            sse += q;
             for (t, s) in total.iter_mut().zip(g) {
                 for (a, b) in t.iter_mut().zip(s) {
                     *a += b;
@@ -290,7 +305,11 @@ impl GrayModel {
                     .collect()
             })
             .collect();
-        (energy, grads)
+        ErrorGradient {
+            energy,
+            sse,
+            grad: grads,
+        }
     }
 
     /// Add `g_i · ∂lit_i/∂t` of pixel row `j` into the padded gradients (the housing cells

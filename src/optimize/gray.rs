@@ -1,0 +1,563 @@
+//! The gray-layer optimiser: every free cell's transmittance in [τ_min, 1], chosen to minimise
+//! the weighted squared error of the physical image (docs/gray-film.md).
+//!
+//! The physical image of gray film is a sum over lights of products of transmittances along
+//! each ray ([`GrayModel`]), smooth in every cell, so its exact gradient drives the descent.
+//! Three algorithms share the same box-projected line search and can be compared
+//! ([`Algorithm`]): projected L-BFGS (the default: a limited-memory quasi-Newton direction on
+//! the cells not held at a bound, projected back into the box, Armijo backtracking), projected
+//! gradient with Barzilai–Borwein steps (the same with no memory), and the multiplicative
+//! updates of non-negative factorisation (Layered 3D), clipped to the box. Levels run coarse
+//! to fine (screen and cells halved while the layers keep enough cells, the target and weights
+//! box-averaged), each level starting from the coarser one's transmittances. At the end the
+//! transmittances are quantised to the 256 levels a design stores, and the design is rendered
+//! from those levels, so what is written is what is reported.
+//!
+//! Deterministic for a seed whatever the thread count: the gradient sums fixed blocks of rows
+//! in order, and the seed only jitters the start. No I/O; the clock is read only for
+//! `Control::time_limit` and the step times. On a stop (time limit, Ctrl-C) the best
+//! transmittances so far are returned.
+
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use super::{Control, Outcome, Problem, Step};
+use crate::grid::{GrayGrid, LayerGrid};
+use crate::render::gray::{GrayModel, check_scene};
+use crate::render::{Model, Tables};
+use crate::rng::Rng;
+use crate::scene::Scene;
+
+/// How the descent direction is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Algorithm {
+    /// Projected limited-memory BFGS with Armijo backtracking (the default).
+    #[default]
+    Lbfgs,
+    /// Projected gradient with Barzilai–Borwein step lengths.
+    Projected,
+    /// Multiplicative updates (ratio of the negative to the positive part of the gradient).
+    Multiplicative,
+}
+
+/// Tuning of the gray optimiser. `Default` gives the project's default behaviour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrayOptions {
+    pub algorithm: Algorithm,
+    /// Correction pairs kept by L-BFGS.
+    pub memory: usize,
+    /// Solve half-resolution problems first and start from their transmittances.
+    pub coarse_to_fine: bool,
+    /// Coarsen only while every layer keeps at least this many cells per axis.
+    pub min_coarse_cells: usize,
+    /// A level ends when its last `window` iterations lowered the energy by less than this
+    /// fraction of it (the finest level; coarser levels stop at ten times it).
+    pub tolerance: f64,
+    /// Iterations the tolerance is measured over.
+    pub window: usize,
+    /// Stop after this many iterations in all (None: run to convergence or the time limit).
+    pub max_iterations: Option<usize>,
+    /// Least seconds between two reported steps (each level's first and last are always).
+    pub report_interval: f64,
+}
+
+impl Default for GrayOptions {
+    fn default() -> Self {
+        GrayOptions {
+            algorithm: Algorithm::Lbfgs,
+            memory: 8,
+            coarse_to_fine: true,
+            min_coarse_cells: 16,
+            tolerance: 2e-4,
+            window: 10,
+            max_iterations: None,
+            report_interval: 0.05,
+        }
+    }
+}
+
+/// What the gray optimiser returns: the outcome (whose `layers` are the binary views of the
+/// gray layers and the fixed layers as given) and, per layer, the gray levels of a free layer
+/// (`None` for a fixed layer, which stays binary).
+#[derive(Debug, Clone)]
+pub struct GrayOutcome {
+    pub outcome: Outcome,
+    pub gray: Vec<Option<GrayGrid>>,
+}
+
+/// Why a problem cannot be optimised with gray layers.
+pub fn check(problem: &Problem) -> Result<(), String> {
+    check_scene(&problem.scene)
+}
+
+/// Optimise the free layers of `problem` as gray layers (see the module documentation). The
+/// per-pixel `user_importance`, when given, weights each pixel's squared error as the exact
+/// method does: the optimiser minimises `Σ u_p (I_p − T_p)²`; PSNR in the steps is unweighted.
+///
+/// # Panics
+/// When the scene cannot hold gray layers ([`check`] says why first).
+pub fn optimize(
+    problem: &Problem,
+    options: &GrayOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+) -> GrayOutcome {
+    if let Err(e) = check(problem) {
+        panic!("{e}");
+    }
+    let start = Instant::now();
+    let mut log = Log {
+        start,
+        control,
+        options,
+        on_step,
+        history: Vec::new(),
+        iteration: 0,
+        last_report: f64::NEG_INFINITY,
+    };
+    let levels = pyramid(problem, options);
+    let tau = Model::of(&problem.scene).tau;
+    let mut rng = Rng::new(control.seed);
+    // The start: every free cell at the transmittance whose n-th power is the mean target (n
+    // free layers), jittered by the seed; fixed layers as given.
+    let mean = problem.target.iter().sum::<f64>() / problem.target.len().max(1) as f64;
+    let free_count = problem.fixed.iter().filter(|f| !**f).count().max(1);
+    let t0 = mean.max(1e-3).powf(1.0 / free_count as f64).clamp(tau, 1.0);
+    let coarsest = &levels[levels.len() - 1];
+    let mut x: Vec<Vec<f64>> = coarsest
+        .init
+        .iter()
+        .enumerate()
+        .map(|(k, g)| {
+            if coarsest.fixed[k] || g.blocker.iter().any(|&b| b) {
+                g.blocker
+                    .iter()
+                    .map(|&b| if b { tau } else { 1.0 })
+                    .collect()
+            } else {
+                (0..g.blocker.len())
+                    .map(|_| (t0 + 0.02 * (rng.next_f64() - 0.5)).clamp(tau, 1.0))
+                    .collect()
+            }
+        })
+        .collect();
+    let limit = control.time_limit.map(|t| t.as_secs_f64());
+    let mut stopped = false;
+    for (n, level) in levels.iter().enumerate().rev() {
+        if n + 1 < levels.len() {
+            x = x
+                .iter()
+                .zip(&level.scene.layers)
+                .map(|(t, l)| upsample(t, l.cells))
+                .collect();
+        }
+        // Coarse levels may use up to 30 % of a time limit in all; the finest level the rest.
+        let end = limit.map(|t| if n == 0 { t } else { t * 0.3 });
+        let tol = if n == 0 {
+            options.tolerance
+        } else {
+            options.tolerance * 10.0
+        };
+        let (best, s) = solve_level(level, x, tau, tol, end, n == 0, &mut log);
+        x = best;
+        if s {
+            stopped = true;
+            // Bring the best so far up to the full resolution.
+            for finer in levels[..n].iter().rev() {
+                x = x
+                    .iter()
+                    .zip(&finer.scene.layers)
+                    .map(|(t, l)| upsample(t, l.cells))
+                    .collect();
+            }
+            break;
+        }
+    }
+    let mut layers = Vec::new();
+    let mut gray = Vec::new();
+    for (k, t) in x.iter().enumerate() {
+        let l = &problem.scene.layers[k];
+        if problem.fixed[k] {
+            layers.push(problem.init[k].clone());
+            gray.push(None);
+        } else {
+            let g = GrayGrid::from_transmittance(l.cells[0], l.cells[1], t, tau);
+            layers.push(g.threshold());
+            gray.push(Some(g));
+        }
+    }
+    GrayOutcome {
+        outcome: Outcome {
+            layers,
+            iterations: log.iteration,
+            seconds: start.elapsed().as_secs_f64(),
+            history: log.history,
+            stopped_early: stopped,
+        },
+        gray,
+    }
+}
+
+/// One level of the pyramid: its problem and the ray geometry of its build.
+struct Level {
+    scene: Scene,
+    model: GrayModel,
+    target: Vec<f64>,
+    weight: Vec<f64>,
+    init: Vec<LayerGrid>,
+    fixed: Vec<bool>,
+}
+
+/// The levels, finest first: the problem itself, then halvings while they are exact to set up
+/// (even sizes, no fixed layer, an all-portal start, enough cells left).
+fn pyramid(problem: &Problem, options: &GrayOptions) -> Vec<Level> {
+    let level = |p: &Problem| Level {
+        scene: p.scene.clone(),
+        model: GrayModel::new(&Tables::new(&p.scene, Model::of(&p.scene))),
+        target: p.target.clone(),
+        weight: p.user_importance.clone().unwrap_or_default(),
+        init: p.init.clone(),
+        fixed: p.fixed.clone(),
+    };
+    let mut out = vec![level(problem)];
+    if !options.coarse_to_fine {
+        return out;
+    }
+    let mut p = problem.clone();
+    while let Some(c) = coarsen(&p, options.min_coarse_cells) {
+        out.push(level(&c));
+        p = c;
+    }
+    out
+}
+
+/// The same problem at half the resolution, when that is exact to set up.
+fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
+    let scene = &problem.scene;
+    let [nx, ny] = scene.screen.pixels;
+    let even = |v: usize| v.is_multiple_of(2);
+    if !even(nx) || !even(ny) || problem.fixed.iter().any(|&f| f) {
+        return None;
+    }
+    if problem.init.iter().any(|g| g.blocker.iter().any(|&b| b)) {
+        return None;
+    }
+    if scene.layers.iter().any(|l| {
+        !even(l.cells[0]) || !even(l.cells[1]) || l.cells[0].min(l.cells[1]) / 2 < min_cells
+    }) {
+        return None;
+    }
+    let mut coarse = scene.clone();
+    coarse.screen.pixels = [nx / 2, ny / 2];
+    for l in &mut coarse.layers {
+        l.cells = [l.cells[0] / 2, l.cells[1] / 2];
+    }
+    let coarse = Scene::new(coarse).ok()?;
+    let half = |v: &[f64]| -> Vec<f64> {
+        (0..ny / 2)
+            .flat_map(|j| (0..nx / 2).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let at = |di: usize, dj: usize| v[(2 * j + dj) * nx + 2 * i + di];
+                (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4.0
+            })
+            .collect()
+    };
+    Some(Problem {
+        init: coarse.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; coarse.layers.len()],
+        target: half(&problem.target),
+        user_importance: problem.user_importance.as_deref().map(half),
+        scene: coarse,
+    })
+}
+
+/// Each coarse cell's transmittance to the 2×2 fine cells covering it (`fine` = [cols, rows]).
+fn upsample(t: &[f64], fine: [usize; 2]) -> Vec<f64> {
+    let [cols, rows] = fine;
+    let half = cols / 2;
+    (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| t[(r / 2) * half + c / 2]))
+        .collect()
+}
+
+enum Halt {
+    No,
+    Level,
+    Run,
+}
+
+struct Log<'a> {
+    start: Instant,
+    control: &'a Control,
+    options: &'a GrayOptions,
+    on_step: &'a mut dyn FnMut(&Step),
+    history: Vec<Step>,
+    iteration: usize,
+    last_report: f64,
+}
+
+impl Log<'_> {
+    fn seconds(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    fn report(&mut self, eval: &Eval, trials: usize, force: bool) {
+        let seconds = self.seconds();
+        if !force && seconds - self.last_report < self.options.report_interval {
+            return;
+        }
+        self.last_report = seconds;
+        let step = Step {
+            iteration: self.iteration,
+            seconds,
+            batch: trials,
+            energy: eval.energy,
+            psnr_db: eval.psnr,
+        };
+        (self.on_step)(&step);
+        self.history.push(step);
+    }
+
+    /// Whether a stop request, the iteration cap or the time limit ends the run, or only
+    /// this level's share of the time (`end`, seconds since the start) ends.
+    fn halt(&self, end: Option<f64>, finest: bool) -> Halt {
+        let capped = self
+            .options
+            .max_iterations
+            .is_some_and(|m| self.iteration >= m);
+        if self.control.stop.load(Ordering::Relaxed) || capped {
+            return Halt::Run;
+        }
+        match end {
+            Some(e) if self.seconds() >= e => {
+                if finest {
+                    Halt::Run
+                } else {
+                    Halt::Level
+                }
+            }
+            _ => Halt::No,
+        }
+    }
+}
+
+/// The error and its gradient at one point.
+struct Eval {
+    energy: f64,
+    psnr: f64,
+    grad: Vec<f64>,
+}
+
+/// Flattened variables of a level: each layer's cells after the previous layer's.
+struct Vars {
+    offsets: Vec<usize>,
+    lo: f64,
+    /// Whether each variable may move (cells of fixed layers may not).
+    free: Vec<bool>,
+}
+
+impl Vars {
+    fn split<'a>(&self, x: &'a [f64]) -> Vec<&'a [f64]> {
+        self.offsets.windows(2).map(|w| &x[w[0]..w[1]]).collect()
+    }
+
+    fn eval(&self, level: &Level, x: &[f64]) -> Eval {
+        let parts = self.split(x);
+        let eg = level
+            .model
+            .energy_gradient(&parts, &level.target, &level.weight);
+        let energy = eg.energy;
+        let psnr = psnr_of(eg.sse, level.target.len());
+        let mut grad: Vec<f64> = eg.grad.concat();
+        for (g, f) in grad.iter_mut().zip(&self.free) {
+            if !f {
+                *g = 0.0;
+            }
+        }
+        Eval { energy, psnr, grad }
+    }
+
+    /// Whether variable i is held at a bound by its gradient (or fixed).
+    fn held(&self, x: &[f64], g: &[f64], i: usize) -> bool {
+        !self.free[i] || (x[i] <= self.lo && g[i] > 0.0) || (x[i] >= 1.0 && g[i] < 0.0)
+    }
+
+    fn project(&self, v: f64) -> f64 {
+        v.clamp(self.lo, 1.0)
+    }
+}
+
+fn psnr_of(sse: f64, n: usize) -> f64 {
+    let mse = sse / n.max(1) as f64;
+    if mse <= 1e-10 {
+        99.0
+    } else {
+        (10.0 * (1.0 / mse).log10()).min(99.0)
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Descend on one level from `x` (per layer transmittances) until the tolerance, the time
+/// `end` (seconds since the start) or a stop; returns the best point and whether it stopped
+/// before converging.
+fn solve_level(
+    level: &Level,
+    x: Vec<Vec<f64>>,
+    tau: f64,
+    tolerance: f64,
+    end: Option<f64>,
+    finest: bool,
+    log: &mut Log,
+) -> (Vec<Vec<f64>>, bool) {
+    let mut offsets = vec![0];
+    for t in &x {
+        offsets.push(offsets.last().unwrap() + t.len());
+    }
+    let free: Vec<bool> = x
+        .iter()
+        .enumerate()
+        .flat_map(|(k, t)| std::iter::repeat_n(!level.fixed[k], t.len()))
+        .collect();
+    let vars = Vars {
+        offsets,
+        lo: tau,
+        free,
+    };
+    let mut x: Vec<f64> = x.concat();
+    let mut cur = vars.eval(level, &x);
+    log.report(&cur, 0, true);
+    let mut history = vec![cur.energy];
+    let mut best = (cur.energy, x.clone());
+    let mut pairs: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
+    let n = x.len();
+    let mut stopped = false;
+    let options = log.options;
+    loop {
+        match log.halt(end, finest) {
+            Halt::No => {}
+            Halt::Level => break,
+            Halt::Run => {
+                stopped = true;
+                break;
+            }
+        }
+        let w = options.window;
+        if history.len() > w {
+            let old = history[history.len() - 1 - w];
+            if old - cur.energy <= tolerance * old {
+                break;
+            }
+        }
+        log.iteration += 1;
+        let (next, trials) = match options.algorithm {
+            Algorithm::Multiplicative => {
+                let parts = vars.split(&x);
+                let zero = vec![0.0; level.target.len()];
+                let positive = level
+                    .model
+                    .energy_gradient(&parts, &zero, &level.weight)
+                    .grad
+                    .concat();
+                let xn: Vec<f64> = (0..n)
+                    .map(|i| {
+                        if !vars.free[i] || positive[i] <= 0.0 {
+                            return x[i];
+                        }
+                        // grad = P − N with P the positive part: x ← x·N/P.
+                        let negative = positive[i] - cur.grad[i];
+                        vars.project(x[i] * negative.max(0.0) / positive[i])
+                    })
+                    .collect();
+                let e = vars.eval(level, &xn);
+                (Some((xn, e)), 1)
+            }
+            Algorithm::Lbfgs | Algorithm::Projected => {
+                let mask: Vec<bool> = (0..n).map(|i| !vars.held(&x, &cur.grad, i)).collect();
+                let mut q: Vec<f64> = (0..n)
+                    .map(|i| if mask[i] { cur.grad[i] } else { 0.0 })
+                    .collect();
+                let memory = if options.algorithm == Algorithm::Lbfgs {
+                    options.memory
+                } else {
+                    0
+                };
+                let mut alphas = Vec::new();
+                for (s, y, rho) in pairs.iter().rev() {
+                    let a = rho * dot(s, &q);
+                    for i in 0..n {
+                        q[i] -= a * y[i];
+                    }
+                    alphas.push(a);
+                }
+                let gamma = match pairs.last() {
+                    Some((s, y, _)) => dot(s, y) / dot(y, y).max(1e-300),
+                    None => {
+                        // First step: move the largest free cell by at most 0.1.
+                        let gmax = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        if gmax > 0.0 { 0.1 / gmax } else { 0.0 }
+                    }
+                };
+                for v in q.iter_mut() {
+                    *v *= gamma;
+                }
+                for ((s, y, rho), a) in pairs.iter().zip(alphas.iter().rev()) {
+                    let b = rho * dot(y, &q);
+                    for i in 0..n {
+                        q[i] += s[i] * (a - b);
+                    }
+                }
+                let mut d: Vec<f64> = (0..n).map(|i| if mask[i] { -q[i] } else { 0.0 }).collect();
+                if dot(&d, &cur.grad) >= 0.0 {
+                    // Not a descent direction: restart from the scaled gradient.
+                    pairs.clear();
+                    let gmax = cur.grad.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let scale = if gmax > 0.0 { 0.1 / gmax } else { 0.0 };
+                    d = (0..n)
+                        .map(|i| if mask[i] { -scale * cur.grad[i] } else { 0.0 })
+                        .collect();
+                }
+                let mut alpha = 1.0;
+                let mut found = None;
+                let mut trials = 0;
+                for _ in 0..20 {
+                    trials += 1;
+                    let xn: Vec<f64> = (0..n).map(|i| vars.project(x[i] + alpha * d[i])).collect();
+                    let decrease: f64 = (0..n).map(|i| cur.grad[i] * (xn[i] - x[i])).sum();
+                    let e = vars.eval(level, &xn);
+                    if e.energy <= cur.energy + 1e-4 * decrease && e.energy < cur.energy {
+                        found = Some((xn, e));
+                        break;
+                    }
+                    alpha *= 0.25;
+                }
+                if let Some((xn, e)) = &found {
+                    let s: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
+                    let y: Vec<f64> = (0..n).map(|i| e.grad[i] - cur.grad[i]).collect();
+                    let sy = dot(&s, &y);
+                    if sy > 1e-12 * dot(&y, &y).sqrt() * dot(&s, &s).sqrt() && sy > 0.0 {
+                        pairs.push((s, y, 1.0 / sy));
+                        if pairs.len() > memory.max(1) {
+                            pairs.remove(0);
+                        }
+                    }
+                }
+                (found, trials)
+            }
+        };
+        let Some((xn, e)) = next else { break };
+        // Multiplicative steps need not descend: the best point is kept apart.
+        if e.energy < best.0 {
+            best = (e.energy, xn.clone());
+        }
+        x = xn;
+        cur = e;
+        history.push(best.0);
+        log.report(&cur, trials, false);
+    }
+    log.report(&cur, 0, true);
+    let out = vars.split(&best.1).iter().map(|s| s.to_vec()).collect();
+    (out, stopped)
+}

@@ -1,0 +1,240 @@
+//! Gray layers: the render of mixed stacks against the ray-by-ray reference, the exact gradient
+//! against finite differences, and gray designs through a folder.
+
+use softshadow::design::{Design, read_design};
+use softshadow::grid::{GrayGrid, LayerKind, transmittance};
+use softshadow::render::gray::{GrayModel, stack_transmittances, tau_min};
+use softshadow::render::{Renderer, reference};
+use softshadow::scene::{Build, Scene};
+use softshadow::{LayerGrid, rng::Rng};
+mod common;
+
+use common::{Bounds, random_layers};
+
+const BOUNDS: Bounds = Bounds {
+    cells: 30,
+    points: 60,
+    grid: [40, 10],
+    pixels: 20,
+};
+
+fn same(a: &[f64], b: &[f64], what: &str) {
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert!(
+            (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
+            "{what}: {x} vs {y}"
+        );
+    }
+}
+
+/// A random scene whose build is film or none (the builds that hold gray layers).
+fn film_scene(rng: &mut Rng) -> Scene {
+    let points = rng.chance(0.4);
+    let scene = common::random_scene(rng, points, &BOUNDS);
+    loop {
+        let s = common::random_build(rng, &scene);
+        if !matches!(s.build, Some(Build::Printed(_))) {
+            return s;
+        }
+    }
+}
+
+/// Random gray levels for some layers (at least one), the rest binary.
+fn random_gray(rng: &mut Rng, layers: &[LayerGrid]) -> Vec<Option<GrayGrid>> {
+    let forced = rng.below(layers.len());
+    layers
+        .iter()
+        .enumerate()
+        .map(|(k, g)| {
+            (k == forced || rng.chance(0.5)).then(|| GrayGrid {
+                cols: g.cols,
+                rows: g.rows,
+                level: (0..g.cols * g.rows)
+                    .map(|_| match rng.below(4) {
+                        0 => 0,
+                        1 => 255,
+                        _ => rng.below(256) as u8,
+                    })
+                    .collect(),
+            })
+        })
+        .collect()
+}
+
+/// Mixed stacks render through the grid path and the point path exactly as the ray-by-ray
+/// reference says, film and ideal, housing open or blocked; the ideal image of a film scene is
+/// the same layers at τ = 0; the cumulative images end with the physical one.
+#[test]
+fn mixed_stacks_render_as_the_reference() {
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let scene = film_scene(&mut rng);
+        let layers = random_layers(&mut rng, &scene);
+        let gray = random_gray(&mut rng, &layers);
+        let tau = tau_min(&scene);
+        let trans = stack_transmittances(&layers, &gray, tau);
+        let want = reference::gray(&scene, &trans);
+        let fast = Renderer::new(&scene).physical_mixed(&layers, &gray);
+        let point = Renderer::new_point_path(&scene).physical_mixed(&layers, &gray);
+        same(&fast.lit, &want, &format!("grid path, seed {seed}"));
+        same(&point.lit, &want, &format!("point path, seed {seed}"));
+        let mut ideal_scene = scene.clone();
+        ideal_scene.build = None;
+        let ideal_want = reference::gray(&ideal_scene, &stack_transmittances(&layers, &gray, 0.0));
+        same(
+            &Renderer::new(&scene).ideal_mixed(&layers, &gray).lit,
+            &ideal_want,
+            &format!("ideal, seed {seed}"),
+        );
+        let cumulative = Renderer::new(&scene).cumulative_mixed(&layers, &gray);
+        assert_eq!(cumulative.last(), Some(&fast), "cumulative, seed {seed}");
+        Ok(())
+    })
+    .budget_ms(3_000);
+}
+
+/// A binary stack through the gray kernel is the binary engine's image; with no gray layer
+/// `physical_mixed` is `physical` bit for bit.
+#[test]
+fn binary_layers_in_gray_render_as_binary() {
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let scene = film_scene(&mut rng);
+        let layers = random_layers(&mut rng, &scene);
+        let r = Renderer::new(&scene);
+        let binary = r.physical(&layers);
+        assert_eq!(r.physical_mixed(&layers, &[]), binary);
+        let as_gray: Vec<Option<GrayGrid>> = layers
+            .iter()
+            .map(|g| Some(GrayGrid::from_binary(g)))
+            .collect();
+        same(
+            &r.physical_mixed(&layers, &as_gray).lit,
+            &binary.lit,
+            &format!("seed {seed}"),
+        );
+        Ok(())
+    })
+    .budget_ms(2_000);
+}
+
+/// The gradient of the weighted squared error is the derivative: central differences agree.
+#[test]
+fn gradient_matches_finite_differences() {
+    for seed in 0..6u64 {
+        let mut rng = Rng::new(seed);
+        let scene = film_scene(&mut rng);
+        let r = Renderer::new(&scene);
+        let model = GrayModel::new(r.tables());
+        let tau = model.tau();
+        let mut trans: Vec<Vec<f64>> = (0..scene.layers.len())
+            .map(|k| {
+                (0..model.cells(k))
+                    .map(|_| tau + (1.0 - tau) * rng.next_f64())
+                    .collect()
+            })
+            .collect();
+        let n = scene.pixel_count();
+        let target: Vec<f64> = (0..n).map(|_| rng.next_f64()).collect();
+        let weight: Vec<f64> = (0..n).map(|_| 0.5 + rng.next_f64()).collect();
+        let energy = |t: &[Vec<f64>]| {
+            let refs: Vec<&[f64]> = t.iter().map(Vec::as_slice).collect();
+            let eg = model.energy_gradient(&refs, &target, &weight);
+            (eg.energy, eg.grad)
+        };
+        let (e0, grad) = energy(&trans);
+        let lit: Vec<f64> = {
+            let refs: Vec<&[f64]> = trans.iter().map(Vec::as_slice).collect();
+            model.image(&refs, &(0..scene.layers.len()).collect::<Vec<_>>())
+        };
+        let l = model.lights() as f64;
+        let direct: f64 = lit
+            .iter()
+            .zip(&target)
+            .zip(&weight)
+            .map(|((v, t), w)| w * (v / l - t).powi(2))
+            .sum();
+        assert!(
+            (e0 - direct).abs() <= 1e-9 * (1.0 + direct),
+            "energy, seed {seed}"
+        );
+        for _ in 0..8 {
+            let k = rng.below(scene.layers.len());
+            let c = rng.below(model.cells(k));
+            let h = 1e-5;
+            let keep = trans[k][c];
+            trans[k][c] = keep + h;
+            let up = energy(&trans).0;
+            trans[k][c] = keep - h;
+            let down = energy(&trans).0;
+            trans[k][c] = keep;
+            let fd = (up - down) / (2.0 * h);
+            assert!(
+                (fd - grad[k][c]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                "seed {seed}, layer {k} cell {c}: {fd} vs {}",
+                grad[k][c]
+            );
+        }
+    }
+}
+
+/// A design with a gray layer is written as version 3 with its kinds and levels, reads back
+/// the same and renders the same; a binary design stays version 2; a gray layer in a printed
+/// scene is refused.
+#[test]
+fn gray_designs_round_trip() {
+    let scene = softshadow::scene::preset("lego-lamp-film").unwrap();
+    let mut rng = Rng::new(5);
+    let layers = random_layers(&mut rng, &scene);
+    let mut d = Design::binary(
+        scene.clone(),
+        layers.clone(),
+        Some(vec![0.4; scene.pixel_count()]),
+    );
+    let r = Renderer::new(&scene);
+    let tmp = tempfile::tempdir().unwrap();
+    d.to_files(&r).commit(tmp.path()).unwrap();
+    let text = std::fs::read_to_string(tmp.path().join("design.json")).unwrap();
+    assert!(text.contains("\"softshadow-design/2\"") && !text.contains("layer_kinds"));
+
+    let g = GrayGrid {
+        cols: layers[1].cols,
+        rows: layers[1].rows,
+        level: (0..layers[1].blocker.len())
+            .map(|i| (i * 7 % 256) as u8)
+            .collect(),
+    };
+    d.set_gray(1, g.clone());
+    assert_eq!(d.layers[1], g.threshold());
+    d.to_files(&r).commit(tmp.path()).unwrap();
+    let text = std::fs::read_to_string(tmp.path().join("design.json")).unwrap();
+    assert!(text.contains("\"softshadow-design/3\""), "{text}");
+    let back = read_design(tmp.path()).unwrap();
+    assert_eq!(
+        back.kinds(),
+        vec![LayerKind::Binary, LayerKind::Gray, LayerKind::Binary]
+    );
+    assert_eq!(back.gray_layer(1), Some(&g));
+    assert_eq!(back.layers, d.layers);
+    let m = back.metrics(&r).unwrap();
+    assert_eq!(Some(m), d.metrics(&r));
+    // What is written is what is rendered: the shadow is the mixed stack's.
+    let t = stack_transmittances(&d.layers, &d.gray, tau_min(&scene));
+    assert_eq!(t[1][3], transmittance(g.level[3], 0.05));
+
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value["scene"]["build"] = serde_json::json!({"printed": {"thickness": 1.2, "growth": 0.2}});
+    std::fs::write(tmp.path().join("design.json"), value.to_string()).unwrap();
+    let e = read_design(tmp.path()).unwrap_err().to_string();
+    assert!(e.contains("printed"), "{e}");
+
+    value["scene"]["build"] =
+        serde_json::json!({"film": {"thickness": 0.1, "blocker_transmittance": 0.05}});
+    value.as_object_mut().unwrap().remove("layer_kinds");
+    std::fs::write(tmp.path().join("design.json"), value.to_string()).unwrap();
+    let e = read_design(tmp.path()).unwrap_err().to_string();
+    assert!(e.contains("layer_kinds"), "{e}");
+}
