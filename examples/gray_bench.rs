@@ -3,11 +3,10 @@
 //! docs/gray-film.md's tables.
 //!
 //! `cargo run --release --example gray_bench -- PRESET TARGET.png [--seconds S] [--seed N]
-//!  [--algorithm lbfgs|projected|multiplicative] [--tolerance T] [--from-binary] [--no-binary]
-//!  [--flat]`
+//!  [--algorithm lbfgs|projected|multiplicative] [--start binary|flat] [--tolerance T]
+//!  [--no-binary] [--flat] [--trace]`
 //!
-//! `--from-binary` starts the gray run from the binary design (one level); `--flat` turns
-//! coarse-to-fine off. Prints one line per run and, for the gray run, `trace SECONDS PSNR` rows
+//! `--no-binary` skips the separate binary run; `--flat` turns coarse-to-fine off. Prints one line per run and, for the gray run, `trace SECONDS PSNR` rows
 //! (PSNR of the continuous image of the level being solved).
 
 use std::sync::Arc;
@@ -16,7 +15,7 @@ use std::time::Duration;
 
 use softshadow::design::Design;
 use softshadow::optimize::exact::{self, ExactOptions};
-use softshadow::optimize::gray::{self, Algorithm, GrayOptions};
+use softshadow::optimize::gray::{self, Algorithm, GrayOptions, Start};
 use softshadow::optimize::{Control, Problem};
 use softshadow::render::Renderer;
 use softshadow::scene::preset;
@@ -54,8 +53,7 @@ fn main() {
         fixed: vec![false; scene.layers.len()],
     };
     let r = Renderer::new(&scene);
-    let mut binary = None;
-    if !has("--no-binary") || has("--from-binary") {
+    if !has("--no-binary") {
         let t = std::time::Instant::now();
         let out = exact::optimize(&problem, &ExactOptions::default(), &control, &mut |_| {});
         let d = Design::binary(scene.clone(), out.layers.clone(), Some(target.clone()));
@@ -66,7 +64,7 @@ fn main() {
             m.ssim,
             t.elapsed().as_secs_f64()
         );
-        binary = Some(out.layers);
+        let _ = out;
     }
     let mut options = GrayOptions {
         coarse_to_fine: !has("--flat"),
@@ -80,13 +78,17 @@ fn main() {
             _ => panic!("unknown algorithm {a}"),
         };
     }
+    if let Some(s) = flag("--start") {
+        options.start = match s.as_str() {
+            "binary" => Start::Binary,
+            "flat" => Start::Flat,
+            _ => panic!("unknown start {s}"),
+        };
+    }
     if let Some(t) = flag("--tolerance") {
         options.tolerance = t.parse().unwrap();
     }
-    let mut gp = problem.clone();
-    if has("--from-binary") {
-        gp.init = binary.clone().unwrap();
-    }
+    let gp = problem.clone();
     let t = std::time::Instant::now();
     let mut trace = Vec::new();
     let out = gray::optimize(&gp, &options, &control, &mut |s| {

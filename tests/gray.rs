@@ -238,3 +238,160 @@ fn gray_designs_round_trip() {
     let e = read_design(tmp.path()).unwrap_err().to_string();
     assert!(e.contains("layer_kinds"), "{e}");
 }
+
+fn cli(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_softshadow"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn fixture(name: &str) -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// One line on stderr naming `needle`, a non-zero exit, no panic.
+fn user_error(out: &std::process::Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+}
+
+/// `optimize --layers gray` on a film scene writes a version-3 design of gray layers whose
+/// shadow is their render, the same bytes for the same seed; postprocess passes it through;
+/// `render --design` renders it; a printed scene and `--method paper` are refused with one
+/// line and nothing written.
+#[test]
+fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let scene = {
+        let mut s = softshadow::scene::preset("small").unwrap();
+        s.build = Some(Build::Film(softshadow::scene::Film {
+            thickness: 0.1,
+            blocker_transmittance: 0.05,
+        }));
+        Scene::new(s).unwrap()
+    };
+    std::fs::write(
+        dir.join("film.json"),
+        serde_json::to_string(&scene).unwrap(),
+    )
+    .unwrap();
+    let target = fixture("astronaut.png");
+    let args = |out: &'static str| {
+        vec![
+            "optimize",
+            "--scene",
+            "film.json",
+            "--target",
+            &target,
+            "--layers",
+            "gray",
+            "--seed",
+            "3",
+            "-o",
+            out,
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    for out in ["a", "b"] {
+        let a = args(out);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = cli(dir, &a);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    for f in ["layers/00.png", "layers/02.png", "shadow.png"] {
+        assert_eq!(
+            std::fs::read(dir.join("a").join(f)).unwrap(),
+            std::fs::read(dir.join("b").join(f)).unwrap(),
+            "{f} differs between two runs of one seed"
+        );
+    }
+    let d = read_design(&dir.join("a")).unwrap();
+    assert_eq!(d.kinds(), vec![LayerKind::Gray; 3]);
+    assert!(
+        d.gray.iter().flatten().any(|g| !g.is_binary()),
+        "some cell is gray"
+    );
+    assert_eq!(d.provenance["method"], "gray");
+    let r = Renderer::new(&d.scene);
+    let shadow = r.physical_mixed(&d.layers, &d.gray).to_gray8();
+    let (_, _, written) = softshadow::imageio::decode_gray(
+        &std::fs::read(dir.join("a/shadow.png")).unwrap(),
+        "shadow",
+    )
+    .unwrap();
+    let written: Vec<u8> = written.iter().map(|v| (v * 255.0).round() as u8).collect();
+    assert_eq!(written, shadow, "shadow.png is the gray layers' render");
+
+    let o = cli(dir, &["postprocess", "--design", "a", "-o", "p"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = read_design(&dir.join("p")).unwrap();
+    assert_eq!(p.gray, d.gray, "postprocess passes gray layers through");
+    let o = cli(dir, &["render", "--design", "p", "-o", "r.png"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(dir.join("r.png")).unwrap(),
+        std::fs::read(dir.join("a/shadow.png")).unwrap()
+    );
+
+    let o = cli(
+        dir,
+        &[
+            "optimize",
+            "--preset",
+            "lego-lamp",
+            "--target",
+            &target,
+            "--layers",
+            "gray",
+            "-o",
+            "c",
+        ],
+    );
+    user_error(&o, "printed");
+    assert!(!dir.join("c").exists());
+    let o = cli(
+        dir,
+        &[
+            "optimize",
+            "--scene",
+            "film.json",
+            "--target",
+            &target,
+            "--layers",
+            "gray",
+            "--method",
+            "paper",
+            "-o",
+            "c",
+        ],
+    );
+    user_error(&o, "--method paper");
+    assert!(!dir.join("c").exists());
+    let o = cli(
+        dir,
+        &[
+            "run",
+            "--preset",
+            "lego-lamp",
+            &target,
+            "--layers",
+            "gray",
+            "-o",
+            "c",
+        ],
+    );
+    user_error(&o, "printed");
+    assert!(!dir.join("c").exists());
+}

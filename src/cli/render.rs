@@ -50,9 +50,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = &args.cumulative {
         check_not_input("--cumulative", dir, &inputs)?;
     }
-    let (scene, layers, target) = if let Some(d) = &args.design {
+    let (scene, layers, gray, target) = if let Some(d) = &args.design {
         let design = read_design(d)?;
-        (design.scene, design.layers, design.target)
+        (design.scene, design.layers, design.gray, design.target)
     } else {
         let path = args
             .scene
@@ -72,10 +72,17 @@ pub fn run(args: Args) -> Result<()> {
             let shown = p.display().to_string();
             layers.push(imageio::decode_layer(&read(p)?, l.cells, &shown)?);
         }
-        (scene, layers, None)
+        (scene, layers, Vec::new(), None)
     };
     let wanted = args.cumulative.is_some();
-    let out = pipeline::render(&scene, &layers, target.as_deref(), args.model, wanted);
+    let out = pipeline::render_mixed(
+        &scene,
+        &layers,
+        &gray,
+        target.as_deref(),
+        args.model,
+        wanted,
+    );
     // The folder first: when it cannot be written the image is left as it was.
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;

@@ -8,8 +8,9 @@
 //! the cells not held at a bound, projected back into the box, Armijo backtracking), projected
 //! gradient with Barzilai–Borwein steps (the same with no memory), and the multiplicative
 //! updates of non-negative factorisation (Layered 3D), clipped to the box. Levels run coarse
-//! to fine (screen and cells halved while the layers keep enough cells, the target and weights
-//! box-averaged), each level starting from the coarser one's transmittances. At the end the
+//! to fine (screen, cells and grid lights halved while the layers keep enough cells, the
+//! target and weights box-averaged), each level starting from the coarser one's
+//! transmittances. At the end the
 //! transmittances are quantised to the 256 levels a design stores, and the design is rendered
 //! from those levels, so what is written is what is reported.
 //!
@@ -40,10 +41,24 @@ pub enum Algorithm {
     Multiplicative,
 }
 
+/// Where the descent starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Start {
+    /// From the default binary optimiser's design (`optimize::exact`, given half of a time
+    /// limit), blockers at τ_min and portals clear, descending on the full problem: the gray
+    /// design is then never worse than the binary one it started from (the default).
+    #[default]
+    Binary,
+    /// From every free cell at one transmittance (the n-th root of the mean target for n free
+    /// layers, jittered by the seed), coarse to fine.
+    Flat,
+}
+
 /// Tuning of the gray optimiser. `Default` gives the project's default behaviour.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GrayOptions {
     pub algorithm: Algorithm,
+    pub start: Start,
     /// Correction pairs kept by L-BFGS.
     pub memory: usize,
     /// Solve half-resolution problems first and start from their transmittances.
@@ -65,6 +80,7 @@ impl Default for GrayOptions {
     fn default() -> Self {
         GrayOptions {
             algorithm: Algorithm::Lbfgs,
+            start: Start::Binary,
             memory: 8,
             coarse_to_fine: true,
             min_coarse_cells: 16,
@@ -106,13 +122,44 @@ pub fn optimize(
         panic!("{e}");
     }
     let start = Instant::now();
+    let mut history = Vec::new();
+    let mut iteration = 0;
+    let warm;
+    let flat_options;
+    let (problem, options) = match options.start {
+        Start::Flat => (problem, options),
+        Start::Binary => {
+            let exact_control = Control {
+                time_limit: control.time_limit.map(|t| t.mul_f64(0.5)),
+                ..control.clone()
+            };
+            let out = super::exact::optimize(
+                problem,
+                &super::exact::ExactOptions::default(),
+                &exact_control,
+                on_step,
+            );
+            history = out.history;
+            iteration = out.iterations;
+            warm = Problem {
+                init: out.layers,
+                ..problem.clone()
+            };
+            // The binary design is a solution of the full problem: descend there directly.
+            flat_options = GrayOptions {
+                coarse_to_fine: false,
+                ..options.clone()
+            };
+            (&warm, &flat_options)
+        }
+    };
     let mut log = Log {
         start,
         control,
         options,
         on_step,
-        history: Vec::new(),
-        iteration: 0,
+        history,
+        iteration,
         last_report: f64::NEG_INFINITY,
     };
     let levels = pyramid(problem, options);
@@ -144,15 +191,14 @@ pub fn optimize(
     let limit = control.time_limit.map(|t| t.as_secs_f64());
     let mut stopped = false;
     for (n, level) in levels.iter().enumerate().rev() {
-        if n + 1 < levels.len() {
-            x = x
-                .iter()
-                .zip(&level.scene.layers)
-                .map(|(t, l)| upsample(t, l.cells))
-                .collect();
-        }
-        // Coarse levels may use up to 30 % of a time limit in all; the finest level the rest.
-        let end = limit.map(|t| if n == 0 { t } else { t * 0.3 });
+        x = to_level(x, level);
+        // Under a time limit the levels below the finest two end by 30 % of it, the one
+        // below the finest by 60 %; the finest has the rest.
+        let end = limit.map(|t| match n {
+            0 => t,
+            1 => t * 0.6,
+            _ => t * 0.3,
+        });
         let tol = if n == 0 {
             options.tolerance
         } else {
@@ -164,11 +210,7 @@ pub fn optimize(
             stopped = true;
             // Bring the best so far up to the full resolution.
             for finer in levels[..n].iter().rev() {
-                x = x
-                    .iter()
-                    .zip(&finer.scene.layers)
-                    .map(|(t, l)| upsample(t, l.cells))
-                    .collect();
+                x = to_level(x, finer);
             }
             break;
         }
@@ -223,12 +265,33 @@ fn pyramid(problem: &Problem, options: &GrayOptions) -> Vec<Level> {
     if !options.coarse_to_fine {
         return out;
     }
+    // The finest cells under half the lights first: a quarter of the rays, nearly the same
+    // optimum, so the finest level starts close to its end.
+    if let Some(q) = fewer_lights(problem) {
+        out.push(level(&q));
+    }
     let mut p = problem.clone();
     while let Some(c) = coarsen(&p, options.min_coarse_cells) {
         out.push(level(&c));
         p = c;
     }
     out
+}
+
+/// The same problem under a grid of half as many lights per axis over the same panel, while
+/// at least 8 per axis are left (`None` for point lights).
+fn fewer_lights(problem: &Problem) -> Option<Problem> {
+    let mut scene = problem.scene.clone();
+    match &mut scene.lights {
+        crate::scene::Lights::Grid(g) if g.count.iter().all(|&c| c % 2 == 0 && c / 2 >= 8) => {
+            g.count = [g.count[0] / 2, g.count[1] / 2];
+        }
+        _ => return None,
+    }
+    Some(Problem {
+        scene: Scene::new(scene).ok()?,
+        ..problem.clone()
+    })
 }
 
 /// The same problem at half the resolution, when that is exact to set up.
@@ -252,6 +315,14 @@ fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
     for l in &mut coarse.layers {
         l.cells = [l.cells[0] / 2, l.cells[1] / 2];
     }
+    // Half as many lights per axis over the same panel too, while at least 8 are left: the
+    // coarse level only has to find the start, and each level is then about 16 times cheaper
+    // than the next (a quarter of the pixels, a quarter of the rays per pixel).
+    if let crate::scene::Lights::Grid(g) = &mut coarse.lights {
+        if g.count.iter().all(|&c| even(c) && c / 2 >= 8) {
+            g.count = [g.count[0] / 2, g.count[1] / 2];
+        }
+    }
     let coarse = Scene::new(coarse).ok()?;
     let half = |v: &[f64]| -> Vec<f64> {
         (0..ny / 2)
@@ -269,6 +340,21 @@ fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
         user_importance: problem.user_importance.as_deref().map(half),
         scene: coarse,
     })
+}
+
+/// Transmittances of the previous level on this level's cells (upsampled where they are
+/// coarser, as they are where the level only has more lights).
+fn to_level(x: Vec<Vec<f64>>, level: &Level) -> Vec<Vec<f64>> {
+    x.into_iter()
+        .zip(&level.scene.layers)
+        .map(|(t, l)| {
+            if t.len() == l.cells[0] * l.cells[1] {
+                t
+            } else {
+                upsample(&t, l.cells)
+            }
+        })
+        .collect()
 }
 
 /// Each coarse cell's transmittance to the 2×2 fine cells covering it (`fine` = [cols, rows]).

@@ -36,6 +36,6 @@ pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
-pub use render::{Model, Rendered, render};
+pub use render::{Model, Rendered, render, render_mixed};
 pub use report::{report, report_input};
 pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, run, run_outputs};

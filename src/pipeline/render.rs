@@ -4,7 +4,7 @@
 
 use crate::atomic::FileSet;
 use crate::design::Png;
-use crate::grid::LayerGrid;
+use crate::grid::{GrayGrid, LayerGrid};
 use crate::metrics::Metrics;
 use crate::render::{Renderer, to_gray8};
 use crate::scene::Scene;
@@ -43,6 +43,20 @@ pub fn render(
     model: Model,
     cumulative: bool,
 ) -> Rendered {
+    render_mixed(scene, layers, &[], target, model, cumulative)
+}
+
+/// [`render`] of a stack whose layers may be gray (`gray` as in `Design::gray`: empty, or
+/// `Some` for each gray layer). The fractional potential is a binary notion (the paper's
+/// count of open layers); it is computed on the gray layers' binary view.
+pub fn render_mixed(
+    scene: &Scene,
+    layers: &[LayerGrid],
+    gray: &[Option<GrayGrid>],
+    target: Option<&[f64]>,
+    model: Model,
+    cumulative: bool,
+) -> Rendered {
     // `Ideal` renders the scene without its build section; the other models use it as it is.
     let ideal;
     let scene = match model {
@@ -54,14 +68,14 @@ pub fn render(
     };
     let renderer = Renderer::new(scene);
     let [w, h] = scene.screen.pixels;
-    let physical = renderer.physical(layers);
+    let physical = renderer.physical_mixed(layers, gray);
     let pixels = match model {
         Model::Physical | Model::Ideal => physical.to_gray8(),
         Model::Fractional => to_gray8(&renderer.fractional(layers)),
     };
     let mut files = FileSet::new();
     if cumulative {
-        for (n, s) in renderer.cumulative(layers).iter().enumerate() {
+        for (n, s) in renderer.cumulative_mixed(layers, gray).iter().enumerate() {
             files.add(format!("{n:02}.png"), Png::gray(w, h, s.to_gray8()).bytes);
         }
     }

@@ -210,12 +210,24 @@ impl GrayModel {
                 for (i, o) in out.iter_mut().enumerate() {
                     let base = i * na;
                     let mut s = 0.0;
-                    for a in 0..na {
-                        let mut t = 1.0;
-                        for (row, col) in rows.iter().zip(&cols) {
-                            t *= row[col[base + a] as usize];
+                    if let ([r0, r1, r2], [c0, c1, c2]) = (&rows[..], &cols[..]) {
+                        // Three layers (every preset): the same sum, unrolled.
+                        let (c0, c1, c2) = (
+                            &c0[base..base + na],
+                            &c1[base..base + na],
+                            &c2[base..base + na],
+                        );
+                        for a in 0..na {
+                            s += r0[c0[a] as usize] * r1[c1[a] as usize] * r2[c2[a] as usize];
                         }
-                        s += t;
+                    } else {
+                        for a in 0..na {
+                            let mut t = 1.0;
+                            for (row, col) in rows.iter().zip(&cols) {
+                                t *= row[col[base + a] as usize];
+                            }
+                            s += t;
+                        }
                     }
                     *o += s;
                 }
@@ -327,6 +339,31 @@ impl GrayModel {
                     .iter()
                     .map(|m| m.row[j * nb + b] as usize * m.stride())
                     .collect();
+                if let ([m0, m1, m2], [p0, p1, p2], [g0, g1, g2]) =
+                    (&self.layers[..], padded, &mut grads[..])
+                {
+                    // Three layers (every preset): the same products, unrolled.
+                    for (i, &gi) in g.iter().enumerate() {
+                        if gi == 0.0 {
+                            continue;
+                        }
+                        let span = i * na..(i + 1) * na;
+                        let (c0, c1, c2) =
+                            (&m0.col[span.clone()], &m1.col[span.clone()], &m2.col[span]);
+                        for a in 0..na {
+                            let (x0, x1, x2) = (
+                                rbase[0] + c0[a] as usize,
+                                rbase[1] + c1[a] as usize,
+                                rbase[2] + c2[a] as usize,
+                            );
+                            let (t0, t1, t2) = (p0[x0], p1[x1], p2[x2]);
+                            g0[x0] += gi * t1 * t2;
+                            g1[x1] += gi * t0 * t2;
+                            g2[x2] += gi * t0 * t1;
+                        }
+                    }
+                    continue;
+                }
                 for (i, &gi) in g.iter().enumerate() {
                     if gi == 0.0 {
                         continue;
