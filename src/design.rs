@@ -374,10 +374,10 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
             ),
         ));
     }
-    if kinds.contains(&LayerKind::Gray) {
-        if let Err(e) = crate::render::gray::check_scene(&scene) {
-            return Err(DesignError::Inconsistent(shown, e));
-        }
+    if kinds.contains(&LayerKind::Gray)
+        && let Err(e) = crate::render::gray::check_scene(&scene)
+    {
+        return Err(DesignError::Inconsistent(shown, e));
     }
     let mut layers = Vec::new();
     let mut gray = Vec::new();

@@ -395,3 +395,22 @@ fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
     user_error(&o, "printed");
     assert!(!dir.join("c").exists());
 }
+
+/// A gray layer in a scene without a build (whose export writes STL) is refused by `export`
+/// with one line, and nothing is written.
+#[test]
+fn cli_refuses_stl_of_a_gray_layer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let scene = softshadow::scene::preset("small").unwrap();
+    let mut rng = Rng::new(9);
+    let layers = random_layers(&mut rng, &scene);
+    let mut d = Design::binary(scene.clone(), layers.clone(), None);
+    d.set_gray(2, GrayGrid::from_binary(&layers[2]));
+    d.to_files(&Renderer::new(&scene))
+        .commit(&dir.join("d"))
+        .unwrap();
+    let o = cli(dir, &["export", "--design", "d", "-o", "e"]);
+    user_error(&o, "layer 2 is gray");
+    assert!(!dir.join("e").exists());
+}

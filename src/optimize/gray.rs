@@ -318,10 +318,10 @@ fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
     // Half as many lights per axis over the same panel too, while at least 8 are left: the
     // coarse level only has to find the start, and each level is then about 16 times cheaper
     // than the next (a quarter of the pixels, a quarter of the rays per pixel).
-    if let crate::scene::Lights::Grid(g) = &mut coarse.lights {
-        if g.count.iter().all(|&c| even(c) && c / 2 >= 8) {
-            g.count = [g.count[0] / 2, g.count[1] / 2];
-        }
+    if let crate::scene::Lights::Grid(g) = &mut coarse.lights
+        && g.count.iter().all(|&c| even(c) && c / 2 >= 8)
+    {
+        g.count = [g.count[0] / 2, g.count[1] / 2];
     }
     let coarse = Scene::new(coarse).ok()?;
     let half = |v: &[f64]| -> Vec<f64> {

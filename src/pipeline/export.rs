@@ -106,6 +106,16 @@ pub fn check(
 /// honour are refused before any work.
 pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
+    if used_build.stl
+        && let Some(k) = (0..design.layers.len()).find(|&k| design.gray_layer(k).is_some())
+    {
+        // A printed cell is solid or empty: printing a gray layer's threshold would silently
+        // make another object than the design's.
+        return Err(ExportError::Invalid(format!(
+            "layer {k} is gray: an STL layer is solid or empty, so gray layers export only as \
+             film (give the scene a film build)"
+        )));
+    }
     let opts = &options;
     // Heights are snapped on the scene before optimising, never here: with `lego` every layer
     // must already be on its plate (`lego::check_on_plates`).
@@ -131,7 +141,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     };
     let mut files = FileSet::new();
     files.merge("", sheets::export(&placed, &sheet_options)?);
-    let shadow = Renderer::new(&scene).physical(&design.layers);
+    let shadow = Renderer::new(&scene).physical_mixed(&design.layers, &design.gray);
     let [w, h] = scene.screen.pixels;
     files.add(
         "shadow.png",
