@@ -86,6 +86,62 @@ fn grid_point_and_reference_paths_agree() {
     .budget_ms(3000);
 }
 
+/// Gray layers (film or no build; printed scenes cannot hold them): the grid path and the
+/// point path of `physical_mixed` equal the ray-by-ray product of transmittances, and a stack
+/// of binary layers drawn in gray renders as the binary one. (`tests/gray.rs` covers mixed
+/// stacks, the ideal and cumulative images and the gradient.)
+#[test]
+fn gray_layers_agree_on_every_path() {
+    use softshadow::grid::GrayGrid;
+    use softshadow::render::gray::{stack_transmittances, tau_min};
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let points = rng.chance(0.4);
+        let base = random_scene(&mut rng, points);
+        let scene = common::random_build(&mut rng, &base);
+        if matches!(scene.build, Some(Build::Printed(_))) {
+            return Ok(());
+        }
+        let layers = random_layers(&mut rng, &scene);
+        let gray: Vec<Option<GrayGrid>> = layers
+            .iter()
+            .map(|g| {
+                let mut gg = GrayGrid::from_binary(g);
+                gg.level.iter_mut().for_each(|v| *v = rng.below(256) as u8);
+                Some(gg)
+            })
+            .collect();
+        let want = reference::gray(
+            &scene,
+            &stack_transmittances(&layers, &gray, tau_min(&scene)),
+        );
+        same(
+            &Renderer::new(&scene).physical_mixed(&layers, &gray).lit,
+            &want,
+            &format!("gray grid path, seed {seed}"),
+        );
+        same(
+            &Renderer::new_point_path(&scene)
+                .physical_mixed(&layers, &gray)
+                .lit,
+            &want,
+            &format!("gray point path, seed {seed}"),
+        );
+        let as_gray: Vec<Option<GrayGrid>> = layers
+            .iter()
+            .map(|g| Some(GrayGrid::from_binary(g)))
+            .collect();
+        same(
+            &Renderer::new(&scene).physical_mixed(&layers, &as_gray).lit,
+            &Renderer::new(&scene).physical(&layers).lit,
+            &format!("binary drawn in gray, seed {seed}"),
+        );
+        Ok(())
+    })
+    .budget_ms(2000);
+}
+
 #[test]
 fn cumulative_last_equals_full_render() {
     let mut rng = Rng::new(3);

@@ -279,6 +279,10 @@ impl Renderer {
     /// The physical image of a stack whose layers may be gray (`gray` empty, or one entry per
     /// layer, `Some` for a gray layer; see [`gray`]). With no gray layer this is exactly
     /// [`Renderer::physical`].
+    ///
+    /// # Panics
+    /// When a layer is gray and the scene's build is printed ([`gray::check_scene`] refuses
+    /// such a scene first; the design reader and the optimiser call it).
     pub fn physical_mixed(&self, layers: &[LayerGrid], gray: &[Option<GrayGrid>]) -> Shadow {
         let active = vec![true; layers.len()];
         self.physical_mixed_subset(layers, gray, &active)
