@@ -8,7 +8,9 @@ use clap::Args as ClapArgs;
 
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, Effort, Method, OptimizeOptions, ProblemBuilder, layer_spec};
+use softshadow::pipeline::{
+    self, Effort, Layers, Method, OptimizeOptions, ProblemBuilder, layer_spec,
+};
 
 use super::common::{
     check_gamma, check_not_input, check_out_dir, commit, control, load_scene, named, progress,
@@ -39,6 +41,10 @@ pub struct Args {
     /// --time-limit).
     #[arg(long, value_parser = named::<Effort>(), default_value = "default")]
     effort: Effort,
+    /// Layer kind: binary cells, or gray film cells (film builds or none; fixed layers stay
+    /// binary).
+    #[arg(long, value_parser = named::<Layers>(), default_value = "binary")]
+    layers: Layers,
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -118,6 +124,7 @@ fn problem(args: &Args) -> Result<softshadow::optimize::Problem> {
 pub fn run(args: Args) -> Result<()> {
     let options = OptimizeOptions {
         method: args.method,
+        layers: args.layers,
         paper: PaperOptions {
             accept: args.accept,
             weighting: args.weighting,
@@ -127,6 +134,7 @@ pub fn run(args: Args) -> Result<()> {
             ..PaperOptions::default()
         },
         exact: ExactOptions::of(args.effort),
+        ..OptimizeOptions::default()
     };
     check_gamma(args.gamma)?;
     options.check().map_err(anyhow::Error::msg)?;
@@ -148,6 +156,9 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     check_not_input("-o", &args.output, &inputs)?;
     let problem = problem(&args)?;
+    options
+        .check_scene(&problem.scene)
+        .map_err(anyhow::Error::msg)?;
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");

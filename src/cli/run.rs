@@ -13,7 +13,8 @@ use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::pipeline::{
-    self, Effort, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
+    self, Effort, ExportSettings, Layers, Method, OptimizeOptions, ProblemBuilder, Progress,
+    RunOptions,
 };
 
 use super::common::{
@@ -49,6 +50,9 @@ pub struct Args {
     /// Search effort of the exact method: fast, default or best (best runs to --time-limit).
     #[arg(long, value_name = "LEVEL", value_parser = str::parse::<Effort>, default_value = "default")]
     effort: Effort,
+    /// Layer kind: binary (default) or gray film cells (film builds or none).
+    #[arg(long, value_name = "KIND", value_parser = str::parse::<Layers>, default_value = "binary")]
+    layers: Layers,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -89,6 +93,7 @@ pub fn run(args: Args) -> Result<()> {
         optimize: OptimizeOptions {
             method: args.method,
             exact: softshadow::optimize::exact::ExactOptions::of(args.effort),
+            layers: args.layers,
             ..OptimizeOptions::default()
         },
         export: ExportSettings {
@@ -98,6 +103,10 @@ pub fn run(args: Args) -> Result<()> {
         title: format!("softshadow: {target_name}"),
         ..RunOptions::default()
     };
+    options
+        .optimize
+        .check_scene(&problem.scene)
+        .map_err(anyhow::Error::msg)?;
     // The export's flags and ranges are checked against the scene now, not after optimising.
     pipeline::check_export(&problem.scene, &options.export)
         .context("run exports with export's default flags, which this scene does not allow")?;

@@ -19,6 +19,15 @@ pub enum Method {
     Paper,
 }
 
+/// What kind of layers the optimiser makes: binary cells (the chosen [`Method`]) or gray film
+/// cells (the gray optimiser, `optimize::gray`; fixed layers stay binary).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Layers {
+    #[default]
+    Binary,
+    Gray,
+}
+
 /// A choice spelled by a fixed table of names: `ALL` in order, each with its name and a
 /// one-line description (what a `--help` lists).
 pub trait Named: Copy + Sized + 'static {
@@ -90,6 +99,11 @@ named!(Effort {
     Fast => "fast", "The exact method's greedy descents as before annealing scaled (annealing only on small coarse levels): the quickest";
     Default => "default", "Every level annealed on a fixed schedule of sweeps, then swap moves: what a user waits for";
     Best => "best", "The default, then the finest level reheated from its best design until --time-limit";
+});
+
+named!(Layers {
+    Binary => "binary", "Blocker/portal cells, by the chosen --method (the default)";
+    Gray => "gray", "Gray film cells of any transmittance between the film's darkest and clear (film builds or none)";
 });
 
 named!(Model {

@@ -31,11 +31,11 @@ mod tests;
 
 pub use convergence::ConvergenceLog;
 pub use export::{ExportSettings, Exported, check as check_export, export};
-pub use method::{Effort, Method, Named, UnknownName, parse_named};
+pub use method::{Effort, Layers, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
-pub use render::{Model, Rendered, render};
+pub use render::{Model, Rendered, render, render_mixed};
 pub use report::{report, report_input};
 pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, run, run_outputs};

@@ -21,8 +21,8 @@ pub fn report_input(
     let p = &optimized.provenance;
     input.title = title.to_string();
     input.method = Some(match p.effort {
-        Some(e) => format!("{} (effort {e})", p.method),
-        None => p.method.to_string(),
+        Some(e) => format!("{} (effort {e})", p.method_name()),
+        None => p.method_name(),
     });
     input.seed = Some(p.seed);
     input.iterations = Some(p.iterations as u64);
@@ -43,7 +43,24 @@ pub fn report_input(
             format!("{:.4} → {:.4}", b.ssim, a.ssim),
         ));
     }
-    if let Some(target) = &post.design.target {
+    let design = &post.design;
+    for (k, pic) in input.layers.iter_mut().enumerate() {
+        if let Some(g) = design.gray_layer(k) {
+            // Say what the picture is: film levels, not blocker/portal cells.
+            let tau = crate::render::gray::tau_min(&design.scene);
+            let mean = g.transmittances(tau).iter().sum::<f64>() / g.level.len().max(1) as f64;
+            pic.label = format!("{} · gray film, mean transmittance {:.2}", pic.label, mean);
+        }
+    }
+    if design.has_gray() {
+        input.postprocess.push((
+            "gray layers".into(),
+            "passed through: each film layer is one sheet, nothing to fill or join".into(),
+        ));
+    }
+    // The tolerance study moves binary cells; it does not model gray ones, so a design with a
+    // gray layer has none rather than a misleading one.
+    if let Some(target) = post.design.target.as_ref().filter(|_| !design.has_gray()) {
         let t = crate::tolerance::tolerance(
             &post.design.scene,
             &post.design.layers,
