@@ -11,6 +11,7 @@ use clap::Args as ClapArgs;
 use softshadow::design::{input_files, read_design};
 use softshadow::export::ExportOptions;
 use softshadow::export::build::BuildFlags;
+use softshadow::export::print::Bed;
 use softshadow::export::sheets::Page;
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
@@ -28,7 +29,8 @@ pub struct Args {
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
-    /// scene.glb, lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json.
+    /// scene.glb, print/layers.3mf, lego/plan.md, lego/plan.json, lego/body.ldr,
+    /// lego/bricklink.xml, lego/coupon.stl, shadow.png, export.json.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness). Taken from
@@ -63,11 +65,19 @@ pub struct Args {
     /// Mirror the sheets left-right (for film printed with the ink facing the screen).
     #[arg(long)]
     mirror: bool,
+    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210): print/layers.3mf lays the
+    /// layers and the coupon out on it, a plate per bed (print/plate-N.3mf); a layer larger
+    /// than it is reported and left out; a bed given that no layer fits is refused.
+    #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
+    bed: Option<Bed>,
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.
 pub fn print(exported: &Exported) {
     if let Some(w) = exported.summary.floating_warning() {
+        eprintln!("softshadow: warning: {w}");
+    }
+    for w in exported.summary.bed_warnings() {
         eprintln!("softshadow: warning: {w}");
     }
     for line in exported.summary.lines() {
@@ -94,6 +104,7 @@ pub fn run(args: Args) -> Result<()> {
         lego: args.lego,
         page: args.page,
         mirror: args.mirror,
+        bed: args.bed,
     };
     let exported = pipeline::export(&design, &settings)?;
     print(&exported);

@@ -12,6 +12,7 @@ use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
+use softshadow::export::print::Bed;
 use softshadow::pipeline::{
     self, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
 };
@@ -24,9 +25,11 @@ use super::common::{
 /// Collins (public domain), as shipped in `fixtures/`.
 const DEFAULT_PICTURE: &[u8] = include_bytes!("../../fixtures/astronaut.png");
 const DEFAULT_PICTURE_NAME: &str = "astronaut.png (embedded default)";
-/// The preset of a plain `softshadow run`, and the time it may spend optimising (seconds), so
-/// the whole run stays within a minute on a 2-core machine.
-const DEFAULT_PRESET: &str = "paper-fig10";
+/// The preset of a plain `softshadow run`: the LEGO lamp, something a maker builds on a desk
+/// (its prints fit a 250 × 210 mm bed, its body is 488 bricks), not the paper's 1.2 m Fig. 10.
+/// The time it may spend optimising (seconds) keeps the whole run within a minute on a 2-core
+/// machine.
+const DEFAULT_PRESET: &str = "lego-lamp";
 const DEFAULT_TIME_LIMIT: f64 = 40.0;
 
 #[derive(ClapArgs, Debug)]
@@ -49,7 +52,7 @@ pub struct Args {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Seconds the optimiser may take (default: 40 with the paper-fig10 preset, none otherwise).
+    /// Seconds the optimiser may take (default: 40 with the default lego-lamp preset, none otherwise).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     time_limit: Option<f64>,
     /// Raise target values to this power first (2.2 for sRGB pictures).
@@ -59,6 +62,9 @@ pub struct Args {
     /// for the LEGO body.
     #[arg(long)]
     lego: bool,
+    /// The printer's bed, WIDTHxDEPTH in mm (see `softshadow export --bed`).
+    #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
+    bed: Option<Bed>,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -89,6 +95,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         export: ExportSettings {
             lego: args.lego,
+            bed: args.bed,
             ..ExportSettings::default()
         },
         title: format!("softshadow: {target_name}"),

@@ -15,6 +15,11 @@ use super::mesh::{Footprint, RectUm, cell_edges_um, to_um};
 use super::{ExportError, ExportOptions};
 use crate::scene::Scene;
 
+pub mod bricklink;
+pub mod layout;
+pub mod ldraw;
+pub mod parts;
+
 /// Stud pitch (mm).
 pub const STUD: f64 = 8.0;
 /// Plate height (mm); a brick is three plates.
@@ -322,28 +327,22 @@ pub struct Plan {
     pub body_outer_mm: [f64; 2],
     pub body_center_mm: [f64; 2],
     pub courses: Vec<Course>,
-    /// Height of the LED plane (the lights) and of the wall's top under it.
+    /// Height of the LED plane (the lights) and of the wall's top.
     pub led_z_mm: f64,
     pub wall_top_mm: f64,
-    /// How far the LED plane lies above the wall's top (what to shim under the panel).
+    /// What to shim: with a panel, the spacer between its back and the cross-beams; with point
+    /// lights, how far the lowest light is above the wall's top.
     pub led_gap_mm: f64,
     pub led_panel_mm: Option<[f64; 2]>,
     pub tab_studs: usize,
     pub clearance_mm: f64,
+    /// (part name, count): the tally of `bricks`, and the LED panel.
     pub parts: Vec<(String, usize)>,
+    /// How the LED panel is held (grid lights only).
+    pub mount: Option<layout::Mount>,
+    /// Every LEGO part placed: what `lego/body.ldr` draws.
+    pub bricks: Vec<layout::Brick>,
     pub notes: Vec<String>,
-}
-
-/// Break a straight run of `len` studs into 1×4, 1×3, 1×2, 1×1 parts (longest first).
-fn split_run(len: usize, kind: &str, parts: &mut Vec<(String, usize)>) {
-    let mut rest = len;
-    for n in [4usize, 3, 2, 1] {
-        let k = rest / n;
-        if k > 0 {
-            add_part(parts, format!("{kind} 1×{n}"), k);
-            rest -= k * n;
-        }
-    }
 }
 
 fn add_part(parts: &mut Vec<(String, usize)>, name: String, count: usize) {
@@ -356,10 +355,15 @@ fn add_part(parts: &mut Vec<(String, usize)>, name: String, count: usize) {
 
 /// Plan the wall for a scene whose layer heights are plate multiples (see [`snap_heights`]).
 /// Layers not on a plate multiple are planned at the plate below and listed in `notes`.
+/// Every part is placed ([`layout`]); each course's parts and the plan's parts list are the
+/// tally of those placements.
 pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
-    let [sx, sy] = body.outer_studs();
     let lights = scene.light_positions();
     let led_z = lights.iter().map(|l| l[2]).fold(f64::INFINITY, f64::min);
+    let led_panel = match &scene.lights {
+        crate::scene::Lights::Grid(g) => Some(g.size),
+        crate::scene::Lights::Points(_) => None,
+    };
     let mut notes = Vec::new();
     // Course boundaries in plates: each layer's course starts where its sheet rests.
     let mut holds: Vec<(usize, usize)> = Vec::new();
@@ -375,11 +379,19 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         holds.push((p, k));
     }
     holds.sort();
-    let top_plates = (led_z / PLATE + 1e-6).floor() as usize;
+    // A panel hangs under cross-beams on the wall's top, its back a panel's thickness above
+    // the LED faces: the wall rises to the first plate at or above that. Point lights are
+    // mounted by the maker: the wall stops at the last plate below the lowest light.
+    let top_plates = if led_panel.is_some() {
+        ((led_z + layout::PANEL_THICKNESS_MM) / PLATE - 1e-6).ceil() as usize
+    } else {
+        (led_z / PLATE + 1e-6).floor() as usize
+    };
     let mut courses = Vec::new();
+    let mut bricks = Vec::new();
     let mut p = 0usize;
-    let mut parts: Vec<(String, usize)> = Vec::new();
     let gap = opts.tab_studs;
+    let mut below_was_gap = false;
     while p < top_plates {
         let holds_layer = holds.iter().find(|h| h.0 == p).map(|h| h.1);
         let next_boundary = holds
@@ -391,34 +403,39 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             .min(top_plates);
         let brick = next_boundary - p >= 3;
         let kind = if brick { "brick" } else { "plate" };
-        let mut cparts = Vec::new();
-        // Alternate which pair of sides runs the full length, so corners interlock.
-        let even = courses.len() % 2 == 0;
-        let (long, short) = if even { (sx, sy - 2) } else { (sy, sx - 2) };
-        for side in 0..4 {
-            let len = if side < 2 { long } else { short };
-            if holds_layer.is_some() {
-                // A tab passes through a gap of `gap` studs in the middle of each side.
-                let rest = len.saturating_sub(gap);
-                split_run(rest / 2, kind, &mut cparts);
-                split_run(rest - rest / 2, kind, &mut cparts);
-            } else {
-                split_run(len, kind, &mut cparts);
-            }
+        let number = courses.len() + 1;
+        let middle = if holds_layer.is_some() {
+            layout::Middle::Gap(gap)
+        } else if below_was_gap {
+            layout::Middle::Bridge(gap)
+        } else {
+            layout::Middle::Plain
+        };
+        let first = bricks.len();
+        let bridged = layout::course(body, number, kind, p as f64 * PLATE, middle, &mut bricks);
+        if !bridged {
+            notes.push(format!(
+                "course {number}: no standard {kind} spans the {gap}-stud tab gaps below with a stud to spare on each side; bridge them with longer parts"
+            ));
         }
-        for (n, c) in &cparts {
-            add_part(&mut parts, n.clone(), *c);
+        let mut cparts = Vec::new();
+        for b in &bricks[first..] {
+            add_part(&mut cparts, b.part.clone(), 1);
         }
         let h = if brick { 3 } else { 1 };
         courses.push(Course {
-            number: courses.len() + 1,
+            number,
             kind,
             bottom_mm: p as f64 * PLATE,
             top_mm: (p + h) as f64 * PLATE,
             holds_layer,
             parts: cparts,
         });
+        below_was_gap = holds_layer.is_some();
         p += h;
+    }
+    if below_was_gap {
+        notes.push("the top course holds a layer: nothing bridges its tab gaps".into());
     }
     if opts.thickness > PLATE {
         notes.push(format!(
@@ -427,10 +444,6 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         ));
     }
     let wall_top = p as f64 * PLATE;
-    let led_panel = match &scene.lights {
-        crate::scene::Lights::Grid(g) => Some(g.size),
-        crate::scene::Lights::Points(_) => None,
-    };
     let inner = [
         2.0 * body.half_um[0] as f64 / 1000.0,
         2.0 * body.half_um[1] as f64 / 1000.0,
@@ -443,6 +456,17 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             s[0], s[1]
         ));
     }
+    let mount =
+        led_panel.map(|s| layout::mount(body, courses.len() + 1, s, wall_top, led_z, &mut bricks));
+    if led_panel.is_none() {
+        notes.push(format!(
+            "point lights: the wall ends at {wall_top:.1} mm, below the lowest light ({led_z:.1} mm); mount the lights at their positions yourself"
+        ));
+    }
+    let mut parts: Vec<(String, usize)> = Vec::new();
+    for b in &bricks {
+        add_part(&mut parts, b.part.clone(), 1);
+    }
     add_part(&mut parts, "LED dot-matrix panel".into(), 1);
     Plan {
         body_inner_mm: inner,
@@ -454,11 +478,13 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         courses,
         led_z_mm: led_z,
         wall_top_mm: wall_top,
-        led_gap_mm: led_z - wall_top,
+        led_gap_mm: mount.as_ref().map_or(led_z - wall_top, |m| m.spacer_mm),
         led_panel_mm: led_panel,
         tab_studs: opts.tab_studs,
         clearance_mm: opts.clearance,
         parts,
+        mount,
+        bricks,
         notes,
     }
 }
@@ -488,7 +514,7 @@ impl Plan {
         );
         let _ = writeln!(
             m,
-            "Each layer's sheet has a {}-stud tab in the middle of every side; the tab passes through a {}-stud gap in its course and rests on the studs of the course below (its square holes go over them). Bridge each gap in the course above with one brick that overlaps it on both sides. Clearance {:.2} mm per side.\n",
+            "Each layer's sheet has a {}-stud tab in the middle of every side; the tab passes through a {}-stud gap in its course and rests on the studs of the course below (its square holes go over them). The course above bridges each gap with one longer brick that overlaps it on both sides (listed in its parts). Clearance {:.2} mm per side.\n",
             self.tab_studs, self.tab_studs, self.clearance_mm
         );
         if !snaps.is_empty() {
@@ -529,25 +555,46 @@ impl Plan {
             );
         }
         let _ = writeln!(m, "\n## LED panel\n");
-        if self.led_gap_mm.abs() < 1e-6 {
-            let _ = writeln!(
-                m,
-                "The lights are at z = {:.1} mm, the top of the wall: lay the panel LEDs-down directly on the wall.",
-                self.led_z_mm
-            );
-        } else {
-            let _ = writeln!(
-                m,
-                "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. Lay the panel LEDs-down on the wall and raise it by {:.1} mm (a plate is 3.2 mm; shim the rest) so the LED faces sit at {:.1} mm.",
-                self.led_z_mm, self.wall_top_mm, self.led_gap_mm, self.led_z_mm
-            );
+        match &self.mount {
+            Some(mount) => {
+                let _ = writeln!(
+                    m,
+                    "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. Two cross-beams (two staggered layers of 2-wide plates, at y = {}) span the wall's top: {}.",
+                    self.led_z_mm,
+                    self.wall_top_mm,
+                    mount
+                        .beam_y_mm
+                        .iter()
+                        .map(|y| format!("{y:.0} mm"))
+                        .collect::<Vec<_>>()
+                        .join(" and "),
+                    mount.how
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    m,
+                    "The lights are at z = {:.1} mm and up; the wall ends at {:.1} mm, {:.1} mm below the lowest. Hold each light at its position above the wall.",
+                    self.led_z_mm, self.wall_top_mm, self.led_gap_mm
+                );
+            }
         }
         if let Some(s) = self.led_panel_mm {
             let _ = writeln!(m, "Panel light area: {:.0} × {:.0} mm.", s[0], s[1]);
         }
-        let _ = writeln!(m, "\n## Parts list\n");
+        let _ = writeln!(
+            m,
+            "\n## Parts list\n\nAll black (LDraw colour 0, BrickLink colour 11); `body.ldr` places every one, `bricklink.xml` orders them.\n"
+        );
         for (n, k) in &self.parts {
-            let _ = writeln!(m, "- {k}× {n}");
+            match parts::by_name(n) {
+                Some(p) => {
+                    let _ = writeln!(m, "- {k}× {n} (part {})", p.number);
+                }
+                None => {
+                    let _ = writeln!(m, "- {k}× {n}");
+                }
+            }
         }
         if !self.notes.is_empty() {
             let _ = writeln!(m, "\n## Notes\n");

@@ -11,6 +11,7 @@ pub mod build;
 pub mod gltf;
 pub mod lego;
 pub mod mesh;
+pub mod print;
 pub mod sheets;
 pub mod stl;
 pub mod summary;

@@ -9,6 +9,8 @@ use crate::scene::Scene;
 
 use super::build::UsedBuild;
 use super::lego::Snap;
+use super::print::PrintPlan;
+use super::print::bom::Bom;
 
 /// The format tag of `export.json`.
 pub const FORMAT: &str = "softshadow-export/1";
@@ -32,6 +34,11 @@ pub struct ExportSummary {
     pub lego: Option<LegoSummary>,
     /// The clearance coupon; `null` for film (no STL is written).
     pub coupon: Option<CouponSummary>,
+    /// The print (`print/layers.3mf`): bed, layer height, plates, parts too big for the bed,
+    /// filament and time per part; `null` for film.
+    pub print: Option<PrintPlan>,
+    /// The bill of materials: filament and time, film, LEGO parts, LED panel and supply, size.
+    pub bom: Bom,
 }
 
 /// The export's options as written.
@@ -46,6 +53,8 @@ pub struct OptionsSummary {
     /// The page's name (`A4`, `300x400 mm`, ...).
     pub page: String,
     pub mirror: bool,
+    /// The print bed (`250x210 mm`).
+    pub bed: String,
 }
 
 /// One printed layer: its STL file, mesh size, print size, open area and topology.
@@ -108,6 +117,14 @@ impl ExportSummary {
         let mut text = serde_json::to_string_pretty(&value).expect("summary serialises");
         text.push('\n');
         text
+    }
+
+    /// One line per printed part too big for the bed (left out of the 3MF).
+    pub fn bed_warnings(&self) -> Vec<String> {
+        self.print
+            .as_ref()
+            .map(|p| p.warnings())
+            .unwrap_or_default()
     }
 
     /// A warning naming the layers with pieces not joined to their frame, if any.

@@ -10,6 +10,7 @@ use crate::design::Design;
 use crate::export::build::{self, BuildFlags};
 use crate::export::lego::{self, Plan};
 use crate::export::mesh::volume;
+use crate::export::print::{self, Bed};
 use crate::export::sheets::{self, Page, SheetOptions};
 use crate::export::summary::{
     CouponSummary, ExportSummary, FORMAT, LayerSummary, LegoSummary, OptionsSummary,
@@ -35,6 +36,10 @@ pub struct ExportSettings {
     pub page: Page,
     /// Mirror the sheets left-right.
     pub mirror: bool,
+    /// The printer's bed: `print/` lays the printed parts out on it. `None` is the default
+    /// 250 × 210 mm bed, on which layers that do not fit are reported and left out; a bed given
+    /// (`--bed`) that no layer fits is refused.
+    pub bed: Option<Bed>,
 }
 
 impl Default for ExportSettings {
@@ -45,6 +50,7 @@ impl Default for ExportSettings {
             lego: false,
             page: Page::A4,
             mirror: false,
+            bed: None,
         }
     }
 }
@@ -92,6 +98,11 @@ pub fn check(
 ) -> Result<(ExportOptions, build::UsedBuild), ExportError> {
     let (options, used_build) = build::resolve(scene, settings.build_flags, &settings.options)?;
     options.check(scene)?;
+    // Printed parts must fit the bed and be a whole number of printable layers (film prints
+    // none).
+    if used_build.stl {
+        print::check(scene, &options, settings.bed.as_ref())?;
+    }
     sheets::check(
         scene,
         &SheetOptions {
@@ -155,12 +166,26 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     });
     let body = lego::Body::for_scene(&scene, opts);
     let plan = lego::plan(&scene, &body, opts);
-    files.add("lego/plan.md", plan.to_markdown(&snaps).into_bytes());
     files.add("lego/plan.json", plan.to_json().into_bytes());
+    files.add("lego/body.ldr", lego::ldraw::body_ldr(&plan).into_bytes());
+    files.add(
+        "lego/bricklink.xml",
+        lego::bricklink::wanted_list(&plan).into_bytes(),
+    );
     // The clearance coupon is a print at the layers' thickness: none for film.
     let mut coupon_summary = None;
+    let mut print_plan = None;
     if used_build.stl {
         let coupon = lego::coupon(opts)?;
+        // The 3MF: every layer and the coupon laid out on the bed, with the slicer settings.
+        let mut meshes: Vec<TriMesh> = layers.iter().map(|l| l.mesh.mesh.clone()).collect();
+        meshes.push(coupon.mesh.clone());
+        let (pp, print_files) =
+            print::plan(&scene, opts, &settings.bed.unwrap_or_default(), &meshes)?;
+        for (path, bytes) in print_files {
+            files.add(path, bytes);
+        }
+        print_plan = Some(pp);
         let coupon_stl = stl::stl_bytes(&coupon.mesh);
         coupon_summary = Some(CouponSummary {
             file: "lego/coupon.stl",
@@ -174,6 +199,21 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         });
         files.add("lego/coupon.stl", coupon_stl);
     }
+    let pages = files
+        .get("sheets.json")
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(b).ok())
+        .and_then(|v| v["pages"].as_array().map(|p| p.len()))
+        .unwrap_or(0);
+    let bill = print::bom::bom(
+        &scene,
+        print_plan.as_ref(),
+        pages,
+        settings.page.name(),
+        &plan,
+    );
+    let mut plan_md = plan.to_markdown(&snaps);
+    plan_md.push_str(&bill.to_markdown(print_plan.as_ref()));
+    files.add("lego/plan.md", plan_md.into_bytes());
 
     let mut layer_summaries = Vec::new();
     // Film is printed as sheets: its layers are meshed for the glTF only, never written as STL.
@@ -219,6 +259,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
             lego: settings.lego,
             page: settings.page.name(),
             mirror: settings.mirror,
+            bed: settings.bed.unwrap_or_default().name(),
         },
         build: used_build,
         scene,
@@ -227,6 +268,8 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         metrics,
         lego: lego_summary,
         coupon: coupon_summary,
+        print: print_plan,
+        bom: bill,
     };
     files.add("export.json", summary.to_json().into_bytes());
     Ok(Exported {

@@ -50,6 +50,8 @@ pub fn preset(name: &str) -> Option<Scene> {
         // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch).
         // Heights are plate multiples (3.2 mm) above the table, layer sizes multiples of the
         // 8 mm stud pitch; docs/format.md, "Presets", for why this geometry gives a usable picture.
+        // Sized for a desk and a 250 × 210 mm print bed: the body is 192 mm inside, so every
+        // printed layer with its tabs is 208 × 208 mm (`softshadow run`'s default preset).
         "lego-lamp" => lego_lamp(Build::Printed(PRINTED)),
         // The same lamp with layers printed on transparency film (the paper's own Lego lamp).
         "lego-lamp-film" => lego_lamp(Build::Film(FILM)),
@@ -74,7 +76,11 @@ fn lego_lamp(build: Build) -> Scene {
         layers: vec![
             layer(64.0, 128.0, 64), // 20 plates, 16 studs
             layer(32.0, 160.0, 80), // 10 plates, 20 studs
-            layer(9.6, 184.0, 92),  // 3 plates, 23 studs
+            // 4 plates, 22 studs: 176 mm at z = 12.8 covers 179 of the 192 mm screen from the
+            // panel's centre, and its 6 mm frame stays inside the 192 mm wall the rays' reach
+            // needs anyway. The earlier 184 mm layer at z = 9.6 made the wall 208 mm inside and
+            // every print 224 mm, too big for a 210 mm bed (docs/format.md, "Presets").
+            layer(12.8, 176.0, 88),
         ],
         outside: Outside::Blocked,
         build: Some(build),

@@ -88,9 +88,10 @@ fn frames_fill_the_body_and_cover_every_ray_to_the_screen() {
             }
         }
     }
-    // The LEGO lamp's wall is where it was (208 mm inside): its rays never reach it.
+    // The LEGO lamp's wall is 192 mm inside: the rays' reach (±94.7 mm at the bottom layer)
+    // needs it, and the largest frame (88 + 6 mm) fits in it, so its prints are 208 mm.
     let scene = preset("lego-lamp").unwrap();
-    assert_eq!(Body::for_scene(&scene, &opts).half_um, [104_000, 104_000]);
+    assert_eq!(Body::for_scene(&scene, &opts).half_um, [96_000, 96_000]);
     // paper-fig10's bottom layer (366.7 mm, z = 100 mm) is crossed out to ±(200 − 42.5/12)
     // mm (outermost light centres at ±157.5 mm, 1200 mm up): the wall moves out.
     let scene = preset("paper-fig10").unwrap();
@@ -165,4 +166,218 @@ fn plan_has_a_course_for_every_layer_and_reaches_the_leds() {
     }
     assert!(plan.led_gap_mm >= 0.0 && plan.led_gap_mm < PLATE);
     assert!(plan.to_markdown(&[]).contains("Parts list"));
+}
+
+fn lamp_plan() -> Plan {
+    let scene = preset("lego-lamp").unwrap();
+    let opts = ExportOptions::default();
+    plan(&scene, &Body::for_scene(&scene, &opts), &opts)
+}
+
+/// (part number, count) of the plan's LEGO parts.
+fn numbered(plan: &Plan) -> Vec<(String, usize)> {
+    let mut v: Vec<(String, usize)> = plan
+        .parts
+        .iter()
+        .filter_map(|(n, c)| parts::by_name(n).map(|p| (p.number.to_string(), *c)))
+        .collect();
+    v.sort();
+    v
+}
+
+fn tally(items: impl Iterator<Item = (String, usize)>) -> Vec<(String, usize)> {
+    let mut m = std::collections::BTreeMap::new();
+    for (k, n) in items {
+        *m.entry(k).or_insert(0) += n;
+    }
+    m.into_iter().collect()
+}
+
+#[test]
+fn ldraw_and_bricklink_agree_with_the_plan_part_for_part() {
+    for name in ["lego-lamp", "paper-fig10", "small"] {
+        let scene = preset(name).unwrap();
+        let opts = ExportOptions::default();
+        let plan = plan(&scene, &Body::for_scene(&scene, &opts), &opts);
+        let want = numbered(&plan);
+        assert!(!want.is_empty());
+        // Every part of the list is placed, and only those.
+        let placed = tally(plan.bricks.iter().map(|b| (b.part.clone(), 1)));
+        let listed: Vec<(String, usize)> = tally(
+            plan.parts
+                .iter()
+                .filter(|(n, _)| parts::by_name(n).is_some())
+                .cloned(),
+        );
+        assert_eq!(placed, listed, "{name}");
+        let ldr = ldraw::body_ldr(&plan);
+        let from_ldr = tally(ldr.lines().filter(|l| l.starts_with("1 ")).map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            assert_eq!(f.len(), 15, "{l}");
+            assert_eq!(f[1], "0", "one colour, black: {l}");
+            (f[14].trim_end_matches(".dat").to_string(), 1)
+        }));
+        assert_eq!(from_ldr, want, "{name}: body.ldr");
+        let xml = bricklink::wanted_list(&plan);
+        let ids: Vec<&str> = xml
+            .split("<ITEMID>")
+            .skip(1)
+            .map(|s| s.split('<').next().unwrap())
+            .collect();
+        let qty: Vec<usize> = xml
+            .split("<MINQTY>")
+            .skip(1)
+            .map(|s| s.split('<').next().unwrap().parse().unwrap())
+            .collect();
+        let from_xml = tally(ids.iter().map(|s| s.to_string()).zip(qty));
+        assert_eq!(from_xml, want, "{name}: bricklink.xml");
+        assert_eq!(xml.matches("<COLOR>11</COLOR>").count(), want.len());
+    }
+}
+
+/// A part's footprint (x0, y0, x1, y1) in mm.
+fn extent(b: &layout::Brick) -> [f64; 4] {
+    let p = parts::by_name(&b.part).unwrap();
+    let (w, l) = (p.studs[0] as f64 * STUD, p.studs[1] as f64 * STUD);
+    let (dx, dy) = if b.along_x { (l, w) } else { (w, l) };
+    [
+        b.center_mm[0] - dx / 2.0,
+        b.center_mm[1] - dy / 2.0,
+        b.center_mm[0] + dx / 2.0,
+        b.center_mm[1] + dy / 2.0,
+    ]
+}
+
+#[test]
+fn wall_parts_fill_the_ring_without_overlap_and_bridges_span_every_gap() {
+    let plan = lamp_plan();
+    let [cx, cy] = plan.body_center_mm;
+    let [ix, iy] = plan.body_inner_mm;
+    for c in &plan.courses {
+        let bricks: Vec<&layout::Brick> = plan
+            .bricks
+            .iter()
+            .filter(|b| b.course == c.number)
+            .collect();
+        let area: f64 = bricks
+            .iter()
+            .map(|b| {
+                let e = extent(b);
+                (e[2] - e[0]) * (e[3] - e[1])
+            })
+            .sum();
+        let ring = (ix + 2.0 * STUD) * (iy + 2.0 * STUD) - ix * iy;
+        let gaps = if c.holds_layer.is_some() {
+            4.0 * plan.tab_studs as f64 * STUD * STUD
+        } else {
+            0.0
+        };
+        assert!((area - (ring - gaps)).abs() < 1e-6, "course {}", c.number);
+        for (i, a) in bricks.iter().enumerate() {
+            let ea = extent(a);
+            // Inside the ring: outside the inner rectangle, inside the outer.
+            assert!(ea[0] >= cx - ix / 2.0 - STUD - 1e-9 && ea[2] <= cx + ix / 2.0 + STUD + 1e-9);
+            assert!(ea[1] >= cy - iy / 2.0 - STUD - 1e-9 && ea[3] <= cy + iy / 2.0 + STUD + 1e-9);
+            assert!(
+                ea[2] <= cx - ix / 2.0 + 1e-9
+                    || ea[0] >= cx + ix / 2.0 - 1e-9
+                    || ea[3] <= cy - iy / 2.0 + 1e-9
+                    || ea[1] >= cy + iy / 2.0 - 1e-9,
+                "course {}: {a:?} is inside the wall",
+                c.number
+            );
+            for b in &bricks[i + 1..] {
+                let eb = extent(b);
+                let apart = ea[2] <= eb[0] + 1e-9
+                    || eb[2] <= ea[0] + 1e-9
+                    || ea[3] <= eb[1] + 1e-9
+                    || eb[3] <= ea[1] + 1e-9;
+                assert!(apart, "course {}: {a:?} and {b:?} overlap", c.number);
+            }
+            assert!((a.bottom_mm - c.bottom_mm).abs() < 1e-9);
+        }
+    }
+    // Above each gap course, one part spans each of the four gaps with a stud to spare.
+    let g = plan.tab_studs as f64 * STUD;
+    for w in plan.courses.windows(2) {
+        if w[0].holds_layer.is_none() {
+            continue;
+        }
+        let above: Vec<[f64; 4]> = plan
+            .bricks
+            .iter()
+            .filter(|b| b.course == w[1].number)
+            .map(extent)
+            .collect();
+        let hx = plan.body_inner_mm[0] / 2.0 + STUD / 2.0;
+        let hy = plan.body_inner_mm[1] / 2.0 + STUD / 2.0;
+        for (gx, gy, along_x) in [
+            (cx, cy - hy, true),
+            (cx, cy + hy, true),
+            (cx - hx, cy, false),
+            (cx + hx, cy, false),
+        ] {
+            let spans = above.iter().any(|e| {
+                let on = e[0] <= gx && gx <= e[2] && e[1] <= gy && gy <= e[3];
+                let (lo, hi, c) = if along_x {
+                    (e[0], e[2], gx)
+                } else {
+                    (e[1], e[3], gy)
+                };
+                on && lo <= c - g / 2.0 - STUD + 1e-9 && hi >= c + g / 2.0 + STUD - 1e-9
+            });
+            assert!(
+                spans,
+                "course {}: no bridge over the gap at ({gx}, {gy})",
+                w[1].number
+            );
+        }
+    }
+}
+
+#[test]
+fn the_panel_hangs_under_beams_that_rest_on_the_wall() {
+    let plan = lamp_plan();
+    let m = plan.mount.as_ref().expect("a grid of lights gets a mount");
+    assert!((m.bottom_mm - plan.wall_top_mm).abs() < 1e-9);
+    // The LED faces are at the lights' height: wall top − spacer − panel thickness.
+    assert!((m.bottom_mm - m.spacer_mm - layout::PANEL_THICKNESS_MM - plan.led_z_mm).abs() < 1e-9);
+    assert!(m.spacer_mm >= 0.0 && m.spacer_mm < PLATE);
+    let panel = plan.led_panel_mm.unwrap();
+    let beams: Vec<&layout::Brick> = plan
+        .bricks
+        .iter()
+        .filter(|b| b.bottom_mm >= plan.wall_top_mm - 1e-9)
+        .collect();
+    assert_eq!(beams.len(), 8, "two beams of two layers of two plates");
+    let [cx, _] = plan.body_center_mm;
+    let outer = plan.body_outer_mm[0] / 2.0;
+    for &y in &m.beam_y_mm {
+        for layer in [m.bottom_mm, m.bottom_mm + PLATE] {
+            let row: Vec<[f64; 4]> = beams
+                .iter()
+                .filter(|b| (b.center_mm[1] - y).abs() < 1e-9 && (b.bottom_mm - layer).abs() < 1e-9)
+                .map(|b| extent(b))
+                .collect();
+            // Each layer of a beam runs the wall's full outer width: its ends on the ±x walls.
+            let lo = row.iter().map(|e| e[0]).fold(f64::INFINITY, f64::min);
+            let hi = row.iter().map(|e| e[2]).fold(f64::NEG_INFINITY, f64::max);
+            let len: f64 = row.iter().map(|e| e[2] - e[0]).sum();
+            assert!((lo - (cx - outer)).abs() < 1e-9 && (hi - (cx + outer)).abs() < 1e-9);
+            assert!((len - 2.0 * outer).abs() < 1e-9);
+        }
+        // Over the panel's back.
+        assert!(y.abs() + STUD <= panel[1] / 2.0);
+    }
+    // The joints of the two layers are staggered.
+    let joints = |layer: f64| -> Vec<i64> {
+        beams
+            .iter()
+            .filter(|b| (b.bottom_mm - layer).abs() < 1e-9 && b.center_mm[1] > 0.0)
+            .map(|b| (extent(b)[2] * 1000.0).round() as i64)
+            .filter(|&x| (x as f64 / 1000.0 - (cx + outer)).abs() > 1e-6)
+            .collect()
+    };
+    let (a, b) = (joints(m.bottom_mm), joints(m.bottom_mm + PLATE));
+    assert!(a.iter().all(|x| !b.contains(x)), "{a:?} {b:?}");
 }
