@@ -7,6 +7,10 @@
 #   of the same design (PSNR, mean brightness) and with the target;
 # - slice every exported STL with PrusaSlicer's command line (scripts/checks/slice_stl.py): no
 #   errors or repairs, G-code with thickness / 0.2 mm layers;
+# - check the kit (scripts/checks/kit_check.py): lib3mf reads print/*.3mf (every object
+#   manifold), PrusaSlicer slices each plate's 3MF with the project's own settings (every part on
+#   the bed, layers × layer height = thickness, filament within 15 % of the export's estimate),
+#   ldraw-to-scad reads lego/body.ldr and it and bricklink.xml count the plan's parts;
 # - print the design's tolerance table (`softshadow tolerance`).
 # Set-ups: paper-fig10 with its 64×64 lights reduced to 16×16 over the same 320 mm panel (CI
 # time: the ray-cast is pixels × lights rays), lego-lamp as preset (exported with --lego), and a
@@ -87,6 +91,7 @@ check_case() {
     --min-psnr-render "$min_render" --max-target-gap "$max_gap" "${mean_flag[@]}" || failed=1
   [ "$slice" = 0 ] && return
   "$PY" "$REPO/scripts/checks/slice_stl.py" "$name-exp" || failed=1
+  "$PY" "$REPO/scripts/checks/kit_check.py" "$name-exp" --keep "$keep/$name-gcode" || failed=1
   "$SOFTSHADOW" tolerance --design "$name" -o "$keep/$name-tolerance.json" | sed -n '/most sensitive/,$p'
 }
 
@@ -113,6 +118,14 @@ if "$PY" "$REPO/scripts/checks/slice_stl.py" broken-exp > broken.log 2>&1; then
   echo "FAIL slice_stl.py passed a mesh with a hole"; cat broken.log; failed=1
 else
   echo "-- a mesh with a hole is refused: $(grep -o 'repaired the mesh: [^|]*' broken.log | head -n 1)"
+fi
+# The kit check must be able to fail too: a body.ldr missing one brick is refused.
+cp -r lego-lamp-exp broken-kit
+sed -i '0,/^1 /{/^1 /d}' broken-kit/lego/body.ldr
+if "$PY" "$REPO/scripts/checks/kit_check.py" broken-kit > broken-kit.log 2>&1; then
+  echo "FAIL kit_check.py passed a body.ldr without one of its bricks"; cat broken-kit.log; failed=1
+else
+  echo "-- a body.ldr missing a brick is refused: $(grep -o 'body.ldr {[^}]*}' broken-kit.log | head -c 120)"
 fi
 
 "$PY" - "$keep" <<'EOF'

@@ -77,9 +77,6 @@ pub fn print(exported: &Exported) {
     if let Some(w) = exported.summary.floating_warning() {
         eprintln!("softshadow: warning: {w}");
     }
-    for w in exported.summary.bed_warnings() {
-        eprintln!("softshadow: warning: {w}");
-    }
     for line in exported.summary.lines() {
         say(&line);
     }

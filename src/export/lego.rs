@@ -19,6 +19,7 @@ pub mod bricklink;
 pub mod layout;
 pub mod ldraw;
 pub mod parts;
+pub mod picture;
 
 /// Stud pitch (mm).
 pub const STUD: f64 = 8.0;

@@ -163,6 +163,9 @@ impl ExportSummary {
                 ));
             }
         }
+        // A part larger than the bed, one line each (on stdout: on the default bed the paper's
+        // 416 mm layers are expected not to fit, and the export goes on).
+        out.extend(self.bed_warnings());
         for l in &self.layers {
             out.push(format!(
                 "layer {}: {} triangles, {} bytes, print {:.1} × {:.1} × {:.2} mm, open area lost to growth {:.1} %",

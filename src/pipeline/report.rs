@@ -93,6 +93,10 @@ pub fn report_input(
         .iter()
         .map(|(name, n)| (name.clone(), *n as u64))
         .collect();
+    let mut build = report::build_it::from_export(&exported.summary, &exported.plan);
+    build.picture_svg =
+        crate::export::lego::picture::body_svg(&exported.plan, &exported.summary.scene, 480.0);
+    input.build_it = Some(build);
     input.files = files;
     input
 }

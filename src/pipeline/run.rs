@@ -15,24 +15,27 @@ use super::report::report;
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
 #[rustfmt::skip]
-pub const RUN_OUTPUTS: [(&str, &str); 7] = [
+pub const RUN_OUTPUTS: [(&str, &str); 8] = [
     ("report.html        ", "the report: target, shadow, layers, metrics, fabrication"),
     ("optimize/          ", "the optimised design (design.json, layers, shadow, convergence)"),
     ("postprocess/       ", "the fabrication-ready design and postprocess.json"),
     ("export/stl/        ", "one STL per layer"),
+    ("export/print/      ", "the print project: layers.3mf with its slicer settings, a plate per bed"),
     ("export/sheets.pdf  ", "transparency sheets at 1:1 (also sheets.svg, sheets/NN.svg)"),
     ("export/scene.glb   ", "the installation as a glTF scene"),
-    ("export/lego/       ", "LEGO build plan (plan.md, plan.json) and a clearance coupon"),
+    ("export/lego/       ", "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml, a clearance coupon"),
 ];
 
 /// The parts of a run folder that a run with (`stl`) or without STL files (film) writes.
 pub fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
     RUN_OUTPUTS
         .iter()
-        .filter(|(path, _)| stl || !path.starts_with("export/stl/"))
+        .filter(|(path, _)| {
+            stl || !(path.starts_with("export/stl/") || path.starts_with("export/print/"))
+        })
         .map(
             |&(path, what)| match (stl, path.starts_with("export/lego/")) {
-                (false, true) => (path, "LEGO build plan (plan.md, plan.json)"),
+                (false, true) => (path, "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml"),
                 _ => (path, what),
             },
         )

@@ -13,6 +13,7 @@
 //! template (escaping, images, links), `sections.rs` builds each section's fragment; the plots
 //! come from [`crate::chart`] and the numbers from [`crate::format`].
 
+pub mod build_it;
 mod input;
 mod page;
 mod sections;
@@ -66,6 +67,8 @@ pub struct ReportInput {
     pub open_area_lost: Vec<(String, f64)>,
     /// LEGO parts list: part name and count.
     pub lego_parts: Vec<(String, u64)>,
+    /// The "Build it" section: print settings, order, assembly, the body's picture.
+    pub build_it: Option<build_it::BuildIt>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
 }

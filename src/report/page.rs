@@ -49,6 +49,10 @@ pub fn html(input: &ReportInput) -> String {
             ("convergence", Slot::Html(&convergence(&input.convergence))),
             ("metrics", Slot::Html(&metrics(input))),
             ("fabrication", Slot::Html(&fabrication(input))),
+            (
+                "build_it",
+                Slot::Html(&super::build_it::build_it(input.build_it.as_ref())),
+            ),
             ("files", Slot::Html(&files(&input.files))),
         ],
     )

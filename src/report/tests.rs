@@ -62,6 +62,7 @@ fn full() -> ReportInput {
                 bytes: None,
             },
         ],
+        build_it: None,
     }
 }
 

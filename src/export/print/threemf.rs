@@ -142,11 +142,7 @@ fn model(objects: &[Object], items: &[(usize, Placement)]) -> String {
         } else {
             format!("1 0 0 0 1 0 0 0 1 {} {} 0", num(p.x_mm), num(p.y_mm))
         };
-        let _ = writeln!(
-            s,
-            "  <item objectid=\"{}\" transform=\"{t}\" printable=\"1\"/>",
-            i + 2
-        );
+        let _ = writeln!(s, "  <item objectid=\"{}\" transform=\"{t}\"/>", i + 2);
     }
     s.push_str(" </build>\n</model>\n");
     s
