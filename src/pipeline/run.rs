@@ -35,7 +35,10 @@ pub fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
         })
         .map(
             |&(path, what)| match (stl, path.starts_with("export/lego/")) {
-                (false, true) => (path, "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml"),
+                (false, true) => (
+                    path,
+                    "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml",
+                ),
                 _ => (path, what),
             },
         )

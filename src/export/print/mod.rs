@@ -231,16 +231,16 @@ impl PrintPlan {
             .iter()
             .map(|p| {
                 format!(
-                    "{} is {:.1} × {:.1} mm, larger than the {} bed: left out of print/layers.3mf (its STL is written; print it on a larger bed)",
-                    p.name,
-                    p.size_mm[0],
-                    p.size_mm[1],
-                    format!("{} × {} mm", self.bed_mm[0], self.bed_mm[1])
+                    "{} is {:.1} × {:.1} mm, larger than the {} × {} mm bed: left out of print/layers.3mf (its STL is written; print it on a larger bed)",
+                    p.name, p.size_mm[0], p.size_mm[1], self.bed_mm[0], self.bed_mm[1]
                 )
             })
             .collect()
     }
 }
+
+/// One file of the print: its path inside the export folder and its bytes.
+pub type PrintFile = (String, Vec<u8>);
 
 /// Plan the print and make its 3MF files. `meshes[i]` is part `i` of [`parts`] (layers in
 /// order, then the coupon), in the lamp's millimetres.
@@ -249,7 +249,7 @@ pub fn plan(
     opts: &ExportOptions,
     bed: &Bed,
     meshes: &[TriMesh],
-) -> Result<(PrintPlan, Vec<(String, Vec<u8>)>), ExportError> {
+) -> Result<(PrintPlan, Vec<PrintFile>), ExportError> {
     let (h, n) = layer_height(opts.thickness)?;
     let parts = parts(scene, opts);
     debug_assert_eq!(parts.len(), meshes.len());
