@@ -365,8 +365,17 @@ fn point_lights_and_open_outside_work_too() {
 fn optimised_design_of_the_lego_lamp_becomes_one_piece_cheaply() {
     // The lamp's geometry with ideal layers, as this bound was measured on; the same greedy
     // stand-in under the preset's printed build (1.2 mm slabs, 0.2 mm growth) loses 1.10 dB,
-    // since every joining path also grows.
-    let scene = preset("lego-lamp").unwrap().ideal();
+    // since every joining path also grows. Its bottom layer as it was then: 184 mm at z = 9.6,
+    // whose outer cells lie behind the housing (the preset's is now 176 mm at z = 12.8, sized
+    // for a 210 mm print bed, and every one of its cells is reached).
+    let mut lamp = preset("lego-lamp").unwrap().ideal();
+    lamp.layers[2] = crate::scene::Layer {
+        z: 9.6,
+        size: [184.0, 184.0],
+        cells: [92, 92],
+        center: [0.0, 0.0],
+    };
+    let scene = Scene::new(lamp).unwrap();
     let t = target(&scene);
     let d = design(&scene, greedy(&scene, &t, 3, 2), Some(t));
     let (out, rep) = postprocess(&d, &PostOptions::default()).unwrap();

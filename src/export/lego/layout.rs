@@ -260,7 +260,7 @@ pub fn mount(
         kind: "cross-beams",
         beam_y_mm: ys,
         bottom_mm: bottom,
-        top_mm: bottom + 2.0 * PLATE,
+        top_mm: ((bottom + 2.0 * PLATE) * 1000.0).round() / 1000.0,
         spacer_mm: spacer,
         how: format!(
             "lay the two beams across the wall's top (their ends on the studs of the ±x walls), then fix the panel's back under them, LEDs down, centred, with {spacer:.1} mm of spacer (foam tape) between panel and beams, so the LED faces are at z = {led_z:.1} mm; the LEDs reach within 2.5 mm of the panel's edge, so no stud-grid ledge can hold it from below without covering LEDs"
