@@ -12,6 +12,7 @@ pub mod frame;
 pub mod gltf;
 pub mod lego;
 pub mod mesh;
+pub mod print;
 pub mod sheets;
 pub mod stl;
 pub mod summary;

@@ -243,7 +243,16 @@ pub(crate) fn num(v: f64) -> String {
 /// page, NN = the 1-based PDF page number), `sheets.svg` (every page side by side, one row per
 /// layer, in one SVG at 1 unit = 1 mm) and `sheets.json` (what each page shows and where).
 pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportError> {
+    export_counted(design, opts).map(|(files, _)| files)
+}
+
+/// [`export`], with the number of pages printed (for the bill of materials).
+pub fn export_counted(
+    design: &Design,
+    opts: &SheetOptions,
+) -> Result<(FileSet, usize), ExportError> {
     let layout = layout(design, opts)?;
+    let pages = layout.sheets.len();
     let mut files = FileSet::new();
     files.add("sheets.pdf", pdf::write(&layout));
     for s in &layout.sheets {
@@ -251,7 +260,7 @@ pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportErr
     }
     files.add("sheets.svg", svg::overview(&layout));
     files.add("sheets.json", layout.manifest().to_json());
-    Ok(files)
+    Ok((files, pages))
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ use crate::design::Design;
 use crate::export::build::{self, BuildFlags};
 use crate::export::lego::{self, Plan};
 use crate::export::mesh::volume;
+use crate::export::print::{self, Bed};
 use crate::export::sheets::{self, Page, SheetOptions};
 use crate::export::summary::{
     CouponSummary, ExportSummary, FORMAT, LayerSummary, LegoSummary, OptionsSummary,
@@ -35,6 +36,10 @@ pub struct ExportSettings {
     pub page: Page,
     /// Mirror the sheets left-right.
     pub mirror: bool,
+    /// The printer's bed: `print/` lays the printed parts out on it. `None` is the default
+    /// 250 × 210 mm bed, on which layers that do not fit are reported and left out; a bed given
+    /// (`--bed`) that no layer fits is refused.
+    pub bed: Option<Bed>,
 }
 
 impl Default for ExportSettings {
@@ -45,6 +50,7 @@ impl Default for ExportSettings {
             lego: false,
             page: Page::A4,
             mirror: false,
+            bed: None,
         }
     }
 }
@@ -92,6 +98,11 @@ pub fn check(
 ) -> Result<(ExportOptions, build::UsedBuild), ExportError> {
     let (options, used_build) = build::resolve(scene, settings.build_flags, &settings.options)?;
     options.check(scene)?;
+    // Printed parts must fit the bed and be a whole number of printable layers (film prints
+    // none).
+    if used_build.stl {
+        print::check(scene, &options, settings.bed.as_ref())?;
+    }
     sheets::check(
         scene,
         &SheetOptions {
@@ -142,7 +153,8 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         ..SheetOptions::default()
     };
     let mut files = FileSet::new();
-    files.merge("", sheets::export(&placed, &sheet_options)?);
+    let (sheet_files, pages) = sheets::export_counted(&placed, &sheet_options)?;
+    files.merge("", sheet_files);
     let shadow = Renderer::new(&scene).physical_mixed(&design.layers, &design.gray);
     let [w, h] = scene.screen.pixels;
     files.add(
@@ -167,17 +179,26 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     });
     let body = lego::Body::for_scene(&scene, opts);
     let plan = lego::plan(&scene, &body, opts);
-    let mut plan_md = plan.to_markdown(&snaps);
-    // A film lamp is built from the sheets: say which sheet goes into which course.
-    if used_build.kind == "film" {
-        plan_md.push_str(&sheets::plan_section(&placed, &sheet_options, &plan)?);
-    }
-    files.add("lego/plan.md", plan_md.into_bytes());
     files.add("lego/plan.json", plan.to_json().into_bytes());
+    files.add("lego/body.ldr", lego::ldraw::body_ldr(&plan).into_bytes());
+    files.add(
+        "lego/bricklink.xml",
+        lego::bricklink::wanted_list(&plan).into_bytes(),
+    );
     // The clearance coupon is a print at the layers' thickness: none for film.
     let mut coupon_summary = None;
+    let mut print_plan = None;
     if used_build.stl {
         let coupon = lego::coupon(opts)?;
+        // The 3MF: every layer and the coupon laid out on the bed, with the slicer settings.
+        let mut meshes: Vec<TriMesh> = layers.iter().map(|l| l.mesh.mesh.clone()).collect();
+        meshes.push(coupon.mesh.clone());
+        let (pp, print_files) =
+            print::plan(&scene, opts, &settings.bed.unwrap_or_default(), &meshes)?;
+        for (path, bytes) in print_files {
+            files.add(path, bytes);
+        }
+        print_plan = Some(pp);
         let coupon_stl = stl::stl_bytes(&coupon.mesh);
         coupon_summary = Some(CouponSummary {
             file: "lego/coupon.stl",
@@ -191,6 +212,20 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         });
         files.add("lego/coupon.stl", coupon_stl);
     }
+    let bill = print::bom::bom(
+        &scene,
+        print_plan.as_ref(),
+        pages,
+        settings.page.name(),
+        &plan,
+    );
+    let mut plan_md = plan.to_markdown(&snaps);
+    // A film lamp is built from the sheets: say which sheet goes into which course.
+    if used_build.kind == "film" {
+        plan_md.push_str(&sheets::plan_section(&placed, &sheet_options, &plan)?);
+    }
+    plan_md.push_str(&bill.to_markdown(print_plan.as_ref()));
+    files.add("lego/plan.md", plan_md.into_bytes());
 
     let mut layer_summaries = Vec::new();
     // Film is printed as sheets: its layers are meshed for the glTF only, never written as STL.
@@ -236,6 +271,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
             lego: settings.lego,
             page: settings.page.name(),
             mirror: settings.mirror,
+            bed: settings.bed.unwrap_or_default().name(),
         },
         build: used_build,
         scene,
@@ -244,6 +280,8 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         metrics,
         lego: lego_summary,
         coupon: coupon_summary,
+        print: print_plan,
+        bom: bill,
     };
     files.add("export.json", summary.to_json().into_bytes());
     Ok(Exported {

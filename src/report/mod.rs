@@ -13,6 +13,7 @@
 //! template (escaping, images, links), `sections.rs` builds each section's fragment; the plots
 //! come from [`crate::chart`] and the numbers from [`crate::format`].
 
+pub mod build_it;
 mod input;
 mod page;
 mod sections;
@@ -68,6 +69,8 @@ pub struct ReportInput {
     pub lego_parts: Vec<(String, u64)>,
     /// One film sheet as it will be cut (frame, tabs and stud holes), captioned.
     pub sheet: Option<Picture>,
+    /// The "Build it" section: print settings, order, assembly, the body's picture.
+    pub build_it: Option<build_it::BuildIt>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
 }

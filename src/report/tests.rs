@@ -63,6 +63,7 @@ fn full() -> ReportInput {
                 bytes: None,
             },
         ],
+        build_it: None,
     }
 }
 
