@@ -187,6 +187,21 @@ pub fn check_out_dir(dir: &Path) -> io::Result<OutDir> {
     }
 }
 
+/// Check that a single output file can be written with [`write_file`], before any work: its
+/// folder exists and the path is not a folder. The messages do not repeat the path.
+pub fn check_out_file(path: &Path) -> io::Result<()> {
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    let parent = parent.unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        let msg = format!("folder {} does not exist", parent.display());
+        return Err(err(io::ErrorKind::NotFound, msg));
+    }
+    if path.is_dir() {
+        return Err(err(io::ErrorKind::AlreadyExists, "it is a folder"));
+    }
+    Ok(())
+}
+
 impl FileSet {
     pub fn new() -> FileSet {
         FileSet::default()

@@ -34,6 +34,13 @@ pub fn bytes(n: u64) -> String {
     }
 }
 
+/// The metrics of a physical image against its target, one `name value` line each (what
+/// `render` prints).
+pub fn metrics_lines(m: &crate::metrics::Metrics) -> String {
+    let (p, s, e) = (m.psnr_db, m.ssim, m.energy);
+    format!("psnr_db {p:.4}\nssim {s:.4}\nenergy {e:.4}\n")
+}
+
 /// A PSNR in dB with two decimals; an infinite one (identical images) says so.
 pub fn db(v: f64) -> String {
     if v.is_finite() {

@@ -11,6 +11,10 @@ use std::fs;
 use std::io::{self, Read};
 use std::path::{Component, Path, PathBuf};
 
+use crate::export::ExportError;
+use crate::imageio::ImageIoError;
+use crate::scene::{PRESET_NAMES, Scene, SceneError, preset};
+
 /// Largest scene file (a 65 536-light point scene is about 4 MB of JSON).
 pub const MAX_SCENE_BYTES: u64 = 16 << 20;
 /// Largest `design.json`.
@@ -152,6 +156,57 @@ pub fn check_not_input(out: &Path, inputs: &[PathBuf]) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// An input file that could not be read or understood, or a refused input flag; the message
+/// names the file or the flag.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error("{0}: cannot read")]
+    Read(String, #[source] io::Error),
+    #[error("{0}: not a UTF-8 text file")]
+    NotUtf8(String),
+    #[error("{path}")]
+    Scene {
+        path: String,
+        #[source]
+        source: SceneError,
+    },
+    #[error("unknown preset {name:?}; presets are {}", PRESET_NAMES.join(", "))]
+    Preset { name: String },
+    #[error(transparent)]
+    Image(#[from] ImageIoError),
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// A flag or a file list that does not fit the scene: the message names it.
+    #[error("{0}")]
+    Refused(String),
+}
+
+/// Read a picture file (target, mask, layer image): a regular file of at most
+/// [`MAX_IMAGE_BYTES`].
+pub fn read_picture(path: &Path) -> Result<Vec<u8>, InputError> {
+    read_capped(path, MAX_IMAGE_BYTES).map_err(|e| InputError::Read(path.display().to_string(), e))
+}
+
+/// Read and validate a scene file (at most [`MAX_SCENE_BYTES`]; a leading UTF-8 byte-order
+/// mark is skipped).
+pub fn read_scene(path: &Path) -> Result<Scene, InputError> {
+    let shown = || path.display().to_string();
+    let bytes = read_capped(path, MAX_SCENE_BYTES).map_err(|e| InputError::Read(shown(), e))?;
+    let text = String::from_utf8(bytes).map_err(|_| InputError::NotUtf8(shown()))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    Scene::from_json(text).map_err(|source| InputError::Scene {
+        path: shown(),
+        source,
+    })
+}
+
+/// A preset scene by name; the error lists the presets.
+pub fn preset_scene(name: &str) -> Result<Scene, InputError> {
+    preset(name).ok_or_else(|| InputError::Preset {
+        name: name.to_string(),
+    })
 }
 
 #[cfg(test)]

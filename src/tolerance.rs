@@ -25,6 +25,18 @@ pub struct ToleranceOptions {
     pub panel_mm: f64,
 }
 
+impl ToleranceOptions {
+    /// Refuse offsets that are not positive numbers of mm; the message names the flag.
+    pub fn check(&self) -> Result<(), String> {
+        for (name, v) in [("--layer-mm", self.layer_mm), ("--panel-mm", self.panel_mm)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name}: {v} must be a positive number of mm"));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for ToleranceOptions {
     fn default() -> Self {
         ToleranceOptions {
@@ -143,6 +155,13 @@ fn mean(v: &[f64]) -> f64 {
 }
 
 impl Tolerance {
+    /// The figures as pretty JSON with a final newline (`tolerance -o T.json`).
+    pub fn to_json(&self) -> Vec<u8> {
+        let mut json = serde_json::to_string_pretty(self).expect("tolerance serialises");
+        json.push('\n');
+        json.into_bytes()
+    }
+
     /// The table for people: the nominal figures, one row per displacement, then the ranking.
     pub fn table(&self) -> String {
         let mut out = String::new();

@@ -14,13 +14,7 @@ use softshadow::export::build::BuildFlags;
 use softshadow::export::sheets::Page;
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
-use super::common::{check_not_input, check_out_dir, commit};
-
-/// Print a line on stdout; a closed pipe (`| head`) is not an error of the export.
-pub fn say(line: &str) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stdout().lock(), "{line}");
-}
+use super::common::{check_out_dir, commit, say};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -77,8 +71,7 @@ pub fn print(exported: &Exported) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    check_out_dir(&args.output)?;
-    check_not_input("-o", &args.output, &input_files(&args.design))?;
+    check_out_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
     let settings = ExportSettings {
         options: ExportOptions {

@@ -3,16 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemBuilder, layer_spec};
+use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemFiles, time_limit};
 
-use super::common::{
-    check_gamma, check_not_input, check_out_dir, commit, control, load_scene, named, progress,
-    read, show_step, time_limit,
-};
+use super::common::{check_out_dir, commit, control, named, progress, show_step};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("setup").required(true).args(["scene", "preset"])))]
@@ -78,38 +75,19 @@ pub struct Args {
     patience: usize,
 }
 
-/// Read every input file and build the problem, checking each input as it is read.
-fn problem(args: &Args) -> Result<softshadow::optimize::Problem> {
-    let preset = args.preset.as_deref().unwrap_or("");
-    let scene = load_scene(args.scene.as_deref(), preset, args.lego)?;
-    let shown = args.target.display().to_string();
-    let mut builder = ProblemBuilder::new(scene, &read(&args.target)?, &shown, args.gamma)?;
-    if let Some(p) = &args.importance {
-        builder = builder.mask(&read(p)?, &p.display().to_string(), args.importance_max)?;
-    }
-    if args.edges {
-        builder = builder.edges(args.importance_max);
-    }
-    let n = builder.scene().layers.len();
-    let mut given = vec![None::<&str>; n];
-    for (flag, list, fixed) in [
-        ("--fixed-layer", &args.fixed_layer, true),
-        ("--init-layer", &args.init_layer, false),
-    ] {
-        for text in list {
-            let (k, path) = layer_spec(text, n).map_err(|e| anyhow!("{flag} {text:?}: {e}"))?;
-            let path = PathBuf::from(path);
-            if let Some(prev) = given[k] {
-                bail!("{flag} {text:?}: layer {k} is already given by {prev}");
-            }
-            given[k] = Some(flag);
-            builder = builder.layer(k, fixed, &read(&path)?, &path.display().to_string())?;
-        }
-    }
-    Ok(builder.build())
-}
-
 pub fn run(args: Args) -> Result<()> {
+    let files = ProblemFiles {
+        scene: args.scene,
+        preset: args.preset.unwrap_or_default(),
+        lego: args.lego,
+        target: Some(args.target),
+        gamma: args.gamma,
+        importance: args.importance,
+        importance_max: args.importance_max,
+        edges: args.edges,
+        fixed_layers: args.fixed_layer,
+        init_layers: args.init_layer,
+    };
     let options = OptimizeOptions {
         method: args.method,
         paper: PaperOptions {
@@ -122,26 +100,11 @@ pub fn run(args: Args) -> Result<()> {
         },
         ..OptimizeOptions::default()
     };
-    check_gamma(args.gamma)?;
+    files.check()?;
     options.check().map_err(anyhow::Error::msg)?;
-    if !(args.importance_max.is_finite() && args.importance_max >= 1.0) {
-        bail!(
-            "--importance-max {}: must be at least 1",
-            args.importance_max
-        );
-    }
     let control = control(args.seed, time_limit(args.time_limit)?);
-    check_out_dir(&args.output)?;
-    let layer_files = args.fixed_layer.iter().chain(&args.init_layer);
-    let layer_files = layer_files.filter_map(|a| a.split_once('=').map(|(_, p)| PathBuf::from(p)));
-    let inputs: Vec<PathBuf> = [&args.scene, &Some(args.target.clone()), &args.importance]
-        .into_iter()
-        .flatten()
-        .cloned()
-        .chain(layer_files)
-        .collect();
-    check_not_input("-o", &args.output, &inputs)?;
-    let problem = problem(&args)?;
+    check_out_dir("-o", &args.output, &files.inputs())?;
+    let problem = files.read()?;
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");

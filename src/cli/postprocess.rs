@@ -10,7 +10,7 @@ use softshadow::design::{input_files, read_design};
 use softshadow::pipeline::{self, postprocess_summary};
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{check_not_input, check_out_dir, commit};
+use super::common::{check_out_dir, commit, say};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -39,13 +39,15 @@ pub fn run(args: Args) -> Result<()> {
         polish_passes: args.polish,
     };
     options.check()?;
-    check_out_dir(&args.output)?;
-    check_not_input("-o", &args.output, &input_files(&args.design))?;
+    check_out_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
     let done = pipeline::postprocess(&design, &options)
         .with_context(|| args.design.display().to_string())?;
     commit(&done.files(), &args.output)?;
-    print!("{}", postprocess_summary(&done.report));
-    println!("wrote {}", args.output.display());
+    say(&format!(
+        "{}wrote {}",
+        postprocess_summary(&done.report),
+        args.output.display()
+    ));
     Ok(())
 }

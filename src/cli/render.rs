@@ -3,17 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::atomic::write_file;
 use softshadow::design::{input_files, read_design};
-use softshadow::imageio;
-use softshadow::pipeline::{self, Model};
+use softshadow::pipeline::{self, Model, read_scene_layers};
 
-use super::common::{
-    check_not_input, check_out_dir, check_out_file, commit, named, read, read_scene,
-};
+use super::common::{check_out_dir, check_out_file, commit, named, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -40,39 +36,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    check_out_file(&args.output)?;
-    if let Some(dir) = &args.cumulative {
-        check_out_dir(dir)?;
-    }
     let mut inputs: Vec<PathBuf> = args.design.iter().flat_map(|d| input_files(d)).collect();
     inputs.extend(args.scene.iter().chain(&args.layer).cloned());
-    check_not_input("-o", &args.output, &inputs)?;
+    check_out_file("-o", &args.output, &inputs)?;
     if let Some(dir) = &args.cumulative {
-        check_not_input("--cumulative", dir, &inputs)?;
+        check_out_dir("--cumulative", dir, &inputs)?;
     }
-    let (scene, layers, target) = if let Some(d) = &args.design {
-        let design = read_design(d)?;
-        (design.scene, design.layers, design.target)
-    } else {
-        let path = args
-            .scene
-            .as_ref()
-            .expect("clap requires --design or --scene");
-        let scene = read_scene(path)?;
-        if args.layer.len() != scene.layers.len() {
-            bail!(
-                "{}: the scene has {} layers but {} --layer images were given",
-                path.display(),
-                scene.layers.len(),
-                args.layer.len()
-            );
+    let (scene, layers, target) = match (&args.design, &args.scene) {
+        (Some(d), _) => {
+            let design = read_design(d)?;
+            (design.scene, design.layers, design.target)
         }
-        let mut layers = Vec::new();
-        for (p, l) in args.layer.iter().zip(&scene.layers) {
-            let shown = p.display().to_string();
-            layers.push(imageio::decode_layer(&read(p)?, l.cells, &shown)?);
+        (None, Some(path)) => {
+            let (scene, layers) = read_scene_layers(path, &args.layer)?;
+            (scene, layers, None)
         }
-        (scene, layers, None)
+        (None, None) => unreachable!("clap requires --design or --scene"),
     };
     let wanted = args.cumulative.is_some();
     let out = pipeline::render(&scene, &layers, target.as_deref(), args.model, wanted);
@@ -80,13 +59,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;
     }
-    write_file(&args.output, &out.image.bytes)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    if let Some(m) = out.metrics {
-        println!(
-            "psnr_db {:.4}\nssim {:.4}\nenergy {:.4}",
-            m.psnr_db, m.ssim, m.energy
-        );
+    write_out(&args.output, &out.image.bytes)?;
+    if let Some(m) = &out.metrics {
+        print!("{}", softshadow::format::metrics_lines(m));
     }
     Ok(())
 }

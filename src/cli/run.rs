@@ -13,21 +13,11 @@ use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::pipeline::{
-    self, ExportSettings, Method, OptimizeOptions, ProblemBuilder, Progress, RunOptions,
+    self, DEFAULT_PRESET, ExportSettings, Method, OptimizeOptions, ProblemFiles, Progress,
+    RunOptions,
 };
 
-use super::common::{
-    check_gamma, check_out_dir, commit, control, load_scene, progress, read, show_step, time_limit,
-};
-
-/// The picture `softshadow run` uses when given none: the NASA portrait of astronaut Eileen
-/// Collins (public domain), as shipped in `fixtures/`.
-const DEFAULT_PICTURE: &[u8] = include_bytes!("../../fixtures/astronaut.png");
-const DEFAULT_PICTURE_NAME: &str = "astronaut.png (embedded default)";
-/// The preset of a plain `softshadow run`, and the time it may spend optimising (seconds), so
-/// the whole run stays within a minute on a 2-core machine.
-const DEFAULT_PRESET: &str = "paper-fig10";
-const DEFAULT_TIME_LIMIT: f64 = 40.0;
+use super::common::{check_out_dir, commit, control, progress, say, show_step};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -70,18 +60,18 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    check_out_dir(&args.output)?;
-    check_gamma(args.gamma)?;
-    let preset = args.preset.as_deref().unwrap_or(DEFAULT_PRESET);
-    let default_limit =
-        (args.scene.is_none() && preset == DEFAULT_PRESET).then_some(DEFAULT_TIME_LIMIT);
-    let control = control(args.seed, time_limit(args.time_limit.or(default_limit))?);
-    let scene = load_scene(args.scene.as_deref(), preset, args.lego)?;
-    let (target, target_name) = match &args.target {
-        Some(t) => (read(t)?, t.display().to_string()),
-        None => (DEFAULT_PICTURE.to_vec(), DEFAULT_PICTURE_NAME.to_string()),
+    let files = ProblemFiles {
+        scene: args.scene,
+        preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
+        lego: args.lego,
+        target: args.target,
+        gamma: args.gamma,
+        ..ProblemFiles::default()
     };
-    let problem = ProblemBuilder::new(scene, &target, &target_name, args.gamma)?.build();
+    check_out_dir("-o", &args.output, &files.inputs())?;
+    files.check()?;
+    let control = control(args.seed, files.run_time_limit(args.time_limit)?);
+    let problem = files.read()?;
     let options = RunOptions {
         optimize: OptimizeOptions {
             method: args.method,
@@ -91,7 +81,7 @@ pub fn run(args: Args) -> Result<()> {
             lego: args.lego,
             ..ExportSettings::default()
         },
-        title: format!("softshadow: {target_name}"),
+        title: format!("softshadow: {}", files.target_name()),
         ..RunOptions::default()
     };
     // The export's flags and ranges are checked against the scene now, not after optimising.
@@ -110,20 +100,9 @@ pub fn run(args: Args) -> Result<()> {
     let committed = commit(&done.files, &args.output);
     bar.finish_and_clear();
     committed?;
-
-    let out = args.output.display();
-    println!(
-        "softshadow run: {target_name} in {:.1} s",
-        start.elapsed().as_secs_f64()
-    );
-    if let Some(m) = done.postprocessed.images.metrics {
-        println!(
-            "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
-            m.psnr_db, m.ssim
-        );
-    }
-    for (path, what) in pipeline::run_outputs(done.exported.summary.build.stl) {
-        println!("  {out}/{path} {what}");
-    }
+    let seconds = start.elapsed().as_secs_f64();
+    say(&done
+        .summary(&files.target_name(), &args.output, seconds)
+        .join("\n"));
     Ok(())
 }

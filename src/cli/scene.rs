@@ -18,8 +18,8 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let scene = match (&args.preset, &args.check) {
-        (Some(name), _) => super::common::preset_scene(name)?,
-        (None, Some(path)) => super::common::read_scene(path)?,
+        (Some(name), _) => softshadow::input::preset_scene(name)?,
+        (None, Some(path)) => softshadow::input::read_scene(path)?,
         (None, None) => unreachable!("clap requires one"),
     };
     println!("{}", scene.to_json());

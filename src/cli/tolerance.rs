@@ -3,14 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args as ClapArgs;
 
-use softshadow::atomic::write_file;
 use softshadow::design::read_design;
 use softshadow::tolerance::{ToleranceOptions, tolerance};
 
-use super::common::check_out_file;
+use super::common::{check_out_file, say, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -29,13 +28,13 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    for (name, v) in [("--layer-mm", args.layer_mm), ("--panel-mm", args.panel_mm)] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name}: {v} must be a positive number of mm");
-        }
-    }
+    let opts = ToleranceOptions {
+        layer_mm: args.layer_mm,
+        panel_mm: args.panel_mm,
+    };
+    opts.check().map_err(anyhow::Error::msg)?;
     if let Some(p) = &args.output {
-        check_out_file(p)?;
+        check_out_file("-o", p, &[])?;
     }
     let design = read_design(&args.design)?;
     let Some(target) = &design.target else {
@@ -44,20 +43,10 @@ pub fn run(args: Args) -> Result<()> {
             args.design.display()
         );
     };
-    let opts = ToleranceOptions {
-        layer_mm: args.layer_mm,
-        panel_mm: args.panel_mm,
-    };
     let t = tolerance(&design.scene, &design.layers, target, &opts);
-
-    let out = t.table();
     if let Some(p) = &args.output {
-        let mut json = serde_json::to_string_pretty(&t).expect("tolerance serialises");
-        json.push('\n');
-        write_file(p, json.as_bytes()).with_context(|| format!("{}: cannot write", p.display()))?;
+        write_out(p, &t.to_json())?;
     }
-    use std::io::Write;
-    // A closed pipe (`| head`) is not an error of the command.
-    let _ = std::io::stdout().lock().write_all(out.as_bytes());
+    say(t.table().trim_end());
     Ok(())
 }

@@ -14,10 +14,15 @@
 //!
 //! [`Method`], [`Accept`](crate::optimize::paper::Accept) and
 //! [`Weighting`](crate::optimize::paper::Weighting) parse and print their names ([`Named`]).
-//! No function here reads or writes a file or a clock other than the optimiser's time limit.
+//! - [`ProblemFiles`], [`read_scene_layers`]: the inputs named by path, checked, listed and
+//!   read (through [`crate::input`]); the only functions here that read files.
+//!
+//! No other function here reads or writes a file, or a clock other than the optimiser's time
+//! limit.
 
 mod convergence;
 mod export;
+mod inputs;
 mod method;
 mod optimize;
 mod postprocess;
@@ -31,6 +36,10 @@ mod tests;
 
 pub use convergence::ConvergenceLog;
 pub use export::{ExportSettings, Exported, check as check_export, export};
+pub use inputs::{
+    DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
+    read_scene_layers, time_limit,
+};
 pub use method::{Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};

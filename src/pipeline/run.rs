@@ -79,6 +79,24 @@ pub struct Run {
     pub files: FileSet,
 }
 
+impl Run {
+    /// The lines a finished run prints for people: what was made, its physical quality and
+    /// where each part of the folder `out` is.
+    pub fn summary(&self, target_name: &str, out: &std::path::Path, seconds: f64) -> Vec<String> {
+        let mut lines = vec![format!("softshadow run: {target_name} in {seconds:.1} s")];
+        if let Some(m) = self.postprocessed.images.metrics {
+            lines.push(format!(
+                "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
+                m.psnr_db, m.ssim
+            ));
+        }
+        for (path, what) in run_outputs(self.exported.summary.build.stl) {
+            lines.push(format!("  {}/{path} {what}", out.display()));
+        }
+        lines
+    }
+}
+
 /// Run every stage on `problem`.
 pub fn run(
     problem: &Problem,

@@ -1,0 +1,191 @@
+//! The inputs of `optimize`, `run` and `render` named by path: their flags checked before any
+//! work, listed (so that an output can be kept off them) and read, through [`crate::input`]
+//! (regular files only, size caps), into a [`Problem`] or a scene with its layers. These are the
+//! only functions of `pipeline` that read files; each says so in its name.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::export::lego::snap_scene;
+use crate::grid::LayerGrid;
+use crate::imageio;
+use crate::input::{InputError, preset_scene, read_picture, read_scene};
+use crate::optimize::Problem;
+use crate::scene::Scene;
+
+use super::problem::{ProblemBuilder, layer_spec};
+
+/// The picture a run uses when given none: the NASA portrait of astronaut Eileen Collins
+/// (public domain), as shipped in `fixtures/`.
+pub const DEFAULT_PICTURE: &[u8] = include_bytes!("../../fixtures/astronaut.png");
+/// How the embedded default picture is named in messages and the report.
+pub const DEFAULT_PICTURE_NAME: &str = "astronaut.png (embedded default)";
+/// The preset of a plain `softshadow run`.
+pub const DEFAULT_PRESET: &str = "paper-fig10";
+/// The optimiser's time (seconds) of a run on the default preset, so that the whole run stays
+/// within a minute on a 2-core machine.
+pub const DEFAULT_PRESET_SECONDS: f64 = 40.0;
+
+/// `--time-limit` as a duration; it must be a positive number of seconds.
+pub fn time_limit(seconds: Option<f64>) -> Result<Option<Duration>, InputError> {
+    match seconds {
+        None => Ok(None),
+        Some(t) if t.is_finite() && t > 0.0 => Ok(Some(Duration::from_secs_f64(t.min(1e9)))),
+        Some(t) => Err(InputError::Refused(format!(
+            "--time-limit {t}: must be a positive number of seconds"
+        ))),
+    }
+}
+
+/// Everything a [`Problem`] is made from, by path.
+#[derive(Debug, Clone)]
+pub struct ProblemFiles {
+    /// A scene file; without one, [`preset`](Self::preset).
+    pub scene: Option<PathBuf>,
+    pub preset: String,
+    /// Snap the layer heights to LEGO plates first, so the design is made at the heights it is
+    /// built at.
+    pub lego: bool,
+    /// The target picture; without one, [`DEFAULT_PICTURE`].
+    pub target: Option<PathBuf>,
+    /// Target values are raised to this power first.
+    pub gamma: f64,
+    /// A gray importance mask: black = 1, white = `importance_max`.
+    pub importance: Option<PathBuf>,
+    pub importance_max: f64,
+    /// Raise the importance of the target's edges to `importance_max`.
+    pub edges: bool,
+    /// `K=PNG`: layer K kept exactly as drawn.
+    pub fixed_layers: Vec<String>,
+    /// `K=PNG`: layer K starts from the image.
+    pub init_layers: Vec<String>,
+}
+
+impl Default for ProblemFiles {
+    fn default() -> ProblemFiles {
+        ProblemFiles {
+            scene: None,
+            preset: DEFAULT_PRESET.into(),
+            lego: false,
+            target: None,
+            gamma: 1.0,
+            importance: None,
+            importance_max: 8.0,
+            edges: false,
+            fixed_layers: Vec::new(),
+            init_layers: Vec::new(),
+        }
+    }
+}
+
+impl ProblemFiles {
+    /// Refuse flags out of range, before anything is read; the message names the flag.
+    pub fn check(&self) -> Result<(), InputError> {
+        let refuse = |m: String| Err(InputError::Refused(m));
+        if !(self.gamma.is_finite() && self.gamma > 0.0) {
+            return refuse(format!("--gamma {}: must be a positive number", self.gamma));
+        }
+        if !(self.importance_max.is_finite() && self.importance_max >= 1.0) {
+            let m = self.importance_max;
+            return refuse(format!("--importance-max {m}: must be at least 1"));
+        }
+        Ok(())
+    }
+
+    /// Every file this problem reads (the embedded picture aside).
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let layers = self.fixed_layers.iter().chain(&self.init_layers);
+        let layers = layers.filter_map(|a| a.split_once('=').map(|(_, p)| PathBuf::from(p)));
+        [&self.scene, &self.target, &self.importance]
+            .into_iter()
+            .flatten()
+            .cloned()
+            .chain(layers)
+            .collect()
+    }
+
+    /// How the target is named in messages and the report.
+    pub fn target_name(&self) -> String {
+        self.target
+            .as_ref()
+            .map_or(DEFAULT_PICTURE_NAME.into(), |t| t.display().to_string())
+    }
+
+    /// The time limit of a `run` given `seconds` (or none): without one, a run on the default
+    /// preset stops after [`DEFAULT_PRESET_SECONDS`].
+    pub fn run_time_limit(&self, seconds: Option<f64>) -> Result<Option<Duration>, InputError> {
+        let default = self.scene.is_none() && self.preset == DEFAULT_PRESET;
+        time_limit(seconds.or(default.then_some(DEFAULT_PRESET_SECONDS)))
+    }
+
+    /// The scene: the file's or the preset's, snapped to LEGO plates with `lego`.
+    pub fn read_scene(&self) -> Result<Scene, InputError> {
+        let scene = match &self.scene {
+            Some(path) => read_scene(path)?,
+            None => preset_scene(&self.preset)?,
+        };
+        Ok(if self.lego {
+            snap_scene(&scene)?.0
+        } else {
+            scene
+        })
+    }
+
+    /// Read every file and build the problem, checking each input as it is read, so the first
+    /// bad one is reported first.
+    pub fn read(&self) -> Result<Problem, InputError> {
+        let scene = self.read_scene()?;
+        let (name, shown) = (self.target_name(), |p: &Path| p.display().to_string());
+        let target = match &self.target {
+            Some(t) => read_picture(t)?,
+            None => DEFAULT_PICTURE.to_vec(),
+        };
+        let mut builder = ProblemBuilder::new(scene, &target, &name, self.gamma)?;
+        if let Some(p) = &self.importance {
+            builder = builder.mask(&read_picture(p)?, &shown(p), self.importance_max)?;
+        }
+        if self.edges {
+            builder = builder.edges(self.importance_max);
+        }
+        let n = builder.scene().layers.len();
+        let mut given = vec![None::<&str>; n];
+        for (flag, list, fixed) in [
+            ("--fixed-layer", &self.fixed_layers, true),
+            ("--init-layer", &self.init_layers, false),
+        ] {
+            for text in list {
+                let refuse = |e: String| InputError::Refused(format!("{flag} {text:?}: {e}"));
+                let (k, path) = layer_spec(text, n).map_err(refuse)?;
+                if let Some(prev) = given[k] {
+                    return Err(refuse(format!("layer {k} is already given by {prev}")));
+                }
+                given[k] = Some(flag);
+                let path = Path::new(path);
+                builder = builder.layer(k, fixed, &read_picture(path)?, &shown(path))?;
+            }
+        }
+        Ok(builder.build())
+    }
+}
+
+/// Read a scene file and one layer image per scene layer, in the scene's order.
+pub fn read_scene_layers(
+    scene: &Path,
+    layers: &[PathBuf],
+) -> Result<(Scene, Vec<LayerGrid>), InputError> {
+    let s = read_scene(scene)?;
+    if layers.len() != s.layers.len() {
+        return Err(InputError::Refused(format!(
+            "{}: the scene has {} layers but {} --layer images were given",
+            scene.display(),
+            s.layers.len(),
+            layers.len()
+        )));
+    }
+    let mut grids = Vec::new();
+    for (p, l) in layers.iter().zip(&s.layers) {
+        let shown = p.display().to_string();
+        grids.push(imageio::decode_layer(&read_picture(p)?, l.cells, &shown)?);
+    }
+    Ok((s, grids))
+}
