@@ -356,9 +356,16 @@ fn exchange(_: &Path, _: &Path) -> io::Result<bool> {
     Ok(false)
 }
 
-/// Write one file atomically: a temporary file `.NAME.tmp-PID` in the same folder, then a
-/// rename; temporary files of dead processes for the same name are removed first.
+/// Write one file atomically: a temporary file `.NAME.tmp-PID-XXXXXX` in the same folder (so
+/// the same filesystem), `fsync`ed, then renamed over `path`; temporary files that dead
+/// processes left for the same name are removed first.
+///
+/// The temporary file is `tempfile`'s: created with `O_EXCL` under a random suffix, so a link
+/// planted at a predictable name is never followed and two writers in one process never share
+/// one; removed if anything fails. Its mode is asked as 0666 (less the umask), like a file
+/// `fs::write` creates, not tempfile's private 0600, so an output reads like any other file.
 pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -374,6 +381,7 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
             let file = e.file_name().to_string_lossy().into_owned();
             if let Some(pid) = file
                 .strip_prefix(&prefix)
+                .and_then(|p| p.split('-').next())
                 .and_then(|p| p.parse::<u32>().ok())
                 && pid != std::process::id()
                 && !process_alive(pid)
@@ -382,17 +390,14 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
             }
         }
     }
-    let tmp = parent.join(format!("{prefix}{}", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    let mut tmp = tempfile::Builder::new()
+        .prefix(&format!("{prefix}{}-", std::process::id()))
+        .permissions(fs::Permissions::from_mode(0o666))
+        .tempfile_in(&parent)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -480,11 +485,26 @@ mod tests {
     #[test]
     fn write_file_removes_temporary_files_of_dead_processes() {
         let tmp = tempfile::tempdir().unwrap();
+        // Both the old name and tempfile's `PID-random` one are cleaned.
         let stale = tmp.path().join(".o.png.tmp-4999999");
+        let stale2 = tmp.path().join(".o.png.tmp-4999999-Ab3dE9");
         fs::write(&stale, b"half").unwrap();
+        fs::write(&stale2, b"half").unwrap();
         write_file(&tmp.path().join("o.png"), b"png").unwrap();
-        assert!(!stale.exists());
+        assert!(!stale.exists() && !stale2.exists());
         assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
+        assert_eq!(fs::read(tmp.path().join("o.png")).unwrap(), b"png");
+    }
+
+    #[test]
+    fn write_file_gives_the_mode_of_an_ordinary_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let tmp = tempfile::tempdir().unwrap();
+        let (ours, plain) = (tmp.path().join("a"), tmp.path().join("b"));
+        write_file(&ours, b"x").unwrap();
+        fs::write(&plain, b"x").unwrap();
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&ours), mode(&plain));
     }
 
     #[test]
