@@ -90,15 +90,31 @@ impl Design {
     /// sizes, and its physical metrics, from one fresh render. [`Design::files_with`] writes
     /// them into the design folder; the report embeds the same bytes.
     pub fn images(&self, renderer: &Renderer) -> DesignImages {
+        self.images_with(renderer, true)
+    }
+
+    /// [`Design::images`]; with `extras` false without the cumulative and ideal images, from
+    /// one render instead of one per layer (plus one for a build): what a command whose time
+    /// limit leaves no room for them still writes (`docs/reliability.md`).
+    pub fn images_with(&self, renderer: &Renderer, extras: bool) -> DesignImages {
         let [w, h] = self.scene.screen.pixels;
         let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
         // The last cumulative image has every layer engaged: it is the physical shadow, so the
         // scene is rendered once per layer, not once more.
-        let cumulative_shadows = renderer.cumulative(&self.layers);
+        let cumulative_shadows = if extras {
+            renderer.cumulative(&self.layers)
+        } else {
+            vec![renderer.physical(&self.layers)]
+        };
         let shadow = cumulative_shadows
             .last()
             .expect("a valid scene has at least one layer")
             .clone();
+        let cumulative_shadows = if extras {
+            cumulative_shadows
+        } else {
+            Vec::new()
+        };
         let cumulative = cumulative_shadows
             .iter()
             .map(|s| screen(s.to_gray8()))
@@ -120,10 +136,7 @@ impl Design {
             .target
             .as_ref()
             .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
-        let ideal = self
-            .scene
-            .build
-            .is_some()
+        let ideal = (extras && self.scene.build.is_some())
             .then(|| screen(renderer.ideal(&self.layers).to_gray8()));
         DesignImages {
             ideal,

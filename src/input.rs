@@ -98,7 +98,7 @@ fn open_nonblocking(path: &Path) -> io::Result<fs::File> {
 /// Resolve `rel`, a path written inside a design file, against the design folder `dir`: it must
 /// be relative, made of plain names (no `..`, no root) and, symbolic links followed, still lie
 /// inside `dir`. `field` names where the path was written, for the message.
-pub fn confined(dir: &Path, rel: &str, field: &str) -> Result<PathBuf, String> {
+pub(crate) fn confined(dir: &Path, rel: &str, field: &str) -> Result<PathBuf, String> {
     let p = Path::new(rel);
     if rel.is_empty() || !p.components().all(|c| matches!(c, Component::Normal(_))) {
         return Err(format!(

@@ -6,7 +6,7 @@
 //! where a program using the library starts. See ARCHITECTURE.md and docs/library.md.
 
 pub mod atomic;
-pub mod chart;
+pub(crate) mod chart;
 pub mod design;
 pub mod export;
 pub mod format;

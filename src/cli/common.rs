@@ -12,9 +12,10 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
 use softshadow::atomic::FileSet;
-use softshadow::input;
 use softshadow::optimize::{Control, Step};
 use softshadow::pipeline::Named;
+use softshadow::pipeline::{Work, estimate};
+use softshadow::{Scene, input};
 
 /// A clap parser for a library enum: its names, each with its one-line help.
 pub fn named<T: Named + Send + Sync + Clone>() -> impl TypedValueParser<Value = T> {
@@ -85,6 +86,17 @@ pub fn check_out_file(flag: &str, path: &Path, inputs: &[PathBuf]) -> Result<()>
 fn check_out(flag: &str, out: &Path, ready: io::Result<()>, inputs: &[PathBuf]) -> Result<()> {
     ready.map_err(|e| anyhow!("{}: cannot write output, {e}", out.display()))?;
     input::check_not_input(out, inputs).map_err(|e| anyhow!("{flag} {e}"))
+}
+
+/// The up-front estimate of `work` on `scene`: refused over the memory cap, a warning with the
+/// figures on stderr above the warning levels (`pipeline::estimate`).
+pub fn check_work(scene: &Scene, work: Work) -> Result<()> {
+    let e = estimate(scene, work);
+    e.check().map_err(anyhow::Error::msg)?;
+    if let Some(w) = e.warning() {
+        eprintln!("softshadow: warning: {w}");
+    }
+    Ok(())
 }
 
 /// Print `text` on stdout; a closed pipe (`| head`) is not an error of the command.

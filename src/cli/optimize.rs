@@ -7,9 +7,9 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemFiles, time_limit};
+use softshadow::pipeline::{self, Method, OptimizeOptions, ProblemFiles, Work, time_limit};
 
-use super::common::{check_out_dir, commit, control, named, progress, show_step};
+use super::common::{check_out_dir, check_work, commit, control, named, progress, show_step};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("setup").required(true).args(["scene", "preset"])))]
@@ -33,7 +33,8 @@ pub struct Args {
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Stop after this many seconds, keeping the best design so far.
+    /// Stop after this many seconds, keeping the best design so far; the design's images are
+    /// made within the limit too.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     time_limit: Option<f64>,
     /// Gray importance mask with the target's aspect ratio: black = 1, white = --importance-max.
@@ -104,7 +105,9 @@ pub fn run(args: Args) -> Result<()> {
     options.check().map_err(anyhow::Error::msg)?;
     let control = control(args.seed, time_limit(args.time_limit)?);
     check_out_dir("-o", &args.output, &files.inputs())?;
-    let problem = files.read()?;
+    let scene = files.read_scene()?;
+    check_work(&scene, Work::Optimize)?;
+    let problem = files.read_on(scene)?;
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");

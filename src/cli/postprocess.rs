@@ -7,10 +7,10 @@ use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 
 use softshadow::design::{input_files, read_design};
-use softshadow::pipeline::{self, postprocess_summary};
+use softshadow::pipeline::{self, Work, postprocess_summary, time_limit};
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{check_out_dir, commit, say};
+use super::common::{check_out_dir, check_work, commit, say};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -30,6 +30,10 @@ pub struct Args {
     /// every layer one piece); 0 runs the paper's §4.3 alone.
     #[arg(long, value_name = "PASSES", default_value_t = 4)]
     polish: usize,
+    /// Stop after about this many seconds: floating pieces not yet searched are removed (every
+    /// layer stays one piece) and the polish stops.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    time_limit: Option<f64>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -39,9 +43,11 @@ pub fn run(args: Args) -> Result<()> {
         polish_passes: args.polish,
     };
     options.check()?;
+    let limit = time_limit(args.time_limit)?;
     check_out_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
-    let done = pipeline::postprocess(&design, &options)
+    check_work(&design.scene, Work::Postprocess)?;
+    let done = pipeline::postprocess_within(&design, &options, limit)
         .with_context(|| args.design.display().to_string())?;
     commit(&done.files(), &args.output)?;
     say(&format!(

@@ -7,9 +7,9 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::design::{input_files, read_design};
-use softshadow::pipeline::{self, Model, read_scene_layers};
+use softshadow::pipeline::{self, Model, Work, read_scene_layers};
 
-use super::common::{check_out_dir, check_out_file, commit, named, write_out};
+use super::common::{check_out_dir, check_out_file, check_work, commit, named, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -53,6 +53,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         (None, None) => unreachable!("clap requires --design or --scene"),
     };
+    check_work(&scene, Work::Render)?;
     let wanted = args.cumulative.is_some();
     let out = pipeline::render(&scene, &layers, target.as_deref(), args.model, wanted);
     // The folder first: when it cannot be written the image is left as it was.

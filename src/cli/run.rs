@@ -14,10 +14,10 @@ use indicatif::ProgressBar;
 
 use softshadow::pipeline::{
     self, DEFAULT_PRESET, ExportSettings, Method, OptimizeOptions, ProblemFiles, Progress,
-    RunOptions,
+    RunOptions, Work, time_limit,
 };
 
-use super::common::{check_out_dir, commit, control, progress, say, show_step};
+use super::common::{check_out_dir, check_work, commit, control, progress, say, show_step};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -39,7 +39,8 @@ pub struct Args {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Seconds the optimiser may take (default: 40 with the paper-fig10 preset, none otherwise).
+    /// Seconds the whole run may take, post-processing included (without it: none, but 40 s
+    /// for the optimiser with the paper-fig10 preset).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     time_limit: Option<f64>,
     /// Raise target values to this power first (2.2 for sRGB pictures).
@@ -70,8 +71,10 @@ pub fn run(args: Args) -> Result<()> {
     };
     check_out_dir("-o", &args.output, &files.inputs())?;
     files.check()?;
-    let control = control(args.seed, files.run_time_limit(args.time_limit)?);
-    let problem = files.read()?;
+    let control = control(args.seed, time_limit(args.time_limit)?);
+    let scene = files.read_scene()?;
+    check_work(&scene, Work::Run)?;
+    let problem = files.read_on(scene)?;
     let options = RunOptions {
         optimize: OptimizeOptions {
             method: args.method,
@@ -82,6 +85,9 @@ pub fn run(args: Args) -> Result<()> {
             ..ExportSettings::default()
         },
         title: format!("softshadow: {}", files.target_name()),
+        optimiser_limit: files
+            .run_default_limit()
+            .filter(|_| args.time_limit.is_none()),
         ..RunOptions::default()
     };
     // The export's flags and ranges are checked against the scene now, not after optimising.

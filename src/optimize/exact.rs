@@ -13,7 +13,7 @@
 pub use crate::render::{CellRef, Engine};
 
 use std::sync::atomic::Ordering;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
@@ -88,6 +88,7 @@ pub fn optimize(
         iteration: 0,
         flips: 0,
         logged: None,
+        build: Duration::ZERO,
     };
     let (layers, stopped_early) = solve(problem, &mut log, &mut rng);
     Outcome {
@@ -110,16 +111,21 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng) -> (Vec<LayerGrid>, bo
     {
         let (layers, stopped) = solve(&coarse, log, rng);
         init = layers.iter().map(upsample).collect();
-        if stopped {
+        // A level's engine costs about 4 times the coarser one's (4 times the pixels): one
+        // that would not be built before the time limit is not started (issue 15).
+        let next = log.start.elapsed() + log.build * 4;
+        if stopped || log.control.time_limit.is_some_and(|t| next > t) {
             return (init, true);
         }
     }
+    let built = Instant::now();
     let mut state = Engine::new(
         &problem.scene,
         init,
         problem.target.clone(),
         problem.user_importance.clone(),
     );
+    log.build = built.elapsed();
     let cells: Vec<CellRef> = (0..problem.init.len())
         .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
         .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
@@ -341,6 +347,8 @@ struct Log<'a> {
     flips: usize,
     /// The sweep count of the last history row.
     logged: Option<usize>,
+    /// How long the last level's engine took to build.
+    build: Duration,
 }
 
 impl Log<'_> {

@@ -111,11 +111,11 @@ impl ProblemFiles {
             .map_or(DEFAULT_PICTURE_NAME.into(), |t| t.display().to_string())
     }
 
-    /// The time limit of a `run` given `seconds` (or none): without one, a run on the default
-    /// preset stops after [`DEFAULT_PRESET_SECONDS`].
-    pub fn run_time_limit(&self, seconds: Option<f64>) -> Result<Option<Duration>, InputError> {
+    /// The optimiser's own limit of a `run` given no `--time-limit`: on the default preset,
+    /// [`DEFAULT_PRESET_SECONDS`] (post-processing then takes what it needs); else none.
+    pub fn run_default_limit(&self) -> Option<Duration> {
         let default = self.scene.is_none() && self.preset == DEFAULT_PRESET;
-        time_limit(seconds.or(default.then_some(DEFAULT_PRESET_SECONDS)))
+        default.then(|| Duration::from_secs_f64(DEFAULT_PRESET_SECONDS))
     }
 
     /// The scene: the file's or the preset's, snapped to LEGO plates with `lego`.
@@ -134,7 +134,12 @@ impl ProblemFiles {
     /// Read every file and build the problem, checking each input as it is read, so the first
     /// bad one is reported first.
     pub fn read(&self) -> Result<Problem, InputError> {
-        let scene = self.read_scene()?;
+        self.read_on(self.read_scene()?)
+    }
+
+    /// [`read`](Self::read) on a scene already read with [`read_scene`](Self::read_scene) (so
+    /// that the work can be estimated from it before the pictures are decoded).
+    pub fn read_on(&self, scene: Scene) -> Result<Problem, InputError> {
         let (name, shown) = (self.target_name(), |p: &Path| p.display().to_string());
         let target = match &self.target {
             Some(t) => read_picture(t)?,

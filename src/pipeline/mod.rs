@@ -20,7 +20,9 @@
 //! No other function here reads or writes a file, or a clock other than the optimiser's time
 //! limit.
 
+mod budget;
 mod convergence;
+mod estimate;
 mod export;
 mod inputs;
 mod method;
@@ -35,6 +37,7 @@ mod run;
 mod tests;
 
 pub use convergence::ConvergenceLog;
+pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estimate};
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
@@ -42,7 +45,9 @@ pub use inputs::{
 };
 pub use method::{Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
-pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};
+pub use postprocess::{
+    PostProcessed, postprocess, postprocess_within, summary as postprocess_summary,
+};
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{Model, Rendered, render};

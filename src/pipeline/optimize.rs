@@ -1,13 +1,16 @@
 //! The optimise stage: run the chosen method on a [`Problem`] and make the design with its
 //! [`Provenance`] and [`ConvergenceLog`].
 
+use std::time::Duration;
+
 use crate::atomic::FileSet;
 use crate::design::{Design, DesignImages};
 use crate::optimize::exact::{self, ExactOptions};
 use crate::optimize::paper::{self, PaperOptions};
-use crate::optimize::{Control, Problem, Step};
+use crate::optimize::{Control, Outcome, Problem, Step};
 use crate::render::Renderer;
 
+use super::budget::Budget;
 use super::convergence::ConvergenceLog;
 use super::method::Method;
 use super::provenance::Provenance;
@@ -73,13 +76,57 @@ impl Optimized {
 }
 
 /// Optimise `problem` with the method of `options`, reporting each step to `on_step`.
+///
+/// `control.time_limit` bounds the whole stage: the design's images that follow the optimiser
+/// (one render per layer, one more for a build) are reserved out of it, measured by a probe
+/// ([`Budget`]); when they do not fit anyway, the cumulative and ideal images are left out.
 pub fn optimize(
     problem: &Problem,
     options: &OptimizeOptions,
     control: &Control,
     on_step: &mut dyn FnMut(&Step),
 ) -> Optimized {
+    let budget = Budget::new(&problem.scene, control.time_limit);
+    optimize_within(problem, options, control, on_step, &budget, 0.0, None)
+}
+
+/// Full renders that a design's images take (see [`Design::images`]).
+pub(crate) fn image_renders(design_scene: &crate::scene::Scene) -> f64 {
+    (design_scene.layers.len() + usize::from(design_scene.build.is_some())) as f64
+}
+
+/// [`optimize`] within `budget`, keeping `later` renders' worth of time for the stages after it;
+/// `cap` limits the optimiser's loop alone on top of that.
+pub(crate) fn optimize_within(
+    problem: &Problem,
+    options: &OptimizeOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+    budget: &Budget,
+    later: f64,
+    cap: Option<Duration>,
+) -> Optimized {
+    let images = image_renders(&problem.scene);
+    let limit = match (budget.left_after(images + later), cap) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    let limited = Control {
+        time_limit: limit,
+        ..control.clone()
+    };
+    let control = &limited;
+    // When the images alone use up the limit, even the optimiser's first engine (a render of
+    // its coarsest level) is not built: the design is the start layers.
+    let skipped = !budget.affords(images + later);
     let outcome = match options.method {
+        _ if skipped => Outcome {
+            layers: problem.init.clone(),
+            history: Vec::new(),
+            iterations: 0,
+            seconds: 0.0,
+            stopped_early: true,
+        },
         Method::Paper => paper::optimize(problem, &options.paper, control, on_step),
         Method::Exact => exact::optimize(problem, &options.exact, control, on_step),
     };
@@ -97,13 +144,23 @@ pub fn optimize(
         provenance: provenance.to_map(),
         extra: Default::default(),
     };
-    let images = design.images(&Renderer::new(&design.scene));
+    let extras = budget.affords(images + later);
+    let images = design.images_with(&Renderer::new(&design.scene), extras);
+    let mut steps = outcome.history;
+    if let (true, Some(m)) = (skipped, images.metrics) {
+        // The one row of a skipped optimiser describes the design it returns.
+        steps.push(Step {
+            iteration: 0,
+            seconds: 0.0,
+            batch: 0,
+            energy: m.energy,
+            psnr_db: m.psnr_db,
+        });
+    }
     Optimized {
         design,
         provenance,
-        log: ConvergenceLog {
-            steps: outcome.history,
-        },
+        log: ConvergenceLog { steps },
         images,
     }
 }

@@ -1,10 +1,15 @@
 //! The post-process stage: a design made fabrication-ready (§4.3) with its [`PostReport`], and
 //! the report's text summary.
 
+use std::time::{Duration, Instant};
+
 use crate::atomic::FileSet;
 use crate::design::{Design, DesignImages};
 use crate::postprocess::{self, PostError, PostOptions, PostReport, StepQuality};
 use crate::render::Renderer;
+
+use super::budget::Budget;
+use super::optimize::image_renders;
 
 /// A post-processed design.
 #[derive(Debug, Clone)]
@@ -26,8 +31,34 @@ impl PostProcessed {
 
 /// Fill indecisive cells and make every layer one piece with its frame.
 pub fn postprocess(design: &Design, options: &PostOptions) -> Result<PostProcessed, PostError> {
-    let (design, report) = postprocess::postprocess(design, options)?;
-    let images = design.images(&Renderer::new(&design.scene));
+    postprocess_within(design, options, None)
+}
+
+/// [`postprocess`] within `time_limit` for the whole stage: the search stops in time for the
+/// design's images (measured by a probe, [`Budget`]), removing the floating pieces it has not
+/// reached, so the design is still one piece per layer; the cumulative and ideal images are
+/// left out when they do not fit.
+pub fn postprocess_within(
+    design: &Design,
+    options: &PostOptions,
+    time_limit: Option<Duration>,
+) -> Result<PostProcessed, PostError> {
+    options.check()?;
+    let budget = Budget::new(&design.scene, time_limit);
+    postprocess_with(design, options, &budget)
+}
+
+/// Post-process within `budget` (shared with the stages before it in a run).
+pub(crate) fn postprocess_with(
+    design: &Design,
+    options: &PostOptions,
+    budget: &Budget,
+) -> Result<PostProcessed, PostError> {
+    let images = image_renders(&design.scene);
+    let deadline = budget.left_after(images).map(|d| Instant::now() + d);
+    let (design, report) = postprocess::postprocess_until(design, options, deadline)?;
+    let extras = budget.affords(images);
+    let images = design.images_with(&Renderer::new(&design.scene), extras);
     Ok(PostProcessed {
         design,
         report,
@@ -61,15 +92,19 @@ pub fn summary(r: &PostReport) -> String {
         if let Some(q) = steps.next() {
             let cells: usize = l.joined.iter().map(|j| j.path_cells).sum();
             let longest = l.joined.iter().map(|j| j.path_cells).max().unwrap_or(0);
+            let unsearched = match l.removed_unsearched {
+                0 => String::new(),
+                n => format!(" ({n} without a search, the time limit being reached)"),
+            };
             s += &line(
                 q,
                 &format!(
                     "{name}: {} floating pieces: {} joined by paths ({cells} cells, longest {longest}), \
-                     {} joined on the way, {} removed",
+                     {} joined on the way, {} removed{unsearched}",
                     l.floating_components,
                     l.joined.len(),
                     l.merged_by_other_paths,
-                    l.removed.len()
+                    l.removed.len() + l.removed_unsearched
                 ),
             );
         }

@@ -7,9 +7,10 @@ use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::report::file_links;
 
+use super::budget::Budget;
 use super::export::{ExportSettings, Exported, export};
-use super::optimize::{OptimizeOptions, Optimized, optimize};
-use super::postprocess::{PostProcessed, postprocess};
+use super::optimize::{OptimizeOptions, Optimized, image_renders, optimize_within};
+use super::postprocess::{PostProcessed, postprocess_with};
 use super::report::report;
 
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
@@ -47,6 +48,9 @@ pub struct RunOptions {
     pub export: ExportSettings,
     /// The report's heading.
     pub title: String,
+    /// A limit for the optimiser's loop alone, on top of `control.time_limit` (which covers the
+    /// whole run): what a plain `softshadow run` on the default preset uses.
+    pub optimiser_limit: Option<std::time::Duration>,
 }
 
 /// What a run reports while it works.
@@ -97,7 +101,8 @@ impl Run {
     }
 }
 
-/// Run every stage on `problem`.
+/// Run every stage on `problem`; `control.time_limit` covers the whole run, post-processing
+/// included (`docs/reliability.md`).
 pub fn run(
     problem: &Problem,
     options: &RunOptions,
@@ -108,9 +113,19 @@ pub fn run(
         number: 1,
         name: "optimize",
     });
-    let optimized = optimize(problem, &options.optimize, control, &mut |s| {
-        progress(Progress::Step(s))
-    });
+    // The time limit covers the whole run: the optimiser keeps what post-processing needs
+    // (its engine, about two renders with filling indecisive cells, and its images).
+    let budget = Budget::new(&problem.scene, control.time_limit);
+    let later = 2.0 + image_renders(&problem.scene);
+    let optimized = optimize_within(
+        problem,
+        &options.optimize,
+        control,
+        &mut |s| progress(Progress::Step(s)),
+        &budget,
+        later,
+        options.optimiser_limit,
+    );
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
@@ -118,8 +133,8 @@ pub fn run(
         number: 2,
         name: "post-process",
     });
-    let postprocessed =
-        postprocess(&optimized.design, &options.postprocess).map_err(RunError::Postprocess)?;
+    let postprocessed = postprocess_with(&optimized.design, &options.postprocess, &budget)
+        .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
     progress(Progress::Stage {

@@ -14,6 +14,11 @@
 //! post-processing, so the costs then keep the shadow as it was designed.
 //!
 //! No I/O: [`postprocess`] takes a [`Design`] and returns the new design and a [`PostReport`].
+//! With a deadline ([`postprocess_until`]) the search stops in time: the pieces not yet searched
+//! are removed, so every layer is still one piece.
+//!
+//! (A little over 600 lines: the stage, the report types it fills and its search loop read
+//! together; the piece tests are in `pieces.rs` and the unit tests in `tests.rs`.)
 
 pub mod pieces;
 
@@ -124,6 +129,14 @@ pub struct LayerReport {
     pub removed: Vec<Removed>,
     /// Floating components joined for free by another component's path.
     pub merged_by_other_paths: usize,
+    /// Floating components removed without a path search, the time limit being reached
+    /// (written only when some were).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub removed_unsearched: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// What the final polish did.
@@ -154,6 +167,10 @@ pub struct PostReport {
     pub layers: Vec<LayerReport>,
     pub polish: PolishReport,
     pub seconds: f64,
+    /// The time limit was reached: the remaining floating pieces were removed without a path
+    /// search and the polish stopped (written only when true).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub time_limit_reached: bool,
 }
 
 impl PostReport {
@@ -237,7 +254,19 @@ pub fn postprocess(
     design: &Design,
     options: &PostOptions,
 ) -> Result<(Design, PostReport), PostError> {
+    postprocess_until(design, options, None)
+}
+
+/// [`postprocess`] that stops searching at `deadline`: from then on each layer's remaining
+/// floating pieces are removed without a path search (so every layer is still one piece with
+/// the frame, at a higher error) and the polish stops; the report says so.
+pub fn postprocess_until(
+    design: &Design,
+    options: &PostOptions,
+    deadline: Option<Instant>,
+) -> Result<(Design, PostReport), PostError> {
     check(design, options)?;
+    let late = || deadline.is_some_and(|d| Instant::now() >= d);
     let started = Instant::now();
     let scene = &design.scene;
     let [w, h] = scene.screen.pixels;
@@ -259,9 +288,15 @@ pub fn postprocess(
     let mut reports = Vec::new();
     for (n, &k) in order.iter().enumerate() {
         let blockers_before = st.layers()[k].blocker_count();
-        let filled = fill_indecisive(&mut st, k, &order[..n]);
+        // Filling only helps the search (more blockers, fewer pieces): past the deadline the
+        // pieces are removed anyway, so it is skipped.
+        let filled = if late() {
+            0
+        } else {
+            fill_indecisive(&mut st, k, &order[..n])
+        };
         steps.push(quality(&st, w, h, "indecisive", Some(k)));
-        let mut rep = connect_layer(&mut st, k, options.epsilon);
+        let mut rep = connect_layer(&mut st, k, options.epsilon, &late);
         steps.push(quality(&st, w, h, "connect", Some(k)));
         rep.indecisive_filled = filled;
         rep.blockers_before = blockers_before;
@@ -270,7 +305,7 @@ pub fn postprocess(
         reports.push(rep);
     }
     let changed = st.take_flips();
-    let polish = polish(&mut st, &order, options.polish_passes, changed);
+    let polish = polish(&mut st, &order, options.polish_passes, changed, &late);
     if options.polish_passes > 0 {
         steps.push(quality(&st, w, h, "polish", None));
     }
@@ -286,6 +321,7 @@ pub fn postprocess(
         layers: reports,
         polish,
         seconds,
+        time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
     };
     let mut out = design.clone();
     out.layers = st.into_layers();
@@ -350,7 +386,7 @@ fn grid_graph(cols: usize, rows: usize) -> DiGraph<(), ()> {
 
 /// Make layer k one piece with the frame (see the module doc). The report's counters other than
 /// the component lists are filled in by the caller.
-fn connect_layer(st: &mut Engine, k: usize, epsilon: f64) -> LayerReport {
+fn connect_layer(st: &mut Engine, k: usize, epsilon: f64, late: &dyn Fn() -> bool) -> LayerReport {
     let (cols, rows) = (st.layers()[k].cols, st.layers()[k].rows);
     let n = cols * rows;
     let comps = components(&st.layers()[k]);
@@ -375,27 +411,37 @@ fn connect_layer(st: &mut Engine, k: usize, epsilon: f64) -> LayerReport {
         joined: Vec::new(),
         removed: Vec::new(),
         merged_by_other_paths: 0,
+        removed_unsearched: 0,
     };
     if floating.is_empty() {
         return rep;
     }
-    let graph = grid_graph(cols, rows);
+    // Past the deadline not even the graph is built (for a 4096² layer it is gigabytes).
+    let graph = (!late()).then(|| grid_graph(cols, rows));
     let frame = NodeIndex::new(n);
     // Cost of turning each portal into a blocker, computed when a search first needs it and
     // forgotten when a flip changes pixels in its footprint. (Computing all of them up front
     // in parallel was tried: the searches need fewer than that, so it cost more CPU time.)
     let mut cost = vec![f64::NAN; n];
+    // Out of time: the pieces not yet searched are removed, all in one change of the engine,
+    // which keeps the layer one piece without a search.
+    let mut unsearched = Vec::new();
     for comp in floating {
         if main[comp.cells[0]] {
             rep.merged_by_other_paths += 1;
             continue;
         }
+        let Some(graph) = graph.as_ref().filter(|_| unsearched.is_empty() && !late()) else {
+            unsearched.extend_from_slice(&comp.cells);
+            rep.removed_unsearched += 1;
+            continue;
+        };
         let remove_de = st.delta_set(k, &comp.cells, false);
         let found = {
             let stref: &Engine = st;
             let blocker = &stref.layers()[k].blocker;
             astar(
-                &graph,
+                graph,
                 NodeIndex::new(comp.cells[0]),
                 |v| v == frame || main[v.index()],
                 |e| {
@@ -448,6 +494,7 @@ fn connect_layer(st: &mut Engine, k: usize, epsilon: f64) -> LayerReport {
             }
         }
     }
+    st.set_cells(k, &unsearched, false);
     debug_assert!(is_one_piece(&st.layers()[k]));
     rep
 }
@@ -458,12 +505,14 @@ fn connect_layer(st: &mut Engine, k: usize, epsilon: f64) -> LayerReport {
 /// it flipped, since it was last looked at. (Elsewhere nothing it depends on has changed, so
 /// the design is as its optimiser left it.) `changed` lists the flips so far, as (layer, cell).
 /// Each pass finds the candidates of a layer in parallel, then re-checks each one exactly
-/// against the current state before flipping it, so every flip is an exact improvement.
+/// against the current state before flipping it, so every flip is an exact improvement. No pass
+/// starts once `late()` says the time limit is reached.
 pub fn polish(
     st: &mut Engine,
     order: &[usize],
     passes: usize,
     changed: Vec<(usize, usize)>,
+    late: &dyn Fn() -> bool,
 ) -> PolishReport {
     use rayon::prelude::*;
     let mut rep = PolishReport::default();
@@ -475,7 +524,7 @@ pub fn polish(
         }
     };
     let mut recent = changed;
-    while rep.passes < passes && !recent.is_empty() {
+    while rep.passes < passes && !recent.is_empty() && !late() {
         rep.passes += 1;
         let dirty = DirtyPixels::new(st, &recent);
         let mut near: Vec<Vec<bool>> = st

@@ -8,7 +8,7 @@
 //! - **arbitrary point lights** use per-(pixel column, light) and per-(pixel row, light) tables.
 //!
 //! Both take their cell indices from [`crate::scene::crossing`] and [`crate::scene::Layer`]'s
-//! lookups, as does the ray-by-ray [`reference`] evaluation the tests compare with.
+//! lookups, as does the ray-by-ray `reference` evaluation the tests compare with.
 
 //! The forward model: physical penumbra image and the paper's fractional potential (docs/format.md).
 //!
@@ -26,9 +26,12 @@
 //! - **arbitrary point lights** use per-(pixel column, light) and per-(pixel row, light) tables.
 //!
 //! Both take their cell indices from [`crate::scene::crossing`] and [`crate::scene::Layer`]'s
-//! lookups, as does the ray-by-ray [`reference`] evaluation the tests compare with.
+//! lookups, as does the ray-by-ray `reference` evaluation the tests compare with.
 
 pub mod engine;
+/// The slow ray-by-ray evaluation the tests compare every fast path with (tests and the
+/// `testkit` feature only).
+#[cfg(any(test, feature = "testkit"))]
 pub mod reference;
 pub mod tables;
 

@@ -23,7 +23,7 @@ use crate::atomic::FileSet;
 use crate::design::Png;
 use crate::metrics::Metrics;
 
-pub use page::{base64, escape, html};
+pub use page::html;
 
 /// Everything the report shows. Every part is optional: what a run lacks is left out of the page
 /// with a short note saying so.

@@ -1,5 +1,6 @@
 //! Tests of the report page.
 
+use super::page::base64;
 use super::*;
 
 /// A 2×1 gray PNG (one black, one white pixel).

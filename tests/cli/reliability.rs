@@ -978,3 +978,197 @@ fn edited_design_folders_get_one_line_each() {
         assert!(!tmp.path().join("o.png").exists() && !tmp.path().join("p").exists());
     }
 }
+
+// ---- 7: bounded work (issue item 7) ----
+
+/// A scene of `lights` point lights in a square over the `small` preset, `pixels`² screen
+/// pixels and three layers.
+fn point_scene(lights: usize, pixels: usize) -> Scene {
+    small_with(|s| {
+        let n = (lights as f64).sqrt() as usize;
+        let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
+        s.lights = Lights::Points((0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect());
+        s.screen.pixels = [pixels, pixels];
+        while s.layers.len() < 3 {
+            let mut l = s.layers[0].clone();
+            l.z = 300.0 + 200.0 * s.layers.len() as f64;
+            s.layers.push(l);
+        }
+    })
+}
+
+/// Wall seconds of one `softshadow render` of design folder `d` (the render time the limit's
+/// slack is counted in, measured on the machine as loaded now).
+fn render_seconds(dir: &Path, d: &str) -> f64 {
+    let t = Instant::now();
+    ok(&bounded(
+        dir,
+        &["render", "--design", d, "-o", "r.png"],
+        300,
+        None,
+        &[],
+    ));
+    t.elapsed().as_secs_f64()
+}
+
+fn timed(dir: &Path, args: &[&str]) -> (Output, f64) {
+    let t = Instant::now();
+    let out = bounded(dir, args, 300, None, &[]);
+    (out, t.elapsed().as_secs_f64())
+}
+
+#[test]
+fn optimize_holds_its_time_limit_with_the_designs_images_at_scale() {
+    // 2048 point lights × 256² pixels × 3 layers: one render is 4·10⁸ ray tests (seconds).
+    // Before, the limit covered only the optimiser's loop: its levels' engines and the
+    // design's three cumulative renders came on top, about five renders past the limit.
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.json"), point_scene(2048, 256).to_json()).unwrap();
+    let horse = fixtures().join("horse.png");
+    let args = [
+        "optimize",
+        "--scene",
+        "s.json",
+        "--target",
+        horse.to_str().unwrap(),
+    ];
+    let (out, wall) = timed(
+        tmp.path(),
+        &[&args[..], &["-o", "o", "--time-limit", "0.5"]].concat(),
+    );
+    ok(&out);
+    let render = render_seconds(tmp.path(), "o");
+    // The bound is 10 % of the limit plus one render; twice that and a second of process
+    // start and PNG writing keep the test about hangs, not speed.
+    assert!(
+        wall <= 0.55 + 2.0 * render + 1.0,
+        "optimize --time-limit 0.5 took {wall:.1} s, one render {render:.1} s"
+    );
+}
+
+#[test]
+fn run_holds_its_time_limit_post_processing_included() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.json"), point_scene(1024, 256).to_json()).unwrap();
+    let horse = fixtures().join("horse.png");
+    let (out, wall) = timed(
+        tmp.path(),
+        &[
+            "run",
+            horse.to_str().unwrap(),
+            "--scene",
+            "s.json",
+            "-o",
+            "r",
+            "--time-limit",
+            "1",
+        ],
+    );
+    ok(&out);
+    let render = render_seconds(tmp.path(), "r/postprocess");
+    // A run that is out of time still renders four times for a valid design: the optimised
+    // design's shadow, post-processing's engine and indecisive test, the final shadow.
+    assert!(
+        wall <= 1.1 + 5.0 * render + 2.0,
+        "run --time-limit 1 took {wall:.1} s, one render {render:.1} s"
+    );
+    let d = softshadow::design::read_design(&tmp.path().join("r/postprocess")).unwrap();
+    assert!(d.layers.iter().all(softshadow::postprocess::is_one_piece));
+}
+
+/// A design of one 4096² layer with random blockers (10 %): about 780 000 floating pieces.
+fn speckled_design(dir: &Path) {
+    let scene = small_with(|s| {
+        s.layers.truncate(1);
+        s.layers[0].cells = [4096, 4096];
+        s.screen.pixels = [1024, 1024];
+    });
+    let mut rng = Rng::new(7);
+    let mut g = LayerGrid::open_for(&scene.layers[0]);
+    for b in g.blocker.iter_mut() {
+        *b = rng.chance(0.1);
+    }
+    let d = softshadow::testkit::design(scene.clone(), vec![g]);
+    d.to_files(&Renderer::new(&scene)).commit(dir).unwrap();
+}
+
+#[test]
+fn postprocess_of_a_4096_cell_layer_holds_its_time_limit_and_stays_valid() {
+    // Before: no time limit, past 40 s at 2.9 GB (the search graph of 16.7 M cells).
+    let tmp = tempfile::tempdir().unwrap();
+    speckled_design(&tmp.path().join("d"));
+    let render = render_seconds(tmp.path(), "d");
+    let (out, wall) = timed(
+        tmp.path(),
+        &[
+            "postprocess",
+            "--design",
+            "d",
+            "-o",
+            "p",
+            "--time-limit",
+            "2",
+        ],
+    );
+    ok(&out);
+    // The passes over every cell before the search (the engine, finding the pieces) are not
+    // interruptible: a few renders' worth at this size.
+    assert!(
+        wall <= 2.2 + 4.0 * render + 3.0,
+        "postprocess --time-limit 2 took {wall:.1} s, one render {render:.1} s"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning: a large scene") && err.contains("GiB"),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(tmp.path().join("p/postprocess.json")).unwrap();
+    assert!(report.contains("\"time_limit_reached\": true"), "{report}");
+    assert!(
+        report.contains("removed_unsearched"),
+        "the pieces not searched are counted"
+    );
+    let d = softshadow::design::read_design(&tmp.path().join("p")).unwrap();
+    assert!(softshadow::postprocess::is_one_piece(&d.layers[0]));
+}
+
+#[test]
+fn a_scene_beyond_the_memory_cap_is_refused_before_any_work() {
+    // Inside the ray-test cap (65 536 × 1 pixels × 65 536 lights × 40 layers = 1.7·10¹¹), but
+    // its ray tables alone would be about 1.4 TB.
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = small_with(|s| {
+        s.screen.pixels = [65_536, 1];
+        s.screen.size = [400.0, 400.0 / 65_536.0];
+        s.lights = Lights::Points(
+            (0..65_536)
+                .map(|i| [(i % 256) as f64 - 128.0, (i / 256) as f64 - 128.0, 1200.0])
+                .collect(),
+        );
+        let base = s.layers[0].clone();
+        s.layers = (0..40)
+            .map(|k| {
+                let mut l = base.clone();
+                l.z = 100.0 + 20.0 * k as f64;
+                l.cells = [4, 4];
+                l
+            })
+            .collect();
+    });
+    std::fs::write(tmp.path().join("s.json"), scene.to_json()).unwrap();
+    let horse = fixtures().join("horse.png");
+    let t0 = Instant::now();
+    let args = [
+        "optimize",
+        "--scene",
+        "s.json",
+        "--target",
+        horse.to_str().unwrap(),
+        "-o",
+        "o",
+    ];
+    let out = bounded(tmp.path(), &args, 20, None, &[]);
+    assert_user_error(&out, "GiB of memory");
+    assert!(t0.elapsed() < Duration::from_secs(10), "refused up front");
+    assert!(!tmp.path().join("o").exists());
+}

@@ -1,0 +1,161 @@
+//! The up-front estimate of a command's work: ray tests per render and peak memory, from the
+//! scene alone (no table is built), so that a scene far beyond the machine is refused in one
+//! line before any work, and a large one is announced with its figures (`docs/reliability.md`).
+//!
+//! The memory figure follows the engine's layout (`render::tables`, `render::engine`): the ray
+//! tables hold one cell span (8 bytes) per (sub-slab, pixel column, light column) and per
+//! (sub-slab, pixel row, light row) of every layer — for point lights every light is its own
+//! column and row, so they grow with pixels × lights —; the grid path adds one 64-light word
+//! per (sub-slab, cell row, pixel column, 64 light columns); per pixel and per cell a few
+//! numbers; post-processing's search graph 8 edges per cell of the largest layer. It is an
+//! estimate (within a factor of about 2 of the measured peak in `docs/reliability.md`), not a
+//! bound.
+
+use crate::render::Model;
+use crate::scene::{Lights, Scene};
+
+/// Estimated peak memory above which a command is refused before any work (bytes).
+pub const MAX_BYTES: f64 = 16.0 * GIB;
+/// Estimated peak memory above which a command warns, with the figure, and goes on.
+pub const WARN_BYTES: f64 = 2.0 * GIB;
+/// Ray tests per render above which a command warns (about a minute per render on 2 cores).
+pub const WARN_RAY_TESTS: f64 = 2.0e10;
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// Which stages a command runs, for the memory they add.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Work {
+    /// `render`: one renderer.
+    Render,
+    /// `optimize`: the engine and, afterwards, a renderer for the design's images.
+    Optimize,
+    /// `postprocess`: the engine and its search graph.
+    Postprocess,
+    /// `run`: all of them (one at a time).
+    Run,
+}
+
+/// The estimated work of one command on one scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Ray-cell tests of one full render: pixels × lights × layers × sub-slabs.
+    pub ray_tests: f64,
+    /// Estimated peak memory, in bytes.
+    pub bytes: f64,
+}
+
+/// The estimate of `work` on `scene`.
+pub fn estimate(scene: &Scene, work: Work) -> Estimate {
+    let model = Model::of(scene);
+    let slabs = model.slabs as f64;
+    let [nx, ny] = scene.screen.pixels.map(|v| v as f64);
+    let (la, lb) = match &scene.lights {
+        Lights::Grid(g) => (g.count[0] as f64, g.count[1] as f64),
+        Lights::Points(p) => (p.len() as f64, p.len() as f64),
+    };
+    let grid = matches!(scene.lights, Lights::Grid(_));
+    let layers = scene.layers.len() as f64;
+    let cells: f64 = scene
+        .layers
+        .iter()
+        .map(|l| (l.cells[0] * l.cells[1]) as f64)
+        .sum();
+    let largest = scene
+        .layers
+        .iter()
+        .map(|l| (l.cells[0] * l.cells[1]) as f64)
+        .fold(0.0, f64::max);
+    let tables = layers * slabs * (nx * la + ny * lb) * 8.0;
+    let words: f64 = if grid {
+        let w = (la / 64.0).ceil();
+        let per_layer = scene.layers.iter().map(|l| (l.cells[1] + 1) as f64);
+        per_layer.map(|rows| slabs * rows * nx * w * 8.0).sum()
+    } else {
+        0.0
+    };
+    // Image, target, residual, weights and their copies; cell grids, footprints and caches.
+    let fixed = nx * ny * 64.0 + cells * 48.0;
+    // A renderer of the ideal model too, when the scene has a build.
+    let renderer = tables * if scene.build.is_some() { 2.0 } else { 1.0 };
+    let engine = tables + words;
+    // petgraph: a node (8 bytes) per cell and 8 edges (16 bytes each), plus a cost per cell.
+    let graph = largest * (8.0 + 8.0 * 16.0 + 8.0);
+    let bytes = fixed
+        + match work {
+            Work::Render => renderer,
+            Work::Optimize => engine.max(renderer),
+            Work::Postprocess => engine + graph,
+            Work::Run => (engine + graph).max(renderer),
+        };
+    let lights = scene.light_count() as f64;
+    Estimate {
+        ray_tests: nx * ny * lights * layers * slabs,
+        bytes,
+    }
+}
+
+impl Estimate {
+    /// Refuse the work when its memory is over [`MAX_BYTES`]; the message gives the figures.
+    pub fn check(&self) -> Result<(), String> {
+        if self.bytes > MAX_BYTES {
+            return Err(format!(
+                "this scene needs about {} of memory ({:.1e} ray tests per render), more than the \
+                 {} a command may take; use fewer pixels, lights or cells",
+                gib(self.bytes),
+                self.ray_tests,
+                gib(MAX_BYTES)
+            ));
+        }
+        Ok(())
+    }
+
+    /// A warning with the figures when the work is large (over [`WARN_BYTES`] or
+    /// [`WARN_RAY_TESTS`]), else none.
+    pub fn warning(&self) -> Option<String> {
+        (self.bytes > WARN_BYTES || self.ray_tests > WARN_RAY_TESTS).then(|| {
+            format!(
+                "a large scene: about {} of memory and {:.1e} ray tests per render; \
+                 each render may take minutes",
+                gib(self.bytes),
+                self.ray_tests
+            )
+        })
+    }
+}
+
+fn gib(bytes: f64) -> String {
+    format!("{:.1} GiB", bytes / GIB)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn presets_pass_quietly_and_big_scenes_warn_or_are_refused() {
+        for name in crate::scene::PRESET_NAMES {
+            let e = estimate(&preset(name).unwrap(), Work::Run);
+            assert!(e.check().is_ok() && e.warning().is_none(), "{name}: {e:?}");
+        }
+        // The issue's point-light scene: 65 536 lights, 1000² pixels, 3 layers.
+        let mut s = preset("small").unwrap();
+        s.screen.pixels = [1000, 1000];
+        s.lights = Lights::Points(vec![[0.0, 0.0, 1200.0]; 65_536]);
+        while s.layers.len() < 3 {
+            let mut l = s.layers[0].clone();
+            l.z += 10.0 * s.layers.len() as f64;
+            s.layers.push(l);
+        }
+        let e = estimate(&s, Work::Optimize);
+        assert!((e.ray_tests - 1.966e11).abs() < 1e9, "{e:?}");
+        // 3 layers × (1000 + 1000) × 65 536 spans of 8 bytes: 2.9 GiB of tables.
+        assert!(e.bytes > 3.0e9 && e.bytes < 4.0e9, "{e:?}");
+        assert!(e.check().is_ok());
+        assert!(e.warning().unwrap().contains("GiB"));
+        s.screen.pixels = [4000, 4000];
+        let e = estimate(&s, Work::Optimize);
+        assert!(e.check().unwrap_err().contains("GiB"), "{e:?}");
+    }
+}
