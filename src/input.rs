@@ -11,6 +11,7 @@ use std::fs;
 use std::io::{self, Read};
 use std::path::{Component, Path, PathBuf};
 
+use crate::design::DesignError;
 use crate::export::ExportError;
 use crate::imageio::ImageIoError;
 use crate::scene::{PRESET_NAMES, Scene, SceneError, preset};
@@ -178,6 +179,8 @@ pub enum InputError {
     Image(#[from] ImageIoError),
     #[error(transparent)]
     Export(#[from] ExportError),
+    #[error(transparent)]
+    Design(#[from] DesignError),
     /// A flag or a file list that does not fit the scene: the message names it.
     #[error("{0}")]
     Refused(String),

@@ -6,8 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::design::{input_files, read_design};
-use softshadow::pipeline::{self, Model, Work, read_scene_layers};
+use softshadow::pipeline::{self, Model, RenderFiles, Work};
 
 use super::common::{check_out_dir, check_out_file, check_work, commit, named, write_out};
 
@@ -36,26 +35,20 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut inputs: Vec<PathBuf> = args.design.iter().flat_map(|d| input_files(d)).collect();
-    inputs.extend(args.scene.iter().chain(&args.layer).cloned());
+    let files = RenderFiles {
+        design: args.design,
+        scene: args.scene,
+        layers: args.layer,
+    };
+    let inputs = files.inputs();
     check_out_file("-o", &args.output, &inputs)?;
     if let Some(dir) = &args.cumulative {
         check_out_dir("--cumulative", dir, &inputs)?;
     }
-    let (scene, layers, target) = match (&args.design, &args.scene) {
-        (Some(d), _) => {
-            let design = read_design(d)?;
-            (design.scene, design.layers, design.target)
-        }
-        (None, Some(path)) => {
-            let (scene, layers) = read_scene_layers(path, &args.layer)?;
-            (scene, layers, None)
-        }
-        (None, None) => unreachable!("clap requires --design or --scene"),
-    };
-    check_work(&scene, Work::Render)?;
+    let d = files.read()?;
+    check_work(&d.scene, Work::Render)?;
     let wanted = args.cumulative.is_some();
-    let out = pipeline::render(&scene, &layers, target.as_deref(), args.model, wanted);
+    let out = pipeline::render(&d.scene, &d.layers, d.target.as_deref(), args.model, wanted);
     // The folder first: when it cannot be written the image is left as it was.
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;

@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
@@ -90,9 +90,7 @@ pub fn run(args: Args) -> Result<()> {
             .filter(|_| args.time_limit.is_none()),
         ..RunOptions::default()
     };
-    // The export's flags and ranges are checked against the scene now, not after optimising.
-    pipeline::check_export(&problem.scene, &options.export)
-        .context("run exports with export's default flags, which this scene does not allow")?;
+    pipeline::check_run(&problem.scene, &options)?;
 
     // One display across the stages (drawn only when stderr is a terminal).
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");

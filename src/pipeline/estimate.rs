@@ -154,7 +154,7 @@ mod tests {
         assert!(e.bytes > 3.0e9 && e.bytes < 4.0e9, "{e:?}");
         assert!(e.check().is_ok());
         assert!(e.warning().unwrap().contains("GiB"));
-        s.screen.pixels = [4000, 4000];
+        s.screen.pixels = [8000, 8000];
         let e = estimate(&s, Work::Optimize);
         assert!(e.check().unwrap_err().contains("GiB"), "{e:?}");
     }

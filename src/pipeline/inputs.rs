@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use crate::design::{Design, input_files, read_design};
 use crate::export::lego::snap_scene;
 use crate::grid::LayerGrid;
 use crate::imageio;
@@ -170,6 +171,44 @@ impl ProblemFiles {
             }
         }
         Ok(builder.build())
+    }
+}
+
+/// The inputs of `render`: a design folder (or its `design.json`), or else a scene file with
+/// one layer image per scene layer.
+#[derive(Debug, Clone, Default)]
+pub struct RenderFiles {
+    pub design: Option<PathBuf>,
+    pub scene: Option<PathBuf>,
+    pub layers: Vec<PathBuf>,
+}
+
+impl RenderFiles {
+    /// Every file this reads.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut inputs: Vec<PathBuf> = self.design.iter().flat_map(|d| input_files(d)).collect();
+        inputs.extend(self.scene.iter().chain(&self.layers).cloned());
+        inputs
+    }
+
+    /// The design (scene, layers and, from a design folder, its target).
+    pub fn read(&self) -> Result<Design, InputError> {
+        match (&self.design, &self.scene) {
+            (Some(d), _) => Ok(read_design(d)?),
+            (None, Some(scene)) => {
+                let (scene, layers) = read_scene_layers(scene, &self.layers)?;
+                Ok(Design {
+                    scene,
+                    layers,
+                    target: None,
+                    provenance: Default::default(),
+                    extra: Default::default(),
+                })
+            }
+            (None, None) => Err(InputError::Refused(
+                "give a design (--design) or a scene (--scene)".into(),
+            )),
+        }
     }
 }
 

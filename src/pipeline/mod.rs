@@ -41,7 +41,7 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    read_scene_layers, time_limit,
+    RenderFiles, read_scene_layers, time_limit,
 };
 pub use method::{Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
@@ -52,4 +52,4 @@ pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{Model, Rendered, render};
 pub use report::{report, report_input};
-pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, run, run_outputs};
+pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};

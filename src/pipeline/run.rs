@@ -71,6 +71,17 @@ pub enum RunError {
     Postprocess(PostError),
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// [`check_run`]: the scene does not allow the export's settings.
+    #[error("run exports with export's default flags, which this scene does not allow")]
+    Unexportable(#[source] ExportError),
+}
+
+/// Refuse a run whose export the scene does not allow, before any work (rather than after
+/// optimising).
+pub fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<(), RunError> {
+    super::export::check(scene, &options.export)
+        .map(|_| ())
+        .map_err(RunError::Unexportable)
 }
 
 /// A finished run: each stage's typed result, and every file.
