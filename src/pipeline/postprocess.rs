@@ -45,19 +45,23 @@ pub fn postprocess_within(
 ) -> Result<PostProcessed, PostError> {
     options.check()?;
     let budget = Budget::new(&design.scene, time_limit);
-    postprocess_with(design, options, &budget)
+    postprocess_with(design, options, &budget, 0.0)
 }
 
-/// Post-process within `budget` (shared with the stages before it in a run).
+/// Post-process within `budget` (shared with the stages before it in a run), keeping `later`
+/// renders' worth of time for the stages after it.
 pub(crate) fn postprocess_with(
     design: &Design,
     options: &PostOptions,
     budget: &Budget,
+    later: f64,
 ) -> Result<PostProcessed, PostError> {
     let images = image_renders(&design.scene);
-    let deadline = budget.left_after(images).map(|d| Instant::now() + d);
+    let deadline = budget
+        .left_after(images + later)
+        .map(|d| Instant::now() + d);
     let (design, report) = postprocess::postprocess_until(design, options, deadline)?;
-    let extras = budget.affords(images);
+    let extras = budget.affords(images + later);
     let images = design.images_with(&Renderer::new(&design.scene), extras);
     Ok(PostProcessed {
         design,

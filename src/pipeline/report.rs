@@ -17,6 +17,25 @@ pub fn report_input(
     exported: &Exported,
     files: Vec<FileLink>,
 ) -> ReportInput {
+    report_input_with(title, optimized, post, exported, files, true)
+}
+
+/// Full renders the report's tolerance section takes: the nominal one, each layer moved both
+/// ways along three axes, the panel both ways along two ([`crate::tolerance::tolerance`]).
+pub(crate) fn tolerance_renders(scene: &crate::scene::Scene) -> f64 {
+    (1 + 6 * scene.layers.len() + 4) as f64
+}
+
+/// [`report_input`]; without `tolerance` the tolerance section is left out (a run whose time
+/// limit leaves no room for its renders).
+pub(crate) fn report_input_with(
+    title: &str,
+    optimized: &Optimized,
+    post: &PostProcessed,
+    exported: &Exported,
+    files: Vec<FileLink>,
+    tolerance: bool,
+) -> ReportInput {
     let mut input = ReportInput::for_design(&post.design.scene, &post.images);
     let p = &optimized.provenance;
     input.title = title.to_string();
@@ -40,7 +59,7 @@ pub fn report_input(
             format!("{:.4} → {:.4}", b.ssim, a.ssim),
         ));
     }
-    if let Some(target) = &post.design.target {
+    if let (true, Some(target)) = (tolerance, &post.design.target) {
         let t = crate::tolerance::tolerance(
             &post.design.scene,
             &post.design.layers,
@@ -106,4 +125,17 @@ pub fn report(
     files: Vec<FileLink>,
 ) -> String {
     report::html(&report_input(title, optimized, post, exported, files))
+}
+
+/// [`report`], with or without the tolerance section.
+pub(crate) fn report_with(
+    title: &str,
+    optimized: &Optimized,
+    post: &PostProcessed,
+    exported: &Exported,
+    files: Vec<FileLink>,
+    tolerance: bool,
+) -> String {
+    let input = report_input_with(title, optimized, post, exported, files, tolerance);
+    report::html(&input)
 }

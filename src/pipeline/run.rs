@@ -11,7 +11,7 @@ use super::budget::Budget;
 use super::export::{ExportSettings, Exported, export};
 use super::optimize::{OptimizeOptions, Optimized, image_renders, optimize_within};
 use super::postprocess::{PostProcessed, postprocess_with};
-use super::report::report;
+use super::report::{report_with, tolerance_renders};
 
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
@@ -124,10 +124,13 @@ pub fn run(
         number: 1,
         name: "optimize",
     });
-    // The time limit covers the whole run: the optimiser keeps what post-processing needs
-    // (its engine, about two renders with filling indecisive cells, and its images).
+    // The time limit covers the whole run: the optimiser keeps what the later stages need —
+    // post-processing's engine and indecisive test (about two renders) and its images, the
+    // export's shadow (one) and the report's tolerance section — and post-processing keeps
+    // the last two.
     let budget = Budget::new(&problem.scene, control.time_limit);
-    let later = 2.0 + image_renders(&problem.scene);
+    let after_post = 1.0 + tolerance_renders(&problem.scene);
+    let later = 2.0 + image_renders(&problem.scene) + after_post;
     let optimized = optimize_within(
         problem,
         &options.optimize,
@@ -144,8 +147,9 @@ pub fn run(
         number: 2,
         name: "post-process",
     });
-    let postprocessed = postprocess_with(&optimized.design, &options.postprocess, &budget)
-        .map_err(RunError::Postprocess)?;
+    let postprocessed =
+        postprocess_with(&optimized.design, &options.postprocess, &budget, after_post)
+            .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
     progress(Progress::Stage {
@@ -159,12 +163,13 @@ pub fn run(
         number: 4,
         name: "report",
     });
-    let page = report(
+    let page = report_with(
         &options.title,
         &optimized,
         &postprocessed,
         &exported,
         file_links(&files),
+        budget.affords(tolerance_renders(&problem.scene)),
     );
     files.add("report.html", page.into_bytes());
     Ok(Run {

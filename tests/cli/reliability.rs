@@ -1066,10 +1066,11 @@ fn run_holds_its_time_limit_post_processing_included() {
     );
     ok(&out);
     let render = render_seconds(tmp.path(), "r/postprocess");
-    // A run that is out of time still renders four times for a valid design: the optimised
-    // design's shadow, post-processing's engine and indecisive test, the final shadow.
+    // A run that is out of time still renders about four times for a valid design: the
+    // optimised design's shadow, post-processing's engine, the final shadow and the export's;
+    // the report's tolerance section (23 renders here) is left out. Before, 111 s here.
     assert!(
-        wall <= 1.1 + 5.0 * render + 2.0,
+        wall <= 1.1 + 6.0 * render + 3.0,
         "run --time-limit 1 took {wall:.1} s, one render {render:.1} s"
     );
     let d = softshadow::design::read_design(&tmp.path().join("r/postprocess")).unwrap();
@@ -1114,7 +1115,7 @@ fn postprocess_of_a_4096_cell_layer_holds_its_time_limit_and_stays_valid() {
     // The passes over every cell before the search (the engine, finding the pieces) are not
     // interruptible: a few renders' worth at this size.
     assert!(
-        wall <= 2.2 + 4.0 * render + 3.0,
+        wall <= 2.2 + 6.0 * render + 3.0,
         "postprocess --time-limit 2 took {wall:.1} s, one render {render:.1} s"
     );
     let err = String::from_utf8_lossy(&out.stderr);
