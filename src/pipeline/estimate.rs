@@ -113,12 +113,17 @@ impl Estimate {
     /// A warning with the figures when the work is large (over [`WARN_BYTES`] or
     /// [`WARN_RAY_TESTS`]), else none.
     pub fn warning(&self) -> Option<String> {
-        (self.bytes > WARN_BYTES || self.ray_tests > WARN_RAY_TESTS).then(|| {
+        let slow = self.ray_tests > WARN_RAY_TESTS;
+        (self.bytes > WARN_BYTES || slow).then(|| {
             format!(
-                "a large scene: about {} of memory and {:.1e} ray tests per render; \
-                 each render may take minutes",
+                "a large scene: about {} of memory and {:.1e} ray tests per render{}",
                 gib(self.bytes),
-                self.ray_tests
+                self.ray_tests,
+                if slow {
+                    "; each render may take minutes"
+                } else {
+                    ""
+                }
             )
         })
     }
