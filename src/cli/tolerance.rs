@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args as ClapArgs;
 
-use softshadow::design::read_design;
+use softshadow::design::{input_files, read_design};
 use softshadow::tolerance::{ToleranceOptions, tolerance};
 
 use super::common::{check_out_file, say, write_out};
@@ -34,7 +34,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     opts.check().map_err(anyhow::Error::msg)?;
     if let Some(p) = &args.output {
-        check_out_file("-o", p, &[])?;
+        check_out_file("-o", p, &input_files(&args.design))?;
     }
     let design = read_design(&args.design)?;
     let Some(target) = &design.target else {

@@ -612,6 +612,8 @@ fn outputs_may_not_replace_inputs() {
         ],
         vec!["postprocess", "--design", "d", "-o", "d"],
         vec!["export", "--design", "d/design.json", "-o", "d"],
+        vec!["tolerance", "--design", "d", "-o", "d/design.json"],
+        vec!["run", "d/target.png", "--preset", "small", "-o", "d"],
         vec![
             "optimize",
             "--preset",
