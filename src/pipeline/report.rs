@@ -126,16 +126,3 @@ pub fn report(
 ) -> String {
     report::html(&report_input(title, optimized, post, exported, files))
 }
-
-/// [`report`], with or without the tolerance section.
-pub(crate) fn report_with(
-    title: &str,
-    optimized: &Optimized,
-    post: &PostProcessed,
-    exported: &Exported,
-    files: Vec<FileLink>,
-    tolerance: bool,
-) -> String {
-    let input = report_input_with(title, optimized, post, exported, files, tolerance);
-    report::html(&input)
-}

@@ -11,7 +11,7 @@ use super::budget::Budget;
 use super::export::{ExportSettings, Exported, export};
 use super::optimize::{OptimizeOptions, Optimized, image_renders, optimize_within};
 use super::postprocess::{PostProcessed, postprocess_with};
-use super::report::{report_with, tolerance_renders};
+use super::report::{report_input_with, tolerance_renders};
 
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
@@ -163,14 +163,14 @@ pub fn run(
         number: 4,
         name: "report",
     });
-    let page = report_with(
+    let page = crate::report::html(&report_input_with(
         &options.title,
         &optimized,
         &postprocessed,
         &exported,
         file_links(&files),
         budget.affords(tolerance_renders(&problem.scene)),
-    );
+    ));
     files.add("report.html", page.into_bytes());
     Ok(Run {
         optimized,
