@@ -3,17 +3,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::atomic::write_file;
-use softshadow::design::{input_files, read_design};
-use softshadow::imageio;
-use softshadow::pipeline::{self, Model};
+use softshadow::pipeline::{self, Model, RenderFiles, Work};
 
-use super::common::{
-    check_not_input, check_out_dir, check_out_file, commit, named, read, read_scene,
-};
+use super::common::{check_out_dir, check_out_file, check_work, commit, named, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -40,46 +35,24 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    check_out_file(&args.output)?;
-    if let Some(dir) = &args.cumulative {
-        check_out_dir(dir)?;
-    }
-    let mut inputs: Vec<PathBuf> = args.design.iter().flat_map(|d| input_files(d)).collect();
-    inputs.extend(args.scene.iter().chain(&args.layer).cloned());
-    check_not_input("-o", &args.output, &inputs)?;
-    if let Some(dir) = &args.cumulative {
-        check_not_input("--cumulative", dir, &inputs)?;
-    }
-    let (scene, layers, gray, target) = if let Some(d) = &args.design {
-        let design = read_design(d)?;
-        (design.scene, design.layers, design.gray, design.target)
-    } else {
-        let path = args
-            .scene
-            .as_ref()
-            .expect("clap requires --design or --scene");
-        let scene = read_scene(path)?;
-        if args.layer.len() != scene.layers.len() {
-            bail!(
-                "{}: the scene has {} layers but {} --layer images were given",
-                path.display(),
-                scene.layers.len(),
-                args.layer.len()
-            );
-        }
-        let mut layers = Vec::new();
-        for (p, l) in args.layer.iter().zip(&scene.layers) {
-            let shown = p.display().to_string();
-            layers.push(imageio::decode_layer(&read(p)?, l.cells, &shown)?);
-        }
-        (scene, layers, Vec::new(), None)
+    let files = RenderFiles {
+        design: args.design,
+        scene: args.scene,
+        layers: args.layer,
     };
+    let inputs = files.inputs();
+    check_out_file("-o", &args.output, &inputs)?;
+    if let Some(dir) = &args.cumulative {
+        check_out_dir("--cumulative", dir, &inputs)?;
+    }
+    let d = files.read()?;
+    check_work(&d.scene, Work::Render)?;
     let wanted = args.cumulative.is_some();
     let out = pipeline::render_mixed(
-        &scene,
-        &layers,
-        &gray,
-        target.as_deref(),
+        &d.scene,
+        &d.layers,
+        &d.gray,
+        d.target.as_deref(),
         args.model,
         wanted,
     );
@@ -87,13 +60,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;
     }
-    write_file(&args.output, &out.image.bytes)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
-    if let Some(m) = out.metrics {
-        println!(
-            "psnr_db {:.4}\nssim {:.4}\nenergy {:.4}",
-            m.psnr_db, m.ssim, m.energy
-        );
+    write_out(&args.output, &out.image.bytes)?;
+    if let Some(m) = &out.metrics {
+        print!("{}", softshadow::format::metrics_lines(m));
     }
     Ok(())
 }

@@ -8,30 +8,17 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::export::print::Bed;
 use softshadow::pipeline::{
-    self, Effort, ExportSettings, Layers, Method, OptimizeOptions, ProblemBuilder, Progress,
-    RunOptions,
+    self, DEFAULT_PRESET, Effort, ExportSettings, Layers, Method, OptimizeOptions, ProblemFiles,
+    Progress, RunOptions, Work, time_limit,
 };
 
-use super::common::{
-    check_gamma, check_out_dir, commit, control, load_scene, progress, read, show_step, time_limit,
-};
-
-/// The picture `softshadow run` uses when given none: the NASA portrait of astronaut Eileen
-/// Collins (public domain), as shipped in `fixtures/`.
-const DEFAULT_PICTURE: &[u8] = include_bytes!("../../fixtures/astronaut.png");
-const DEFAULT_PICTURE_NAME: &str = "astronaut.png (embedded default)";
-/// The preset of a plain `softshadow run`: the LEGO lamp, something a maker builds on a desk
-/// (its prints fit a 250 × 210 mm bed, its body is 488 bricks), not the paper's 1.2 m Fig. 10.
-/// The time it may spend optimising (seconds) keeps the whole run within a minute on a 2-core
-/// machine.
-const DEFAULT_PRESET: &str = "lego-lamp";
-const DEFAULT_TIME_LIMIT: f64 = 40.0;
+use super::common::{check_out_dir, check_work, commit, control, progress, say, show_step};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -59,7 +46,8 @@ pub struct Args {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Seconds the optimiser may take (default: 40 with the default lego-lamp preset, none otherwise).
+    /// Seconds the whole run may take, post-processing included (without it: none, but 40 s
+    /// for the optimiser with the default lego-lamp preset).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     time_limit: Option<f64>,
     /// Raise target values to this power first (2.2 for sRGB pictures).
@@ -83,18 +71,20 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    check_out_dir(&args.output)?;
-    check_gamma(args.gamma)?;
-    let preset = args.preset.as_deref().unwrap_or(DEFAULT_PRESET);
-    let default_limit =
-        (args.scene.is_none() && preset == DEFAULT_PRESET).then_some(DEFAULT_TIME_LIMIT);
-    let control = control(args.seed, time_limit(args.time_limit.or(default_limit))?);
-    let scene = load_scene(args.scene.as_deref(), preset, args.lego)?;
-    let (target, target_name) = match &args.target {
-        Some(t) => (read(t)?, t.display().to_string()),
-        None => (DEFAULT_PICTURE.to_vec(), DEFAULT_PICTURE_NAME.to_string()),
+    let files = ProblemFiles {
+        scene: args.scene,
+        preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
+        lego: args.lego,
+        target: args.target,
+        gamma: args.gamma,
+        ..ProblemFiles::default()
     };
-    let problem = ProblemBuilder::new(scene, &target, &target_name, args.gamma)?.build();
+    check_out_dir("-o", &args.output, &files.inputs())?;
+    files.check()?;
+    let control = control(args.seed, time_limit(args.time_limit)?);
+    let scene = files.read_scene()?;
+    check_work(&scene, Work::Run)?;
+    let problem = files.read_on(scene)?;
     let options = RunOptions {
         optimize: OptimizeOptions {
             method: args.method,
@@ -107,16 +97,13 @@ pub fn run(args: Args) -> Result<()> {
             bed: args.bed,
             ..ExportSettings::default()
         },
-        title: format!("softshadow: {target_name}"),
+        title: format!("softshadow: {}", files.target_name()),
+        optimiser_limit: files
+            .run_default_limit()
+            .filter(|_| args.time_limit.is_none()),
         ..RunOptions::default()
     };
-    options
-        .optimize
-        .check_scene(&problem.scene)
-        .map_err(anyhow::Error::msg)?;
-    // The export's flags and ranges are checked against the scene now, not after optimising.
-    pipeline::check_export(&problem.scene, &options.export)
-        .context("run exports with export's default flags, which this scene does not allow")?;
+    pipeline::check_run(&problem.scene, &options)?;
 
     // One display across the stages (drawn only when stderr is a terminal).
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
@@ -130,20 +117,9 @@ pub fn run(args: Args) -> Result<()> {
     let committed = commit(&done.files, &args.output);
     bar.finish_and_clear();
     committed?;
-
-    let out = args.output.display();
-    println!(
-        "softshadow run: {target_name} in {:.1} s",
-        start.elapsed().as_secs_f64()
-    );
-    if let Some(m) = done.postprocessed.images.metrics {
-        println!(
-            "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
-            m.psnr_db, m.ssim
-        );
-    }
-    for (path, what) in pipeline::run_outputs(done.exported.summary.build.stl) {
-        println!("  {out}/{path} {what}");
-    }
+    let seconds = start.elapsed().as_secs_f64();
+    say(&done
+        .summary(&files.target_name(), &args.output, seconds)
+        .join("\n"));
     Ok(())
 }

@@ -14,10 +14,17 @@
 //!
 //! [`Method`], [`Accept`](crate::optimize::paper::Accept) and
 //! [`Weighting`](crate::optimize::paper::Weighting) parse and print their names ([`Named`]).
-//! No function here reads or writes a file or a clock other than the optimiser's time limit.
+//! - [`ProblemFiles`], [`read_scene_layers`]: the inputs named by path, checked, listed and
+//!   read (through [`crate::input`]); the only functions here that read files.
+//!
+//! No other function here reads or writes a file, or a clock other than the optimiser's time
+//! limit.
 
+mod budget;
 mod convergence;
+mod estimate;
 mod export;
+mod inputs;
 mod method;
 mod optimize;
 mod postprocess;
@@ -30,12 +37,19 @@ mod run;
 mod tests;
 
 pub use convergence::ConvergenceLog;
+pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estimate};
 pub use export::{ExportSettings, Exported, check as check_export, export};
+pub use inputs::{
+    DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
+    RenderFiles, read_scene_layers, time_limit,
+};
 pub use method::{Effort, Layers, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
-pub use postprocess::{PostProcessed, postprocess, summary as postprocess_summary};
+pub use postprocess::{
+    PostProcessed, postprocess, postprocess_within, summary as postprocess_summary,
+};
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{Model, Rendered, render, render_mixed};
 pub use report::{report, report_input};
-pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, run, run_outputs};
+pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};

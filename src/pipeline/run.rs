@@ -7,10 +7,11 @@ use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::report::file_links;
 
+use super::budget::Budget;
 use super::export::{ExportSettings, Exported, export};
-use super::optimize::{OptimizeOptions, Optimized, optimize};
-use super::postprocess::{PostProcessed, postprocess};
-use super::report::report;
+use super::optimize::{OptimizeOptions, Optimized, image_renders, optimize_within};
+use super::postprocess::{PostProcessed, postprocess_with};
+use super::report::{report_input_with, tolerance_renders};
 
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
@@ -53,6 +54,9 @@ pub struct RunOptions {
     pub export: ExportSettings,
     /// The report's heading.
     pub title: String,
+    /// A limit for the optimiser's loop alone, on top of `control.time_limit` (which covers the
+    /// whole run): what a plain `softshadow run` on the default preset uses.
+    pub optimiser_limit: Option<std::time::Duration>,
 }
 
 /// What a run reports while it works.
@@ -73,6 +77,24 @@ pub enum RunError {
     Postprocess(PostError),
     #[error(transparent)]
     Export(#[from] ExportError),
+    /// [`check_run`]: the scene does not allow the export's settings.
+    #[error("run exports with export's default flags, which this scene does not allow")]
+    Unexportable(#[source] ExportError),
+    /// [`check_run`]: the scene does not allow the optimiser's settings.
+    #[error("{0}")]
+    Unoptimisable(String),
+}
+
+/// Refuse a run whose optimiser or export the scene does not allow, before any work (rather
+/// than after optimising).
+pub fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<(), RunError> {
+    options
+        .optimize
+        .check_scene(scene)
+        .map_err(RunError::Unoptimisable)?;
+    super::export::check(scene, &options.export)
+        .map(|_| ())
+        .map_err(RunError::Unexportable)
 }
 
 /// A finished run: each stage's typed result, and every file.
@@ -85,7 +107,26 @@ pub struct Run {
     pub files: FileSet,
 }
 
-/// Run every stage on `problem`.
+impl Run {
+    /// The lines a finished run prints for people: what was made, its physical quality and
+    /// where each part of the folder `out` is.
+    pub fn summary(&self, target_name: &str, out: &std::path::Path, seconds: f64) -> Vec<String> {
+        let mut lines = vec![format!("softshadow run: {target_name} in {seconds:.1} s")];
+        if let Some(m) = self.postprocessed.images.metrics {
+            lines.push(format!(
+                "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
+                m.psnr_db, m.ssim
+            ));
+        }
+        for (path, what) in run_outputs(self.exported.summary.build.stl) {
+            lines.push(format!("  {}/{path} {what}", out.display()));
+        }
+        lines
+    }
+}
+
+/// Run every stage on `problem`; `control.time_limit` covers the whole run, post-processing
+/// included (`docs/reliability.md`).
 pub fn run(
     problem: &Problem,
     options: &RunOptions,
@@ -96,9 +137,22 @@ pub fn run(
         number: 1,
         name: "optimize",
     });
-    let optimized = optimize(problem, &options.optimize, control, &mut |s| {
-        progress(Progress::Step(s))
-    });
+    // The time limit covers the whole run: the optimiser keeps what the later stages need —
+    // post-processing's engine and indecisive test (about two renders) and its images, the
+    // export's shadow (one) and the report's tolerance section — and post-processing keeps
+    // the last two.
+    let budget = Budget::new(&problem.scene, control.time_limit);
+    let after_post = 1.0 + tolerance_renders(&problem.scene);
+    let later = 2.0 + image_renders(&problem.scene) + after_post;
+    let optimized = optimize_within(
+        problem,
+        &options.optimize,
+        control,
+        &mut |s| progress(Progress::Step(s)),
+        &budget,
+        later,
+        options.optimiser_limit,
+    );
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
@@ -107,7 +161,8 @@ pub fn run(
         name: "post-process",
     });
     let postprocessed =
-        postprocess(&optimized.design, &options.postprocess).map_err(RunError::Postprocess)?;
+        postprocess_with(&optimized.design, &options.postprocess, &budget, after_post)
+            .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
     progress(Progress::Stage {
@@ -121,13 +176,14 @@ pub fn run(
         number: 4,
         name: "report",
     });
-    let page = report(
+    let page = crate::report::html(&report_input_with(
         &options.title,
         &optimized,
         &postprocessed,
         &exported,
         file_links(&files),
-    );
+        budget.affords(tolerance_renders(&problem.scene)),
+    ));
     files.add("report.html", page.into_bytes());
     Ok(Run {
         optimized,
