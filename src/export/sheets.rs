@@ -319,16 +319,19 @@ mod tests {
     #[test]
     fn lego_lamp_film_sheets_take_one_a3_page_or_two_a4_tiles_per_layer() {
         let d = random_design(preset("lego-lamp-film").unwrap(), 1);
-        // With the frame out to the 208 mm wall and the tabs through it, a sheet is 224 mm.
+        // With the frame out to the 192 mm wall and the tabs through it, a sheet is 208 mm.
         let l = layout(&d, &film(Page::A3)).unwrap();
         assert_eq!(pages_per_layer(&l, 3), [1, 1, 1]);
         let l4 = layout(&d, &film(Page::A4)).unwrap();
         assert_eq!(pages_per_layer(&l4, 3), [2, 2, 2]);
-        // Two A4 tiles, landscape (265 mm across, two rows), with room for registration marks.
+        // Two A4 tiles: 208 mm fits neither the portrait window (178 mm across) nor the
+        // landscape one (156 mm high), so portrait wins the tie, one tile above the other.
         assert!(
             l4.sheets
                 .iter()
-                .all(|s| s.page == [297.0, 210.0] && s.tiles == [2, 1])
+                .all(|s| s.page == [210.0, 297.0] && s.tiles == [1, 2]),
+            "{:?}",
+            l4.sheets.iter().map(|s| (s.page, s.tiles)).collect::<Vec<_>>()
         );
         let l = layout(&d, &film(Page::Letter)).unwrap();
         assert_eq!(pages_per_layer(&l, 3), [2, 2, 2]);
