@@ -35,6 +35,7 @@ fn bench(c: &mut Criterion) {
             Build::Film(Film {
                 thickness: 0.1,
                 blocker_transmittance: 0.05,
+                tone_curve: None,
             }),
         ),
     ] {

@@ -325,6 +325,7 @@ pub fn random_build(rng: &mut Rng, scene: &Scene) -> Scene {
             } else {
                 0.9 * rng.next_f64()
             },
+            tone_curve: None,
         })),
     };
     Scene::new(s).unwrap()

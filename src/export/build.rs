@@ -214,6 +214,7 @@ mod tests {
         scene.build = Some(Build::Film(Film {
             thickness: 0.1,
             blocker_transmittance: 0.05,
+            tone_curve: None,
         }));
         let base = ExportOptions::default();
         let (o, used) = resolve(&scene, flags(None, None), &base).unwrap();

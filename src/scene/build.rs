@@ -12,9 +12,203 @@
 //! - `film`: each layer is a transparency sheet `thickness` mm thick (bottom face at `z`);
 //!   a printed blocker passes the fraction `blocker_transmittance` of the light that reaches it,
 //!   a portal passes all of it. A ray's contribution is the product of the transmittances it
-//!   meets.
+//!   meets. A film may carry a measured `tone_curve` ([`ToneCurve`]): the transmittance a
+//!   halftoned cell passes for each fraction of its area covered by toner; without one the
+//!   film follows [`ToneCurve::linear`] (the Murray–Davies area mix of clear film and toner).
 
 use serde::{Deserialize, Serialize};
+
+/// Most points a tone curve may hold (the calibration page prints 11 patches; a hand-made
+/// curve may be finer, but 64 is past what a phone photo can tell apart).
+pub const MAX_CURVE_POINTS: usize = 64;
+
+/// Transmittance of a halftoned film cell against its toner coverage: points
+/// `(coverage, transmittance)`, coverage strictly increasing from exactly 0 to exactly 1,
+/// transmittance strictly decreasing from exactly 1 (clear film is the unit: the model's
+/// portal passes all the light) to the film's `blocker_transmittance` (full coverage *is* the
+/// blocker), linear between points. Strictness makes the curve invertible, so every
+/// transmittance in `[τ_min, 1]` has one coverage ([`ToneCurve::coverage`]).
+///
+/// Fixed capacity so that [`Film`] and [`Build`] stay `Copy` (every stage passes builds by
+/// value); serialised as a JSON array of `[coverage, transmittance]` pairs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToneCurve {
+    len: usize,
+    points: [[f64; 2]; MAX_CURVE_POINTS],
+}
+
+impl ToneCurve {
+    /// The curve through `points` as given (not yet checked: [`ToneCurve::check`] does, and
+    /// a scene checks its own curve). More than [`MAX_CURVE_POINTS`] points are refused.
+    pub fn new(points: &[[f64; 2]]) -> Result<ToneCurve, String> {
+        if points.len() > MAX_CURVE_POINTS {
+            return Err(format!(
+                "{} points is more than the {MAX_CURVE_POINTS} a tone curve may hold",
+                points.len()
+            ));
+        }
+        let mut c = ToneCurve {
+            len: points.len(),
+            points: [[0.0; 2]; MAX_CURVE_POINTS],
+        };
+        c.points[..points.len()].copy_from_slice(points);
+        Ok(c)
+    }
+
+    /// The default: `t(c) = 1 − c·(1 − τ_min)`, each toner dot passing τ_min and the clear
+    /// film around it 1, mixed by area (Murray–Davies). Right for a binary halftone whose
+    /// dots print at their nominal size; a measured curve adds the printer's dot gain.
+    pub fn linear(tau_min: f64) -> ToneCurve {
+        ToneCurve::new(&[[0.0, 1.0], [1.0, tau_min]]).expect("two points fit")
+    }
+
+    /// The points, coverage increasing.
+    pub fn points(&self) -> &[[f64; 2]] {
+        &self.points[..self.len]
+    }
+
+    /// Whether the curve keeps the rules of the type's documentation for a film whose
+    /// blocker passes `tau_min`; the message says which rule broke.
+    pub fn check(&self, tau_min: f64) -> Result<(), String> {
+        let p = self.points();
+        if p.len() < 2 {
+            return Err("needs at least two points (coverage 0 and coverage 1)".into());
+        }
+        for (n, &[c, t]) in p.iter().enumerate() {
+            if !(c.is_finite() && t.is_finite()) {
+                return Err(format!("point {n} ({c}, {t}) is not two finite numbers"));
+            }
+            if !(0.0..=1.0).contains(&c) || !(0.0..=1.0).contains(&t) {
+                return Err(format!(
+                    "point {n} ({c}, {t}) is out of range: coverage and transmittance lie in [0, 1]"
+                ));
+            }
+        }
+        if p[0][0] != 0.0 || p[p.len() - 1][0] != 1.0 {
+            return Err(format!(
+                "coverage must run from 0 to 1 (it runs from {} to {})",
+                p[0][0],
+                p[p.len() - 1][0]
+            ));
+        }
+        if p[0][1] != 1.0 {
+            return Err(format!(
+                "transmittance at coverage 0 is {}, not 1: divide every measurement by the clear film's",
+                p[0][1]
+            ));
+        }
+        for (n, w) in p.windows(2).enumerate() {
+            if w[1][0] <= w[0][0] {
+                return Err(format!(
+                    "coverage is not increasing at point {} ({} after {})",
+                    n + 1,
+                    w[1][0],
+                    w[0][0]
+                ));
+            }
+            if w[1][1] >= w[0][1] {
+                return Err(format!(
+                    "not monotone: transmittance must fall as coverage rises, but point {} ({}, {}) passes at least as much as point {n} ({}, {})",
+                    n + 1,
+                    w[1][0],
+                    w[1][1],
+                    w[0][0],
+                    w[0][1]
+                ));
+            }
+        }
+        let end = p[p.len() - 1][1];
+        if (end - tau_min).abs() > CURVE_END_TOLERANCE {
+            return Err(format!(
+                "transmittance at coverage 1 is {end} but blocker_transmittance is {tau_min}: full coverage is the blocker, so the two must agree (within {CURVE_END_TOLERANCE})"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The transmittance at `coverage` in [0, 1] (linear between points).
+    pub fn transmittance(&self, coverage: f64) -> f64 {
+        let p = self.points();
+        let c = coverage.clamp(0.0, 1.0);
+        let n = p.partition_point(|q| q[0] < c).clamp(1, p.len() - 1);
+        let ([c0, t0], [c1, t1]) = (p[n - 1], p[n]);
+        t0 + (t1 - t0) * (c - c0) / (c1 - c0)
+    }
+
+    /// The coverage that passes `t` (clamped to the curve's range): the inverse of
+    /// [`ToneCurve::transmittance`], which the halftoner prints.
+    pub fn coverage(&self, t: f64) -> f64 {
+        let p = self.points();
+        let (lo, hi) = (p[p.len() - 1][1], p[0][1]);
+        let t = t.clamp(lo, hi);
+        // Transmittance falls along the curve: the first point at or below t ends the segment.
+        let n = p.partition_point(|q| q[1] > t).clamp(1, p.len() - 1);
+        let ([c0, t0], [c1, t1]) = (p[n - 1], p[n]);
+        (c0 + (c1 - c0) * (t0 - t) / (t0 - t1)).clamp(0.0, 1.0)
+    }
+
+    /// Parse a measured curve from text: one `coverage,transmittance` pair a line (comma,
+    /// semicolon, tab or spaces between), `#` starting a comment, a first line that is not
+    /// two numbers taken as a header, coverages in [0, 1] or percent (when any exceeds 1 every
+    /// value of that column is divided by 100). Only the syntax is checked here.
+    pub fn parse(text: &str) -> Result<ToneCurve, String> {
+        let mut points = Vec::new();
+        for (n, raw) in text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let fields: Vec<&str> = line
+                .split([',', ';', '\t', ' '])
+                .filter(|f| !f.is_empty())
+                .collect();
+            let nums: Option<Vec<f64>> = fields.iter().map(|f| f.parse().ok()).collect();
+            match nums {
+                Some(v) if v.len() == 2 => points.push([v[0], v[1]]),
+                _ if points.is_empty() && n == first_content_line(text) => {} // a header
+                _ => {
+                    return Err(format!(
+                        "line {}: {line:?} is not two numbers `coverage,transmittance`",
+                        n + 1
+                    ));
+                }
+            }
+        }
+        for col in 0..2 {
+            if points.iter().any(|p| p[col] > 1.0) {
+                for p in &mut points {
+                    p[col] /= 100.0;
+                }
+            }
+        }
+        ToneCurve::new(&points)
+    }
+}
+
+/// Index of the first line of `text` that is not blank or a comment.
+fn first_content_line(text: &str) -> usize {
+    text.lines()
+        .position(|l| !l.split('#').next().unwrap_or("").trim().is_empty())
+        .unwrap_or(0)
+}
+
+/// How far a curve's coverage-1 transmittance may lie from `blocker_transmittance`: half a
+/// step of the 0.001 a film's figures are given to, so a measured curve written with three
+/// decimals agrees with the τ_min written from it.
+pub const CURVE_END_TOLERANCE: f64 = 0.0005;
+
+impl Serialize for ToneCurve {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.points().serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for ToneCurve {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<ToneCurve, D::Error> {
+        let points = Vec::<[f64; 2]>::deserialize(d)?;
+        ToneCurve::new(&points).map_err(serde::de::Error::custom)
+    }
+}
 
 /// What the layers are made of and how (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -44,6 +238,26 @@ pub struct Film {
     pub thickness: f64,
     /// Fraction of light a printed blocker cell passes, in [0, 1).
     pub blocker_transmittance: f64,
+    /// Measured transmittance against toner coverage (absent: [`ToneCurve::linear`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tone_curve: Option<ToneCurve>,
+}
+
+impl Film {
+    /// A film without a measured curve.
+    pub const fn new(thickness: f64, blocker_transmittance: f64) -> Film {
+        Film {
+            thickness,
+            blocker_transmittance,
+            tone_curve: None,
+        }
+    }
+
+    /// The film's tone curve: the measured one, or the linear default.
+    pub fn curve(&self) -> ToneCurve {
+        self.tone_curve
+            .unwrap_or_else(|| ToneCurve::linear(self.blocker_transmittance))
+    }
 }
 
 impl Build {
@@ -202,6 +416,52 @@ mod tests {
             "build.film.blocker_transmittance",
             "at least 0",
         );
+    }
+
+    #[test]
+    fn tone_curves_parse_invert_and_are_checked() {
+        let c = ToneCurve::parse(
+            "# measured 2026-12-16\ncoverage,transmittance\n0,1\n50;0.4\n100 0.05\n",
+        )
+        .unwrap();
+        assert_eq!(c.points(), &[[0.0, 1.0], [0.5, 0.4], [1.0, 0.05]]);
+        c.check(0.05).unwrap();
+        for t in [1.0, 0.9, 0.4, 0.2, 0.05] {
+            assert!((c.transmittance(c.coverage(t)) - t).abs() < 1e-12, "{t}");
+        }
+        assert_eq!(c.coverage(0.0), 1.0, "clamped to the darkest");
+        let lin = ToneCurve::linear(0.05);
+        assert!((lin.transmittance(0.5) - 0.525).abs() < 1e-12);
+        assert!(ToneCurve::parse("0,1\nx,y\n").is_err(), "only a first line is a header");
+        // Each rule, by the words of its message.
+        for (points, rule) in [
+            (&[[0.0, 1.0]][..], "two points"),
+            (&[[0.0, 1.0], [0.5, 0.5], [1.0, 0.6]][..], "not monotone"),
+            (&[[0.0, 1.0], [0.5, 1.2], [1.0, 0.05]][..], "out of range"),
+            (&[[0.0, 1.0], [1.0, 0.05], [1.2, 0.01]][..], "out of range"),
+            (&[[0.1, 1.0], [1.0, 0.05]][..], "from 0 to 1"),
+            (&[[0.0, 0.9], [1.0, 0.05]][..], "not 1"),
+            (&[[0.0, 1.0], [1.0, 0.2]][..], "blocker_transmittance"),
+        ] {
+            let e = ToneCurve::new(points).unwrap().check(0.05).unwrap_err();
+            assert!(e.contains(rule), "{points:?}: {e}");
+        }
+        assert!(ToneCurve::new(&[[0.0, 1.0]; MAX_CURVE_POINTS + 1]).is_err());
+        // In a scene: named by its field, and written back as it was read.
+        refused(
+            r#"{"film": {"thickness": 0.1, "blocker_transmittance": 0.05, "tone_curve": [[0, 1], [0.5, 0.7], [0.6, 0.8], [1, 0.05]]}}"#,
+            "build.film.tone_curve",
+            "not monotone",
+        );
+        let s = Scene::from_json(&with_build(
+            r#"{"film": {"thickness": 0.1, "blocker_transmittance": 0.05, "tone_curve": [[0, 1], [0.5, 0.4], [1, 0.05]]}}"#,
+        ))
+        .unwrap();
+        assert_eq!(Scene::from_json(&s.to_json()).unwrap(), s);
+        match s.build {
+            Some(Build::Film(f)) => assert_eq!(f.curve(), c),
+            b => panic!("{b:?}"),
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@
 mod build;
 mod presets;
 
-pub use build::{Build, Film, Printed};
+pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
 pub use presets::{PRESET_NAMES, preset};
 
@@ -434,6 +434,11 @@ impl Scene {
                         field("blocker_transmittance"),
                         format!("{tau} must be at least 0 and less than 1"),
                     ));
+                }
+                if let Some(curve) = &f.tone_curve {
+                    curve
+                        .check(tau)
+                        .map_err(|rule| invalid(field("tone_curve"), rule))?;
                 }
             }
         }

@@ -25,6 +25,7 @@ pub const PRINTED: Printed = Printed {
 pub const FILM: Film = Film {
     thickness: 0.1,
     blocker_transmittance: 0.05,
+    tone_curve: None,
 };
 
 fn layer(z: f64, size: f64, cells: usize) -> Layer {

@@ -30,6 +30,7 @@ fn film() -> Option<Build> {
     Some(Build::Film(Film {
         thickness: 0.1,
         blocker_transmittance: 0.05,
+        tone_curve: None,
     }))
 }
 
