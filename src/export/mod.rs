@@ -9,6 +9,7 @@
 
 pub mod build;
 pub mod gltf;
+pub mod halftone;
 pub mod lego;
 pub mod mesh;
 pub mod sheets;

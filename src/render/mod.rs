@@ -29,6 +29,7 @@
 //! lookups, as does the ray-by-ray [`reference`] evaluation the tests compare with.
 
 pub mod engine;
+pub mod halftone;
 pub mod reference;
 pub mod tables;
 

@@ -1,0 +1,354 @@
+//! Halftoning film layers: each cell's transmittance as toner dots at the printer's
+//! resolution (docs/halftone.md).
+//!
+//! A cell of level `l` (0 = darkest, 255 = clear) should pass `t = τ_min + (1 − τ_min)·l/255`;
+//! the film's tone curve ([`ToneCurve::coverage`]) says which fraction of the cell's area the
+//! toner must cover for that. The printer's dots form a lattice of pitch `25.4 / dpi` mm laid
+//! from the layer's left and top edges; each dot belongs to the cell that holds its centre, so
+//! every cell owns a block of whole dots and no cell's toner lands in a neighbour.
+//!
+//! The screen is a **clustered dot** fitted to each cell: the cell's block is split into
+//! `n × m` equal clusters about [`CLUSTER_MM`] wide (`n = round(block width / cluster)`, so no
+//! cluster is cut by the cell's edge), each cluster grows a Euclidean dot from its centre
+//! (round dots up to half coverage, then round holes), and the cell prints exactly
+//! `round(coverage · dots)` of its dots, the ones earliest in that growth order. Why clustered
+//! and not error diffusion: laser toner does not hold isolated 42 µm dots (it fuses them into
+//! their neighbours or drops them, a large, unrepeatable dot gain), while dots of a few tenths
+//! of a millimetre print the same way each time, so the measured tone curve stays valid; the
+//! shadow cannot see the difference in texture, since every screen pixel's beam covers a
+//! millimetre or more of each layer (docs/halftone.md measures it). Deterministic: no
+//! randomness, ties broken by a fixed cluster order.
+
+use std::collections::HashMap;
+
+use crate::export::ExportError;
+use crate::scene::{Build, Layer, Scene, ToneCurve};
+
+/// The printer resolution `export` uses unless told otherwise (dots per inch).
+pub const DEFAULT_DPI: u32 = 600;
+/// Fewest printer dots along a cell's side: below it a cell cannot hold a clustered dot with
+/// more than a handful of tones.
+pub const MIN_DOTS_PER_CELL: f64 = 8.0;
+/// Highest resolution taken: what laser and photo printers resolve (beyond it a 1-bit image of
+/// a 400 mm layer passes a gigabyte).
+pub const MAX_DPI: u32 = 2400;
+/// Most printer dots over all film layers of one export (a gigadot ceiling keeps the
+/// packed bits, and the render's column sums, within a few hundred megabytes).
+pub const MAX_DOTS: u64 = 1 << 30;
+/// Target cluster pitch in mm: 8 dots at 600 dpi (75 lines per inch), a dot laser toner
+/// holds.
+pub const CLUSTER_MM: f64 = 0.34;
+
+/// A 1-bit picture at printer resolution, row-major from the top; `true` = toner.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Raster {
+    pub width: usize,
+    pub height: usize,
+    /// 64-dot words per row.
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl Raster {
+    /// An empty (clear) raster.
+    pub fn new(width: usize, height: usize) -> Raster {
+        let words = width.div_ceil(64);
+        Raster {
+            width,
+            height,
+            words,
+            bits: vec![0; words * height],
+        }
+    }
+
+    /// Whether dot (x, y) holds toner.
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> bool {
+        self.bits[y * self.words + x / 64] >> (x % 64) & 1 == 1
+    }
+
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize) {
+        self.bits[y * self.words + x / 64] |= 1 << (x % 64);
+    }
+
+    /// Number of toner dots.
+    pub fn count(&self) -> u64 {
+        self.bits.iter().map(|w| u64::from(w.count_ones())).sum()
+    }
+
+    /// Toner dots of row `y` in columns `[x0, x1)`.
+    pub fn count_row(&self, y: usize, x0: usize, x1: usize) -> u32 {
+        (x0..x1).filter(|&x| self.get(x, y)).count() as u32
+    }
+
+    /// The dots of rows `[y0, y0 + h)` and columns `[x0, x0 + w)` (clipped to the raster; the
+    /// rest clear), as a new raster of `w × h`.
+    pub fn crop(&self, x0: i64, y0: i64, w: usize, h: usize) -> Raster {
+        let mut out = Raster::new(w, h);
+        for v in 0..h {
+            let y = y0 + v as i64;
+            if y < 0 || y >= self.height as i64 {
+                continue;
+            }
+            for u in 0..w {
+                let x = x0 + u as i64;
+                if x >= 0 && x < self.width as i64 && self.get(x as usize, y as usize) {
+                    out.set(u, v);
+                }
+            }
+        }
+        out
+    }
+
+    /// Rows packed 8 dots a byte, most significant bit first, each row padded to a whole
+    /// byte; toner is a 1 bit when `toner_is_one`, a 0 bit otherwise.
+    pub fn packed(&self, toner_is_one: bool) -> Vec<u8> {
+        let row_bytes = self.width.div_ceil(8);
+        let mut out = vec![if toner_is_one { 0 } else { 0xff }; row_bytes * self.height];
+        for y in 0..self.height {
+            for x in 0..self.width {
+                if self.get(x, y) {
+                    let b = &mut out[y * row_bytes + x / 8];
+                    let bit = 0x80 >> (x % 8);
+                    if toner_is_one {
+                        *b |= bit;
+                    } else {
+                        *b &= !bit;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Rows as PNG's 1-bit gray wants them (1 = white = clear, 0 = black = toner), which is
+    /// also what a PDF image mask paints with its default decode (0 = paint).
+    pub fn packed_white_is_one(&self) -> Vec<u8> {
+        self.packed(false)
+    }
+}
+
+/// The dot boundaries of a layer along one axis: dot columns `[b[c], b[c + 1])` belong to cell
+/// `c` (the cells holding the dots' centres). `pitch` in mm, `dot` in mm.
+pub fn boundaries(cells: usize, pitch: f64, dot: f64) -> Vec<usize> {
+    (0..=cells)
+        .map(|c| ((c as f64 * pitch / dot) - 0.5).ceil().max(0.0) as usize)
+        .collect()
+}
+
+/// Dot pitch in mm at `dpi`.
+pub fn dot_mm(dpi: u32) -> f64 {
+    25.4 / f64::from(dpi)
+}
+
+/// Refuse a resolution the cells of `scene` or the machine cannot take: outside
+/// `[1, MAX_DPI]`, fewer than [`MIN_DOTS_PER_CELL`] dots along a cell's side, or more than
+/// [`MAX_DOTS`] dots over all layers.
+pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
+    if dpi == 0 || dpi > MAX_DPI {
+        return Err(ExportError::Invalid(format!(
+            "--dpi {dpi} must be between 1 and {MAX_DPI}"
+        )));
+    }
+    let dot = dot_mm(dpi);
+    let mut total = 0u64;
+    for (k, l) in scene.layers.iter().enumerate() {
+        let p = l.pitch();
+        let least = p[0].min(p[1]);
+        if least / dot < MIN_DOTS_PER_CELL {
+            let need = (MIN_DOTS_PER_CELL * 25.4 / least).ceil();
+            return Err(ExportError::Invalid(format!(
+                "--dpi {dpi}: layer {k}'s {least:.3} mm cells get {:.1} printer dots a side, fewer than the {MIN_DOTS_PER_CELL} a halftoned cell needs; use --dpi {need} or more",
+                least / dot
+            )));
+        }
+        total += ((l.size[0] / dot).ceil() as u64 + 1) * ((l.size[1] / dot).ceil() as u64 + 1);
+    }
+    if total > MAX_DOTS {
+        return Err(ExportError::Invalid(format!(
+            "--dpi {dpi}: the layers need {total} printer dots, more than the {MAX_DOTS} one export may hold; lower --dpi"
+        )));
+    }
+    Ok(())
+}
+
+/// The transmittance a gray level asks for: `τ_min + (1 − τ_min)·level/255`.
+pub fn level_transmittance(level: u8, tau_min: f64) -> f64 {
+    tau_min + (1.0 - tau_min) * f64::from(level) / 255.0
+}
+
+/// The film's tone curve and τ_min (the linear default on a scene without film).
+pub fn film_curve(scene: &Scene) -> (ToneCurve, f64) {
+    match scene.build {
+        Some(Build::Film(f)) => (f.curve(), f.blocker_transmittance),
+        _ => (ToneCurve::linear(0.0), 0.0),
+    }
+}
+
+/// Growth order of the dots of one `w × h` block: dot indices `v·w + u`, earliest first.
+fn growth_order(w: usize, h: usize, dot: f64) -> Vec<u32> {
+    let nx = ((w as f64 * dot / CLUSTER_MM).round() as usize).clamp(1, w);
+    let ny = ((h as f64 * dot / CLUSTER_MM).round() as usize).clamp(1, h);
+    let (ax, ay) = (w as f64 / nx as f64, h as f64 / ny as f64);
+    let mut keyed: Vec<(f64, u32, u32)> = Vec::with_capacity(w * h);
+    for v in 0..h {
+        let fy = (v as f64 + 0.5) / ay;
+        let (cy, ty) = (fy.floor() as u32, fy.fract() * 2.0 - 1.0);
+        for u in 0..w {
+            let fx = (u as f64 + 0.5) / ax;
+            let (cx, tx) = (fx.floor() as u32, fx.fract() * 2.0 - 1.0);
+            let (x, y) = (tx.abs(), ty.abs());
+            // The Euclidean spot: round dots below half coverage, round holes above.
+            let spot = if x + y <= 1.0 {
+                x * x + y * y
+            } else {
+                2.0 - ((1.0 - x).powi(2) + (1.0 - y).powi(2))
+            };
+            // Among equal spots, clusters take turns in a scattered fixed order, so a ring
+            // that is only partly filled is spread over the cell rather than its first rows.
+            let cluster = cy * nx as u32 + cx;
+            let turn = cluster.wrapping_mul(0x9e37_79b9).rotate_left(13);
+            keyed.push((spot, turn, (v * w + u) as u32));
+        }
+    }
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    keyed.into_iter().map(|k| k.2).collect()
+}
+
+/// The halftone of one layer: `coverage` per cell (row-major, in [0, 1]) at `dpi`, over the
+/// layer's cell area (dot (0, 0) at its left, top corner).
+pub fn screen(layer: &Layer, coverage: &[f64], dpi: u32) -> Raster {
+    let [cols, rows] = layer.cells;
+    assert_eq!(coverage.len(), cols * rows, "one coverage per cell");
+    let dot = dot_mm(dpi);
+    let [px, py] = layer.pitch();
+    let xb = boundaries(cols, px, dot);
+    let yb = boundaries(rows, py, dot);
+    let mut out = Raster::new(xb[cols], yb[rows]);
+    let mut orders: HashMap<(usize, usize), Vec<u32>> = HashMap::new();
+    for r in 0..rows {
+        let (y0, h) = (yb[r], yb[r + 1] - yb[r]);
+        for c in 0..cols {
+            let (x0, w) = (xb[c], xb[c + 1] - xb[c]);
+            let n = w * h;
+            let k = (coverage[r * cols + c].clamp(0.0, 1.0) * n as f64).round() as usize;
+            if k == 0 {
+                continue;
+            }
+            let order = orders
+                .entry((w, h))
+                .or_insert_with(|| growth_order(w, h, dot));
+            for &i in &order[..k] {
+                let (u, v) = (i as usize % w, i as usize / w);
+                out.set(x0 + u, y0 + v);
+            }
+        }
+    }
+    out
+}
+
+/// The coverage per cell that prints gray `levels` on `scene`'s film.
+pub fn coverages(scene: &Scene, levels: &[u8]) -> Vec<f64> {
+    let (curve, tau) = film_curve(scene);
+    levels
+        .iter()
+        .map(|&l| curve.coverage(level_transmittance(l, tau)))
+        .collect()
+}
+
+/// The halftone of layer `k` of `scene` printing gray `levels` (one per cell) at `dpi`.
+pub fn layer_raster(scene: &Scene, k: usize, levels: &[u8], dpi: u32) -> Raster {
+    screen(&scene.layers[k], &coverages(scene, levels), dpi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn each_cell_prints_its_coverage_inside_itself() {
+        let s = preset("lego-lamp-film").unwrap();
+        let layer = &s.layers[0];
+        let [cols, rows] = layer.cells;
+        let mut rng = crate::rng::Rng::new(4);
+        let cov: Vec<f64> = (0..cols * rows).map(|_| rng.next_f64()).collect();
+        let r = screen(layer, &cov, 600);
+        let dot = dot_mm(600);
+        let [px, py] = layer.pitch();
+        let (xb, yb) = (boundaries(cols, px, dot), boundaries(rows, py, dot));
+        // 2 mm cells at 600 dpi: 47 or 48 dots a side.
+        assert!(xb.windows(2).all(|w| (47..=48).contains(&(w[1] - w[0]))));
+        for (rr, cc) in [(0, 0), (5, 17), (63, 63), (30, 2)] {
+            let (x0, x1, y0, y1) = (xb[cc], xb[cc + 1], yb[rr], yb[rr + 1]);
+            let n: u32 = (y0..y1).map(|y| r.count_row(y, x0, x1)).sum();
+            let want = (cov[rr * cols + cc] * ((x1 - x0) * (y1 - y0)) as f64).round();
+            assert_eq!(f64::from(n), want, "cell ({cc}, {rr})");
+        }
+        let total: f64 = (0..rows)
+            .flat_map(|rr| (0..cols).map(move |cc| (rr, cc)))
+            .map(|(rr, cc)| {
+                (cov[rr * cols + cc] * ((xb[cc + 1] - xb[cc]) * (yb[rr + 1] - yb[rr])) as f64)
+                    .round()
+            })
+            .sum();
+        assert_eq!(r.count() as f64, total, "no dot outside its cell's block");
+    }
+
+    #[test]
+    fn dots_are_clustered_and_clear_of_the_cell_edge_below_half() {
+        // One 2.3 mm cell at 600 dpi, 20 % coverage: a few round dots, none touching the
+        // cell's border, every toner dot with toner neighbours (no isolated printer dots).
+        let l = Layer {
+            z: 1.0,
+            size: [2.3, 2.3],
+            cells: [1, 1],
+            center: [0.0, 0.0],
+        };
+        let r = screen(&l, &[0.2], 600);
+        let (w, h) = (r.width, r.height);
+        for x in 0..w {
+            assert!(!r.get(x, 0) && !r.get(x, h - 1));
+        }
+        for y in 0..h {
+            assert!(!r.get(0, y) && !r.get(w - 1, y));
+        }
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                if r.get(x, y) {
+                    let n = [(0, 1), (2, 1), (1, 0), (1, 2)]
+                        .iter()
+                        .filter(|(dx, dy)| r.get(x + dx - 1, y + dy - 1))
+                        .count();
+                    assert!(n >= 1, "isolated dot at ({x}, {y})");
+                }
+            }
+        }
+        assert_eq!(r.crop(-1, -1, w + 2, h + 2).count(), r.count());
+    }
+
+    #[test]
+    fn the_curve_sets_the_coverage_and_dpi_is_checked() {
+        let s = preset("paper-fig10-film").unwrap();
+        let c = coverages(&s, &[0, 255, 128]);
+        assert_eq!((c[0], c[1]), (1.0, 0.0));
+        assert!((c[2] - (1.0 - 128.0 / 255.0)).abs() < 1e-12, "linear default");
+        check_dpi(&s, 600).unwrap();
+        // 2.34 mm cells: 8 dots need 87 dpi.
+        let e = check_dpi(&s, 80).unwrap_err().to_string();
+        assert!(e.contains("--dpi 80") && e.contains("--dpi 87"), "{e}");
+        assert!(check_dpi(&s, 0).is_err() && check_dpi(&s, 4800).is_err());
+    }
+
+    #[test]
+    fn packing_and_cropping_agree() {
+        let mut r = Raster::new(10, 2);
+        r.set(0, 0);
+        r.set(9, 1);
+        assert_eq!(r.packed(true), vec![0x80, 0x00, 0x00, 0x40]);
+        assert_eq!(r.packed_white_is_one(), vec![0x7f, 0xff, 0xff, 0xbf]);
+        let c = r.crop(9, 1, 3, 3);
+        assert!(c.get(0, 0) && c.count() == 1);
+    }
+}

@@ -1,0 +1,369 @@
+//! The shadow of what is printed: layers as transmittance fields (toner dots at printer
+//! resolution, or whole cells), each light-to-pixel **beam** integrated over the pixel's area
+//! (docs/halftone.md).
+//!
+//! Point-sampling a 42 µm halftone with one ray per light and pixel is not physics: on
+//! `lego-lamp` the rays of neighbouring pixels cross the top layer 1.3 mm apart, and each
+//! would see one dot. The light a pixel gets from a point light is the mean, over the pixel's
+//! area, of the product of the layers' transmittances along the ray to each point of it. The
+//! rays from one light through a square pixel meet layer `k` in a square **footprint**: the
+//! pixel scaled by `1 − z_k / z_light` (similar triangles) about the centre ray's crossing.
+//!
+//! This module takes, per layer, the **mean over the footprint** (exact: box integrals of a
+//! piecewise-constant field from its column prefix sums, fractional edges included) and
+//! multiplies the layers' means. The product of means equals the mean of the product when at
+//! most one layer varies inside its footprint, or when the layers' variations inside the
+//! footprints are uncorrelated; neither holds exactly (a cell edge seen by two layers through
+//! the same beam, halftone clusters of different scale), so [`beam_shadow`] splits each pixel
+//! into `sub × sub` sub-pixels, each with its own smaller footprints, and averages them: as
+//! `sub` grows the product of means converges to the mean of the product. `docs/halftone.md`
+//! gives the measured difference between `sub` = 1, 2 and 4.
+//!
+//! Cost: per pixel row, light row and layer one pass over the layer's field width (the
+//! strip's column sums) and one lookup per pixel column and light column; memory: one u16 per
+//! printer dot of every layer (the column prefix sums).
+
+use rayon::prelude::*;
+
+use super::Shadow;
+use crate::export::halftone::{Raster, boundaries, dot_mm};
+use crate::scene::{Layer, Lights, Outside, Scene, crossing, grid_light_axes};
+
+/// Column prefix sums of a layer's darkness (1 − transmittance).
+#[derive(Debug, Clone)]
+enum Prefix {
+    /// Toner dots: `rows[y·w + x]` = dots in column x above row y; every dot darkens by
+    /// `darkness` (1 − the toner's transmittance).
+    Counts { rows: Vec<u16>, darkness: f64 },
+    /// Any darkness per texel (whole cells of a continuous design).
+    Values(Vec<f64>),
+}
+
+/// One layer's transmittance as a field of rectangular texels over its cell area.
+#[derive(Debug, Clone)]
+pub struct Field {
+    /// Installation x of the field's left edge and y of its top edge, in mm.
+    origin: [f64; 2],
+    /// Texel width and height in mm.
+    texel: [f64; 2],
+    width: usize,
+    height: usize,
+    pre: Prefix,
+}
+
+impl Field {
+    /// The printed halftone of `layer`: every toner dot passes `toner` (the film's τ_min),
+    /// the clear film 1. The raster's dot (0, 0) sits at the layer's left, top corner.
+    pub fn dots(layer: &Layer, raster: &Raster, dpi: u32, toner: f64) -> Field {
+        let (w, h) = (raster.width, raster.height);
+        assert!(h < usize::from(u16::MAX), "column counts fit u16");
+        let mut rows = vec![0u16; (h + 1) * w];
+        for y in 0..h {
+            for x in 0..w {
+                rows[(y + 1) * w + x] = rows[y * w + x] + u16::from(raster.get(x, y));
+            }
+        }
+        let d = dot_mm(dpi);
+        Field {
+            origin: left_top(layer),
+            texel: [d, d],
+            width: w,
+            height: h,
+            pre: Prefix::Counts {
+                rows,
+                darkness: 1.0 - toner,
+            },
+        }
+    }
+
+    /// A layer of whole cells passing `transmittance` each (row-major, in [0, 1]): the
+    /// continuous design the halftone prints, for comparing like with like.
+    pub fn cells(layer: &Layer, transmittance: &[f64]) -> Field {
+        let [w, h] = layer.cells;
+        assert_eq!(transmittance.len(), w * h);
+        let mut rows = vec![0.0; (h + 1) * w];
+        for y in 0..h {
+            for x in 0..w {
+                rows[(y + 1) * w + x] = rows[y * w + x] + (1.0 - transmittance[y * w + x]);
+            }
+        }
+        Field {
+            origin: left_top(layer),
+            texel: layer.pitch(),
+            width: w,
+            height: h,
+            pre: Prefix::Values(rows),
+        }
+    }
+
+    /// Column prefix `P(v, x)` at fractional row `v` in `[0, height]` (linear between rows:
+    /// exact for a field constant on each texel).
+    #[inline]
+    fn column(&self, v: f64, x: usize) -> f64 {
+        let y = (v.floor() as usize).min(self.height);
+        let f = v - y as f64;
+        let w = self.width;
+        let at = |row: usize| match &self.pre {
+            Prefix::Counts { rows, .. } => f64::from(rows[row * w + x]),
+            Prefix::Values(rows) => rows[row * w + x],
+        };
+        let a = at(y);
+        if f > 0.0 && y < self.height {
+            a + f * (at(y + 1) - a)
+        } else {
+            a
+        }
+    }
+
+    fn darkness_scale(&self) -> f64 {
+        match &self.pre {
+            Prefix::Counts { darkness, .. } => *darkness,
+            Prefix::Values(_) => 1.0,
+        }
+    }
+}
+
+fn left_top(layer: &Layer) -> [f64; 2] {
+    [
+        layer.center[0] - layer.size[0] / 2.0,
+        layer.center[1] + layer.size[1] / 2.0,
+    ]
+}
+
+/// The halftone rasters of a design's dot fields are laid on the cell boundaries of
+/// [`crate::export::halftone::boundaries`]; a field covers `[0, width]` texels, which for dots
+/// may overhang the layer's edge by under half a dot (the last cell's dots), as printed.
+pub fn dot_field_extent(layer: &Layer, dpi: u32) -> [usize; 2] {
+    let d = dot_mm(dpi);
+    let [px, py] = layer.pitch();
+    [
+        boundaries(layer.cells[0], px, d)[layer.cells[0]],
+        boundaries(layer.cells[1], py, d)[layer.cells[1]],
+    ]
+}
+
+/// Footprint interval of one axis in texel units: `(lo, hi)`, lo ≤ hi.
+type Interval = (f64, f64);
+
+/// The light each pixel of `scene`'s screen gets through `fields` (one per scene layer),
+/// each beam's footprints averaged per layer, pixels split into `sub × sub` sub-pixels
+/// (`sub` ≥ 1). Same units as [`super::Renderer::physical`]: `lit` sums the lights.
+pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
+    assert_eq!(fields.len(), scene.layers.len(), "one field per layer");
+    assert!(sub >= 1);
+    let s = &scene.screen;
+    let [nx, ny] = s.pixels;
+    let (vx, vy) = (nx * sub, ny * sub);
+    let (pw, ph) = (
+        s.size[0] / vx as f64,
+        s.size[1] / vy as f64,
+    );
+    // Sub-pixel edges: x left to right, y top to bottom.
+    let x_lo: Vec<f64> = (0..vx)
+        .map(|i| s.center[0] - s.size[0] / 2.0 + i as f64 * pw)
+        .collect();
+    let y_hi: Vec<f64> = (0..vy)
+        .map(|j| s.center[1] + s.size[1] / 2.0 - j as f64 * ph)
+        .collect();
+    // Lights as (columns, rows): a grid pairs every column with every row; points pair light
+    // l's column l with its row l only.
+    let (lx, ly, lz, grid): (Vec<f64>, Vec<f64>, Vec<f64>, bool) = match &scene.lights {
+        Lights::Grid(g) => {
+            let (ax, ay) = grid_light_axes(g);
+            let n = ax.len().max(ay.len());
+            (ax, ay, vec![g.z; n], true)
+        }
+        Lights::Points(p) => (
+            p.iter().map(|q| q[0]).collect(),
+            p.iter().map(|q| q[1]).collect(),
+            p.iter().map(|q| q[2]).collect(),
+            false,
+        ),
+    };
+    let (na, nb) = (lx.len(), ly.len());
+    let open = scene.outside == Outside::Open;
+    // Footprint tables per layer: x[(i·na + a)] and y[(j·nb + b)] in texel units (v down).
+    let tables: Vec<(Vec<Interval>, Vec<Interval>)> = scene
+        .layers
+        .iter()
+        .zip(fields)
+        .map(|(layer, f)| {
+            let xt = (0..vx)
+                .flat_map(|i| {
+                    let x_lo = &x_lo;
+                    let (lx, lz) = (&lx, &lz);
+                    (0..na).map(move |a| {
+                        let z = if grid { lz[0] } else { lz[a] };
+                        let u0 = (crossing(x_lo[i], lx[a], layer.z, z) - f.origin[0]) / f.texel[0];
+                        let u1 =
+                            (crossing(x_lo[i] + pw, lx[a], layer.z, z) - f.origin[0]) / f.texel[0];
+                        (u0.min(u1), u0.max(u1))
+                    })
+                })
+                .collect();
+            let yt = (0..vy)
+                .flat_map(|j| {
+                    let y_hi = &y_hi;
+                    let (ly, lz) = (&ly, &lz);
+                    (0..nb).map(move |b| {
+                        let z = if grid { lz[0] } else { lz[b] };
+                        let v0 = (f.origin[1] - crossing(y_hi[j], ly[b], layer.z, z)) / f.texel[1];
+                        let v1 =
+                            (f.origin[1] - crossing(y_hi[j] - ph, ly[b], layer.z, z)) / f.texel[1];
+                        (v0.min(v1), v0.max(v1))
+                    })
+                })
+                .collect();
+            (xt, yt)
+        })
+        .collect();
+
+    let rows: Vec<Vec<f64>> = (0..vy)
+        .into_par_iter()
+        .map(|j| {
+            let mut lit = vec![0.0; vx];
+            let cols = if grid { na } else { 1 };
+            let mut acc = vec![1.0; vx * cols];
+            let mut strip: Vec<f64> = Vec::new();
+            for b in 0..nb {
+                acc.fill(1.0);
+                for (k, f) in fields.iter().enumerate() {
+                    let (xt, yt) = &tables[k];
+                    let (v0, v1) = yt[j * nb + b];
+                    let (c0, c1) = (v0.clamp(0.0, f.height as f64), v1.clamp(0.0, f.height as f64));
+                    let inside_v = c1 - c0;
+                    // Q(x) = darkness integral over columns [0, x) of the strip [c0, c1].
+                    strip.clear();
+                    strip.push(0.0);
+                    if inside_v > 0.0 {
+                        let mut q = 0.0;
+                        for x in 0..f.width {
+                            q += f.column(c1, x) - f.column(c0, x);
+                            strip.push(q);
+                        }
+                    }
+                    let scale = f.darkness_scale();
+                    let q_at = |u: f64| {
+                        let x = (u.floor() as usize).min(f.width);
+                        let fr = u - x as f64;
+                        if inside_v <= 0.0 {
+                            0.0
+                        } else if fr > 0.0 && x < f.width {
+                            strip[x] + fr * (strip[x + 1] - strip[x])
+                        } else {
+                            strip[x]
+                        }
+                    };
+                    for i in 0..vx {
+                        for a in 0..cols {
+                            let la = if grid { a } else { b };
+                            let (u0, u1) = xt[i * na + la];
+                            let area = (u1 - u0) * (v1 - v0);
+                            let (d0, d1) = (u0.clamp(0.0, f.width as f64), u1.clamp(0.0, f.width as f64));
+                            let inside = (d1 - d0) * inside_v;
+                            let dark = scale * (q_at(d1) - q_at(d0));
+                            // Transmitted fraction of the footprint: clear field minus its
+                            // darkness, plus the housing beyond the grid when it is open.
+                            let passed = inside - dark + if open { area - inside } else { 0.0 };
+                            acc[i * cols + a] *= if area > 0.0 {
+                                (passed / area).clamp(0.0, 1.0)
+                            } else {
+                                0.0
+                            };
+                        }
+                    }
+                }
+                for i in 0..vx {
+                    lit[i] += acc[i * cols..(i + 1) * cols].iter().sum::<f64>();
+                }
+            }
+            lit
+        })
+        .collect();
+    // Average the sub-pixels of each pixel.
+    let mut lit = vec![0.0; nx * ny];
+    let n = (sub * sub) as f64;
+    for (vj, row) in rows.iter().enumerate() {
+        for (vi, v) in row.iter().enumerate() {
+            lit[(vj / sub) * nx + vi / sub] += v / n;
+        }
+    }
+    Shadow {
+        width: nx,
+        height: ny,
+        lights: scene.light_count(),
+        lit,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::export::halftone::screen;
+    use crate::grid::LayerGrid;
+    use crate::render::Renderer;
+    use crate::scene::preset;
+
+    fn psnr(a: &[f64], b: &[f64]) -> f64 {
+        let mse = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64;
+        10.0 * (1.0 / mse).log10()
+    }
+
+    #[test]
+    fn uniform_layers_pass_the_product_of_their_transmittances() {
+        // Every cell passing t_k: each inner beam passes Π t_k, whatever the footprints.
+        let mut s = preset("small").unwrap();
+        s.outside = Outside::Open;
+        let ts = [0.9, 0.5, 0.3];
+        let fields: Vec<Field> = s
+            .layers
+            .iter()
+            .zip(ts)
+            .map(|(l, t)| Field::cells(l, &vec![t; l.len()]))
+            .collect();
+        let sh = beam_shadow(&s, &fields, 2).brightness();
+        let want = ts.iter().product::<f64>();
+        // The central pixels see every light through the grids; the outer ones see past them
+        // into the open housing, so they pass more.
+        for j in 0..64 {
+            for i in 0..64 {
+                let v = sh[j * 64 + i];
+                if (24..40).contains(&i) && (24..40).contains(&j) {
+                    assert!((v - want).abs() < 1e-9, "({i}, {j}): {v} vs {want}");
+                } else {
+                    assert!(v >= want - 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn beams_converge_to_the_point_sampled_image_as_pixels_shrink() {
+        // A binary design: with sub-pixels the beam render is a box-filtered version of the
+        // engine's point-sampled image; both agree closely, and the halftone of a binary design
+        // (cells fully covered or clear) renders as its cells do.
+        let s = preset("lego-lamp-film").unwrap();
+        let layers = crate::testkit::random_layers_with(&mut crate::rng::Rng::new(7), &s, 0.3);
+        let tau = s.build.unwrap().blocker_transmittance();
+        let engine = Renderer::new(&s).physical(&layers).brightness();
+        let t = |g: &LayerGrid| -> Vec<f64> {
+            g.blocker.iter().map(|&b| if b { tau } else { 1.0 }).collect()
+        };
+        let cells: Vec<Field> = s.layers.iter().zip(&layers).map(|(l, g)| Field::cells(l, &t(g))).collect();
+        let beam = beam_shadow(&s, &cells, 1).brightness();
+        let p = psnr(&beam, &engine);
+        assert!(p > 25.0, "beam vs point {p:.2} dB");
+        let dots: Vec<Field> = s
+            .layers
+            .iter()
+            .zip(&layers)
+            .map(|(l, g)| {
+                let cov: Vec<f64> = g.blocker.iter().map(|&b| f64::from(u8::from(b))).collect();
+                Field::dots(l, &screen(l, &cov, 300), 300, tau)
+            })
+            .collect();
+        let printed = beam_shadow(&s, &dots, 1).brightness();
+        let p = psnr(&printed, &beam);
+        assert!(p > 40.0, "binary halftone vs cells {p:.2} dB");
+    }
+}
