@@ -14,7 +14,9 @@ use softshadow::export::build::BuildFlags;
 use softshadow::export::sheets::Page;
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
-use super::common::{check_not_input, check_out_dir, commit};
+use softshadow::scene::ToneCurve;
+
+use super::common::{check_not_input, check_out_dir, commit, read};
 
 /// Print a line on stdout; a closed pipe (`| head`) is not an error of the export.
 pub fn say(line: &str) {
@@ -63,6 +65,15 @@ pub struct Args {
     /// Mirror the sheets left-right (for film printed with the ink facing the screen).
     #[arg(long)]
     mirror: bool,
+    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
+    /// per inch; every cell needs at least 8 dots a side.
+    #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
+    dpi: u32,
+    /// A measured tone curve of the film: CSV lines `coverage,transmittance` (docs/halftone.md),
+    /// written into the exported scene and used to halftone; its coverage-1 end must agree
+    /// with the design's build.film.blocker_transmittance.
+    #[arg(long, value_name = "CURVE.csv")]
+    film_curve: Option<PathBuf>,
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.
@@ -78,13 +89,25 @@ pub fn print(exported: &Exported) {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     check_out_dir(&args.output)?;
-    check_not_input("-o", &args.output, &input_files(&args.design))?;
+    let mut inputs = input_files(&args.design);
+    inputs.extend(args.film_curve.clone());
+    check_not_input("-o", &args.output, &inputs)?;
     let design = read_design(&args.design)?;
+    let film_curve = match &args.film_curve {
+        Some(p) => {
+            let text = String::from_utf8(read(p)?)
+                .map_err(|_| anyhow::anyhow!("{}: not a UTF-8 text file", p.display()))?;
+            Some(ToneCurve::parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?)
+        }
+        None => None,
+    };
     let settings = ExportSettings {
         options: ExportOptions {
             frame_width: args.frame_width,
             tab_studs: args.tab_size,
             clearance: args.clearance,
+            dpi: args.dpi,
+            film_curve,
             ..ExportOptions::default()
         },
         build_flags: BuildFlags {

@@ -13,7 +13,8 @@
 use serde::Serialize;
 
 use super::{ExportError, ExportOptions};
-use crate::scene::{Build, Scene};
+use crate::design::Design;
+use crate::scene::{Build, CURVE_END_TOLERANCE, Scene, ToneCurve};
 
 /// Where the export's thickness and growth came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -152,6 +153,54 @@ pub fn resolve(
     }
 }
 
+/// The scene with a measured film tone curve written into `build.film.tone_curve`: what
+/// `--film-curve` prints with. Refused on a scene without film, and when the curve breaks a
+/// rule of [`ToneCurve::check`] for the design's τ_min: its coverage-1 end *is* the blocker
+/// the design was optimised for, so a curve measured on a darker or lighter toner needs the
+/// design re-optimised with it (only the curve's shape between its ends changes nothing the
+/// design predicts: it only says which coverage prints each transmittance).
+pub fn with_film_curve(scene: &Scene, curve: &ToneCurve) -> Result<Scene, ExportError> {
+    let Some(Build::Film(film)) = scene.build else {
+        return Err(ExportError::Invalid(
+            "--film-curve: the design is not built on film (no build.film section); a tone curve says how film prints".into(),
+        ));
+    };
+    curve.check(film.blocker_transmittance).map_err(|rule| {
+        let end = curve.points().last().map_or(f64::NAN, |p| p[1]);
+        let hint = if (end - film.blocker_transmittance).abs() > CURVE_END_TOLERANCE
+            && rule.contains("blocker_transmittance")
+        {
+            format!(
+                "; re-optimise with build.film.blocker_transmittance = {end} to print with this film"
+            )
+        } else {
+            String::new()
+        };
+        ExportError::Invalid(format!("--film-curve: {rule}{hint}"))
+    })?;
+    let mut out = scene.clone();
+    out.build = Some(Build::Film(crate::scene::Film {
+        tone_curve: Some(*curve),
+        ..film
+    }));
+    Scene::new(out).map_err(|e| ExportError::Invalid(format!("--film-curve: {e}")))
+}
+
+/// Refuse an STL of a gray layer: a printed cell is solid or open, so a gray level has no
+/// printed form (film prints it as a halftone and writes no STL).
+pub fn check_stl_layers(design: &Design, used: &UsedBuild) -> Result<(), ExportError> {
+    if !used.stl {
+        return Ok(());
+    }
+    if let Some(k) = (0..design.layers.len()).find(|&k| design.gray_layer(k).is_some()) {
+        return Err(ExportError::Invalid(format!(
+            "layer {k} is gray, but the design is exported as {} STL slabs, whose cells are solid or open; optimise it with binary layers, or on film (build.film), to print it",
+            used.kind
+        )));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,6 +274,33 @@ mod tests {
             let e = resolve(&scene, f, &base).unwrap_err().to_string();
             assert!(e.contains("build.film"), "{e}");
         }
+    }
+
+    #[test]
+    fn a_film_curve_must_end_at_the_design_blocker() {
+        let film = preset("lego-lamp-film").unwrap();
+        let c = ToneCurve::new(&[[0.0, 1.0], [0.5, 0.45], [1.0, 0.0502]]).unwrap();
+        let s = with_film_curve(&film, &c).unwrap();
+        match s.build {
+            Some(Build::Film(f)) => assert_eq!(f.tone_curve, Some(c)),
+            b => panic!("{b:?}"),
+        }
+        let dark = ToneCurve::new(&[[0.0, 1.0], [1.0, 0.02]]).unwrap();
+        let e = with_film_curve(&film, &dark).unwrap_err().to_string();
+        assert!(e.contains("--film-curve") && e.contains("re-optimise"), "{e}");
+        let e = with_film_curve(&preset("lego-lamp").unwrap(), &c).unwrap_err().to_string();
+        assert!(e.contains("not built on film"), "{e}");
+    }
+
+    #[test]
+    fn gray_layers_have_no_stl() {
+        let scene = preset("small").unwrap();
+        let mut d = crate::testkit::random_design(scene.clone(), 2);
+        let (_, used) = resolve(&scene, flags(None, None), &ExportOptions::default()).unwrap();
+        check_stl_layers(&d, &used).unwrap();
+        d.set_gray(1, crate::grid::GrayGrid::clear_for(&scene.layers[1]));
+        let e = check_stl_layers(&d, &used).unwrap_err().to_string();
+        assert!(e.contains("layer 1 is gray") && e.contains("STL"), "{e}");
     }
 
     #[test]

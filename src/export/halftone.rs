@@ -19,9 +19,13 @@
 //! millimetre or more of each layer (docs/halftone.md measures it). Deterministic: no
 //! randomness, ties broken by a fixed cluster order.
 
+pub mod calibration;
+
 use std::collections::HashMap;
 
+use crate::design::Design;
 use crate::export::ExportError;
+use crate::grid::transmittance;
 use crate::scene::{Build, Layer, Scene, ToneCurve};
 
 /// The printer resolution `export` uses unless told otherwise (dots per inch).
@@ -173,11 +177,6 @@ pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
     Ok(())
 }
 
-/// The transmittance a gray level asks for: `τ_min + (1 − τ_min)·level/255`.
-pub fn level_transmittance(level: u8, tau_min: f64) -> f64 {
-    tau_min + (1.0 - tau_min) * f64::from(level) / 255.0
-}
-
 /// The film's tone curve and τ_min (the linear default on a scene without film).
 pub fn film_curve(scene: &Scene) -> (ToneCurve, f64) {
     match scene.build {
@@ -253,13 +252,114 @@ pub fn coverages(scene: &Scene, levels: &[u8]) -> Vec<f64> {
     let (curve, tau) = film_curve(scene);
     levels
         .iter()
-        .map(|&l| curve.coverage(level_transmittance(l, tau)))
+        .map(|&l| curve.coverage(transmittance(l, tau)))
         .collect()
 }
 
 /// The halftone of layer `k` of `scene` printing gray `levels` (one per cell) at `dpi`.
 pub fn layer_raster(scene: &Scene, k: usize, levels: &[u8], dpi: u32) -> Raster {
     screen(&scene.layers[k], &coverages(scene, levels), dpi)
+}
+
+/// The halftone of every gray layer of a film design at `dpi` (`None` for a binary layer,
+/// which the sheets draw as outlines; every layer `None` when the design is not on film).
+pub fn design_rasters(design: &Design, dpi: u32) -> Vec<Option<Raster>> {
+    let film = matches!(design.scene.build, Some(Build::Film(_)));
+    (0..design.layers.len())
+        .map(|k| {
+            let g = design.gray_layer(k).filter(|_| film)?;
+            Some(layer_raster(&design.scene, k, &g.level, dpi))
+        })
+        .collect()
+}
+
+/// The part of a layer's halftone one page shows, placed in page millimetres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PageImage {
+    /// Page position (u, v) of the image's top-left corner and its size, in mm.
+    pub at: [f64; 2],
+    pub size: [f64; 2],
+    pub dpi: u32,
+    pub raster: Raster,
+}
+
+/// The dots of `raster` (the halftone of `layer`) inside the page `window` [u0, v0, u1, v1],
+/// where installation (x, y) is page (x + offset[0], offset[1] − y). Whole dots, so the image's
+/// edges fall on the layer's own dot lattice; `None` when the window misses the layer.
+pub fn page_image(
+    layer: &Layer,
+    raster: &Raster,
+    dpi: u32,
+    offset: [f64; 2],
+    window: [f64; 4],
+) -> Option<PageImage> {
+    let d = dot_mm(dpi);
+    let ul = layer.center[0] - layer.size[0] / 2.0 + offset[0];
+    let vt = offset[1] - (layer.center[1] + layer.size[1] / 2.0);
+    let x0 = (((window[0] - ul) / d).floor() as i64).max(0);
+    let y0 = (((window[1] - vt) / d).floor() as i64).max(0);
+    let x1 = (((window[2] - ul) / d).ceil() as i64).min(raster.width as i64);
+    let y1 = (((window[3] - vt) / d).ceil() as i64).min(raster.height as i64);
+    if x1 <= x0 || y1 <= y0 {
+        return None;
+    }
+    let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    Some(PageImage {
+        at: [ul + x0 as f64 * d, vt + y0 as f64 * d],
+        size: [w as f64 * d, h as f64 * d],
+        dpi,
+        raster: raster.crop(x0, y0, w, h),
+    })
+}
+
+/// A 1-bit gray PNG of `raster` (toner black, clear white) whose `pHYs` chunk records `dpi`,
+/// so an image program shows it at true size.
+pub fn png_1bit(raster: &Raster, dpi: u32) -> Vec<u8> {
+    use flate2::Compression;
+    use flate2::write::ZlibEncoder;
+    use std::io::Write;
+    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
+        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let start = out.len();
+        out.extend_from_slice(kind);
+        out.extend_from_slice(data);
+        let crc = crc32(&out[start..]);
+        out.extend_from_slice(&crc.to_be_bytes());
+    }
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&(raster.width as u32).to_be_bytes());
+    ihdr.extend_from_slice(&(raster.height as u32).to_be_bytes());
+    ihdr.extend_from_slice(&[1, 0, 0, 0, 0]); // 1 bit, gray, deflate, no filter, no interlace
+    chunk(&mut out, b"IHDR", &ihdr);
+    let ppm = (f64::from(dpi) / 0.0254).round() as u32;
+    let mut phys = Vec::new();
+    phys.extend_from_slice(&ppm.to_be_bytes());
+    phys.extend_from_slice(&ppm.to_be_bytes());
+    phys.push(1); // unit: metre
+    chunk(&mut out, b"pHYs", &phys);
+    let packed = raster.packed_white_is_one();
+    let row = raster.width.div_ceil(8);
+    let mut z = ZlibEncoder::new(Vec::new(), Compression::new(6));
+    for r in packed.chunks(row.max(1)).take(raster.height) {
+        z.write_all(&[0]).expect("writing to memory");
+        z.write_all(r).expect("writing to memory");
+    }
+    chunk(&mut out, b"IDAT", &z.finish().expect("writing to memory"));
+    chunk(&mut out, b"IEND", &[]);
+    out
+}
+
+/// CRC-32 (ISO 3309, as PNG uses), bit by bit: images are written once per page.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 == 1 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
 }
 
 #[cfg(test)]
@@ -339,6 +439,26 @@ mod tests {
         let e = check_dpi(&s, 80).unwrap_err().to_string();
         assert!(e.contains("--dpi 80") && e.contains("--dpi 87"), "{e}");
         assert!(check_dpi(&s, 0).is_err() && check_dpi(&s, 4800).is_err());
+    }
+
+    #[test]
+    fn the_png_decodes_to_the_raster() {
+        let l = Layer {
+            z: 1.0,
+            size: [4.0, 3.0],
+            cells: [2, 1],
+            center: [0.0, 0.0],
+        };
+        let r = screen(&l, &[0.3, 0.8], 600);
+        let png = png_1bit(&r, 600);
+        let img = image::load_from_memory(&png).unwrap().to_luma8();
+        assert_eq!((img.width() as usize, img.height() as usize), (r.width, r.height));
+        for y in 0..r.height {
+            for x in 0..r.width {
+                assert_eq!(img.get_pixel(x as u32, y as u32).0[0] == 0, r.get(x, y));
+            }
+        }
+        assert_eq!(crc32(b"IEND"), 0xae42_6082);
     }
 
     #[test]

@@ -52,6 +52,12 @@ pub struct ExportOptions {
     pub tab_studs: usize,
     /// Play per side between printed parts and LEGO (tab width, stud holes).
     pub clearance: f64,
+    /// Printer resolution of the halftoned film sheets and calibration page, dots per inch.
+    pub dpi: u32,
+    /// A measured film tone curve (`--film-curve`) to print with instead of the design's;
+    /// its coverage-1 end must agree with the design's `blocker_transmittance`
+    /// ([`build::with_film_curve`]).
+    pub film_curve: Option<crate::scene::ToneCurve>,
 }
 
 impl Default for ExportOptions {
@@ -62,6 +68,8 @@ impl Default for ExportOptions {
             frame_width: 6.0,
             tab_studs: 2,
             clearance: 0.15,
+            dpi: halftone::DEFAULT_DPI,
+            film_curve: None,
         }
     }
 }
@@ -100,6 +108,9 @@ impl ExportOptions {
             ));
         }
         check_extent(scene, self.frame_width)?;
+        if matches!(scene.build, Some(crate::scene::Build::Film(_))) {
+            halftone::check_dpi(scene, self.dpi)?;
+        }
         if !(self.growth.is_finite() && mesh::to_um(self.growth) >= 1) {
             return bad(format!(
                 "--growth {} must be at least 0.001 mm: without growth diagonal blockers touch only at a corner and the mesh is not manifold",

@@ -20,6 +20,7 @@ mod manifest;
 mod marks;
 pub(crate) mod outline;
 mod pdf;
+pub(crate) use pdf::compress;
 mod svg;
 mod text;
 mod tiling;
@@ -34,6 +35,7 @@ pub use tiling::check;
 use crate::atomic::FileSet;
 use crate::design::Design;
 use crate::export::ExportError;
+use crate::export::halftone::{self, PageImage};
 
 /// Paper size of the sheets.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +95,8 @@ pub struct SheetOptions {
     /// Width of the ring around the union of the layers that holds crop and registration
     /// marks (12 mm; crop marks take 7 mm, registration marks 11 mm of it).
     pub mark_ring_mm: f64,
+    /// Printer resolution of the halftone of gray film layers, dots per inch (600).
+    pub dpi: u32,
 }
 
 impl Default for SheetOptions {
@@ -104,6 +108,7 @@ impl Default for SheetOptions {
             margin_mm: 10.0,
             overlap_mm: 10.0,
             mark_ring_mm: 12.0,
+            dpi: crate::export::halftone::DEFAULT_DPI,
         }
     }
 }
@@ -198,6 +203,32 @@ pub(crate) struct Layout {
     pub mirror: bool,
     pub title: String,
     pub sheets: Vec<Sheet>,
+    /// Per sheet (same order), the halftone a gray film layer prints there instead of its
+    /// outlines ([`halftone_pages`]); empty when no layer is gray.
+    pub halftone: Vec<Option<PageImage>>,
+}
+
+impl Layout {
+    /// The halftone sheet `n` (0-based) prints, if its layer is gray.
+    pub(crate) fn halftone_of(&self, n: usize) -> Option<&PageImage> {
+        self.halftone.get(n).and_then(Option::as_ref)
+    }
+}
+
+/// Cut every gray film layer's halftone at `dpi` into the pages of `layout`.
+fn halftone_pages(design: &Design, layout: &Layout, dpi: u32) -> Vec<Option<PageImage>> {
+    let rasters = halftone::design_rasters(design, dpi);
+    if rasters.iter().all(Option::is_none) {
+        return Vec::new();
+    }
+    layout
+        .sheets
+        .iter()
+        .map(|s| {
+            let r = rasters[s.layer].as_ref()?;
+            halftone::page_image(&design.scene.layers[s.layer], r, dpi, s.offset, s.window)
+        })
+        .collect()
 }
 
 /// Round to 1 µm so that written numbers do not depend on float noise; never returns −0.
@@ -217,7 +248,8 @@ pub(crate) fn num(v: f64) -> String {
 /// page, NN = the 1-based PDF page number), `sheets.svg` (every page side by side, one row per
 /// layer, in one SVG at 1 unit = 1 mm) and `sheets.json` (what each page shows and where).
 pub fn export(design: &Design, opts: &SheetOptions) -> Result<FileSet, ExportError> {
-    let layout = layout(design, opts)?;
+    let mut layout = layout(design, opts)?;
+    layout.halftone = halftone_pages(design, &layout, opts.dpi);
     let mut files = FileSet::new();
     files.add("sheets.pdf", pdf::write(&layout));
     for s in &layout.sheets {

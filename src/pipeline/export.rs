@@ -14,7 +14,7 @@ use crate::export::sheets::{self, Page, SheetOptions};
 use crate::export::summary::{
     CouponSummary, ExportSummary, FORMAT, LayerSummary, LegoSummary, OptionsSummary,
 };
-use crate::export::{ExportError, ExportOptions, TriMesh, gltf, stl};
+use crate::export::{ExportError, ExportOptions, TriMesh, gltf, halftone, stl};
 use crate::imageio;
 use crate::metrics::Metrics;
 use crate::render::Renderer;
@@ -90,6 +90,8 @@ pub fn check(
     scene: &Scene,
     settings: &ExportSettings,
 ) -> Result<(ExportOptions, build::UsedBuild), ExportError> {
+    let printed = printed_scene(scene, settings)?;
+    let scene = &printed;
     let (options, used_build) = build::resolve(scene, settings.build_flags, &settings.options)?;
     options.check(scene)?;
     sheets::check(
@@ -102,14 +104,28 @@ pub fn check(
     Ok((options, used_build))
 }
 
+/// The scene the export prints: the design's, with `--film-curve`'s measured tone curve
+/// written into its film when one is given ([`build::with_film_curve`]).
+fn printed_scene(scene: &Scene, settings: &ExportSettings) -> Result<Scene, ExportError> {
+    match &settings.options.film_curve {
+        Some(c) => build::with_film_curve(scene, c),
+        None => Ok(scene.clone()),
+    }
+}
+
 /// Build every fabrication file of `design` (nothing is written). Options the geometry cannot
 /// honour are refused before any work.
 pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
+    build::check_stl_layers(design, &used_build)?;
     let opts = &options;
     // Heights are snapped on the scene before optimising, never here: with `lego` every layer
     // must already be on its plate (`lego::check_on_plates`).
-    let scene = design.scene.clone();
+    let scene = printed_scene(&design.scene, settings)?;
+    let design = &Design {
+        scene: scene.clone(),
+        ..design.clone()
+    };
     let snaps = if settings.lego {
         lego::check_on_plates(&scene, opts)?
     } else {
@@ -127,11 +143,24 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         page: settings.page,
         mirror: settings.mirror,
         name,
+        dpi: opts.dpi,
         ..SheetOptions::default()
     };
     let mut files = FileSet::new();
     files.merge("", sheets::export(&placed, &sheet_options)?);
-    let shadow = Renderer::new(&scene).physical(&design.layers);
+    // Film: the tone-calibration page, screened as the layers are.
+    if used_build.kind == "film" {
+        let page = settings.page.size_mm();
+        files.add(
+            "calibration.pdf",
+            halftone::calibration::pdf(&scene, opts.dpi, page),
+        );
+        files.add(
+            "calibration.svg",
+            halftone::calibration::svg(&scene, opts.dpi, page),
+        );
+    }
+    let shadow = Renderer::new(&scene).physical_mixed(&design.layers, &design.gray);
     let [w, h] = scene.screen.pixels;
     files.add(
         "shadow.png",

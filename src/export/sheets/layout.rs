@@ -136,5 +136,6 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         mirror: opts.mirror,
         title,
         sheets,
+        halftone: Vec::new(),
     })
 }

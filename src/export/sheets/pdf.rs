@@ -14,6 +14,7 @@ use flate2::write::ZlibEncoder;
 use pdf_writer::{Content, Filter, Finish, Name, Pdf, Rect, Ref, Str, TextStr};
 
 use super::{Layout, Mark, q};
+use crate::export::halftone::PageImage;
 
 /// Points per millimetre.
 pub(crate) const PT_PER_MM: f64 = 72.0 / 25.4;
@@ -66,7 +67,33 @@ fn draw_marks(c: &mut Content, marks: &[Mark]) {
     }
 }
 
-fn compress(bytes: &[u8]) -> Vec<u8> {
+/// Name of a page's halftone image in its resources.
+const HALFTONE: &[u8] = b"Ht";
+
+/// Paint a gray layer's halftone: a 1-bit image mask at the printer's resolution, filled with
+/// the current (black) colour where the toner goes, the clear film left unpainted.
+fn draw_halftone(c: &mut Content, img: &PageImage) {
+    let ([u, v], [w, h]) = (img.at, img.size);
+    c.save_state();
+    // Image space's unit square, first row at its top, onto the v-down page millimetres.
+    c.transform([w as f32, 0.0, 0.0, -(h as f32), u as f32, (v + h) as f32]);
+    c.x_object(Name(HALFTONE));
+    c.restore_state();
+}
+
+fn write_halftone(pdf: &mut Pdf, id: Ref, img: &PageImage) {
+    let r = &img.raster;
+    let data = compress(&r.packed_white_is_one());
+    let mut x = pdf.image_xobject(id, &data);
+    x.filter(Filter::FlateDecode);
+    x.width(r.width as i32);
+    x.height(r.height as i32);
+    x.image_mask(true);
+    x.bits_per_component(1);
+    x.interpolate(false);
+}
+
+pub(crate) fn compress(bytes: &[u8]) -> Vec<u8> {
     let mut z = ZlibEncoder::new(Vec::new(), Compression::new(6));
     z.write_all(bytes).expect("writing to memory");
     z.finish().expect("writing to memory")
@@ -118,7 +145,9 @@ pub(crate) fn write(layout: &Layout) -> Vec<u8> {
         c.rect(f(u0), f(v0), f(u1 - u0), f(v1 - v0));
         c.clip_nonzero();
         c.end_path();
-        if !s.outlines.is_empty() {
+        if let Some(img) = layout.halftone_of(n) {
+            draw_halftone(&mut c, img);
+        } else if !s.outlines.is_empty() {
             for l in &s.outlines {
                 c.move_to(f(l[0][0]), f(l[0][1]));
                 for p in &l[1..] {
@@ -137,10 +166,20 @@ pub(crate) fn write(layout: &Layout) -> Vec<u8> {
         page.media_box(media);
         page.parent(tree);
         page.contents(content_ref(n));
-        page.resources().fonts().pair(Name(b"F1"), font);
+        let image_ref = Ref::new(5 + 2 * layout.sheets.len() as i32 + n as i32);
+        {
+            let mut res = page.resources();
+            res.fonts().pair(Name(b"F1"), font);
+            if layout.halftone_of(n).is_some() {
+                res.x_objects().pair(Name(HALFTONE), image_ref);
+            }
+        }
         page.finish();
         pdf.stream(content_ref(n), &data)
             .filter(Filter::FlateDecode);
+        if let Some(img) = layout.halftone_of(n) {
+            write_halftone(&mut pdf, image_ref, img);
+        }
     }
     pdf.finish()
 }

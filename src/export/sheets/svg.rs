@@ -6,10 +6,11 @@
 
 use svg::Document;
 use svg::node::element::{
-    Circle, ClipPath, Group, Line, Path, Rectangle, Text as TextElement, Title,
+    Circle, ClipPath, Group, Image, Line, Path, Rectangle, Text as TextElement, Title,
 };
 
 use super::{Layout, Mark, Sheet, num};
+use crate::export::halftone::{self, PageImage};
 
 /// Gap between pages in the overview.
 const GAP: f64 = 10.0;
@@ -36,6 +37,26 @@ fn path_data(loops: &[Vec<[f64; 2]>]) -> String {
         d.push('Z');
     }
     d
+}
+
+/// A gray layer's halftone: its 1-bit PNG at the printer's resolution, shown dot for dot.
+fn halftone_image(img: &PageImage) -> Image {
+    use base64::Engine;
+    let png = halftone::png_1bit(&img.raster, img.dpi);
+    Image::new()
+        .set("x", num(img.at[0]))
+        .set("y", num(img.at[1]))
+        .set("width", num(img.size[0]))
+        .set("height", num(img.size[1]))
+        .set("preserveAspectRatio", "none")
+        .set("style", "image-rendering:pixelated;image-rendering:crisp-edges")
+        .set(
+            "href",
+            format!(
+                "data:image/png;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(png)
+            ),
+        )
 }
 
 fn marks_group(marks: &[Mark]) -> (Group, Group) {
@@ -104,7 +125,9 @@ fn page_group(layout: &Layout, s: &Sheet) -> Group {
     );
     let (clipped_strokes, _) = marks_group(&s.clipped);
     let mut inside = Group::new().set("clip-path", format!("url(#{clip_id})"));
-    if !s.outlines.is_empty() {
+    if let Some(img) = layout.halftone_of(s.number - 1) {
+        inside = inside.add(halftone_image(img));
+    } else if !s.outlines.is_empty() {
         inside = inside.add(
             Path::new()
                 .set("d", path_data(&s.outlines))
