@@ -37,6 +37,41 @@ pub struct Args {
     /// lights down (Fig. 12 of the paper).
     #[arg(long, value_name = "DIR")]
     cumulative: Option<PathBuf>,
+    /// Render what the exported sheets print (a design on film): every gray layer as its
+    /// halftone at DPI, dot by dot, each light-to-pixel beam averaged over the pixel's area
+    /// (docs/halftone.md). Prints the PSNR of that and of the continuous cells, both
+    /// beam-integrated, when the design has a target.
+    #[arg(long, value_name = "DPI", requires = "design", conflicts_with_all = ["model", "cumulative"])]
+    halftone: Option<u32>,
+    /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "halftone")]
+    subpixels: usize,
+}
+
+/// `--halftone`: the printed shadow of a film design, beam-integrated.
+fn printed(args: &Args, design: &softshadow::design::Design, dpi: u32) -> Result<()> {
+    use softshadow::render::halftone::{beam_shadow, cell_fields, printed_fields};
+    if !matches!(design.scene.build, Some(softshadow::scene::Build::Film(_))) {
+        bail!("--halftone: the design is not built on film (no build.film section), so nothing is halftoned");
+    }
+    if !(1..=8).contains(&args.subpixels) {
+        bail!("--subpixels {} must be between 1 and 8", args.subpixels);
+    }
+    softshadow::export::halftone::check_dpi(&design.scene, dpi)?;
+    let shadow = beam_shadow(&design.scene, &printed_fields(design, dpi), args.subpixels);
+    let [w, h] = design.scene.screen.pixels;
+    write_file(&args.output, &softshadow::design::Png::gray(w, h, shadow.to_gray8()).bytes)
+        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    if let Some(t) = &design.target {
+        let cells = beam_shadow(&design.scene, &cell_fields(design), args.subpixels);
+        let m = softshadow::metrics::Metrics::compare(&shadow.brightness(), t, w, h);
+        let c = softshadow::metrics::Metrics::compare(&cells.brightness(), t, w, h);
+        println!(
+            "psnr_db {:.4}\nssim {:.4}\ncells_psnr_db {:.4}\ncells_ssim {:.4}",
+            m.psnr_db, m.ssim, c.psnr_db, c.ssim
+        );
+    }
+    Ok(())
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -52,6 +87,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     let (scene, layers, target) = if let Some(d) = &args.design {
         let design = read_design(d)?;
+        if let Some(dpi) = args.halftone {
+            return printed(&args, &design, dpi);
+        }
         (design.scene, design.layers, design.target)
     } else {
         let path = args

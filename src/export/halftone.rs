@@ -156,19 +156,26 @@ pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
         )));
     }
     let dot = dot_mm(dpi);
-    let mut total = 0u64;
-    for (k, l) in scene.layers.iter().enumerate() {
-        let p = l.pitch();
-        let least = p[0].min(p[1]);
-        if least / dot < MIN_DOTS_PER_CELL {
-            let need = (MIN_DOTS_PER_CELL * 25.4 / least).ceil();
-            return Err(ExportError::Invalid(format!(
-                "--dpi {dpi}: layer {k}'s {least:.3} mm cells get {:.1} printer dots a side, fewer than the {MIN_DOTS_PER_CELL} a halftoned cell needs; use --dpi {need} or more",
-                least / dot
-            )));
-        }
-        total += ((l.size[0] / dot).ceil() as u64 + 1) * ((l.size[1] / dot).ceil() as u64 + 1);
+    // The finest cell decides: the message names it and the least resolution that serves it.
+    let (k, least) = scene
+        .layers
+        .iter()
+        .map(|l| l.pitch()[0].min(l.pitch()[1]))
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("a scene has layers");
+    if least / dot < MIN_DOTS_PER_CELL {
+        let need = (MIN_DOTS_PER_CELL * 25.4 / least).ceil();
+        return Err(ExportError::Invalid(format!(
+            "--dpi {dpi}: layer {k}'s {least:.3} mm cells get {:.1} printer dots a side, fewer than the {MIN_DOTS_PER_CELL} a halftoned cell needs; use --dpi {need} or more",
+            least / dot
+        )));
     }
+    let total: u64 = scene
+        .layers
+        .iter()
+        .map(|l| ((l.size[0] / dot).ceil() as u64 + 1) * ((l.size[1] / dot).ceil() as u64 + 1))
+        .sum();
     if total > MAX_DOTS {
         return Err(ExportError::Invalid(format!(
             "--dpi {dpi}: the layers need {total} printer dots, more than the {MAX_DOTS} one export may hold; lower --dpi"

@@ -26,7 +26,9 @@
 use rayon::prelude::*;
 
 use super::Shadow;
-use crate::export::halftone::{Raster, boundaries, dot_mm};
+use crate::design::Design;
+use crate::export::halftone::{self, Raster, boundaries, dot_mm};
+use crate::grid::transmittance;
 use crate::scene::{Layer, Lights, Outside, Scene, crossing, grid_light_axes};
 
 /// Column prefix sums of a layer's darkness (1 − transmittance).
@@ -294,6 +296,47 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
         lights: scene.light_count(),
         lit,
     }
+}
+
+/// Each cell's transmittance in layer `k` of `design`: its gray level's, or τ_min (film) / 0
+/// for a blocker and 1 for a portal.
+pub fn cell_transmittance(design: &Design, k: usize) -> Vec<f64> {
+    let tau = design.scene.build.map_or(0.0, |b| b.blocker_transmittance());
+    match design.gray_layer(k) {
+        Some(g) => g.level.iter().map(|&l| transmittance(l, tau)).collect(),
+        None => design.layers[k]
+            .blocker
+            .iter()
+            .map(|&b| if b { tau } else { 1.0 })
+            .collect(),
+    }
+}
+
+/// The layers of `design` as printed at `dpi`: every gray film layer as its halftone
+/// ([`crate::export::halftone::design_rasters`], each toner dot passing τ_min: the nominal dots
+/// of the linear tone curve; a measured curve's dot gain is not modelled dot by dot), binary
+/// layers as their cells (the sheets draw them as exact outlines).
+pub fn printed_fields(design: &Design, dpi: u32) -> Vec<Field> {
+    let tau = design.scene.build.map_or(0.0, |b| b.blocker_transmittance());
+    halftone::design_rasters(design, dpi)
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let layer = &design.scene.layers[k];
+            match r {
+                Some(r) => Field::dots(layer, r, dpi, tau),
+                None => Field::cells(layer, &cell_transmittance(design, k)),
+            }
+        })
+        .collect()
+}
+
+/// The layers of `design` as continuous cells (what the optimiser predicted), for the same
+/// beam integration.
+pub fn cell_fields(design: &Design) -> Vec<Field> {
+    (0..design.layers.len())
+        .map(|k| Field::cells(&design.scene.layers[k], &cell_transmittance(design, k)))
+        .collect()
 }
 
 #[cfg(test)]

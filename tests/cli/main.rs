@@ -3,6 +3,7 @@
 mod build;
 mod export;
 mod foundation;
+mod halftone;
 mod optimize;
 mod optimize_exact;
 mod postprocess;

@@ -1,0 +1,181 @@
+//! CLI tests: halftoned film sheets, the calibration page, `--dpi`, `--film-curve`, the render
+//! of what is printed, and their bad input (one line each, nothing written).
+
+use std::path::Path;
+
+use softshadow::grid::GrayGrid;
+use softshadow::scene::{Build, Film};
+use softshadow::{Renderer, testkit};
+
+use crate::{assert_user_error, files_under, run_in};
+
+/// A two-layer film design (the one-page scene on film) whose layer 1 is gray, with a target.
+fn gray_film_design(dir: &Path, build: Option<Build>) {
+    let mut scene = testkit::one_page_scene();
+    scene.build = build;
+    let scene = softshadow::Scene::new(scene).unwrap();
+    let mut rng = softshadow::rng::Rng::new(5);
+    let layers = testkit::random_layers_with(&mut rng, &scene, 0.3);
+    let mut d = testkit::design(scene.clone(), layers);
+    let l = &scene.layers[1];
+    let level = (0..l.len())
+        .map(|n| ((n * 37) % 256) as u8)
+        .collect::<Vec<u8>>();
+    d.set_gray(
+        1,
+        GrayGrid {
+            cols: l.cells[0],
+            rows: l.cells[1],
+            level,
+        },
+    );
+    let r = Renderer::new(&scene);
+    d.target = Some(r.physical_mixed(&d.layers, &d.gray).brightness());
+    d.to_files(&r).commit(dir).unwrap();
+}
+
+fn film() -> Option<Build> {
+    Some(Build::Film(Film::new(0.1, 0.05)))
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
+    let tmp = tempfile::tempdir().unwrap();
+    gray_film_design(&tmp.path().join("d"), film());
+    ok(&run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]));
+    let x = tmp.path().join("x");
+    let files = files_under(&x);
+    for f in ["sheets.pdf", "calibration.pdf", "calibration.svg", "sheets/02.svg"] {
+        assert!(files.contains(&f.to_string()), "{f} missing from {files:?}");
+    }
+    assert!(!files.iter().any(|f| f.ends_with(".stl")), "film: no STL");
+    let pdf = std::fs::read(x.join("sheets.pdf")).unwrap();
+    let has = |hay: &[u8], s: &str| hay.windows(s.len()).any(|w| w == s.as_bytes());
+    assert!(has(&pdf, "/ImageMask true"), "the gray layer's 1-bit image");
+    // One image: layer 0 is binary (outlines), layer 1 gray (on one page at this size).
+    assert_eq!(pdf.windows(10).filter(|w| w == b"/ImageMask").count(), 1);
+    let page1 = std::fs::read_to_string(x.join("sheets/01.svg")).unwrap();
+    let page2 = std::fs::read_to_string(x.join("sheets/02.svg")).unwrap();
+    assert!(!page1.contains("data:image/png") && page2.contains("data:image/png;base64,"));
+    let cal = std::fs::read_to_string(x.join("calibration.svg")).unwrap();
+    assert!(cal.contains("coverage 0 %") && cal.contains("coverage 100 %"));
+
+    // At 1200 dpi the page's image has twice the dots a side.
+    ok(&run_in(tmp.path(), &["export", "--design", "d", "-o", "y", "--dpi", "1200"]));
+    let big = std::fs::read(tmp.path().join("y/sheets.pdf")).unwrap();
+    let width = |pdf: &[u8]| -> usize {
+        let s = String::from_utf8_lossy(pdf);
+        let at = s.find("/ImageMask").unwrap();
+        let w = s[..at].rfind("/Width ").unwrap();
+        s[w + 7..].split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let (a, b) = (width(&pdf), width(&big));
+    assert!(b == 2 * a || b == 2 * a - 1 || b == 2 * a + 1, "{a} vs {b}");
+
+    // The render of what is printed: close to the continuous cells.
+    let out = ok(&run_in(
+        tmp.path(),
+        &["render", "--design", "d", "--halftone", "600", "-o", "p.png"],
+    ));
+    let get = |k: &str| -> f64 {
+        out.lines()
+            .find_map(|l| l.strip_prefix(&format!("{k} ")))
+            .unwrap_or_else(|| panic!("{k} in {out}"))
+            .parse()
+            .unwrap()
+    };
+    assert!((get("psnr_db") - get("cells_psnr_db")).abs() < 0.5, "{out}");
+    assert!(tmp.path().join("p.png").is_file());
+}
+
+#[test]
+fn a_measured_film_curve_is_written_into_the_exported_scene() {
+    let tmp = tempfile::tempdir().unwrap();
+    gray_film_design(&tmp.path().join("d"), film());
+    std::fs::write(
+        tmp.path().join("c.csv"),
+        "coverage,transmittance\n0,1\n0.5,0.42\n1,0.05\n",
+    )
+    .unwrap();
+    ok(&run_in(
+        tmp.path(),
+        &["export", "--design", "d", "-o", "x", "--film-curve", "c.csv"],
+    ));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("x/export.json")).unwrap()).unwrap();
+    assert_eq!(
+        s["scene"]["build"]["film"]["tone_curve"],
+        serde_json::json!([[0.0, 1.0], [0.5, 0.42], [1.0, 0.05]])
+    );
+}
+
+/// Each bad input: one line on stderr naming it, and no output folder.
+fn refused(dir: &Path, args: &[&str], needle: &str) {
+    let out = run_in(dir, args);
+    assert_user_error(&out, needle);
+    assert!(!dir.join("x").exists(), "{args:?} wrote its output");
+}
+
+#[test]
+fn bad_halftone_input_is_refused_with_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    gray_film_design(&t.join("d"), film());
+    let export = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = ["export", "--design", "d", "-o", "x"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&str], needle: &str| {
+        let a = export(extra);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        refused(t, &a, needle);
+    };
+    // Fewer than 8 dots a cell side: 4 mm cells need 51 dpi.
+    run(&["--dpi", "40"], "--dpi 51");
+    for (name, text, needle) in [
+        ("up.csv", "0,1\n0.5,0.3\n0.7,0.4\n1,0.05\n", "not monotone"),
+        ("range.csv", "0,1\n0.5,1.3\n1,0.05\n", "out of range"),
+        ("dark.csv", "0,1\n1,0.01\n", "blocker_transmittance"),
+        ("words.csv", "0,1\nhalf,0.5\n1,0.05\n", "line 2"),
+    ] {
+        std::fs::write(t.join(name), text).unwrap();
+        run(&["--film-curve", name], needle);
+    }
+
+    // A gray layer exported as STL slabs.
+    gray_film_design(&t.join("g"), None);
+    refused(t, &["export", "--design", "g", "-o", "x"], "layer 1 is gray");
+
+    // τ_min outside [0, 1) in the design's scene.
+    let json = std::fs::read_to_string(t.join("d/design.json")).unwrap();
+    for bad in ["1.0", "-0.1"] {
+        let b = t.join(format!("b{bad}"));
+        std::fs::create_dir_all(&b).unwrap();
+        for f in files_under(&t.join("d")) {
+            let to = b.join(&f);
+            std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+            std::fs::copy(t.join("d").join(&f), to).unwrap();
+        }
+        let edited = json.replace(
+            "\"blocker_transmittance\": 0.05",
+            &format!("\"blocker_transmittance\": {bad}"),
+        );
+        assert_ne!(edited, json);
+        std::fs::write(b.join("design.json"), edited).unwrap();
+        let d = format!("b{bad}");
+        refused(t, &["export", "--design", &d, "-o", "x"], "blocker_transmittance");
+    }
+}
