@@ -39,8 +39,9 @@ pub struct Args {
     cumulative: Option<PathBuf>,
     /// Render what the exported sheets print (a design on film): every gray layer as its
     /// halftone at DPI, dot by dot, each light-to-pixel beam averaged over the pixel's area
-    /// (docs/halftone.md). Prints the PSNR of that and of the continuous cells, both
-    /// beam-integrated, when the design has a target.
+    /// (docs/halftone.md). With a target it prints the PSNR and SSIM of that (`psnr_db`), of
+    /// the continuous cells with the same beams (`cells_`) and of the optimiser's
+    /// point-sampled prediction (`continuous_`).
     #[arg(long, value_name = "DPI", requires = "design", conflicts_with_all = ["model", "cumulative"])]
     halftone: Option<u32>,
     /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).
@@ -52,7 +53,9 @@ pub struct Args {
 fn printed(args: &Args, design: &softshadow::design::Design, dpi: u32) -> Result<()> {
     use softshadow::render::halftone::{beam_shadow, cell_fields, printed_fields};
     if !matches!(design.scene.build, Some(softshadow::scene::Build::Film(_))) {
-        bail!("--halftone: the design is not built on film (no build.film section), so nothing is halftoned");
+        bail!(
+            "--halftone: the design is not built on film (no build.film section), so nothing is halftoned"
+        );
     }
     if !(1..=8).contains(&args.subpixels) {
         bail!("--subpixels {} must be between 1 and 8", args.subpixels);
@@ -60,15 +63,23 @@ fn printed(args: &Args, design: &softshadow::design::Design, dpi: u32) -> Result
     softshadow::export::halftone::check_dpi(&design.scene, dpi)?;
     let shadow = beam_shadow(&design.scene, &printed_fields(design, dpi), args.subpixels);
     let [w, h] = design.scene.screen.pixels;
-    write_file(&args.output, &softshadow::design::Png::gray(w, h, shadow.to_gray8()).bytes)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    write_file(
+        &args.output,
+        &softshadow::design::Png::gray(w, h, shadow.to_gray8()).bytes,
+    )
+    .with_context(|| format!("{}: cannot write", args.output.display()))?;
     if let Some(t) = &design.target {
         let cells = beam_shadow(&design.scene, &cell_fields(design), args.subpixels);
         let m = softshadow::metrics::Metrics::compare(&shadow.brightness(), t, w, h);
         let c = softshadow::metrics::Metrics::compare(&cells.brightness(), t, w, h);
+        // The optimiser's own prediction: one ray per light to each pixel centre.
+        let point = softshadow::Renderer::new(&design.scene)
+            .physical_mixed(&design.layers, &design.gray)
+            .brightness();
+        let p = softshadow::metrics::Metrics::compare(&point, t, w, h);
         println!(
-            "psnr_db {:.4}\nssim {:.4}\ncells_psnr_db {:.4}\ncells_ssim {:.4}",
-            m.psnr_db, m.ssim, c.psnr_db, c.ssim
+            "psnr_db {:.4}\nssim {:.4}\ncells_psnr_db {:.4}\ncells_ssim {:.4}\ncontinuous_psnr_db {:.4}\ncontinuous_ssim {:.4}",
+            m.psnr_db, m.ssim, c.psnr_db, c.ssim, p.psnr_db, p.ssim
         );
     }
     Ok(())

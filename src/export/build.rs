@@ -287,8 +287,13 @@ mod tests {
         }
         let dark = ToneCurve::new(&[[0.0, 1.0], [1.0, 0.02]]).unwrap();
         let e = with_film_curve(&film, &dark).unwrap_err().to_string();
-        assert!(e.contains("--film-curve") && e.contains("re-optimise"), "{e}");
-        let e = with_film_curve(&preset("lego-lamp").unwrap(), &c).unwrap_err().to_string();
+        assert!(
+            e.contains("--film-curve") && e.contains("re-optimise"),
+            "{e}"
+        );
+        let e = with_film_curve(&preset("lego-lamp").unwrap(), &c)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not built on film"), "{e}");
     }
 

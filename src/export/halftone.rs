@@ -86,6 +86,25 @@ impl Raster {
         (x0..x1).filter(|&x| self.get(x, y)).count() as u32
     }
 
+    /// The 64 dots of row `y` from column `x` on (columns outside the raster clear), bit i
+    /// being column `x + i`.
+    #[inline]
+    fn word_at(&self, y: usize, x: i64) -> u64 {
+        let row = &self.bits[y * self.words..(y + 1) * self.words];
+        let word = |i: i64| -> u64 {
+            if i < 0 || i >= self.words as i64 {
+                0
+            } else {
+                row[i as usize]
+            }
+        };
+        let (i, s) = (x.div_euclid(64), x.rem_euclid(64) as u32);
+        let lo = word(i) >> s;
+        let hi = if s == 0 { 0 } else { word(i + 1) << (64 - s) };
+        // Bits past the raster's width are padding, always clear.
+        lo | hi
+    }
+
     /// The dots of rows `[y0, y0 + h)` and columns `[x0, x0 + w)` (clipped to the raster; the
     /// rest clear), as a new raster of `w × h`.
     pub fn crop(&self, x0: i64, y0: i64, w: usize, h: usize) -> Raster {
@@ -95,11 +114,13 @@ impl Raster {
             if y < 0 || y >= self.height as i64 {
                 continue;
             }
-            for u in 0..w {
-                let x = x0 + u as i64;
-                if x >= 0 && x < self.width as i64 && self.get(x as usize, y as usize) {
-                    out.set(u, v);
+            for ow in 0..out.words {
+                let mut word = self.word_at(y as usize, x0 + 64 * ow as i64);
+                let left = w - 64 * ow;
+                if left < 64 {
+                    word &= (1u64 << left) - 1;
                 }
+                out.bits[v * out.words + ow] = word;
             }
         }
         out
@@ -109,18 +130,14 @@ impl Raster {
     /// byte; toner is a 1 bit when `toner_is_one`, a 0 bit otherwise.
     pub fn packed(&self, toner_is_one: bool) -> Vec<u8> {
         let row_bytes = self.width.div_ceil(8);
-        let mut out = vec![if toner_is_one { 0 } else { 0xff }; row_bytes * self.height];
+        let mut out = Vec::with_capacity(row_bytes * self.height);
         for y in 0..self.height {
-            for x in 0..self.width {
-                if self.get(x, y) {
-                    let b = &mut out[y * row_bytes + x / 8];
-                    let bit = 0x80 >> (x % 8);
-                    if toner_is_one {
-                        *b |= bit;
-                    } else {
-                        *b &= !bit;
-                    }
-                }
+            let row = &self.bits[y * self.words..(y + 1) * self.words];
+            for b in 0..row_bytes {
+                // Column x is bit x % 64 of its word; a byte wants column 8b first (its MSB).
+                // Padding bits past the width are clear, so inverted they read as clear too.
+                let byte = ((row[b / 8] >> (8 * (b % 8))) as u8).reverse_bits();
+                out.push(if toner_is_one { byte } else { !byte });
             }
         }
         out
@@ -363,7 +380,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= u32::from(b);
         for _ in 0..8 {
-            c = if c & 1 == 1 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 == 1 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -440,7 +461,10 @@ mod tests {
         let s = preset("paper-fig10-film").unwrap();
         let c = coverages(&s, &[0, 255, 128]);
         assert_eq!((c[0], c[1]), (1.0, 0.0));
-        assert!((c[2] - (1.0 - 128.0 / 255.0)).abs() < 1e-12, "linear default");
+        assert!(
+            (c[2] - (1.0 - 128.0 / 255.0)).abs() < 1e-12,
+            "linear default"
+        );
         check_dpi(&s, 600).unwrap();
         // 2.34 mm cells: 8 dots need 87 dpi.
         let e = check_dpi(&s, 80).unwrap_err().to_string();
@@ -459,7 +483,10 @@ mod tests {
         let r = screen(&l, &[0.3, 0.8], 600);
         let png = png_1bit(&r, 600);
         let img = image::load_from_memory(&png).unwrap().to_luma8();
-        assert_eq!((img.width() as usize, img.height() as usize), (r.width, r.height));
+        assert_eq!(
+            (img.width() as usize, img.height() as usize),
+            (r.width, r.height)
+        );
         for y in 0..r.height {
             for x in 0..r.width {
                 assert_eq!(img.get_pixel(x as u32, y as u32).0[0] == 0, r.get(x, y));
@@ -477,5 +504,33 @@ mod tests {
         assert_eq!(r.packed_white_is_one(), vec![0x7f, 0xff, 0xff, 0xbf]);
         let c = r.crop(9, 1, 3, 3);
         assert!(c.get(0, 0) && c.count() == 1);
+        // Word-wise crops equal dot-by-dot ones, at any offset.
+        let mut rng = crate::rng::Rng::new(2);
+        let mut big = Raster::new(200, 7);
+        for y in 0..7 {
+            for x in 0..200 {
+                if rng.chance(0.4) {
+                    big.set(x, y);
+                }
+            }
+        }
+        for (x0, y0, w, h) in [
+            (-70, -2, 150, 5),
+            (3, 0, 64, 7),
+            (130, 4, 100, 6),
+            (0, 0, 200, 7),
+        ] {
+            let c = big.crop(x0, y0, w, h);
+            for v in 0..h {
+                for u in 0..w {
+                    let (x, y) = (x0 + u as i64, y0 + v as i64);
+                    let want = (0..200).contains(&x)
+                        && (0..7).contains(&y)
+                        && big.get(x as usize, y as usize);
+                    assert_eq!(c.get(u, v), want, "({x0}, {y0}) at ({u}, {v})");
+                }
+            }
+            assert_eq!(c.packed(true).len(), w.div_ceil(8) * h);
+        }
     }
 }

@@ -156,10 +156,7 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
     let s = &scene.screen;
     let [nx, ny] = s.pixels;
     let (vx, vy) = (nx * sub, ny * sub);
-    let (pw, ph) = (
-        s.size[0] / vx as f64,
-        s.size[1] / vy as f64,
-    );
+    let (pw, ph) = (s.size[0] / vx as f64, s.size[1] / vy as f64);
     // Sub-pixel edges: x left to right, y top to bottom.
     let x_lo: Vec<f64> = (0..vx)
         .map(|i| s.center[0] - s.size[0] / 2.0 + i as f64 * pw)
@@ -232,7 +229,10 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
                 for (k, f) in fields.iter().enumerate() {
                     let (xt, yt) = &tables[k];
                     let (v0, v1) = yt[j * nb + b];
-                    let (c0, c1) = (v0.clamp(0.0, f.height as f64), v1.clamp(0.0, f.height as f64));
+                    let (c0, c1) = (
+                        v0.clamp(0.0, f.height as f64),
+                        v1.clamp(0.0, f.height as f64),
+                    );
                     let inside_v = c1 - c0;
                     // Q(x) = darkness integral over columns [0, x) of the strip [c0, c1].
                     strip.clear();
@@ -261,7 +261,8 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
                             let la = if grid { a } else { b };
                             let (u0, u1) = xt[i * na + la];
                             let area = (u1 - u0) * (v1 - v0);
-                            let (d0, d1) = (u0.clamp(0.0, f.width as f64), u1.clamp(0.0, f.width as f64));
+                            let (d0, d1) =
+                                (u0.clamp(0.0, f.width as f64), u1.clamp(0.0, f.width as f64));
                             let inside = (d1 - d0) * inside_v;
                             let dark = scale * (q_at(d1) - q_at(d0));
                             // Transmitted fraction of the footprint: clear field minus its
@@ -301,7 +302,10 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
 /// Each cell's transmittance in layer `k` of `design`: its gray level's, or τ_min (film) / 0
 /// for a blocker and 1 for a portal.
 pub fn cell_transmittance(design: &Design, k: usize) -> Vec<f64> {
-    let tau = design.scene.build.map_or(0.0, |b| b.blocker_transmittance());
+    let tau = design
+        .scene
+        .build
+        .map_or(0.0, |b| b.blocker_transmittance());
     match design.gray_layer(k) {
         Some(g) => g.level.iter().map(|&l| transmittance(l, tau)).collect(),
         None => design.layers[k]
@@ -317,7 +321,10 @@ pub fn cell_transmittance(design: &Design, k: usize) -> Vec<f64> {
 /// of the linear tone curve; a measured curve's dot gain is not modelled dot by dot), binary
 /// layers as their cells (the sheets draw them as exact outlines).
 pub fn printed_fields(design: &Design, dpi: u32) -> Vec<Field> {
-    let tau = design.scene.build.map_or(0.0, |b| b.blocker_transmittance());
+    let tau = design
+        .scene
+        .build
+        .map_or(0.0, |b| b.blocker_transmittance());
     halftone::design_rasters(design, dpi)
         .iter()
         .enumerate()
@@ -381,6 +388,37 @@ mod tests {
     }
 
     #[test]
+    fn with_one_varying_layer_the_product_of_means_is_exact() {
+        // Only layer 1 varies (a halftone), the others are uniform: the mean of the product
+        // over a pixel is the product of the means, so splitting pixels changes nothing (the
+        // sub-pixels' box integrals add up to the pixel's: the integrals are exact).
+        let s = preset("lego-lamp-film").unwrap();
+        let mut rng = crate::rng::Rng::new(9);
+        let fields: Vec<Field> = s
+            .layers
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 1 {
+                    let cov: Vec<f64> = (0..l.len()).map(|_| rng.next_f64()).collect();
+                    Field::dots(l, &screen(l, &cov, 600), 600, 0.05)
+                } else {
+                    Field::cells(l, &vec![0.7; l.len()])
+                }
+            })
+            .collect();
+        let a = beam_shadow(&s, &fields, 1).brightness();
+        let b = beam_shadow(&s, &fields, 3).brightness();
+        // The central pixels, whose beams stay inside the uniform layers' grids (beyond them
+        // the housing makes those layers vary too).
+        let worst = (32..64)
+            .flat_map(|j| (32..64).map(move |i| j * 96 + i))
+            .map(|n| (a[n] - b[n]).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
     fn beams_converge_to_the_point_sampled_image_as_pixels_shrink() {
         // A binary design: with sub-pixels the beam render is a box-filtered version of the
         // engine's point-sampled image; both agree closely, and the halftone of a binary design
@@ -390,9 +428,17 @@ mod tests {
         let tau = s.build.unwrap().blocker_transmittance();
         let engine = Renderer::new(&s).physical(&layers).brightness();
         let t = |g: &LayerGrid| -> Vec<f64> {
-            g.blocker.iter().map(|&b| if b { tau } else { 1.0 }).collect()
+            g.blocker
+                .iter()
+                .map(|&b| if b { tau } else { 1.0 })
+                .collect()
         };
-        let cells: Vec<Field> = s.layers.iter().zip(&layers).map(|(l, g)| Field::cells(l, &t(g))).collect();
+        let cells: Vec<Field> = s
+            .layers
+            .iter()
+            .zip(&layers)
+            .map(|(l, g)| Field::cells(l, &t(g)))
+            .collect();
         let beam = beam_shadow(&s, &cells, 1).brightness();
         let p = psnr(&beam, &engine);
         assert!(p > 25.0, "beam vs point {p:.2} dB");

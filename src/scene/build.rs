@@ -432,7 +432,10 @@ mod tests {
         assert_eq!(c.coverage(0.0), 1.0, "clamped to the darkest");
         let lin = ToneCurve::linear(0.05);
         assert!((lin.transmittance(0.5) - 0.525).abs() < 1e-12);
-        assert!(ToneCurve::parse("0,1\nx,y\n").is_err(), "only a first line is a header");
+        assert!(
+            ToneCurve::parse("0,1\nx,y\n").is_err(),
+            "only a first line is a header"
+        );
         // Each rule, by the words of its message.
         for (points, rule) in [
             (&[[0.0, 1.0]][..], "two points"),

@@ -54,7 +54,12 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     ok(&run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]));
     let x = tmp.path().join("x");
     let files = files_under(&x);
-    for f in ["sheets.pdf", "calibration.pdf", "calibration.svg", "sheets/02.svg"] {
+    for f in [
+        "sheets.pdf",
+        "calibration.pdf",
+        "calibration.svg",
+        "sheets/02.svg",
+    ] {
         assert!(files.contains(&f.to_string()), "{f} missing from {files:?}");
     }
     assert!(!files.iter().any(|f| f.ends_with(".stl")), "film: no STL");
@@ -70,13 +75,21 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     assert!(cal.contains("coverage 0 %") && cal.contains("coverage 100 %"));
 
     // At 1200 dpi the page's image has twice the dots a side.
-    ok(&run_in(tmp.path(), &["export", "--design", "d", "-o", "y", "--dpi", "1200"]));
+    ok(&run_in(
+        tmp.path(),
+        &["export", "--design", "d", "-o", "y", "--dpi", "1200"],
+    ));
     let big = std::fs::read(tmp.path().join("y/sheets.pdf")).unwrap();
     let width = |pdf: &[u8]| -> usize {
         let s = String::from_utf8_lossy(pdf);
         let at = s.find("/ImageMask").unwrap();
         let w = s[..at].rfind("/Width ").unwrap();
-        s[w + 7..].split_whitespace().next().unwrap().parse().unwrap()
+        s[w + 7..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
     };
     let (a, b) = (width(&pdf), width(&big));
     assert!(b == 2 * a || b == 2 * a - 1 || b == 2 * a + 1, "{a} vs {b}");
@@ -84,7 +97,15 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     // The render of what is printed: close to the continuous cells.
     let out = ok(&run_in(
         tmp.path(),
-        &["render", "--design", "d", "--halftone", "600", "-o", "p.png"],
+        &[
+            "render",
+            "--design",
+            "d",
+            "--halftone",
+            "600",
+            "-o",
+            "p.png",
+        ],
     ));
     let get = |k: &str| -> f64 {
         out.lines()
@@ -108,7 +129,15 @@ fn a_measured_film_curve_is_written_into_the_exported_scene() {
     .unwrap();
     ok(&run_in(
         tmp.path(),
-        &["export", "--design", "d", "-o", "x", "--film-curve", "c.csv"],
+        &[
+            "export",
+            "--design",
+            "d",
+            "-o",
+            "x",
+            "--film-curve",
+            "c.csv",
+        ],
     ));
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(tmp.path().join("x/export.json")).unwrap()).unwrap();
@@ -157,7 +186,11 @@ fn bad_halftone_input_is_refused_with_one_line() {
 
     // A gray layer exported as STL slabs.
     gray_film_design(&t.join("g"), None);
-    refused(t, &["export", "--design", "g", "-o", "x"], "layer 1 is gray");
+    refused(
+        t,
+        &["export", "--design", "g", "-o", "x"],
+        "layer 1 is gray",
+    );
 
     // τ_min outside [0, 1) in the design's scene.
     let json = std::fs::read_to_string(t.join("d/design.json")).unwrap();
@@ -176,6 +209,10 @@ fn bad_halftone_input_is_refused_with_one_line() {
         assert_ne!(edited, json);
         std::fs::write(b.join("design.json"), edited).unwrap();
         let d = format!("b{bad}");
-        refused(t, &["export", "--design", &d, "-o", "x"], "blocker_transmittance");
+        refused(
+            t,
+            &["export", "--design", &d, "-o", "x"],
+            "blocker_transmittance",
+        );
     }
 }

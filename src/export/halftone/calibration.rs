@@ -91,8 +91,13 @@ fn bar_v() -> f64 {
 pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
     let ps = patches(scene, dpi);
     let mut pdf = Pdf::new();
-    let (catalog, tree, font, page_id, content) =
-        (Ref::new(1), Ref::new(2), Ref::new(3), Ref::new(4), Ref::new(5));
+    let (catalog, tree, font, page_id, content) = (
+        Ref::new(1),
+        Ref::new(2),
+        Ref::new(3),
+        Ref::new(4),
+        Ref::new(5),
+    );
     let image = |n: usize| Ref::new(6 + n as i32);
     {
         let mut cat = pdf.catalog(catalog);
@@ -119,7 +124,13 @@ pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
         c.end_text();
     };
     for (n, l) in lines(dpi).iter().enumerate() {
-        text(&mut c, LEFT_MM, 18.0 + 6.0 * n as f64, if n == 0 { 5.0 } else { 3.0 }, l);
+        text(
+            &mut c,
+            LEFT_MM,
+            18.0 + 6.0 * n as f64,
+            if n == 0 { 5.0 } else { 3.0 },
+            l,
+        );
     }
     for (n, p) in ps.iter().enumerate() {
         let ([u, v], [pw, ph]) = (p.at, p.size);
@@ -129,7 +140,12 @@ pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
         c.restore_state();
         // A hairline frame 1 mm outside the patch, so the clear patch can be found.
         c.set_line_width(0.1);
-        c.rect((u - 1.0) as f32, (v - 1.0) as f32, (pw + 2.0) as f32, (ph + 2.0) as f32);
+        c.rect(
+            (u - 1.0) as f32,
+            (v - 1.0) as f32,
+            (pw + 2.0) as f32,
+            (ph + 2.0) as f32,
+        );
         c.stroke();
         text(&mut c, u, v + ph + 6.0, 3.0, &label(p.coverage));
     }
@@ -146,7 +162,12 @@ pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
     let data = super::super::sheets::compress(&c.finish());
     {
         let mut pg = pdf.page(page_id);
-        pg.media_box(Rect::new(0.0, 0.0, (w * PT_PER_MM) as f32, (h * PT_PER_MM) as f32));
+        pg.media_box(Rect::new(
+            0.0,
+            0.0,
+            (w * PT_PER_MM) as f32,
+            (h * PT_PER_MM) as f32,
+        ));
         pg.parent(tree);
         pg.contents(content);
         let mut res = pg.resources();
@@ -198,7 +219,12 @@ pub fn svg(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
             .set("font-family", "Helvetica, Arial, sans-serif")
     };
     for (n, l) in lines(dpi).iter().enumerate() {
-        doc = doc.add(text(LEFT_MM, 18.0 + 6.0 * n as f64, if n == 0 { 5.0 } else { 3.0 }, l));
+        doc = doc.add(text(
+            LEFT_MM,
+            18.0 + 6.0 * n as f64,
+            if n == 0 { 5.0 } else { 3.0 },
+            l,
+        ));
     }
     for p in patches(scene, dpi) {
         let ([u, v], [pw, ph]) = (p.at, p.size);
@@ -211,7 +237,10 @@ pub fn svg(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
                     .set("width", num(pw))
                     .set("height", num(ph))
                     .set("preserveAspectRatio", "none")
-                    .set("style", "image-rendering:pixelated;image-rendering:crisp-edges")
+                    .set(
+                        "style",
+                        "image-rendering:pixelated;image-rendering:crisp-edges",
+                    )
                     .set(
                         "href",
                         format!(

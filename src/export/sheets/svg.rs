@@ -49,7 +49,10 @@ fn halftone_image(img: &PageImage) -> Image {
         .set("width", num(img.size[0]))
         .set("height", num(img.size[1]))
         .set("preserveAspectRatio", "none")
-        .set("style", "image-rendering:pixelated;image-rendering:crisp-edges")
+        .set(
+            "style",
+            "image-rendering:pixelated;image-rendering:crisp-edges",
+        )
         .set(
             "href",
             format!(
