@@ -163,15 +163,22 @@ pub fn dot_mm(dpi: u32) -> f64 {
     25.4 / f64::from(dpi)
 }
 
-/// Refuse a resolution the cells of `scene` or the machine cannot take: outside
-/// `[1, MAX_DPI]`, fewer than [`MIN_DOTS_PER_CELL`] dots along a cell's side, or more than
-/// [`MAX_DOTS`] dots over all layers.
-pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
+/// Refuse a resolution outside `[1, MAX_DPI]` (every film export: the calibration page is
+/// printed at it).
+pub fn check_dpi_range(dpi: u32) -> Result<(), ExportError> {
     if dpi == 0 || dpi > MAX_DPI {
         return Err(ExportError::Invalid(format!(
             "--dpi {dpi} must be between 1 and {MAX_DPI}"
         )));
     }
+    Ok(())
+}
+
+/// Refuse a resolution the cells of `scene` or the machine cannot take for halftoned layers:
+/// outside `[1, MAX_DPI]`, fewer than [`MIN_DOTS_PER_CELL`] dots along the finest cell's side,
+/// or more than [`MAX_DOTS`] dots over all layers.
+pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
+    check_dpi_range(dpi)?;
     let dot = dot_mm(dpi);
     // The finest cell decides: the message names it and the least resolution that serves it.
     let (k, least) = scene
@@ -305,6 +312,9 @@ pub struct PageImage {
     pub size: [f64; 2],
     pub dpi: u32,
     pub raster: Raster,
+    /// The raster as a 1-bit PNG ([`png_1bit`]), made once: the SVG page and the overview
+    /// both embed it.
+    pub png: Vec<u8>,
 }
 
 /// The dots of `raster` (the halftone of `layer`) inside the page `window` [u0, v0, u1, v1],
@@ -328,11 +338,13 @@ pub fn page_image(
         return None;
     }
     let (w, h) = ((x1 - x0) as usize, (y1 - y0) as usize);
+    let raster = raster.crop(x0, y0, w, h);
     Some(PageImage {
         at: [ul + x0 as f64 * d, vt + y0 as f64 * d],
         size: [w as f64 * d, h as f64 * d],
         dpi,
-        raster: raster.crop(x0, y0, w, h),
+        png: png_1bit(&raster, dpi),
+        raster,
     })
 }
 
@@ -364,7 +376,7 @@ pub fn png_1bit(raster: &Raster, dpi: u32) -> Vec<u8> {
     chunk(&mut out, b"pHYs", &phys);
     let packed = raster.packed_white_is_one();
     let row = raster.width.div_ceil(8);
-    let mut z = ZlibEncoder::new(Vec::new(), Compression::new(6));
+    let mut z = ZlibEncoder::new(Vec::new(), Compression::new(IMAGE_LEVEL));
     for r in packed.chunks(row.max(1)).take(raster.height) {
         z.write_all(&[0]).expect("writing to memory");
         z.write_all(r).expect("writing to memory");
@@ -372,6 +384,21 @@ pub fn png_1bit(raster: &Raster, dpi: u32) -> Vec<u8> {
     chunk(&mut out, b"IDAT", &z.finish().expect("writing to memory"));
     chunk(&mut out, b"IEND", &[]);
     out
+}
+
+/// Deflate level of the halftone images: clustered dots compress to a few per cent at the
+/// fastest level already, and the higher ones cost several times the time (a page is
+/// 25 million dots at 600 dpi).
+pub const IMAGE_LEVEL: u32 = 1;
+
+/// `bytes` zlib-compressed at [`IMAGE_LEVEL`] (deterministic: a fixed level, no dictionary).
+pub fn compress_image(bytes: &[u8]) -> Vec<u8> {
+    use flate2::Compression;
+    use flate2::write::ZlibEncoder;
+    use std::io::Write;
+    let mut z = ZlibEncoder::new(Vec::new(), Compression::new(IMAGE_LEVEL));
+    z.write_all(bytes).expect("writing to memory");
+    z.finish().expect("writing to memory")
 }
 
 /// CRC-32 (ISO 3309, as PNG uses), bit by bit: images are written once per page.

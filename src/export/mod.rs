@@ -108,9 +108,9 @@ impl ExportOptions {
             ));
         }
         check_extent(scene, self.frame_width)?;
-        if matches!(scene.build, Some(crate::scene::Build::Film(_))) {
-            halftone::check_dpi(scene, self.dpi)?;
-        }
+        // The cells' own rule (8 dots a side) binds only a design with gray layers
+        // ([`crate::pipeline::export`] checks it there); binary film prints outlines.
+        halftone::check_dpi_range(self.dpi)?;
         if !(self.growth.is_finite() && mesh::to_um(self.growth) >= 1) {
             return bad(format!(
                 "--growth {} must be at least 0.001 mm: without growth diagonal blockers touch only at a corner and the mesh is not manifold",

@@ -118,6 +118,9 @@ fn printed_scene(scene: &Scene, settings: &ExportSettings) -> Result<Scene, Expo
 pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
     build::check_stl_layers(design, &used_build)?;
+    if design.has_gray() && used_build.kind == "film" {
+        halftone::check_dpi(&design.scene, options.dpi)?;
+    }
     let opts = &options;
     // Heights are snapped on the scene before optimising, never here: with `lego` every layer
     // must already be on its plate (`lego::check_on_plates`).

@@ -149,8 +149,8 @@ impl ToneCurve {
 
     /// Parse a measured curve from text: one `coverage,transmittance` pair a line (comma,
     /// semicolon, tab or spaces between), `#` starting a comment, a first line that is not
-    /// two numbers taken as a header, coverages in [0, 1] or percent (when any exceeds 1 every
-    /// value of that column is divided by 100). Only the syntax is checked here.
+    /// two numbers taken as a header, a number ending in `%` read as percent (`50%` = 0.5).
+    /// Only the syntax is checked here.
     pub fn parse(text: &str) -> Result<ToneCurve, String> {
         let mut points = Vec::new();
         for (n, raw) in text.lines().enumerate() {
@@ -162,7 +162,13 @@ impl ToneCurve {
                 .split([',', ';', '\t', ' '])
                 .filter(|f| !f.is_empty())
                 .collect();
-            let nums: Option<Vec<f64>> = fields.iter().map(|f| f.parse().ok()).collect();
+            let number = |f: &str| -> Option<f64> {
+                match f.strip_suffix('%') {
+                    Some(p) => p.trim().parse::<f64>().ok().map(|v| v / 100.0),
+                    None => f.parse().ok(),
+                }
+            };
+            let nums: Option<Vec<f64>> = fields.iter().map(|f| number(f)).collect();
             match nums {
                 Some(v) if v.len() == 2 => points.push([v[0], v[1]]),
                 _ if points.is_empty() && n == first_content_line(text) => {} // a header
@@ -171,13 +177,6 @@ impl ToneCurve {
                         "line {}: {line:?} is not two numbers `coverage,transmittance`",
                         n + 1
                     ));
-                }
-            }
-        }
-        for col in 0..2 {
-            if points.iter().any(|p| p[col] > 1.0) {
-                for p in &mut points {
-                    p[col] /= 100.0;
                 }
             }
         }
@@ -421,7 +420,7 @@ mod tests {
     #[test]
     fn tone_curves_parse_invert_and_are_checked() {
         let c = ToneCurve::parse(
-            "# measured 2026-12-16\ncoverage,transmittance\n0,1\n50;0.4\n100 0.05\n",
+            "# measured 2026-12-16\ncoverage,transmittance\n0,1\n50%;0.4\n100%\t0.05\n",
         )
         .unwrap();
         assert_eq!(c.points(), &[[0.0, 1.0], [0.5, 0.4], [1.0, 0.05]]);

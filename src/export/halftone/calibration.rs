@@ -180,7 +180,7 @@ pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
     }
     pdf.stream(content, &data).filter(Filter::FlateDecode);
     for (n, p) in ps.iter().enumerate() {
-        let bytes = super::super::sheets::compress(&p.raster.packed_white_is_one());
+        let bytes = super::compress_image(&p.raster.packed_white_is_one());
         let mut x = pdf.image_xobject(image(n), &bytes);
         x.filter(Filter::FlateDecode);
         x.width(p.raster.width as i32);

@@ -83,7 +83,7 @@ fn draw_halftone(c: &mut Content, img: &PageImage) {
 
 fn write_halftone(pdf: &mut Pdf, id: Ref, img: &PageImage) {
     let r = &img.raster;
-    let data = compress(&r.packed_white_is_one());
+    let data = crate::export::halftone::compress_image(&r.packed_white_is_one());
     let mut x = pdf.image_xobject(id, &data);
     x.filter(Filter::FlateDecode);
     x.width(r.width as i32);

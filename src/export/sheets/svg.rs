@@ -10,7 +10,7 @@ use svg::node::element::{
 };
 
 use super::{Layout, Mark, Sheet, num};
-use crate::export::halftone::{self, PageImage};
+use crate::export::halftone::PageImage;
 
 /// Gap between pages in the overview.
 const GAP: f64 = 10.0;
@@ -42,7 +42,6 @@ fn path_data(loops: &[Vec<[f64; 2]>]) -> String {
 /// A gray layer's halftone: its 1-bit PNG at the printer's resolution, shown dot for dot.
 fn halftone_image(img: &PageImage) -> Image {
     use base64::Engine;
-    let png = halftone::png_1bit(&img.raster, img.dpi);
     Image::new()
         .set("x", num(img.at[0]))
         .set("y", num(img.at[1]))
@@ -57,7 +56,7 @@ fn halftone_image(img: &PageImage) -> Image {
             "href",
             format!(
                 "data:image/png;base64,{}",
-                base64::engine::general_purpose::STANDARD.encode(png)
+                base64::engine::general_purpose::STANDARD.encode(&img.png)
             ),
         )
 }
