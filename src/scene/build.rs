@@ -210,6 +210,9 @@ impl<'de> Deserialize<'de> for ToneCurve {
 }
 
 /// What the layers are made of and how (see the module documentation).
+// A film's fixed-capacity tone curve makes this 1 KB; builds are copied a few times per stage,
+// never in a loop, and `Copy` keeps every `match scene.build` as it was.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 pub enum Build {
