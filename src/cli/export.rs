@@ -30,7 +30,8 @@ pub struct Args {
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
-    /// scene.glb, lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json.
+    /// scene.glb, lego/plan.md, lego/plan.json, lego/coupon.stl, shadow.png, export.json;
+    /// film designs also calibration.pdf and calibration.svg (the tone-calibration page).
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness). Taken from

@@ -278,6 +278,74 @@ pub fn screen(layer: &Layer, coverage: &[f64], dpi: u32) -> Raster {
     out
 }
 
+/// The alternative screen, kept for the measurement that chose [`screen`] (docs/halftone.md):
+/// Floyd–Steinberg error diffusion inside each cell's block (serpentine rows, the error never
+/// carried into a neighbouring cell, so dots stay in their cell as with [`screen`]).
+pub fn screen_error_diffusion(layer: &Layer, coverage: &[f64], dpi: u32) -> Raster {
+    let [cols, rows] = layer.cells;
+    let dot = dot_mm(dpi);
+    let [px, py] = layer.pitch();
+    let xb = boundaries(cols, px, dot);
+    let yb = boundaries(rows, py, dot);
+    let mut out = Raster::new(xb[cols], yb[rows]);
+    for r in 0..rows {
+        let (y0, h) = (yb[r], yb[r + 1] - yb[r]);
+        for c in 0..cols {
+            let (x0, w) = (xb[c], xb[c + 1] - xb[c]);
+            let want = coverage[r * cols + c].clamp(0.0, 1.0);
+            let mut err = vec![0.0f64; (w + 2) * (h + 1)];
+            let at = |u: usize, v: usize| v * (w + 2) + u + 1;
+            for v in 0..h {
+                let forward = v % 2 == 0;
+                for n in 0..w {
+                    let u = if forward { n } else { w - 1 - n };
+                    let value = want + err[at(u, v)];
+                    let on = value >= 0.5;
+                    if on {
+                        out.set(x0 + u, y0 + v);
+                    }
+                    let e = value - if on { 1.0 } else { 0.0 };
+                    let (ahead, behind) = if forward {
+                        (at(u + 1, v), at(u, v + 1) - 1)
+                    } else {
+                        (at(u, v) - 1, at(u, v + 1) + 1)
+                    };
+                    err[ahead] += e * 7.0 / 16.0;
+                    err[behind] += e * 3.0 / 16.0;
+                    err[at(u, v + 1)] += e * 5.0 / 16.0;
+                    let diagonal = if forward {
+                        at(u, v + 1) + 1
+                    } else {
+                        at(u, v + 1) - 1
+                    };
+                    err[diagonal] += e / 16.0;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Toner-to-clear edges between 4-neighbours per toner dot: the length of toner boundary a
+/// printer must hold, which sets how much a print's dot gain varies (a lone dot: 4).
+pub fn edges_per_dot(r: &Raster) -> f64 {
+    let mut edges = 0u64;
+    for y in 0..r.height {
+        for x in 0..r.width {
+            if r.get(x, y) {
+                let n = [
+                    x > 0 && r.get(x - 1, y),
+                    x + 1 < r.width && r.get(x + 1, y),
+                    y > 0 && r.get(x, y - 1),
+                    y + 1 < r.height && r.get(x, y + 1),
+                ];
+                edges += n.iter().filter(|b| !**b).count() as u64;
+            }
+        }
+    }
+    edges as f64 / r.count().max(1) as f64
+}
+
 /// The coverage per cell that prints gray `levels` on `scene`'s film.
 pub fn coverages(scene: &Scene, levels: &[u8]) -> Vec<f64> {
     let (curve, tau) = film_curve(scene);
@@ -481,6 +549,34 @@ mod tests {
             }
         }
         assert_eq!(r.crop(-1, -1, w + 2, h + 2).count(), r.count());
+    }
+
+    #[test]
+    fn clustered_dots_have_far_less_toner_edge_than_error_diffusion() {
+        // The measurement behind the choice of screen (docs/halftone.md): 2 mm cells at
+        // 600 dpi, each coverage on a 10 × 10 block of cells.
+        let l = Layer {
+            z: 1.0,
+            size: [20.0, 20.0],
+            cells: [10, 10],
+            center: [0.0, 0.0],
+        };
+        for c in [0.05, 0.1, 0.3, 0.5, 0.7] {
+            let cov = vec![c; 100];
+            let (a, b) = (screen(&l, &cov, 600), screen_error_diffusion(&l, &cov, 600));
+            let (ea, eb) = (edges_per_dot(&a), edges_per_dot(&b));
+            let mean = |r: &Raster| r.count() as f64 / (r.width * r.height) as f64;
+            println!(
+                "coverage {c}: clustered {ea:.2} edges/dot (mean {:.4}), error diffusion {eb:.2} (mean {:.4})",
+                mean(&a),
+                mean(&b)
+            );
+            assert!(
+                (mean(&b) - c).abs() < 0.01,
+                "error diffusion keeps the tone"
+            );
+            assert!(ea * 1.5 < eb, "coverage {c}: {ea} vs {eb}");
+        }
     }
 
     #[test]

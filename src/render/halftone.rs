@@ -352,6 +352,7 @@ mod tests {
     use crate::export::halftone::screen;
     use crate::grid::LayerGrid;
     use crate::render::Renderer;
+    use crate::scene::Layer;
     use crate::scene::preset;
 
     fn psnr(a: &[f64], b: &[f64]) -> f64 {
@@ -384,6 +385,47 @@ mod tests {
                     assert!(v >= want - 1e-9);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_shadow_cannot_tell_the_screens_apart() {
+        // Gray random cells on lego-lamp-film: both screens render within a few hundredths
+        // of a dB of the continuous cells under the same beams (docs/halftone.md).
+        let s = preset("lego-lamp-film").unwrap();
+        let mut rng = crate::rng::Rng::new(11);
+        let covs: Vec<Vec<f64>> = s
+            .layers
+            .iter()
+            .map(|l| (0..l.len()).map(|_| rng.next_f64() * 0.6).collect())
+            .collect();
+        let tau = 0.05;
+        let cells: Vec<Field> = s
+            .layers
+            .iter()
+            .zip(&covs)
+            .map(|(l, c)| {
+                let t: Vec<f64> = c.iter().map(|c| 1.0 - c * (1.0 - tau)).collect();
+                Field::cells(l, &t)
+            })
+            .collect();
+        let reference = beam_shadow(&s, &cells, 1).brightness();
+        for (name, f) in [
+            ("clustered", screen as fn(&Layer, &[f64], u32) -> Raster),
+            (
+                "error diffusion",
+                crate::export::halftone::screen_error_diffusion,
+            ),
+        ] {
+            let dots: Vec<Field> = s
+                .layers
+                .iter()
+                .zip(&covs)
+                .map(|(l, c)| Field::dots(l, &f(l, c, 600), 600, tau))
+                .collect();
+            let p = psnr(&beam_shadow(&s, &dots, 1).brightness(), &reference);
+            println!("{name}: {p:.1} dB against the continuous cells");
+            assert!(p > 40.0, "{name}: {p}");
         }
     }
 
