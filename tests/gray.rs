@@ -274,10 +274,7 @@ fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
     let dir = tmp.path();
     let scene = {
         let mut s = softshadow::scene::preset("small").unwrap();
-        s.build = Some(Build::Film(softshadow::scene::Film {
-            thickness: 0.1,
-            blocker_transmittance: 0.05,
-        }));
+        s.build = Some(Build::Film(softshadow::scene::Film::new(0.1, 0.05)));
         Scene::new(s).unwrap()
     };
     std::fs::write(
