@@ -205,6 +205,16 @@ pub fn read_scene(path: &Path) -> Result<Scene, InputError> {
     })
 }
 
+/// Read a measured film tone curve (`--film-curve`: CSV lines `coverage,transmittance`, see
+/// `ToneCurve::parse`), at most [`MAX_SCENE_BYTES`].
+pub fn read_film_curve(path: &Path) -> Result<crate::scene::ToneCurve, InputError> {
+    let shown = || path.display().to_string();
+    let bytes = read_capped(path, MAX_SCENE_BYTES).map_err(|e| InputError::Read(shown(), e))?;
+    let text = String::from_utf8(bytes).map_err(|_| InputError::NotUtf8(shown()))?;
+    crate::scene::ToneCurve::parse(&text)
+        .map_err(|e| InputError::Refused(format!("{}: {e}", shown())))
+}
+
 /// A preset scene by name; the error lists the presets.
 pub fn preset_scene(name: &str) -> Result<Scene, InputError> {
     preset(name).ok_or_else(|| InputError::Preset {

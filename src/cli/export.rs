@@ -13,6 +13,7 @@ use softshadow::export::ExportOptions;
 use softshadow::export::build::BuildFlags;
 use softshadow::export::print::Bed;
 use softshadow::export::sheets::Page;
+use softshadow::input::read_film_curve;
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
 use super::common::{check_out_dir, commit, say};
@@ -24,7 +25,8 @@ pub struct Args {
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
     /// scene.glb, print/layers.3mf, lego/plan.md, lego/plan.json, lego/body.ldr,
-    /// lego/bricklink.xml, lego/coupon.stl, shadow.png, export.json.
+    /// lego/bricklink.xml, lego/coupon.stl, shadow.png, export.json; film designs also
+    /// calibration.pdf and calibration.svg (the tone-calibration page).
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
     /// Printed thickness of each layer in mm (the sheet spans z to z + thickness). Taken from
@@ -64,6 +66,15 @@ pub struct Args {
     /// than it is reported and left out; a bed given that no layer fits is refused.
     #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
     bed: Option<Bed>,
+    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
+    /// per inch; every cell needs at least 8 dots a side.
+    #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
+    dpi: u32,
+    /// A measured tone curve of the film: CSV lines `coverage,transmittance` (docs/halftone.md),
+    /// written into the exported scene and used to halftone; its coverage-1 end must agree
+    /// with the design's build.film.blocker_transmittance.
+    #[arg(long, value_name = "CURVE.csv")]
+    film_curve: Option<PathBuf>,
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.
@@ -78,13 +89,22 @@ pub fn print(exported: &Exported) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    check_out_dir("-o", &args.output, &input_files(&args.design))?;
+    let mut inputs = input_files(&args.design);
+    inputs.extend(args.film_curve.clone());
+    check_out_dir("-o", &args.output, &inputs)?;
     let design = read_design(&args.design)?;
+    let film_curve = args
+        .film_curve
+        .as_deref()
+        .map(read_film_curve)
+        .transpose()?;
     let settings = ExportSettings {
         options: ExportOptions {
             frame_width: args.frame_width,
             tab_studs: args.tab_size,
             clearance: args.clearance,
+            dpi: args.dpi,
+            film_curve,
             ..ExportOptions::default()
         },
         build_flags: BuildFlags {

@@ -32,6 +32,16 @@ pub struct Args {
     /// lights down (Fig. 12 of the paper).
     #[arg(long, value_name = "DIR")]
     cumulative: Option<PathBuf>,
+    /// Render what the exported sheets print (a design on film): every gray layer as its
+    /// halftone at DPI, dot by dot, each light-to-pixel beam averaged over the pixel's area
+    /// (docs/halftone.md). With a target it prints the PSNR and SSIM of that (`psnr_db`), of
+    /// the continuous cells with the same beams (`cells_`) and of the optimiser's
+    /// point-sampled prediction (`continuous_`).
+    #[arg(long, value_name = "DPI", requires = "design", conflicts_with_all = ["model", "cumulative"])]
+    halftone: Option<u32>,
+    /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).
+    #[arg(long, value_name = "N", default_value_t = 1, requires = "halftone")]
+    subpixels: usize,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -47,6 +57,16 @@ pub fn run(args: Args) -> Result<()> {
     }
     let d = files.read()?;
     check_work(&d.scene, Work::Render)?;
+    if let Some(dpi) = args.halftone {
+        let printed = pipeline::render_printed(&d, dpi, args.subpixels)?;
+        write_out(&args.output, &printed.image.bytes)?;
+        if let Some([m, c, p]) = printed.metrics {
+            for (name, m) in [("", m), ("cells_", c), ("continuous_", p)] {
+                println!("{name}psnr_db {:.4}\n{name}ssim {:.4}", m.psnr_db, m.ssim);
+            }
+        }
+        return Ok(());
+    }
     let wanted = args.cumulative.is_some();
     let out = pipeline::render_mixed(
         &d.scene,

@@ -26,6 +26,7 @@ mod pdf;
 mod preview;
 #[cfg(any(test, feature = "testkit"))]
 mod proof;
+pub(crate) use pdf::compress;
 mod svg;
 mod text;
 mod tiling;
@@ -40,6 +41,7 @@ pub use tiling::check;
 
 use crate::atomic::FileSet;
 use crate::design::Design;
+use crate::export::halftone::{self, PageImage};
 use crate::export::{ExportError, ExportOptions};
 
 /// Paper size of the sheets.
@@ -107,6 +109,8 @@ pub struct SheetOptions {
     /// marks only, as the sheets were before the frame (cut at the crop marks, light passes
     /// beside the grid).
     pub frame: Option<ExportOptions>,
+    /// Printer resolution of the halftone of gray film layers, dots per inch (600).
+    pub dpi: u32,
 }
 
 impl Default for SheetOptions {
@@ -119,6 +123,7 @@ impl Default for SheetOptions {
             overlap_mm: 10.0,
             mark_ring_mm: 12.0,
             frame: Some(ExportOptions::default()),
+            dpi: crate::export::halftone::DEFAULT_DPI,
         }
     }
 }
@@ -224,6 +229,32 @@ pub(crate) struct Layout {
     pub mirror: bool,
     pub title: String,
     pub sheets: Vec<Sheet>,
+    /// Per sheet (same order), the halftone a gray film layer prints there instead of its
+    /// outlines ([`halftone_pages`]); empty when no layer is gray.
+    pub halftone: Vec<Option<PageImage>>,
+}
+
+impl Layout {
+    /// The halftone sheet `n` (0-based) prints, if its layer is gray.
+    pub(crate) fn halftone_of(&self, n: usize) -> Option<&PageImage> {
+        self.halftone.get(n).and_then(Option::as_ref)
+    }
+}
+
+/// Cut every gray film layer's halftone at `dpi` into the pages of `layout`.
+fn halftone_pages(design: &Design, layout: &Layout, dpi: u32) -> Vec<Option<PageImage>> {
+    let rasters = halftone::design_rasters(design, dpi);
+    if rasters.iter().all(Option::is_none) {
+        return Vec::new();
+    }
+    layout
+        .sheets
+        .iter()
+        .map(|s| {
+            let r = rasters[s.layer].as_ref()?;
+            halftone::page_image(&design.scene.layers[s.layer], r, dpi, s.offset, s.window)
+        })
+        .collect()
 }
 
 /// Round to 1 µm so that written numbers do not depend on float noise; never returns −0.
@@ -251,7 +282,8 @@ pub fn export_counted(
     design: &Design,
     opts: &SheetOptions,
 ) -> Result<(FileSet, usize), ExportError> {
-    let layout = layout(design, opts)?;
+    let mut layout = layout(design, opts)?;
+    layout.halftone = halftone_pages(design, &layout, opts.dpi);
     let pages = layout.sheets.len();
     let mut files = FileSet::new();
     files.add("sheets.pdf", pdf::write(&layout));
@@ -331,7 +363,10 @@ mod tests {
                 .iter()
                 .all(|s| s.page == [210.0, 297.0] && s.tiles == [1, 2]),
             "{:?}",
-            l4.sheets.iter().map(|s| (s.page, s.tiles)).collect::<Vec<_>>()
+            l4.sheets
+                .iter()
+                .map(|s| (s.page, s.tiles))
+                .collect::<Vec<_>>()
         );
         let l = layout(&d, &film(Page::Letter)).unwrap();
         assert_eq!(pages_per_layer(&l, 3), [2, 2, 2]);

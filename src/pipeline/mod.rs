@@ -50,6 +50,6 @@ pub use postprocess::{
 };
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
-pub use render::{Model, Rendered, render, render_mixed};
+pub use render::{Model, Printed, Rendered, render, render_mixed, render_printed};
 pub use report::{report, report_input};
 pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};

@@ -85,3 +85,53 @@ pub fn render_mixed(
         metrics: target.map(|t| Metrics::compare(&physical.brightness(), t, w, h)),
     }
 }
+
+/// What [`render_printed`] made: the shadow of a film design's sheets as printed.
+#[derive(Debug, Clone)]
+pub struct Printed {
+    /// The printed shadow (8-bit gray, round(255·I)).
+    pub image: Png,
+    /// Against the design's target, if it has one: the printed shadow, the continuous cells
+    /// under the same beams, and the optimiser's point-sampled prediction (one ray per light to
+    /// each pixel centre).
+    pub metrics: Option<[Metrics; 3]>,
+}
+
+/// The shadow of what the exported sheets print (`render --halftone`): every gray layer of a
+/// film design as its halftone at `dpi`, dot by dot, each light-to-pixel beam averaged over
+/// the pixel's area split into `subpixels`² parts (docs/halftone.md).
+pub fn render_printed(
+    design: &crate::design::Design,
+    dpi: u32,
+    subpixels: usize,
+) -> Result<Printed, crate::export::ExportError> {
+    use crate::export::ExportError;
+    use crate::render::halftone::{beam_shadow, cell_fields, printed_fields};
+    if !matches!(design.scene.build, Some(crate::scene::Build::Film(_))) {
+        return Err(ExportError::Invalid(
+            "--halftone: the design is not built on film (no build.film section), so nothing is halftoned"
+                .into(),
+        ));
+    }
+    if !(1..=8).contains(&subpixels) {
+        return Err(ExportError::Invalid(format!(
+            "--subpixels {subpixels} must be between 1 and 8"
+        )));
+    }
+    crate::export::halftone::check_dpi(&design.scene, dpi)?;
+    let scene = &design.scene;
+    let shadow = beam_shadow(scene, &printed_fields(design, dpi), subpixels);
+    let [w, h] = scene.screen.pixels;
+    let metrics = design.target.as_ref().map(|t| {
+        let cells = beam_shadow(scene, &cell_fields(design), subpixels);
+        let point = Renderer::new(scene)
+            .physical_mixed(&design.layers, &design.gray)
+            .brightness();
+        [&shadow.brightness(), &cells.brightness(), &point]
+            .map(|img| Metrics::compare(img, t, w, h))
+    });
+    Ok(Printed {
+        image: Png::gray(w, h, shadow.to_gray8()),
+        metrics,
+    })
+}

@@ -155,6 +155,7 @@ fn sheet_as_cut(post: &PostProcessed, exported: &Exported) -> Option<report::Pic
             frame_width: o.frame_width_mm,
             tab_studs: o.tab_studs,
             clearance: o.clearance_mm,
+            ..Default::default()
         }),
         ..Default::default()
     };

@@ -185,5 +185,6 @@ pub(crate) fn layout(design: &Design, opts: &SheetOptions) -> Result<Layout, Exp
         mirror: opts.mirror,
         title,
         sheets,
+        halftone: Vec::new(),
     })
 }

@@ -6,10 +6,11 @@
 
 use svg::Document;
 use svg::node::element::{
-    Circle, ClipPath, Group, Line, Path, Rectangle, Text as TextElement, Title,
+    Circle, ClipPath, Group, Image, Line, Path, Rectangle, Text as TextElement, Title,
 };
 
 use super::{HAIR, Layout, Mark, Sheet, num};
+use crate::export::halftone::PageImage;
 
 /// Gap between pages in the overview.
 const GAP: f64 = 10.0;
@@ -36,6 +37,28 @@ fn path_data(loops: &[Vec<[f64; 2]>]) -> String {
         d.push('Z');
     }
     d
+}
+
+/// A gray layer's halftone: its 1-bit PNG at the printer's resolution, shown dot for dot.
+fn halftone_image(img: &PageImage) -> Image {
+    use base64::Engine;
+    Image::new()
+        .set("x", num(img.at[0]))
+        .set("y", num(img.at[1]))
+        .set("width", num(img.size[0]))
+        .set("height", num(img.size[1]))
+        .set("preserveAspectRatio", "none")
+        .set(
+            "style",
+            "image-rendering:pixelated;image-rendering:crisp-edges",
+        )
+        .set(
+            "href",
+            format!(
+                "data:image/png;base64,{}",
+                base64::engine::general_purpose::STANDARD.encode(&img.png)
+            ),
+        )
 }
 
 fn marks_group(marks: &[Mark]) -> (Group, Group) {
@@ -118,7 +141,9 @@ fn page_group(layout: &Layout, s: &Sheet) -> Group {
     );
     let (clipped_strokes, _) = marks_group(&s.clipped);
     let mut inside = Group::new().set("clip-path", format!("url(#{clip_id})"));
-    if let Some(cells) = cells_path(s) {
+    if let Some(img) = layout.halftone_of(s.number - 1) {
+        inside = inside.add(halftone_image(img));
+    } else if let Some(cells) = cells_path(s) {
         inside = inside.add(cells);
     }
     if !s.frame.is_empty() {
