@@ -66,11 +66,22 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     let pdf = std::fs::read(x.join("sheets.pdf")).unwrap();
     let has = |hay: &[u8], s: &str| hay.windows(s.len()).any(|w| w == s.as_bytes());
     assert!(has(&pdf, "/ImageMask true"), "the gray layer's 1-bit image");
-    // One image: layer 0 is binary (outlines), layer 1 gray (on one page at this size).
-    assert_eq!(pdf.windows(10).filter(|w| w == b"/ImageMask").count(), 1);
-    let page1 = std::fs::read_to_string(x.join("sheets/01.svg")).unwrap();
-    let page2 = std::fs::read_to_string(x.join("sheets/02.svg")).unwrap();
-    assert!(!page1.contains("data:image/png") && page2.contains("data:image/png;base64,"));
+    // One image per page of layer 1 (gray); layer 0 is binary (outlines), so its pages have
+    // none. With the film frame out to the wall a layer may take more than one page.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(x.join("sheets.json")).unwrap()).unwrap();
+    let pages = manifest["pages"].as_array().unwrap();
+    let gray_pages = pages.iter().filter(|p| p["layer"] == 1).count();
+    assert!(gray_pages >= 1);
+    assert_eq!(
+        pdf.windows(10).filter(|w| w == b"/ImageMask").count(),
+        gray_pages
+    );
+    for p in pages {
+        let svg = std::fs::read_to_string(x.join(p["svg"].as_str().unwrap())).unwrap();
+        let gray = p["layer"] == 1;
+        assert_eq!(svg.contains("data:image/png;base64,"), gray, "page {}", p["page"]);
+    }
     let cal = std::fs::read_to_string(x.join("calibration.svg")).unwrap();
     assert!(cal.contains("coverage 0 %") && cal.contains("coverage 100 %"));
 
