@@ -27,6 +27,7 @@ mod preview;
 #[cfg(any(test, feature = "testkit"))]
 mod proof;
 pub(crate) use pdf::compress;
+pub(crate) use svg::pixel_image;
 mod svg;
 mod text;
 mod tiling;

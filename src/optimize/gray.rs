@@ -271,7 +271,7 @@ fn pyramid(problem: &Problem, options: &GrayOptions) -> Vec<Level> {
         out.push(level(&q));
     }
     let mut p = problem.clone();
-    while let Some(c) = coarsen(&p, options.min_coarse_cells) {
+    while let Some(c) = super::coarse::coarsen(&p, options.min_coarse_cells, true) {
         out.push(level(&c));
         p = c;
     }
@@ -291,54 +291,6 @@ fn fewer_lights(problem: &Problem) -> Option<Problem> {
     Some(Problem {
         scene: Scene::new(scene).ok()?,
         ..problem.clone()
-    })
-}
-
-/// The same problem at half the resolution, when that is exact to set up.
-fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
-    let scene = &problem.scene;
-    let [nx, ny] = scene.screen.pixels;
-    let even = |v: usize| v.is_multiple_of(2);
-    if !even(nx) || !even(ny) || problem.fixed.iter().any(|&f| f) {
-        return None;
-    }
-    if problem.init.iter().any(|g| g.blocker.iter().any(|&b| b)) {
-        return None;
-    }
-    if scene.layers.iter().any(|l| {
-        !even(l.cells[0]) || !even(l.cells[1]) || l.cells[0].min(l.cells[1]) / 2 < min_cells
-    }) {
-        return None;
-    }
-    let mut coarse = scene.clone();
-    coarse.screen.pixels = [nx / 2, ny / 2];
-    for l in &mut coarse.layers {
-        l.cells = [l.cells[0] / 2, l.cells[1] / 2];
-    }
-    // Half as many lights per axis over the same panel too, while at least 8 are left: the
-    // coarse level only has to find the start, and each level is then about 16 times cheaper
-    // than the next (a quarter of the pixels, a quarter of the rays per pixel).
-    if let crate::scene::Lights::Grid(g) = &mut coarse.lights
-        && g.count.iter().all(|&c| even(c) && c / 2 >= 8)
-    {
-        g.count = [g.count[0] / 2, g.count[1] / 2];
-    }
-    let coarse = Scene::new(coarse).ok()?;
-    let half = |v: &[f64]| -> Vec<f64> {
-        (0..ny / 2)
-            .flat_map(|j| (0..nx / 2).map(move |i| (i, j)))
-            .map(|(i, j)| {
-                let at = |di: usize, dj: usize| v[(2 * j + dj) * nx + 2 * i + di];
-                (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4.0
-            })
-            .collect()
-    };
-    Some(Problem {
-        init: coarse.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; coarse.layers.len()],
-        target: half(&problem.target),
-        user_importance: problem.user_importance.as_deref().map(half),
-        scene: coarse,
     })
 }
 

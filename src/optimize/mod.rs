@@ -8,6 +8,7 @@
 //! Optimisers do no I/O: they take a [`Problem`] and a [`Control`], report each step through a
 //! callback, and return an [`Outcome`].
 
+mod coarse;
 pub mod exact;
 pub mod gray;
 pub mod importance;

@@ -319,13 +319,21 @@ impl Renderer {
 
     /// [`Renderer::cumulative`] of a stack whose layers may be gray.
     pub fn cumulative_mixed(&self, layers: &[LayerGrid], gray: &[Option<GrayGrid>]) -> Vec<Shadow> {
-        let order = self.scene.layers_top_down();
-        let mut active = vec![false; layers.len()];
-        order
+        self.engaged_one_by_one(layers.len(), |active| {
+            self.physical_mixed_subset(layers, gray, active)
+        })
+    }
+
+    /// `image` of the layers engaged one by one from the lights down: element n with the n + 1
+    /// highest layers active.
+    fn engaged_one_by_one(&self, n: usize, image: impl Fn(&[bool]) -> Shadow) -> Vec<Shadow> {
+        let mut active = vec![false; n];
+        self.scene
+            .layers_top_down()
             .iter()
             .map(|&k| {
                 active[k] = true;
-                self.physical_mixed_subset(layers, gray, &active)
+                image(&active)
             })
             .collect()
     }
@@ -333,15 +341,7 @@ impl Renderer {
     /// The physical images with layers engaged one by one from the lights down (Fig. 12):
     /// element n shows the n + 1 highest layers.
     pub fn cumulative(&self, layers: &[LayerGrid]) -> Vec<Shadow> {
-        let order = self.scene.layers_top_down();
-        let mut active = vec![false; layers.len()];
-        order
-            .iter()
-            .map(|&k| {
-                active[k] = true;
-                self.physical_subset(layers, &active)
-            })
-            .collect()
+        self.engaged_one_by_one(layers.len(), |active| self.physical_subset(layers, active))
     }
 }
 

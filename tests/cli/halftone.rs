@@ -80,7 +80,12 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     for p in pages {
         let svg = std::fs::read_to_string(x.join(p["svg"].as_str().unwrap())).unwrap();
         let gray = p["layer"] == 1;
-        assert_eq!(svg.contains("data:image/png;base64,"), gray, "page {}", p["page"]);
+        assert_eq!(
+            svg.contains("data:image/png;base64,"),
+            gray,
+            "page {}",
+            p["page"]
+        );
     }
     let cal = std::fs::read_to_string(x.join("calibration.svg")).unwrap();
     assert!(cal.contains("coverage 0 %") && cal.contains("coverage 100 %"));

@@ -6,7 +6,7 @@
 
 use pdf_writer::{Content, Filter, Finish, Name, Pdf, Rect, Ref, Str, TextStr};
 use svg::Document;
-use svg::node::element::{Image, Line, Rectangle, Text, Title};
+use svg::node::element::{Line, Rectangle, Text, Title};
 
 use super::{Raster, png_1bit, screen};
 use crate::scene::{Layer, Scene};
@@ -197,7 +197,6 @@ pub fn pdf(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
 
 /// `calibration.svg`: the same page, 1 unit = 1 mm.
 pub fn svg(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
-    use base64::Engine;
     let num = super::super::sheets::num;
     let [w, h] = page;
     let mut doc = Document::new()
@@ -230,25 +229,7 @@ pub fn svg(scene: &Scene, dpi: u32, page: [f64; 2]) -> Vec<u8> {
         let ([u, v], [pw, ph]) = (p.at, p.size);
         let png = png_1bit(&p.raster, dpi);
         doc = doc
-            .add(
-                Image::new()
-                    .set("x", num(u))
-                    .set("y", num(v))
-                    .set("width", num(pw))
-                    .set("height", num(ph))
-                    .set("preserveAspectRatio", "none")
-                    .set(
-                        "style",
-                        "image-rendering:pixelated;image-rendering:crisp-edges",
-                    )
-                    .set(
-                        "href",
-                        format!(
-                            "data:image/png;base64,{}",
-                            base64::engine::general_purpose::STANDARD.encode(png)
-                        ),
-                    ),
-            )
+            .add(crate::export::sheets::pixel_image([u, v], [pw, ph], &png))
             .add(
                 Rectangle::new()
                     .set("x", num(u - 1.0))

@@ -41,12 +41,18 @@ fn path_data(loops: &[Vec<[f64; 2]>]) -> String {
 
 /// A gray layer's halftone: its 1-bit PNG at the printer's resolution, shown dot for dot.
 fn halftone_image(img: &PageImage) -> Image {
+    pixel_image(img.at, img.size, &img.png)
+}
+
+/// A PNG placed at `at` (mm) and stretched to `size` (mm), every pixel drawn as a sharp
+/// square (no smoothing): how the sheets and the calibration page show printer dots.
+pub(crate) fn pixel_image(at: [f64; 2], size: [f64; 2], png: &[u8]) -> Image {
     use base64::Engine;
     Image::new()
-        .set("x", num(img.at[0]))
-        .set("y", num(img.at[1]))
-        .set("width", num(img.size[0]))
-        .set("height", num(img.size[1]))
+        .set("x", num(at[0]))
+        .set("y", num(at[1]))
+        .set("width", num(size[0]))
+        .set("height", num(size[1]))
         .set("preserveAspectRatio", "none")
         .set(
             "style",
@@ -56,7 +62,7 @@ fn halftone_image(img: &PageImage) -> Image {
             "href",
             format!(
                 "data:image/png;base64,{}",
-                base64::engine::general_purpose::STANDARD.encode(&img.png)
+                base64::engine::general_purpose::STANDARD.encode(png)
             ),
         )
 }

@@ -31,7 +31,6 @@ use rayon::prelude::*;
 use super::{Control, Outcome, Problem, Step};
 use crate::grid::LayerGrid;
 use crate::rng::Rng;
-use crate::scene::Scene;
 use cache::Cache;
 use colour::Colouring;
 
@@ -188,7 +187,7 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     let options = log.options;
     let mut init = problem.init.clone();
     if options.coarse_to_fine
-        && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
+        && let Some(coarse) = super::coarse::coarsen(problem, options.min_coarse_cells, false)
     {
         let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
         init = layers.iter().map(upsample).collect();
@@ -252,48 +251,6 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     }
     run.log.report(&state, true);
     (state.layers().to_vec(), stopped_early)
-}
-
-/// The same problem at half the resolution (screen pixels and every layer's cells halved, the
-/// target and weights box-averaged), when that is exact to set up: even sizes, no fixed layer,
-/// an all-portal start, and at least `min_cells` cells per axis left on every layer.
-fn coarsen(problem: &Problem, min_cells: usize) -> Option<Problem> {
-    let scene = &problem.scene;
-    let [nx, ny] = scene.screen.pixels;
-    let even = |v: usize| v.is_multiple_of(2);
-    if !even(nx) || !even(ny) || problem.fixed.iter().any(|&f| f) {
-        return None;
-    }
-    if problem.init.iter().any(|g| g.blocker.iter().any(|&b| b)) {
-        return None;
-    }
-    if scene.layers.iter().any(|l| {
-        !even(l.cells[0]) || !even(l.cells[1]) || l.cells[0].min(l.cells[1]) / 2 < min_cells
-    }) {
-        return None;
-    }
-    let mut coarse = scene.clone();
-    coarse.screen.pixels = [nx / 2, ny / 2];
-    for l in &mut coarse.layers {
-        l.cells = [l.cells[0] / 2, l.cells[1] / 2];
-    }
-    let coarse = Scene::new(coarse).ok()?;
-    let half = |v: &[f64]| -> Vec<f64> {
-        (0..ny / 2)
-            .flat_map(|j| (0..nx / 2).map(move |i| (i, j)))
-            .map(|(i, j)| {
-                let at = |di: usize, dj: usize| v[(2 * j + dj) * nx + 2 * i + di];
-                (at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1)) / 4.0
-            })
-            .collect()
-    };
-    Some(Problem {
-        init: coarse.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; coarse.layers.len()],
-        target: half(&problem.target),
-        user_importance: problem.user_importance.as_deref().map(half),
-        scene: coarse,
-    })
 }
 
 /// Each coarse cell becomes the 2×2 fine cells that cover the same area.
