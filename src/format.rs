@@ -106,3 +106,39 @@ mod tests {
         assert_eq!(round3(1.23456), 1.235);
     }
 }
+
+/// The first paragraph of a multi-line message (a clap error) as one line: its lines up to the
+/// first blank or `Usage:` line, trimmed and joined, without a leading `error: `; `None` when
+/// that leaves nothing. A list that follows the first line (missing flags) is kept.
+pub fn first_paragraph(text: &str) -> Option<String> {
+    let parts: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.trim().is_empty() && !l.starts_with("Usage:"))
+        .map(str::trim)
+        .collect();
+    let line = parts.join(" ");
+    let line = line.trim_start_matches("error: ");
+    (!line.is_empty()).then(|| line.to_string())
+}
+
+/// The figures of a printed render against its target, one `name value` per line: the printed
+/// image's, the continuous cells' with the same beams (`cells_`) and the optimiser's
+/// point-sampled prediction (`continuous_`).
+pub fn printed_metrics_lines(m: &[crate::metrics::Metrics; 3]) -> String {
+    let names = ["", "cells_", "continuous_"];
+    let line = |(n, m): (&&str, &crate::metrics::Metrics)| {
+        format!("{n}psnr_db {:.4}\n{n}ssim {:.4}\n", m.psnr_db, m.ssim)
+    };
+    names.iter().zip(m).map(line).collect()
+}
+
+/// An optimiser step as the progress display shows it.
+pub fn step(s: &crate::optimize::Step) -> String {
+    let (i, b, p) = (s.iteration, s.batch, s.psnr_db);
+    format!("iteration {i} batch {b} PSNR {p:.2} dB")
+}
+
+/// The last line of a command that wrote `files` files to `dir` in `seconds`.
+pub fn wrote(files: usize, dir: &std::path::Path, seconds: f64) -> String {
+    format!("wrote {files} files to {} in {seconds:.2} s", dir.display())
+}

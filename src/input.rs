@@ -132,6 +132,31 @@ fn resolve_out(out: &Path) -> Option<PathBuf> {
     Some(fs::canonicalize(parent).ok()?.join(out.file_name()?))
 }
 
+/// Check an output folder before any work: it can be made or replaced
+/// ([`crate::atomic::check_out_dir`]: its parent exists; it is new, empty or softshadow's own;
+/// not a link or a mount point), and it neither is nor holds one of `inputs`. `flag` names it.
+pub fn check_output_dir(flag: &str, dir: &Path, inputs: &[PathBuf]) -> Result<(), InputError> {
+    let ready = crate::atomic::check_out_dir(dir).map(|_| ());
+    check_output(flag, dir, ready, inputs)
+}
+
+/// Check an output file before any work: it can be written ([`crate::atomic::check_out_file`])
+/// and is not one of `inputs`. `flag` names it.
+pub fn check_output_file(flag: &str, path: &Path, inputs: &[PathBuf]) -> Result<(), InputError> {
+    check_output(flag, path, crate::atomic::check_out_file(path), inputs)
+}
+
+fn check_output(
+    flag: &str,
+    out: &Path,
+    ready: io::Result<()>,
+    inputs: &[PathBuf],
+) -> Result<(), InputError> {
+    let refuse = InputError::Refused;
+    ready.map_err(|e| refuse(format!("{}: cannot write output, {e}", out.display())))?;
+    check_not_input(out, inputs).map_err(|e| refuse(format!("{flag} {e}")))
+}
+
 /// Refuse an output (file or folder) that is an input or would replace a folder holding one:
 /// no input may lie at or below `out`. Inputs that do not exist are ignored.
 pub fn check_not_input(out: &Path, inputs: &[PathBuf]) -> Result<(), String> {

@@ -11,12 +11,13 @@ use clap::Args as ClapArgs;
 use softshadow::design::{input_files, read_design};
 use softshadow::export::ExportOptions;
 use softshadow::export::build::BuildFlags;
-use softshadow::export::print::Bed;
 use softshadow::export::sheets::Page;
-use softshadow::input::read_film_curve;
+use softshadow::format::wrote;
+use softshadow::input::{check_output_dir, read_film_curve};
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
-use super::common::{check_out_dir, commit, say};
+use super::common::{commit, say, warn};
+use super::flags::BedFlag;
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -61,11 +62,8 @@ pub struct Args {
     /// Mirror the sheets left-right (for film printed with the ink facing the screen).
     #[arg(long)]
     mirror: bool,
-    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210): print/layers.3mf lays the
-    /// layers and the coupon out on it, a plate per bed (print/plate-N.3mf); a layer larger
-    /// than it is reported and left out; a bed given that no layer fits is refused.
-    #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
-    bed: Option<Bed>,
+    #[command(flatten)]
+    bed: BedFlag,
     /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
     /// per inch; every cell needs at least 8 dots a side.
     #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
@@ -79,9 +77,7 @@ pub struct Args {
 
 /// The warning (stderr) and summary lines (stdout) of an export.
 pub fn print(exported: &Exported) {
-    if let Some(w) = exported.summary.floating_warning() {
-        eprintln!("softshadow: warning: {w}");
-    }
+    warn(exported.summary.floating_warning());
     for line in exported.summary.lines() {
         say(&line);
     }
@@ -91,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let mut inputs = input_files(&args.design);
     inputs.extend(args.film_curve.clone());
-    check_out_dir("-o", &args.output, &inputs)?;
+    check_output_dir("-o", &args.output, &inputs)?;
     let design = read_design(&args.design)?;
     let film_curve = args
         .film_curve
@@ -111,19 +107,14 @@ pub fn run(args: Args) -> Result<()> {
             thickness: args.thickness,
             growth: args.growth,
         },
-        lego: args.lego,
         page: args.page,
         mirror: args.mirror,
-        bed: args.bed,
+        ..args.bed.settings(args.lego)
     };
     let exported = pipeline::export(&design, &settings)?;
     print(&exported);
     commit(&exported.files, &args.output)?;
-    say(&format!(
-        "wrote {} files to {} in {:.2} s",
-        exported.files.files.len(),
-        args.output.display(),
-        start.elapsed().as_secs_f64()
-    ));
+    let seconds = start.elapsed().as_secs_f64();
+    say(&wrote(exported.files.files.len(), &args.output, seconds));
     Ok(())
 }

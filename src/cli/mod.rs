@@ -3,6 +3,7 @@
 
 mod common;
 mod export;
+mod flags;
 mod optimize;
 mod postprocess;
 mod render;
@@ -41,24 +42,6 @@ enum Command {
     Tolerance(tolerance::Args),
 }
 
-/// A clap error as one line: its first paragraph joined, so that a list of missing flags that
-/// clap prints on the following lines is named, not dropped.
-pub(crate) fn clap_line(e: &clap::Error) -> String {
-    let text = e.to_string();
-    let parts: Vec<&str> = text
-        .lines()
-        .take_while(|l| !l.trim().is_empty() && !l.starts_with("Usage:"))
-        .map(str::trim)
-        .collect();
-    let line = parts.join(" ");
-    let line = line.trim_start_matches("error: ");
-    if line.is_empty() {
-        "invalid arguments".into()
-    } else {
-        line.to_string()
-    }
-}
-
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
 /// bad flags).
 pub fn main() -> ExitCode {
@@ -89,10 +72,10 @@ fn flag_error(e: clap::Error) -> ExitCode {
         DisplayHelp | DisplayVersion => 0,
         DisplayHelpOnMissingArgumentOrSubcommand => 2,
         _ => {
-            eprintln!(
-                "softshadow: error: {} (see softshadow --help)",
-                clap_line(&e)
-            );
+            // Its first paragraph, so that a list of missing flags on the next lines is named.
+            let line = softshadow::format::first_paragraph(&e.to_string());
+            let line = line.as_deref().unwrap_or("invalid arguments");
+            eprintln!("softshadow: error: {line} (see softshadow --help)");
             return ExitCode::from(2);
         }
     };

@@ -6,13 +6,11 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::optimize::exact::ExactOptions;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{
-    self, Effort, Layers, Method, OptimizeOptions, ProblemFiles, Work, time_limit,
-};
+use softshadow::pipeline::{self, OptimizeOptions, ProblemFiles, Work};
 
-use super::common::{check_out_dir, check_work, commit, control, named, progress, show_step};
+use super::common::{commit, named, progress, show_step, warn};
+use super::flags::SearchFlags;
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("setup").required(true).args(["scene", "preset"])))]
@@ -30,25 +28,8 @@ pub struct Args {
     /// Output design folder.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
-    /// Optimiser.
-    #[arg(long, value_parser = named::<Method>(), default_value = "exact")]
-    method: Method,
-    /// How long the exact method searches past its first local minimum: fast (the greedy
-    /// descents), default (annealing and swap moves on every level), best (then reheats until
-    /// --time-limit).
-    #[arg(long, value_parser = named::<Effort>(), default_value = "default")]
-    effort: Effort,
-    /// Layer kind: binary cells, or gray film cells (film builds or none; fixed layers stay
-    /// binary).
-    #[arg(long, value_parser = named::<Layers>(), default_value = "binary")]
-    layers: Layers,
-    /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Stop after this many seconds, keeping the best design so far; the design's images are
-    /// made within the limit too.
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-    time_limit: Option<f64>,
+    #[command(flatten)]
+    search: SearchFlags,
     /// Gray importance mask with the target's aspect ratio: black = 1, white = --importance-max.
     #[arg(long, value_name = "MASK.png")]
     importance: Option<PathBuf>,
@@ -64,13 +45,6 @@ pub struct Args {
     /// Start layer K from PNG (repeatable); other layers start all portals.
     #[arg(long, value_name = "K=PNG")]
     init_layer: Vec<String>,
-    /// Raise target values to this power first (2.2 for sRGB pictures).
-    #[arg(long, value_name = "G", default_value_t = 1.0)]
-    gamma: f64,
-    /// Snap the scene's layer heights to LEGO plate multiples (3.2 mm) before optimising, so
-    /// the design is made at the heights the LEGO body holds it at (`export --lego` needs it).
-    #[arg(long)]
-    lego: bool,
     /// Energy of the acceptance test (paper method).
     #[arg(long, value_parser = named::<Accept>(), default_value = "physical")]
     accept: Accept,
@@ -92,9 +66,9 @@ pub fn run(args: Args) -> Result<()> {
     let files = ProblemFiles {
         scene: args.scene,
         preset: args.preset.unwrap_or_default(),
-        lego: args.lego,
+        lego: args.search.lego,
         target: Some(args.target),
-        gamma: args.gamma,
+        gamma: args.search.gamma,
         importance: args.importance,
         importance_max: args.importance_max,
         edges: args.edges,
@@ -102,8 +76,6 @@ pub fn run(args: Args) -> Result<()> {
         init_layers: args.init_layer,
     };
     let options = OptimizeOptions {
-        method: args.method,
-        layers: args.layers,
         paper: PaperOptions {
             accept: args.accept,
             weighting: args.weighting,
@@ -112,17 +84,12 @@ pub fn run(args: Args) -> Result<()> {
             patience: args.patience,
             ..PaperOptions::default()
         },
-        exact: ExactOptions::of(args.effort),
-        ..OptimizeOptions::default()
+        ..args.search.options()
     };
-    files.check()?;
     options.check().map_err(anyhow::Error::msg)?;
-    let control = control(args.seed, time_limit(args.time_limit)?);
-    check_out_dir("-o", &args.output, &files.inputs())?;
-    let scene = files.read_scene()?;
-    options.check_scene(&scene).map_err(anyhow::Error::msg)?;
-    check_work(&scene, Work::Optimize)?;
-    let problem = files.read_on(scene)?;
+    let control = args.search.control()?;
+    let (problem, warning) = files.prepare(&args.output, Work::Optimize, &options)?;
+    warn(warning);
 
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");

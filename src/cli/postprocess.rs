@@ -10,7 +10,9 @@ use softshadow::design::{input_files, read_design};
 use softshadow::pipeline::{self, Work, postprocess_summary, time_limit};
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{check_out_dir, check_work, commit, say};
+use softshadow::input::check_output_dir;
+
+use super::common::{check_work, commit, say};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -44,7 +46,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     options.check()?;
     let limit = time_limit(args.time_limit)?;
-    check_out_dir("-o", &args.output, &input_files(&args.design))?;
+    check_output_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
     check_work(&design.scene, Work::Postprocess)?;
     let done = pipeline::postprocess_within(&design, &options, limit)

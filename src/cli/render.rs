@@ -8,7 +8,9 @@ use clap::Args as ClapArgs;
 
 use softshadow::pipeline::{self, Model, RenderFiles, Work};
 
-use super::common::{check_out_dir, check_out_file, check_work, commit, named, write_out};
+use softshadow::input::{check_output_dir, check_output_file};
+
+use super::common::{check_work, commit, named, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -51,19 +53,17 @@ pub fn run(args: Args) -> Result<()> {
         layers: args.layer,
     };
     let inputs = files.inputs();
-    check_out_file("-o", &args.output, &inputs)?;
+    check_output_file("-o", &args.output, &inputs)?;
     if let Some(dir) = &args.cumulative {
-        check_out_dir("--cumulative", dir, &inputs)?;
+        check_output_dir("--cumulative", dir, &inputs)?;
     }
     let d = files.read()?;
     check_work(&d.scene, Work::Render)?;
     if let Some(dpi) = args.halftone {
         let printed = pipeline::render_printed(&d, dpi, args.subpixels)?;
         write_out(&args.output, &printed.image.bytes)?;
-        if let Some([m, c, p]) = printed.metrics {
-            for (name, m) in [("", m), ("cells_", c), ("continuous_", p)] {
-                println!("{name}psnr_db {:.4}\n{name}ssim {:.4}", m.psnr_db, m.ssim);
-            }
+        if let Some(m) = &printed.metrics {
+            print!("{}", softshadow::format::printed_metrics_lines(m));
         }
         return Ok(());
     }

@@ -12,15 +12,17 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::export::print::Bed;
-use softshadow::pipeline::{
-    self, DEFAULT_PRESET, Effort, ExportSettings, Layers, Method, OptimizeOptions, ProblemFiles,
-    Progress, RunOptions, Work, time_limit,
-};
+use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
 
-use super::common::{check_out_dir, check_work, commit, control, progress, say, show_step};
+use super::common::{commit, progress, say, show_step, warn};
+use super::flags::{BedFlag, SearchFlags};
 
+/// `run`'s limit covers every stage, and two value names differ from `optimize`'s.
 #[derive(ClapArgs, Debug)]
+#[command(mut_arg("effort", |a| a.value_name("LEVEL")))]
+#[command(mut_arg("layers", |a| a.value_name("KIND")))]
+#[command(mut_arg("time_limit", |a| a.help("Seconds the whole run may take, post-processing \
+    included (without it: none, but 40 s for the optimiser with the default lego-lamp preset)")))]
 pub struct Args {
     /// Target picture (any common format). Without one, an embedded portrait is used.
     #[arg(value_name = "TARGET")]
@@ -34,32 +36,10 @@ pub struct Args {
     /// Output folder.
     #[arg(short, long, value_name = "DIR", default_value = "softshadow-out")]
     output: PathBuf,
-    /// Optimiser: exact (default) or paper.
-    #[arg(long, value_name = "METHOD", value_parser = str::parse::<Method>, default_value = "exact")]
-    method: Method,
-    /// Search effort of the exact method: fast, default or best (best runs to --time-limit).
-    #[arg(long, value_name = "LEVEL", value_parser = str::parse::<Effort>, default_value = "default")]
-    effort: Effort,
-    /// Layer kind: binary (default) or gray film cells (film builds or none).
-    #[arg(long, value_name = "KIND", value_parser = str::parse::<Layers>, default_value = "binary")]
-    layers: Layers,
-    /// Random seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Seconds the whole run may take, post-processing included (without it: none, but 40 s
-    /// for the optimiser with the default lego-lamp preset).
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-    time_limit: Option<f64>,
-    /// Raise target values to this power first (2.2 for sRGB pictures).
-    #[arg(long, value_name = "G", default_value_t = 1.0)]
-    gamma: f64,
-    /// Snap the scene's layer heights to LEGO plate multiples before optimising, and export
-    /// for the LEGO body.
-    #[arg(long)]
-    lego: bool,
-    /// The printer's bed, WIDTHxDEPTH in mm (see `softshadow export --bed`).
-    #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
-    bed: Option<Bed>,
+    #[command(flatten)]
+    search: SearchFlags,
+    #[command(flatten)]
+    bed: BedFlag,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -74,35 +54,17 @@ pub fn run(args: Args) -> Result<()> {
     let files = ProblemFiles {
         scene: args.scene,
         preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
-        lego: args.lego,
+        lego: args.search.lego,
         target: args.target,
-        gamma: args.gamma,
+        gamma: args.search.gamma,
         ..ProblemFiles::default()
     };
-    check_out_dir("-o", &args.output, &files.inputs())?;
-    files.check()?;
-    let control = control(args.seed, time_limit(args.time_limit)?);
-    let scene = files.read_scene()?;
-    check_work(&scene, Work::Run)?;
-    let problem = files.read_on(scene)?;
-    let options = RunOptions {
-        optimize: OptimizeOptions {
-            method: args.method,
-            exact: softshadow::optimize::exact::ExactOptions::of(args.effort),
-            layers: args.layers,
-            ..OptimizeOptions::default()
-        },
-        export: ExportSettings {
-            lego: args.lego,
-            bed: args.bed,
-            ..ExportSettings::default()
-        },
-        title: format!("softshadow: {}", files.target_name()),
-        optimiser_limit: files
-            .run_default_limit()
-            .filter(|_| args.time_limit.is_none()),
-        ..RunOptions::default()
-    };
+    let control = args.search.control()?;
+    let export = args.bed.settings(args.search.lego);
+    let limited = args.search.time_limit.is_some();
+    let options = files.run_options(args.search.options(), export, limited);
+    let (problem, warning) = files.prepare(&args.output, Work::Run, &options.optimize)?;
+    warn(warning);
     pipeline::check_run(&problem.scene, &options)?;
 
     // One display across the stages (drawn only when stderr is a terminal).

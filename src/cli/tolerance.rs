@@ -9,7 +9,9 @@ use clap::Args as ClapArgs;
 use softshadow::design::{input_files, read_design};
 use softshadow::tolerance::{ToleranceOptions, tolerance};
 
-use super::common::{check_out_file, say, write_out};
+use softshadow::input::check_output_file;
+
+use super::common::{say, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -34,7 +36,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     opts.check().map_err(anyhow::Error::msg)?;
     if let Some(p) = &args.output {
-        check_out_file("-o", p, &input_files(&args.design))?;
+        check_output_file("-o", p, &input_files(&args.design))?;
     }
     let design = read_design(&args.design)?;
     let Some(target) = &design.target else {

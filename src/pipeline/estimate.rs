@@ -127,6 +127,12 @@ impl Estimate {
             )
         })
     }
+
+    /// [`check`](Self::check), then the [`warning`](Self::warning) if there is one.
+    pub fn checked(&self) -> Result<Option<String>, String> {
+        self.check()?;
+        Ok(self.warning())
+    }
 }
 
 fn gib(bytes: f64) -> String {

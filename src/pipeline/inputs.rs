@@ -10,11 +10,15 @@ use crate::design::{Design, input_files, read_design};
 use crate::export::lego::snap_scene;
 use crate::grid::LayerGrid;
 use crate::imageio;
-use crate::input::{InputError, preset_scene, read_picture, read_scene};
+use crate::input::{InputError, check_output_dir, preset_scene, read_picture, read_scene};
 use crate::optimize::Problem;
 use crate::scene::Scene;
 
+use super::estimate::{Work, estimate};
+use super::export::ExportSettings;
+use super::optimize::OptimizeOptions;
 use super::problem::{ProblemBuilder, layer_spec};
+use super::run::RunOptions;
 
 /// The picture a run uses when given none: the NASA portrait of astronaut Eileen Collins
 /// (public domain), as shipped in `fixtures/`.
@@ -120,6 +124,23 @@ impl ProblemFiles {
         default.then(|| Duration::from_secs_f64(DEFAULT_PRESET_SECONDS))
     }
 
+    /// A run's options on these files: the report titled by the target, and without a time
+    /// limit given (`limited`), the optimiser's [`run_default_limit`](Self::run_default_limit).
+    pub fn run_options(
+        &self,
+        optimize: OptimizeOptions,
+        export: ExportSettings,
+        limited: bool,
+    ) -> RunOptions {
+        RunOptions {
+            optimize,
+            export,
+            title: format!("softshadow: {}", self.target_name()),
+            optimiser_limit: self.run_default_limit().filter(|_| !limited),
+            ..RunOptions::default()
+        }
+    }
+
     /// The scene: the file's or the preset's, snapped to LEGO plates with `lego`.
     pub fn read_scene(&self) -> Result<Scene, InputError> {
         let scene = match &self.scene {
@@ -137,6 +158,26 @@ impl ProblemFiles {
     /// bad one is reported first.
     pub fn read(&self) -> Result<Problem, InputError> {
         self.read_on(self.read_scene()?)
+    }
+
+    /// What `optimize` and `run` do before any work: check the flags and the output folder
+    /// `out` (`-o`), read the scene, refuse one that `options` cannot optimise or whose `work`
+    /// is over the memory cap ([`estimate`]), then read the pictures. Returns the problem and
+    /// the estimate's warning, if any.
+    pub fn prepare(
+        &self,
+        out: &Path,
+        work: Work,
+        options: &OptimizeOptions,
+    ) -> Result<(Problem, Option<String>), InputError> {
+        self.check()?;
+        check_output_dir("-o", out, &self.inputs())?;
+        let scene = self.read_scene()?;
+        options.check_scene(&scene).map_err(InputError::Refused)?;
+        let warning = estimate(&scene, work)
+            .checked()
+            .map_err(InputError::Refused)?;
+        Ok((self.read_on(scene)?, warning))
     }
 
     /// [`read`](Self::read) on a scene already read with [`read_scene`](Self::read_scene) (so

@@ -1,0 +1,98 @@
+//! The flag groups that more than one command takes, each flattened into its commands so a
+//! flag has one name, default and help everywhere: the optimiser's ([`SearchFlags`]: `optimize`,
+//! `run`) and the printer bed ([`BedFlag`]: `export`, `run`). Each builds its library options.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Result;
+use clap::Args;
+
+use softshadow::export::print::Bed;
+use softshadow::optimize::Control;
+use softshadow::optimize::exact::ExactOptions;
+use softshadow::pipeline::{Effort, ExportSettings, Layers, Method, OptimizeOptions, time_limit};
+
+use super::common::named;
+
+/// The optimiser's flags. `run` renames two value names and says what its time limit covers
+/// (`mut_arg` there), since those differ from `optimize`'s.
+#[derive(Args, Debug)]
+pub struct SearchFlags {
+    /// Optimiser.
+    #[arg(long, value_name = "METHOD", value_parser = named::<Method>(), default_value = "exact")]
+    pub method: Method,
+    /// How long the exact method searches past its first local minimum: fast (the greedy
+    /// descents), default (annealing and swap moves on every level), best (then reheats until
+    /// --time-limit).
+    #[arg(long, value_parser = named::<Effort>(), default_value = "default")]
+    pub effort: Effort,
+    /// Layer kind: binary cells, or gray film cells (film builds or none; fixed layers stay
+    /// binary).
+    #[arg(long, value_parser = named::<Layers>(), default_value = "binary")]
+    pub layers: Layers,
+    /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Stop after this many seconds, keeping the best design so far; the design's images are
+    /// made within the limit too.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    pub time_limit: Option<f64>,
+    /// Raise target values to this power first (2.2 for sRGB pictures).
+    #[arg(long, value_name = "G", default_value_t = 1.0)]
+    pub gamma: f64,
+    /// Snap the scene's layer heights to LEGO plate multiples (3.2 mm) before optimising, so
+    /// the design is made at the heights the LEGO body holds it at (`export --lego` needs it;
+    /// `run --lego` exports for the LEGO body too).
+    #[arg(long)]
+    pub lego: bool,
+}
+
+impl SearchFlags {
+    /// The optimiser's options for these flags (paper settings at their defaults).
+    pub fn options(&self) -> OptimizeOptions {
+        OptimizeOptions {
+            method: self.method,
+            layers: self.layers,
+            exact: ExactOptions::of(self.effort),
+            ..OptimizeOptions::default()
+        }
+    }
+
+    /// The optimiser's control: the seed, the time limit (checked) and a stop flag set by
+    /// Ctrl-C.
+    pub fn control(&self) -> Result<Control> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        // A second handler cannot be installed in one process; the first one is enough.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        let time_limit = time_limit(self.time_limit)?;
+        let seed = self.seed;
+        Ok(Control {
+            seed,
+            time_limit,
+            stop,
+        })
+    }
+}
+
+/// The printer bed of the export.
+#[derive(Args, Debug)]
+pub struct BedFlag {
+    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210): print/layers.3mf lays the
+    /// layers and the coupon out on it, a plate per bed (print/plate-N.3mf); a layer larger
+    /// than it is reported and left out; a bed given that no layer fits is refused.
+    #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
+    pub bed: Option<Bed>,
+}
+
+impl BedFlag {
+    /// Export settings with this bed, `lego` as given and every other setting its default.
+    pub fn settings(&self, lego: bool) -> ExportSettings {
+        ExportSettings {
+            lego,
+            bed: self.bed,
+            ..ExportSettings::default()
+        }
+    }
+}
