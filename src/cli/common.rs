@@ -51,11 +51,8 @@ pub fn commit(files: &FileSet, dir: &Path) -> Result<()> {
 /// The up-front estimate of `work` on `scene`: refused over the memory cap, a warning with the
 /// figures on stderr above the warning levels (`pipeline::estimate`).
 pub fn check_work(scene: &Scene, work: Work) -> Result<()> {
-    warn(
-        estimate(scene, work)
-            .checked()
-            .map_err(anyhow::Error::msg)?,
-    );
+    let warning = estimate(scene, work).checked();
+    warn(warning.map_err(anyhow::Error::msg)?);
     Ok(())
 }
 

@@ -59,30 +59,14 @@ pub fn run(args: Args) -> Result<()> {
     }
     let d = files.read()?;
     check_work(&d.scene, Work::Render)?;
-    if let Some(dpi) = args.halftone {
-        let printed = pipeline::render_printed(&d, dpi, args.subpixels)?;
-        write_out(&args.output, &printed.image.bytes)?;
-        if let Some(m) = &printed.metrics {
-            print!("{}", softshadow::format::printed_metrics_lines(m));
-        }
-        return Ok(());
-    }
+    let printed = args.halftone.map(|dpi| (dpi, args.subpixels));
     let wanted = args.cumulative.is_some();
-    let out = pipeline::render_mixed(
-        &d.scene,
-        &d.layers,
-        &d.gray,
-        d.target.as_deref(),
-        args.model,
-        wanted,
-    );
+    let out = pipeline::render_design(&d, args.model, wanted, printed)?;
     // The folder first: when it cannot be written the image is left as it was.
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;
     }
     write_out(&args.output, &out.image.bytes)?;
-    if let Some(m) = &out.metrics {
-        print!("{}", softshadow::format::metrics_lines(m));
-    }
+    print!("{}", out.lines);
     Ok(())
 }

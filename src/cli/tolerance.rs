@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::design::{input_files, read_design};
+use softshadow::design::input_files;
+use softshadow::pipeline::read_design_with_target;
 use softshadow::tolerance::{ToleranceOptions, tolerance};
 
 use softshadow::input::check_output_file;
@@ -38,14 +39,8 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(p) = &args.output {
         check_output_file("-o", p, &input_files(&args.design))?;
     }
-    let design = read_design(&args.design)?;
-    let Some(target) = &design.target else {
-        bail!(
-            "{}: the design has no target picture to compare with",
-            args.design.display()
-        );
-    };
-    let t = tolerance(&design.scene, &design.layers, target, &opts);
+    let (design, target) = read_design_with_target(&args.design)?;
+    let t = tolerance(&design.scene, &design.layers, &target, &opts);
     if let Some(p) = &args.output {
         write_out(p, &t.to_json())?;
     }

@@ -216,6 +216,18 @@ impl ProblemFiles {
     }
 }
 
+/// Read a design to compare with its target (`tolerance`): the design, with its target taken
+/// out; a design without one is refused, naming it.
+pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
+    let mut design = read_design(path)?;
+    let Some(target) = design.target.take() else {
+        let shown = path.display();
+        let e = format!("{shown}: the design has no target picture to compare with");
+        return Err(InputError::Refused(e));
+    };
+    Ok((design, target))
+}
+
 /// The inputs of `render`: a design folder (or its `design.json`), or else a scene file with
 /// one layer image per scene layer.
 #[derive(Debug, Clone, Default)]

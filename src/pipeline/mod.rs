@@ -11,10 +11,12 @@
 //! - [`report`] → the HTML page from the three results.
 //! - [`run`]: all four in order, files laid out as `softshadow run` writes them.
 //! - [`render`] → [`Rendered`]: the physical (built or ideal) or fractional image of layers.
+//!   [`render_design`] → [`DesignRender`]: what `softshadow render` makes of a design (that,
+//!   or [`render_printed`]'s halftone), with its figures as lines.
 //!
 //! [`Method`], [`Accept`](crate::optimize::paper::Accept) and
 //! [`Weighting`](crate::optimize::paper::Weighting) parse and print their names ([`Named`]).
-//! - [`ProblemFiles`], [`read_scene_layers`]: the inputs named by path, checked, listed and
+//! - [`ProblemFiles`], [`read_scene_layers`], [`read_design_with_target`]: the inputs named by path, checked, listed and
 //!   read (through [`crate::input`]); the only functions here that read files.
 //!
 //! No other function here reads or writes a file, or a clock other than the optimiser's time
@@ -41,7 +43,7 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    RenderFiles, read_scene_layers, time_limit,
+    RenderFiles, read_design_with_target, read_scene_layers, time_limit,
 };
 pub use method::{Effort, Layers, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
@@ -50,6 +52,8 @@ pub use postprocess::{
 };
 pub use problem::{ProblemBuilder, layer_spec};
 pub use provenance::{PaperSettings, Provenance};
-pub use render::{Model, Printed, Rendered, render, render_mixed, render_printed};
+pub use render::{
+    DesignRender, Model, Printed, Rendered, render, render_design, render_mixed, render_printed,
+};
 pub use report::{report, report_input};
 pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};

@@ -135,3 +135,42 @@ pub fn render_printed(
         metrics,
     })
 }
+
+/// What `softshadow render` makes of a design: one image, the cumulative images (when asked
+/// for) and the figures against the target as `name value` lines (empty without a target).
+#[derive(Debug, Clone)]
+pub struct DesignRender {
+    pub image: Png,
+    pub cumulative: FileSet,
+    pub lines: String,
+}
+
+/// A design's image: with `printed` (`Some((dpi, subpixels))`), [`render_printed`]; else
+/// [`render_mixed`] with `model`, the cumulative images with `cumulative`.
+pub fn render_design(
+    design: &crate::design::Design,
+    model: Model,
+    cumulative: bool,
+    printed: Option<(u32, usize)>,
+) -> Result<DesignRender, crate::export::ExportError> {
+    use crate::format::{metrics_lines, printed_metrics_lines};
+    if let Some((dpi, subpixels)) = printed {
+        let p = render_printed(design, dpi, subpixels)?;
+        return Ok(DesignRender {
+            image: p.image,
+            cumulative: FileSet::new(),
+            lines: p
+                .metrics
+                .as_ref()
+                .map_or(String::new(), printed_metrics_lines),
+        });
+    }
+    let d = design;
+    let target = d.target.as_deref();
+    let r = render_mixed(&d.scene, &d.layers, &d.gray, target, model, cumulative);
+    Ok(DesignRender {
+        image: r.image,
+        cumulative: r.cumulative,
+        lines: r.metrics.as_ref().map_or(String::new(), metrics_lines),
+    })
+}
