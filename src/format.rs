@@ -78,35 +78,6 @@ pub fn round3(v: f64) -> f64 {
     (v * 1000.0).round() / 1000.0
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn each_format_reads_as_documented() {
-        assert_eq!(
-            [mm_short(300.0), mm_short(1000.0 / 3.0), mm_short(3.2)],
-            ["300", "333.33", "3.2"]
-        );
-        assert_eq!(mm_short(-0.001), "0");
-        assert_eq!([duration(9.71), duration(125.3)], ["9.7 s", "2:05.3 min"]);
-        assert_eq!(
-            [bytes(12), bytes(250_084), bytes(3 << 20)],
-            ["12 B", "244.2 KiB", "3.0 MiB"]
-        );
-        assert_eq!(
-            [db(21.347), db(f64::INFINITY)],
-            ["21.35 dB", "∞ (identical)"]
-        );
-        assert_eq!(
-            [tick(20000.0, 1e4), tick(4.0, 2.0), tick(0.25, 0.05)],
-            ["20k", "4", "0.25"]
-        );
-        assert_eq!([tick_any(1234.5), tick_any(0.5)], ["1.234e3", "0.50"]);
-        assert_eq!(round3(1.23456), 1.235);
-    }
-}
-
 /// The first paragraph of a multi-line message (a clap error) as one line: its lines up to the
 /// first blank or `Usage:` line, trimmed and joined, without a leading `error: `; `None` when
 /// that leaves nothing. A list that follows the first line (missing flags) is kept.
@@ -141,4 +112,44 @@ pub fn step(s: &crate::optimize::Step) -> String {
 /// The last line of a command that wrote `files` files to `dir` in `seconds`.
 pub fn wrote(files: usize, dir: &std::path::Path, seconds: f64) -> String {
     format!("wrote {files} files to {} in {seconds:.2} s", dir.display())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_format_reads_as_documented() {
+        assert_eq!(
+            [mm_short(300.0), mm_short(1000.0 / 3.0), mm_short(3.2)],
+            ["300", "333.33", "3.2"]
+        );
+        assert_eq!(mm_short(-0.001), "0");
+        assert_eq!([duration(9.71), duration(125.3)], ["9.7 s", "2:05.3 min"]);
+        assert_eq!(
+            [bytes(12), bytes(250_084), bytes(3 << 20)],
+            ["12 B", "244.2 KiB", "3.0 MiB"]
+        );
+        assert_eq!(
+            [db(21.347), db(f64::INFINITY)],
+            ["21.35 dB", "∞ (identical)"]
+        );
+        assert_eq!(
+            [tick(20000.0, 1e4), tick(4.0, 2.0), tick(0.25, 0.05)],
+            ["20k", "4", "0.25"]
+        );
+        assert_eq!([tick_any(1234.5), tick_any(0.5)], ["1.234e3", "0.50"]);
+        assert_eq!(round3(1.23456), 1.235);
+    }
+
+    #[test]
+    fn first_paragraph_keeps_a_following_list_and_drops_usage() {
+        let e = "error: the following required arguments were not provided:\n  --target <T.png>\n\nUsage: x\n";
+        let line = first_paragraph(e).unwrap();
+        assert_eq!(
+            line,
+            "the following required arguments were not provided: --target <T.png>"
+        );
+        assert_eq!(first_paragraph("\nUsage: x"), None);
+    }
 }

@@ -15,8 +15,8 @@ use softshadow::pipeline::{Effort, ExportSettings, Layers, Method, OptimizeOptio
 
 use super::common::named;
 
-/// The optimiser's flags. `run` renames two value names and says what its time limit covers
-/// (`mut_arg` there), since those differ from `optimize`'s.
+/// The optimiser's flags, with `optimize`'s help; `run` keeps its own short help, value names
+/// and parsers for four of them (`mut_arg` there).
 #[derive(Args, Debug)]
 pub struct SearchFlags {
     /// Optimiser.
