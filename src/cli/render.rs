@@ -8,7 +8,9 @@ use clap::Args as ClapArgs;
 
 use softshadow::pipeline::{self, Model, RenderFiles, Work};
 
-use super::common::{check_out_dir, check_out_file, check_work, commit, named, write_out};
+use softshadow::input::{check_output_dir, check_output_file};
+
+use super::common::{check_work, commit, named, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -51,38 +53,20 @@ pub fn run(args: Args) -> Result<()> {
         layers: args.layer,
     };
     let inputs = files.inputs();
-    check_out_file("-o", &args.output, &inputs)?;
+    check_output_file("-o", &args.output, &inputs)?;
     if let Some(dir) = &args.cumulative {
-        check_out_dir("--cumulative", dir, &inputs)?;
+        check_output_dir("--cumulative", dir, &inputs)?;
     }
     let d = files.read()?;
     check_work(&d.scene, Work::Render)?;
-    if let Some(dpi) = args.halftone {
-        let printed = pipeline::render_printed(&d, dpi, args.subpixels)?;
-        write_out(&args.output, &printed.image.bytes)?;
-        if let Some([m, c, p]) = printed.metrics {
-            for (name, m) in [("", m), ("cells_", c), ("continuous_", p)] {
-                println!("{name}psnr_db {:.4}\n{name}ssim {:.4}", m.psnr_db, m.ssim);
-            }
-        }
-        return Ok(());
-    }
+    let printed = args.halftone.map(|dpi| (dpi, args.subpixels));
     let wanted = args.cumulative.is_some();
-    let out = pipeline::render_mixed(
-        &d.scene,
-        &d.layers,
-        &d.gray,
-        d.target.as_deref(),
-        args.model,
-        wanted,
-    );
+    let out = pipeline::render_design(&d, args.model, wanted, printed)?;
     // The folder first: when it cannot be written the image is left as it was.
     if let Some(dir) = &args.cumulative {
         commit(&out.cumulative, dir)?;
     }
     write_out(&args.output, &out.image.bytes)?;
-    if let Some(m) = &out.metrics {
-        print!("{}", softshadow::format::metrics_lines(m));
-    }
+    print!("{}", out.lines);
     Ok(())
 }
