@@ -16,7 +16,7 @@ use softshadow::format::wrote;
 use softshadow::input::{check_output_dir, read_film_curve};
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
-use super::common::{commit, say, warn};
+use super::common::{check_work, commit, say, warn};
 use super::flags::BedFlag;
 
 #[derive(ClapArgs, Debug)]
@@ -89,6 +89,8 @@ pub fn run(args: Args) -> Result<()> {
     inputs.extend(args.film_curve.clone());
     check_output_dir("-o", &args.output, &inputs)?;
     let design = read_design(&args.design)?;
+    // A full render (the export's shadow) and the meshes: the renderer's estimate bounds it.
+    check_work(&design.scene, pipeline::Work::Render)?;
     let film_curve = args
         .film_curve
         .as_deref()

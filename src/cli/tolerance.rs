@@ -12,7 +12,7 @@ use softshadow::tolerance::{ToleranceOptions, tolerance};
 
 use softshadow::input::check_output_file;
 
-use super::common::{say, write_out};
+use super::common::{check_work, say, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -40,6 +40,8 @@ pub fn run(args: Args) -> Result<()> {
         check_output_file("-o", p, &input_files(&args.design))?;
     }
     let (design, target) = read_design_with_target(&args.design)?;
+    // Renders one at a time, each the renderer's work.
+    check_work(&design.scene, softshadow::pipeline::Work::Render)?;
     let t = tolerance(&design.scene, &design.layers, &target, &opts);
     if let Some(p) = &args.output {
         write_out(p, &t.to_json())?;

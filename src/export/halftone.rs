@@ -195,6 +195,17 @@ pub fn check_dpi(scene: &Scene, dpi: u32) -> Result<(), ExportError> {
             least / dot
         )));
     }
+    // The printed render counts dots per raster column in 16 bits.
+    for (k, l) in scene.layers.iter().enumerate() {
+        let tall = (l.size[1] / dot).ceil() + 1.0;
+        if tall >= f64::from(u16::MAX) {
+            return Err(ExportError::Invalid(format!(
+                "--dpi {dpi}: layer {k} is {:.0} printer dots tall, more than the {} a halftoned layer may be; lower --dpi",
+                tall,
+                u16::MAX - 1
+            )));
+        }
+    }
     let total: u64 = scene
         .layers
         .iter()

@@ -217,7 +217,8 @@ impl ProblemFiles {
 }
 
 /// Read a design to compare with its target (`tolerance`): the design, with its target taken
-/// out; a design without one is refused, naming it.
+/// out; a design without one, or with a gray layer (the study moves binary cells), is refused,
+/// naming it.
 pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
     let mut design = read_design(path)?;
     let Some(target) = design.target.take() else {
@@ -225,6 +226,14 @@ pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputE
         let e = format!("{shown}: the design has no target picture to compare with");
         return Err(InputError::Refused(e));
     };
+    // The tolerance study moves binary cells; a gray layer's binary view is not the object.
+    if design.has_gray() {
+        let e = format!(
+            "{}: the design has gray film layers, which the tolerance study does not model (it moves binary cells)",
+            path.display()
+        );
+        return Err(InputError::Refused(e));
+    }
     Ok((design, target))
 }
 

@@ -1,22 +1,12 @@
-//! The forward model: the physical penumbra image and the fractional potential (docs/format.md).
-//!
-//! Two paths give identical results:
-//! - **grid lights** exploit the separable geometry: the cell column a ray crosses in layer k
-//!   depends only on (pixel column, light column), the row only on (pixel row, light row). For
-//!   each layer, cell row and pixel column we pack the openness of the cells seen by every light
-//!   column into machine words, so one AND per layer and a popcount handle 64 lights at once.
-//! - **arbitrary point lights** use per-(pixel column, light) and per-(pixel row, light) tables.
-//!
-//! Both take their cell indices from [`crate::scene::crossing`] and [`crate::scene::Layer`]'s
-//! lookups, as does the ray-by-ray `reference` evaluation the tests compare with.
-
 //! The forward model: physical penumbra image and the paper's fractional potential (docs/format.md).
 //!
 //! Everything physical goes through the one engine of [`engine`] on the ray tables of
 //! [`tables`]: [`Renderer::physical`] runs the engine's full-image kernel, and the optimisers
 //! and post-processing keep an [`Engine`] up to date flip by flip. The physical image is the
 //! scene's build model (printed slabs, film, or the ideal zero-thickness plane when the scene
-//! has no `build`); [`Renderer::ideal`] gives the ideal image of any scene.
+//! has no `build`); [`Renderer::ideal`] gives the ideal image of any scene. Gray film layers
+//! render through [`gray`] (`Renderer::physical_mixed`), the printed halftone through
+//! [`halftone`].
 //!
 //! Two paths give identical results:
 //! - **grid lights** exploit the separable geometry: the cells a ray meets in layer k depend

@@ -208,6 +208,9 @@ fn bad_halftone_input_is_refused_with_one_line() {
         "layer 1 is gray",
     );
 
+    // The tolerance study moves binary cells: a design with a gray layer is refused.
+    refused(t, &["tolerance", "--design", "d"], "gray film layers");
+
     // τ_min outside [0, 1) in the design's scene.
     let json = std::fs::read_to_string(t.join("d/design.json")).unwrap();
     for bad in ["1.0", "-0.1"] {
