@@ -190,7 +190,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
 
     // The glTF shows the meshes as built: slab [z, z + thickness], grown blockers, the frame
     // out to the wall and the tabs (film: sheets of the film's thickness).
-    let meshes: Vec<TriMesh> = layers.iter().map(|l| l.mesh.mesh.clone()).collect();
+    let meshes: Vec<&TriMesh> = layers.iter().map(|l| &l.mesh.mesh).collect();
     files.add("scene.glb", gltf::scene_glb(&placed, &meshes, &shadow)?);
 
     // Every layer is on its plate already (checked above): nothing moved, the shadow is the
@@ -213,8 +213,8 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     if used_build.stl {
         let coupon = lego::coupon(opts)?;
         // The 3MF: every layer and the coupon laid out on the bed, with the slicer settings.
-        let mut meshes: Vec<TriMesh> = layers.iter().map(|l| l.mesh.mesh.clone()).collect();
-        meshes.push(coupon.mesh.clone());
+        let mut meshes = meshes.clone();
+        meshes.push(&coupon.mesh);
         let (pp, print_files) =
             print::plan(&scene, opts, &settings.bed.unwrap_or_default(), &meshes)?;
         for (path, bytes) in print_files {

@@ -2,7 +2,7 @@
 //! height, the screen textured with the shadow, the light array (emissive squares and a few
 //! `KHR_lights_punctual` point lights).
 
-use std::borrow::Cow;
+use std::borrow::{Borrow, Cow};
 
 use gltf_json as json;
 use json::validation::Checked::Valid;
@@ -48,7 +48,7 @@ fn chosen_lights(design: &Design, cap: usize) -> Vec<[f64; 3]> {
 /// [`scene_glb_with`] with the default [`GltfOptions`].
 pub fn scene_glb(
     design: &Design,
-    meshes: &[TriMesh],
+    meshes: &[impl Borrow<TriMesh>],
     shadow: &Shadow,
 ) -> Result<Vec<u8>, ExportError> {
     scene_glb_with(design, meshes, shadow, &GltfOptions::default())
@@ -60,7 +60,7 @@ pub fn scene_glb(
 /// screen (z = 0) is textured with `shadow`, the physical render of the design.
 pub fn scene_glb_with(
     design: &Design,
-    meshes: &[TriMesh],
+    meshes: &[impl Borrow<TriMesh>],
     shadow: &Shadow,
     opts: &GltfOptions,
 ) -> Result<Vec<u8>, ExportError> {
@@ -108,7 +108,12 @@ pub fn scene_glb_with(
     let layer_mat = b
         .root
         .push(material("layer", [0.06, 0.06, 0.07, 1.0], 0.7, false));
-    for (k, (layer, m)) in scene.layers.iter().zip(meshes).enumerate() {
+    for (k, (layer, m)) in scene
+        .layers
+        .iter()
+        .zip(meshes.iter().map(Borrow::borrow))
+        .enumerate()
+    {
         let prim = layer_prim(k, m)?;
         // The mesh's bottom face goes at the layer's z: the slab spans [z, z + thickness], the
         // scene's build convention (and the face that rests on the LEGO course).

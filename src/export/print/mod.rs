@@ -13,6 +13,8 @@ pub mod estimate;
 pub mod pack;
 pub mod threemf;
 
+use std::borrow::Borrow;
+
 use std::str::FromStr;
 
 use serde::Serialize;
@@ -248,7 +250,7 @@ pub fn plan(
     scene: &Scene,
     opts: &ExportOptions,
     bed: &Bed,
-    meshes: &[TriMesh],
+    meshes: &[impl Borrow<TriMesh>],
 ) -> Result<(PrintPlan, Vec<PrintFile>), ExportError> {
     let (h, n) = layer_height(opts.thickness)?;
     let parts = parts(scene, opts);
@@ -257,7 +259,7 @@ pub fn plan(
     let material = Material::default();
     let estimates = parts
         .iter()
-        .zip(meshes)
+        .zip(meshes.iter().map(Borrow::borrow))
         .map(|(p, m)| estimate::estimate(&p.name, m, &material, h))
         .collect();
     let settings = threemf::Settings {
@@ -268,7 +270,7 @@ pub fn plan(
     let mut files = Vec::new();
     let objects: Vec<threemf::Object> = parts
         .iter()
-        .zip(meshes)
+        .zip(meshes.iter().map(Borrow::borrow))
         .map(|(p, m)| threemf::Object {
             name: p.name.clone(),
             mesh: m,
