@@ -604,6 +604,12 @@ mod tests {
         let e = check_dpi(&s, 80).unwrap_err().to_string();
         assert!(e.contains("--dpi 80") && e.contains("--dpi 87"), "{e}");
         assert!(check_dpi(&s, 0).is_err() && check_dpi(&s, 4800).is_err());
+        // A layer taller than the printed render's 16-bit column counts is refused, naming it.
+        let mut tall = s.clone();
+        tall.layers[2].size = [700.0, 700.0];
+        check_dpi(&tall, 600).unwrap();
+        let e = check_dpi(&tall, 2400).unwrap_err().to_string();
+        assert!(e.contains("layer 2") && e.contains("dots tall"), "{e}");
     }
 
     #[test]
