@@ -342,55 +342,33 @@ fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
         std::fs::read(dir.join("a/shadow.png")).unwrap()
     );
 
-    let o = cli(
-        dir,
-        &[
-            "optimize",
-            "--preset",
-            "lego-lamp",
-            "--target",
-            &target,
-            "--layers",
-            "gray",
-            "-o",
-            "c",
-        ],
-    );
-    user_error(&o, "printed");
-    assert!(!dir.join("c").exists());
-    let o = cli(
-        dir,
-        &[
-            "optimize",
-            "--scene",
-            "film.json",
-            "--target",
-            &target,
-            "--layers",
-            "gray",
-            "--method",
-            "paper",
-            "-o",
-            "c",
-        ],
-    );
-    user_error(&o, "--method paper");
-    assert!(!dir.join("c").exists());
-    let o = cli(
-        dir,
-        &[
-            "run",
-            "--preset",
-            "lego-lamp",
-            &target,
-            "--layers",
-            "gray",
-            "-o",
-            "c",
-        ],
-    );
-    user_error(&o, "printed");
-    assert!(!dir.join("c").exists());
+    // What cannot hold gray layers: a printed scene (optimize and run), the paper method.
+    let t = target.as_str();
+    let g = ["--layers", "gray", "-o", "c"];
+    let refused: [(Vec<&str>, &str); 3] = [
+        (
+            vec!["optimize", "--preset", "lego-lamp", "--target", t],
+            "printed",
+        ),
+        (
+            vec![
+                "optimize",
+                "--scene",
+                "film.json",
+                "--target",
+                t,
+                "--method",
+                "paper",
+            ],
+            "--method paper",
+        ),
+        (vec!["run", "--preset", "lego-lamp", t], "printed"),
+    ];
+    for (args, needle) in refused {
+        let o = cli(dir, &[args, g.to_vec()].concat());
+        user_error(&o, needle);
+        assert!(!dir.join("c").exists());
+    }
 }
 
 /// A gray layer in a scene without a build (whose export writes STL) is refused by `export`
