@@ -7,6 +7,7 @@
 
 pub mod atomic;
 pub(crate) mod chart;
+pub mod colour;
 pub mod design;
 pub mod export;
 pub mod format;
