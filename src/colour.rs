@@ -27,6 +27,32 @@ pub fn linear_to_srgb(v: f64) -> f64 {
     }
 }
 
+/// How a picture's 8-bit values map to linear light: the sRGB curve (pictures as cameras and
+/// screens encode them) or a plain power `v^γ` (`Gamma(1.0)`: values taken as linear light).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Transfer {
+    Srgb,
+    Gamma(f64),
+}
+
+impl Transfer {
+    /// Encoded value in [0, 1] → linear light.
+    pub fn decode(self, v: f64) -> f64 {
+        match self {
+            Transfer::Srgb => srgb_to_linear(v),
+            Transfer::Gamma(g) => v.clamp(0.0, 1.0).powf(g),
+        }
+    }
+
+    /// Linear light → encoded value in [0, 1] (the inverse of [`Transfer::decode`]).
+    pub fn encode(self, v: f64) -> f64 {
+        match self {
+            Transfer::Srgb => linear_to_srgb(v),
+            Transfer::Gamma(g) => v.clamp(0.0, 1.0).powf(1.0 / g),
+        }
+    }
+}
+
 /// Luminance (relative, Y of CIE XYZ) of linear sRGB primaries, Rec. 709 weights.
 pub fn luminance(rgb: [f64; 3]) -> f64 {
     0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
@@ -157,6 +183,12 @@ mod tests {
         assert!((srgb_to_linear(128.0 / 255.0) - 0.2158605).abs() < 1e-6);
         assert_eq!(srgb_to_linear(0.0), 0.0);
         assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-15);
+        for t in [Transfer::Srgb, Transfer::Gamma(1.0), Transfer::Gamma(2.2)] {
+            for v in [0.0, 0.01, 0.5, 0.9, 1.0] {
+                assert!((t.decode(t.encode(v)) - v).abs() < 1e-12, "{t:?} {v}");
+            }
+        }
+        assert_eq!(Transfer::Gamma(1.0).decode(0.3), 0.3);
     }
 
     #[test]
