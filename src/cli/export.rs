@@ -11,6 +11,7 @@ use clap::Args as ClapArgs;
 use softshadow::design::{input_files, read_design};
 use softshadow::export::ExportOptions;
 use softshadow::export::build::BuildFlags;
+use softshadow::export::leds::{self, Corner, LedOptions, Wiring};
 use softshadow::export::sheets::Page;
 use softshadow::format::wrote;
 use softshadow::input::{check_output_dir, read_film_curve};
@@ -26,7 +27,8 @@ pub struct Args {
     design: PathBuf,
     /// Output folder: stl/layer-NN.stl, sheets.pdf, sheets.svg, sheets/NN.svg, sheets.json,
     /// scene.glb, print/layers.3mf, lego/plan.md, lego/plan.json, lego/body.ldr,
-    /// lego/bricklink.xml, lego/coupon.stl, shadow.png, export.json; film designs also
+    /// lego/bricklink.xml, lego/coupon.stl, leds/patterns.json, leds/lamp/lamp.ino, shadow.png,
+    /// export.json; film designs also
     /// calibration.pdf and calibration.svg (the tone-calibration page).
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
@@ -64,6 +66,8 @@ pub struct Args {
     mirror: bool,
     #[command(flatten)]
     bed: BedFlag,
+    #[command(flatten)]
+    leds: LedFlags,
     /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
     /// per inch; every cell needs at least 8 dots a side.
     #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
@@ -73,6 +77,56 @@ pub struct Args {
     /// with the design's build.film.blocker_transmittance.
     #[arg(long, value_name = "CURVE.csv")]
     film_curve: Option<PathBuf>,
+}
+
+/// The LED panel's flags (`export`, `run`): wiring, current cap, white balance, cycle.
+#[derive(ClapArgs, Debug)]
+pub struct LedFlags {
+    /// The panel is wired serpentine (every other row backwards), as most WS2812B matrix
+    /// panels are; without it, row-major (every row from the same side). Grid lights only.
+    #[arg(long)]
+    serpentine: bool,
+    /// The corner of LED 0 (the data input), seen from above the lamp with +y at the top:
+    /// top-left, top-right, bottom-left or bottom-right; rows run along x. Grid lights only.
+    #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
+    led_first: Corner,
+    /// The most the LEDs may draw together, in A: the sketch dims every lighting alike so the
+    /// worst stays under it, and the bill of materials sizes the 5 V supply from it.
+    #[arg(long, value_name = "A", default_value_t = leds::DEFAULT_MAX_CURRENT_A, allow_negative_numbers = true)]
+    max_current: f64,
+    /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
+    #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = parse_balance)]
+    white_balance: [f64; 3],
+    /// Seconds the sketch shows each lighting before the next.
+    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
+    cycle_seconds: f64,
+}
+
+fn parse_balance(s: &str) -> std::result::Result<[f64; 3], String> {
+    let bad = || format!("{s:?} is not three numbers R,G,B (e.g. 1,0.9,0.8)");
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| bad())?;
+    <[f64; 3]>::try_from(v).map_err(|_| bad())
+}
+
+impl LedFlags {
+    /// The library's LED options.
+    pub fn options(&self) -> LedOptions {
+        LedOptions {
+            wiring: if self.serpentine {
+                Wiring::Serpentine
+            } else {
+                Wiring::RowMajor
+            },
+            first: self.led_first,
+            max_current_a: self.max_current,
+            white_balance: self.white_balance,
+            cycle_seconds: self.cycle_seconds,
+        }
+    }
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.
@@ -111,6 +165,7 @@ pub fn run(args: Args) -> Result<()> {
         },
         page: args.page,
         mirror: args.mirror,
+        leds: args.leds.options(),
         ..args.bed.settings(args.lego)
     };
     let exported = pipeline::export(&design, &settings)?;

@@ -47,6 +47,8 @@ pub struct Args {
     search: SearchFlags,
     #[command(flatten)]
     bed: BedFlag,
+    #[command(flatten)]
+    leds: super::export::LedFlags,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -67,7 +69,10 @@ pub fn run(args: Args) -> Result<()> {
         ..ProblemFiles::default()
     };
     let control = args.search.control()?;
-    let export = args.bed.settings(args.search.lego);
+    let export = pipeline::ExportSettings {
+        leds: args.leds.options(),
+        ..args.bed.settings(args.search.lego)
+    };
     let limited = args.search.time_limit.is_some();
     let options = files.run_options(args.search.options(), export, limited);
     let (problem, warning) = files.prepare(&args.output, Work::Run, &options.optimize)?;

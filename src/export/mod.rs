@@ -1,4 +1,5 @@
-//! Fabrication files: STL layer meshes, transparency sheets, a glTF scene, the LEGO frame and plan.
+//! Fabrication files: STL layer meshes, transparency sheets, a glTF scene, the LEGO frame and plan,
+//! the LED patterns and the lamp's sketch.
 //!
 //! Exporters produce bytes (or write to `impl Write`); the CLI writes them atomically.
 //! [`crate::pipeline::export`] runs them all on one design and records what it made in a
@@ -11,6 +12,7 @@ pub mod build;
 pub mod frame;
 pub mod gltf;
 pub mod halftone;
+pub mod leds;
 pub mod lego;
 pub mod mesh;
 pub mod print;

@@ -8,6 +8,7 @@ use crate::metrics::Metrics;
 use crate::scene::Scene;
 
 use super::build::UsedBuild;
+use super::leds::LedPlan;
 use super::lego::Snap;
 use super::print::PrintPlan;
 use super::print::bom::Bom;
@@ -39,6 +40,43 @@ pub struct ExportSummary {
     pub print: Option<PrintPlan>,
     /// The bill of materials: filament and time, film, LEGO parts, LED panel and supply, size.
     pub bom: Bom,
+    /// The LED files (`leds/`) and their cap.
+    pub leds: LedSummary,
+}
+
+/// What `leds/` holds: the plan's wiring, its cap and each lighting's draw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LedSummary {
+    pub patterns: &'static str,
+    pub sketch: &'static str,
+    pub leds: usize,
+    pub wiring: String,
+    pub first_led: String,
+    pub max_current_a: f64,
+    /// The brightness the cap leaves, 0..=255.
+    pub brightness: u8,
+    /// (name, estimated draw in A) per lighting.
+    pub lightings: Vec<(String, f64)>,
+}
+
+impl LedSummary {
+    /// The summary of `plan`, whose files are `leds/patterns.json` and `leds/lamp/lamp.ino`.
+    pub fn of(plan: &LedPlan) -> LedSummary {
+        LedSummary {
+            patterns: "leds/patterns.json",
+            sketch: "leds/lamp/lamp.ino",
+            leds: plan.leds,
+            wiring: plan.wiring.to_string(),
+            first_led: plan.first_led.to_string(),
+            max_current_a: plan.max_current_ma as f64 / 1000.0,
+            brightness: plan.brightness,
+            lightings: plan
+                .lightings
+                .iter()
+                .map(|l| (l.name.clone(), l.current_a))
+                .collect(),
+        }
+    }
 }
 
 /// The export's options as written.
@@ -166,6 +204,16 @@ impl ExportSummary {
         // A part larger than the bed, one line each (on stdout: on the default bed the paper's
         // 416 mm layers are expected not to fit, and the export goes on).
         out.extend(self.bed_warnings());
+        let l = &self.leds;
+        out.push(format!(
+            "leds: {} LEDs, {} lighting(s), capped at {} A (brightness {}/255): {}, {}",
+            l.leds,
+            l.lightings.len(),
+            l.max_current_a,
+            l.brightness,
+            l.patterns,
+            l.sketch
+        ));
         for l in &self.layers {
             out.push(format!(
                 "layer {}: {} triangles, {} bytes, print {:.1} × {:.1} × {:.2} mm, open area lost to growth {:.1} %",

@@ -8,12 +8,13 @@ use std::str::FromStr;
 use crate::atomic::FileSet;
 use crate::design::Design;
 use crate::export::build::{self, BuildFlags};
+use crate::export::leds::{self, LedOptions, LedPlan};
 use crate::export::lego::{self, Plan};
 use crate::export::mesh::volume;
 use crate::export::print::{self, Bed};
 use crate::export::sheets::{self, Page, SheetOptions};
 use crate::export::summary::{
-    CouponSummary, ExportSummary, FORMAT, LayerSummary, LegoSummary, OptionsSummary,
+    CouponSummary, ExportSummary, FORMAT, LayerSummary, LedSummary, LegoSummary, OptionsSummary,
 };
 use crate::export::{ExportError, ExportOptions, TriMesh, gltf, halftone, stl};
 use crate::imageio;
@@ -40,6 +41,8 @@ pub struct ExportSettings {
     /// 250 × 210 mm bed, on which layers that do not fit are reported and left out; a bed given
     /// (`--bed`) that no layer fits is refused.
     pub bed: Option<Bed>,
+    /// The LED panel's wiring, current cap, white balance and cycle (`leds/`).
+    pub leds: LedOptions,
 }
 
 impl Default for ExportSettings {
@@ -51,6 +54,7 @@ impl Default for ExportSettings {
             page: Page::A4,
             mirror: false,
             bed: None,
+            leds: LedOptions::default(),
         }
     }
 }
@@ -61,6 +65,8 @@ impl Default for ExportSettings {
 pub struct Exported {
     pub summary: ExportSummary,
     pub plan: Plan,
+    /// The LED plan (`leds/`): per lighting, per LED the colour pushed.
+    pub leds: LedPlan,
     pub files: FileSet,
 }
 
@@ -100,6 +106,7 @@ pub fn check(
     let scene = &printed;
     let (options, used_build) = build::resolve(scene, settings.build_flags, &settings.options)?;
     options.check(scene)?;
+    leds::check(scene, &settings.leds)?;
     // Printed parts must fit the bed and be a whole number of printable layers (film prints
     // none).
     if used_build.stl {
@@ -234,12 +241,19 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         });
         files.add("lego/coupon.stl", coupon_stl);
     }
+    // The LEDs: today one lighting, every LED white. A design with light groups passes its
+    // lightings here instead (one linear RGB per light, in `Scene::light_positions` order).
+    let led_plan = leds::plan(&scene, &leds::white_lighting(&scene), &settings.leds)?;
+    for (path, bytes) in led_plan.files() {
+        files.add(path, bytes);
+    }
     let bill = print::bom::bom(
         &scene,
         print_plan.as_ref(),
         pages,
         settings.page.name(),
         &plan,
+        &led_plan,
     );
     let mut plan_md = plan.to_markdown(&snaps);
     // A film lamp is built from the sheets: say which sheet goes into which course.
@@ -304,11 +318,13 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
         coupon: coupon_summary,
         print: print_plan,
         bom: bill,
+        leds: LedSummary::of(&led_plan),
     };
     files.add("export.json", summary.to_json().into_bytes());
     Ok(Exported {
         summary,
         plan,
+        leds: led_plan,
         files,
     })
 }

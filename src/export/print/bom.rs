@@ -8,16 +8,12 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use super::PrintPlan;
+use crate::export::leds::{self, LedPlan};
 use crate::export::lego::{Plan, parts};
 use crate::scene::{Lights, Scene};
 
-/// A WS2812B LED draws up to 20 mA per colour, 60 mA at full white (datasheet), at 5 V.
-pub const LED_FULL_WHITE_A: f64 = 0.060;
-pub const LED_VOLTS: f64 = 5.0;
-/// The brightness a sketch should cap the panel at (64 of 255, FastLED's `setBrightness(64)`):
-/// a 16×16 panel at full white draws about 77 W, more than a desk lamp's supply and enough to
-/// heat the panel; the shadow needs uniform light, not maximum light.
-pub const BRIGHTNESS_CAP: f64 = 64.0 / 255.0;
+/// The LEDs' volts (the plan's figures: [`crate::export::leds`]).
+pub const LED_VOLTS: f64 = leds::LED_VOLTS;
 /// Headroom of the supply over the capped draw.
 const SUPPLY_HEADROOM: f64 = 1.2;
 /// Supply sizes sold at 5 V, in amps.
@@ -31,7 +27,11 @@ pub struct LedPanel {
     pub volts: f64,
     pub full_white_amps: f64,
     pub full_white_watts: f64,
+    /// The sketch's current cap (`--max-current`), A.
+    pub max_current_amps: f64,
+    /// The brightness the cap leaves (the plan's, over 255).
     pub brightness_cap: f64,
+    /// The most any lighting draws at that brightness, A.
     pub capped_amps: f64,
     /// A supply for the capped panel: volts, amps.
     pub supply: [f64; 2],
@@ -61,39 +61,17 @@ pub struct Bom {
 }
 
 /// The bill of `scene`'s export: the print plan (none for film), the sheets' page count and
-/// paper, the LEGO plan.
+/// paper, the LEGO plan, and the LED plan whose cap (the sketch's) sizes the supply.
 pub fn bom(
     scene: &Scene,
     print: Option<&PrintPlan>,
     pages: usize,
     page: String,
     plan: &Plan,
+    led_plan: &LedPlan,
 ) -> Bom {
-    let led_panel = match &scene.lights {
-        Lights::Grid(g) => {
-            let leds = g.count[0] * g.count[1];
-            let full = leds as f64 * LED_FULL_WHITE_A;
-            let capped = full * BRIGHTNESS_CAP;
-            let need = capped * SUPPLY_HEADROOM;
-            let amps = SUPPLY_AMPS
-                .iter()
-                .copied()
-                .find(|&a| a >= need)
-                .unwrap_or(need.ceil());
-            let r = |x: f64| (x * 100.0).round() / 100.0;
-            Some(LedPanel {
-                leds,
-                size_mm: g.size,
-                volts: LED_VOLTS,
-                full_white_amps: r(full),
-                full_white_watts: r(full * LED_VOLTS),
-                brightness_cap: r(BRIGHTNESS_CAP),
-                capped_amps: r(capped),
-                supply: [LED_VOLTS, amps],
-            })
-        }
-        Lights::Points(_) => None,
-    };
+    let led_panel = Some(led_panel(scene, led_plan));
+
     let mut lego_parts = Vec::new();
     let mut pieces = 0;
     for (name, n) in &plan.parts {
@@ -122,6 +100,43 @@ pub fn bom(
         lego_pieces: pieces,
         led_panel,
         lamp_size_mm: [plan.body_outer_mm[0], plan.body_outer_mm[1], top],
+    }
+}
+
+/// The LEDs and their supply, from the plan the sketch drives: the supply delivers the worst
+/// lighting's capped draw with headroom, so the bill and the sketch share one cap.
+fn led_panel(scene: &Scene, led_plan: &LedPlan) -> LedPanel {
+    let size_mm = match &scene.lights {
+        Lights::Grid(g) => g.size,
+        // A strip: the extent of its lights.
+        Lights::Points(p) => {
+            let span = |k: usize| {
+                let lo = p.iter().map(|q| q[k]).fold(f64::INFINITY, f64::min);
+                let hi = p.iter().map(|q| q[k]).fold(f64::NEG_INFINITY, f64::max);
+                hi - lo
+            };
+            [span(0), span(1)]
+        }
+    };
+    let full = led_plan.full_white_a();
+    let capped = led_plan.worst_current_a();
+    let need = capped * SUPPLY_HEADROOM;
+    let amps = SUPPLY_AMPS
+        .iter()
+        .copied()
+        .find(|&a| a >= need)
+        .unwrap_or(need.ceil());
+    let r = |x: f64| (x * 100.0).round() / 100.0;
+    LedPanel {
+        leds: led_plan.leds,
+        size_mm,
+        volts: LED_VOLTS,
+        full_white_amps: r(full),
+        full_white_watts: r(full * LED_VOLTS),
+        max_current_amps: led_plan.max_current_ma as f64 / 1000.0,
+        brightness_cap: (led_plan.brightness as f64 / 255.0 * 1000.0).round() / 1000.0,
+        capped_amps: r(capped),
+        supply: [LED_VOLTS, amps],
     }
 }
 
@@ -180,13 +195,14 @@ impl Bom {
         if let Some(l) = &self.led_panel {
             let _ = writeln!(
                 m,
-                "**LED panel:** {} WS2812B LEDs, {:.0} × {:.0} mm. At full white it draws {:.1} A at {} V ({:.0} W); capped at {:.0} % brightness {:.1} A: a {} V {} A supply.",
+                "**LED panel:** {} WS2812B LEDs, {:.0} × {:.0} mm. At full white it draws {:.1} A at {} V ({:.0} W); the sketch (`leds/lamp/lamp.ino`) caps it at {} A, {:.0} % brightness, {:.2} A at most: a {} V {} A supply.",
                 l.leds,
                 l.size_mm[0],
                 l.size_mm[1],
                 l.full_white_amps,
                 l.volts,
                 l.full_white_watts,
+                l.max_current_amps,
                 l.brightness_cap * 100.0,
                 l.capped_amps,
                 l.supply[0],

@@ -1,0 +1,754 @@
+//! The LED plan of a lamp: for each lighting (one switched state of the panel) and each LED, in
+//! the order the data line reaches them, the 8-bit colour the controller pushes after the white
+//! balance and the current cap; written as `leds/patterns.json` and as a ready Arduino sketch
+//! (`leds/lamp/lamp.ino`, from `templates/lamp.ino`) for a WS2812B panel or strip.
+//!
+//! The input is a list of lightings, each a name and one linear RGB colour per light in the
+//! scene's light order ([`Scene::light_positions`]); [`white_lighting`] is today's one lighting
+//! (every LED white). A grid of lights is a matrix panel wired row by row, row-major or
+//! serpentine, from one of its corners ([`Corner`]); point lights are a strip in the scene's
+//! order. WS2812B PWM is linear in its byte, so the linear colours map straight to bytes, no
+//! gamma curve.
+//!
+//! The cap is one integer formula, done here and again by the sketch at start-up (so a maker who
+//! edits the sketch's `MAX_CURRENT_MA` or `WHITE_BALANCE` gets a cap that still holds), and both
+//! must give the same bytes: balanced = ⌊(design·balance + 127) / 255⌋, then with brightness
+//! `b`, pushed = ⌊balanced·b / 255⌋, where `b` is the largest value in 0..=255 whose worst
+//! lighting stays under the cap ([`brightness_for`]). Floors only, so the estimate from `b` is
+//! an upper bound of the pushed bytes' draw. The bill of materials sizes its supply from the
+//! same plan ([`LedPlan::worst_current_a`]).
+
+use std::fmt::Write as _;
+use std::io::Cursor;
+use std::str::FromStr;
+
+use serde::Serialize;
+
+use super::ExportError;
+use crate::design::Png;
+use crate::scene::{Lights, Scene};
+
+/// A WS2812B's draw per colour channel at full (255), in mA: 20 mA (Worldsemi WS2812B
+/// datasheet, "LED characteristic" table: 20 mA per R, G, B emitter), 60 mA at full white, so a
+/// 16×16 panel draws 256 × 60 mA = 15.4 A, 77 W at 5 V.
+pub const MA_PER_CHANNEL: u32 = 20;
+/// Each WS2812B's own controller draws about 1 mA even when dark (Adafruit's NeoPixel
+/// Überguide, "Powering NeoPixels"); the cap counts it, since 256 of them are a quarter amp.
+pub const IDLE_MA_PER_LED: u32 = 1;
+/// The supply voltage of WS2812B LEDs.
+pub const LED_VOLTS: f64 = 5.0;
+/// Default `--max-current`: 4 A, which a common 5 V 5 A supply delivers with 20 % headroom.
+pub const DEFAULT_MAX_CURRENT_A: f64 = 4.0;
+/// `--max-current` range in A: at most 200 A (a 5 V kilowatt; beyond it this is no lamp).
+pub const MAX_CURRENT_A: f64 = 200.0;
+/// Default seconds each lighting is shown before the next.
+pub const DEFAULT_CYCLE_SECONDS: f64 = 5.0;
+/// `--cycle-seconds` range: 0.05 s (faster than that the panel flickers) to one day.
+pub const CYCLE_SECONDS_RANGE: [f64; 2] = [0.05, 86_400.0];
+/// The data pin of the sketch (pin 6 is Adafruit's example pin, free on every common board).
+pub const DATA_PIN: u32 = 6;
+/// The format tag of `patterns.json`.
+pub const FORMAT: &str = "softshadow-leds/1";
+
+/// The sketch's text, with `{{name}}` placeholders filled by [`LedPlan::sketch`].
+const SKETCH: &str = include_str!("../../templates/lamp.ino");
+
+/// How the data line runs through a matrix panel's rows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wiring {
+    /// Every row from the same side.
+    #[default]
+    RowMajor,
+    /// Every other row backwards (the usual wiring of a WS2812B matrix panel).
+    Serpentine,
+}
+
+impl std::fmt::Display for Wiring {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Wiring::RowMajor => "row-major",
+            Wiring::Serpentine => "serpentine",
+        })
+    }
+}
+
+/// The corner of a matrix panel where LED 0 (the data input) sits, seen from above the lamp
+/// (the panel's back, where the DIN arrow is printed), in the scene's axes: top = +y, left = −x,
+/// the way the target picture lies on the screen. Rows run along x.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Corner {
+    #[default]
+    TopLeft,
+    TopRight,
+    BottomLeft,
+    BottomRight,
+}
+
+impl Corner {
+    pub const NAMES: [&'static str; 4] = ["top-left", "top-right", "bottom-left", "bottom-right"];
+    const ALL: [Corner; 4] = [
+        Corner::TopLeft,
+        Corner::TopRight,
+        Corner::BottomLeft,
+        Corner::BottomRight,
+    ];
+}
+
+impl std::fmt::Display for Corner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let k = Corner::ALL.iter().position(|c| c == self).unwrap_or(0);
+        f.write_str(Corner::NAMES[k])
+    }
+}
+
+impl FromStr for Corner {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Corner, String> {
+        let k = Corner::NAMES
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                format!(
+                    "{s:?} is not a corner: {} (seen from above, top = +y)",
+                    Corner::NAMES.join(", ")
+                )
+            })?;
+        Ok(Corner::ALL[k])
+    }
+}
+
+/// How the LEDs are wired and driven.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LedOptions {
+    pub wiring: Wiring,
+    pub first: Corner,
+    /// The most the LEDs may draw together, in A (`--max-current`).
+    pub max_current_a: f64,
+    /// Per-channel scale of the white balance, each in (0, 1] (`--white-balance R,G,B`).
+    pub white_balance: [f64; 3],
+    /// Seconds each lighting is shown (`--cycle-seconds`).
+    pub cycle_seconds: f64,
+}
+
+impl Default for LedOptions {
+    fn default() -> LedOptions {
+        LedOptions {
+            wiring: Wiring::RowMajor,
+            first: Corner::TopLeft,
+            max_current_a: DEFAULT_MAX_CURRENT_A,
+            white_balance: [1.0; 3],
+            cycle_seconds: DEFAULT_CYCLE_SECONDS,
+        }
+    }
+}
+
+/// The LEDs' arrangement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase", tag = "kind")]
+pub enum Layout {
+    /// A matrix panel of `columns` (along x) × `rows` (along y).
+    Matrix { columns: usize, rows: usize },
+    /// A strip in the scene's light order.
+    Strip { leds: usize },
+}
+
+/// One lighting of the plan, per LED index (the data line's order).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LightingPlan {
+    pub name: String,
+    /// The design's colour, 8-bit (linear), before balance and cap.
+    pub design: Vec<[u8; 3]>,
+    /// What the controller pushes: after white balance and the current cap.
+    pub leds: Vec<[u8; 3]>,
+    /// The estimated draw of `leds`, idle draw included, in A.
+    pub current_a: f64,
+}
+
+/// The typed LED plan ([`plan`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LedPlan {
+    pub format: &'static str,
+    pub layout: Layout,
+    pub leds: usize,
+    pub wiring: Wiring,
+    pub first_led: Corner,
+    /// The scene light (index into [`Scene::light_positions`]) at each LED index.
+    pub light_of_led: Vec<usize>,
+    pub max_current_ma: u32,
+    /// The white balance as 8-bit scales (255 = unchanged).
+    pub white_balance: [u8; 3],
+    /// The brightness the cap allows, 0..=255, applied to every lighting alike.
+    pub brightness: u8,
+    pub ma_per_channel: u32,
+    pub idle_ma_per_led: u32,
+    pub volts: f64,
+    pub cycle_ms: u32,
+    pub data_pin: u32,
+    pub lightings: Vec<LightingPlan>,
+}
+
+/// Today's one lighting: every light white at full (linear 1, 1, 1), named `white`.
+pub fn white_lighting(scene: &Scene) -> Vec<(String, Vec<[f64; 3]>)> {
+    let n = scene.light_positions().len();
+    vec![("white".to_string(), vec![[1.0; 3]; n])]
+}
+
+/// Refuse options no panel can honour; the message names the flag.
+pub fn check(scene: &Scene, options: &LedOptions) -> Result<(), ExportError> {
+    let bad = |m: String| Err(ExportError::Invalid(m));
+    let n = scene.light_positions().len();
+    if matches!(scene.lights, Lights::Points(_))
+        && (options.wiring != Wiring::RowMajor || options.first != Corner::TopLeft)
+    {
+        return bad(
+            "--serpentine and --led-first need a grid of lights; point lights are a strip in the scene's order"
+                .into(),
+        );
+    }
+    let idle_a = (n as u32 * IDLE_MA_PER_LED) as f64 / 1000.0;
+    let a = options.max_current_a;
+    if !(a.is_finite() && a > idle_a && a <= MAX_CURRENT_A) {
+        return bad(format!(
+            "--max-current {a} A must be more than the {n} LEDs' idle draw ({idle_a} A) and at most {MAX_CURRENT_A} A"
+        ));
+    }
+    if let Some(w) = options
+        .white_balance
+        .iter()
+        .find(|w| !(w.is_finite() && **w > 0.0 && **w <= 1.0))
+    {
+        return bad(format!(
+            "--white-balance {w}: each channel's scale must be more than 0 and at most 1"
+        ));
+    }
+    let [c0, c1] = CYCLE_SECONDS_RANGE;
+    let c = options.cycle_seconds;
+    if !(c.is_finite() && c >= c0 && c <= c1) {
+        return bad(format!(
+            "--cycle-seconds {c} must be between {c0} and {c1} s"
+        ));
+    }
+    Ok(())
+}
+
+/// The scene light at each LED index: row by row from `first`, every other row reversed when
+/// serpentine; a strip is the scene's order. The scene's grid order is row 0 at +y, x rising
+/// ([`crate::scene::grid_light_axes`]).
+pub fn light_of_led(layout: Layout, wiring: Wiring, first: Corner) -> Vec<usize> {
+    match layout {
+        Layout::Strip { leds } => (0..leds).collect(),
+        Layout::Matrix { columns, rows } => {
+            let (from_top, from_left) = match first {
+                Corner::TopLeft => (true, true),
+                Corner::TopRight => (true, false),
+                Corner::BottomLeft => (false, true),
+                Corner::BottomRight => (false, false),
+            };
+            (0..columns * rows)
+                .map(|p| {
+                    let (r, k) = (p / columns, p % columns);
+                    // A serpentine row runs back the way the one before came.
+                    let forward = wiring == Wiring::RowMajor || r % 2 == 0;
+                    let left_to_right = forward == from_left;
+                    let row = if from_top { r } else { rows - 1 - r };
+                    let col = if left_to_right { k } else { columns - 1 - k };
+                    row * columns + col
+                })
+                .collect()
+        }
+    }
+}
+
+/// An 8-bit balance scale: ⌊w·255 + ½⌋, at least 1.
+fn balance_byte(w: f64) -> u8 {
+    ((w * 255.0).round() as i64).clamp(1, 255) as u8
+}
+
+/// A colour channel after white balance: ⌊(v·w + 127) / 255⌋.
+pub fn balanced(v: u8, w: u8) -> u32 {
+    (v as u32 * w as u32 + 127) / 255
+}
+
+/// A balanced channel at brightness `b`: ⌊v·b / 255⌋.
+pub fn dimmed(v: u32, b: u8) -> u8 {
+    (v * b as u32 / 255) as u8
+}
+
+/// The largest brightness in 0..=255 whose estimated draw stays under `max_ma` for a lighting
+/// whose balanced channels sum to `worst_sum` on `leds` LEDs: the largest `b` with
+/// `worst_sum·b/255 · MA_PER_CHANNEL/255 + leds·IDLE_MA_PER_LED ≤ max_ma`. The sketch computes
+/// the same in 64-bit integers.
+pub fn brightness_for(worst_sum: u64, leds: u64, max_ma: u64) -> u8 {
+    let idle = leds * IDLE_MA_PER_LED as u64;
+    if max_ma <= idle {
+        return 0;
+    }
+    if worst_sum == 0 {
+        return 255;
+    }
+    let b = (max_ma - idle) * 255 * 255 / (MA_PER_CHANNEL as u64 * worst_sum);
+    b.min(255) as u8
+}
+
+/// The estimated draw in mA of the pushed bytes of one lighting (idle draw included).
+pub fn current_ma(leds: &[[u8; 3]]) -> f64 {
+    let sum: u64 = leds.iter().flatten().map(|&c| c as u64).sum();
+    sum as f64 * MA_PER_CHANNEL as f64 / 255.0 + (leds.len() as u64 * IDLE_MA_PER_LED as u64) as f64
+}
+
+/// The LED plan of `scene` for `lightings` (name, one linear RGB per light in the scene's light
+/// order; values are clamped to [0, 1]). Options are checked first ([`check`]); a lighting with
+/// the wrong number of colours is refused.
+pub fn plan(
+    scene: &Scene,
+    lightings: &[(String, Vec<[f64; 3]>)],
+    options: &LedOptions,
+) -> Result<LedPlan, ExportError> {
+    check(scene, options)?;
+    let n = scene.light_positions().len();
+    let layout = match &scene.lights {
+        Lights::Grid(g) => Layout::Matrix {
+            columns: g.count[0],
+            rows: g.count[1],
+        },
+        Lights::Points(p) => Layout::Strip { leds: p.len() },
+    };
+    if lightings.is_empty() {
+        return Err(ExportError::Invalid("the LED plan needs a lighting".into()));
+    }
+    let order = light_of_led(layout, options.wiring, options.first);
+    let wb = options.white_balance.map(balance_byte);
+    let mut designs = Vec::with_capacity(lightings.len());
+    for (name, colours) in lightings {
+        if colours.len() != n {
+            return Err(ExportError::Invalid(format!(
+                "lighting {name:?} has {} colours for {n} lights",
+                colours.len()
+            )));
+        }
+        let byte = |v: f64| {
+            let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+            (v * 255.0).round() as u8
+        };
+        let design: Vec<[u8; 3]> = order.iter().map(|&l| colours[l].map(byte)).collect();
+        designs.push((name.clone(), design));
+    }
+    let worst: u64 = designs
+        .iter()
+        .map(|(_, d)| {
+            d.iter()
+                .map(|c| (0..3).map(|k| balanced(c[k], wb[k]) as u64).sum::<u64>())
+                .sum::<u64>()
+        })
+        .max()
+        .unwrap_or(0);
+    let max_ma = (options.max_current_a * 1000.0).floor() as u32;
+    let brightness = brightness_for(worst, n as u64, max_ma as u64);
+    let lightings = designs
+        .into_iter()
+        .map(|(name, design)| {
+            let leds: Vec<[u8; 3]> = design
+                .iter()
+                .map(|c| [0, 1, 2].map(|k| dimmed(balanced(c[k], wb[k]), brightness)))
+                .collect();
+            let current_a = round4(current_ma(&leds) / 1000.0);
+            LightingPlan {
+                name,
+                design,
+                leds,
+                current_a,
+            }
+        })
+        .collect();
+    Ok(LedPlan {
+        format: FORMAT,
+        layout,
+        leds: n,
+        wiring: options.wiring,
+        first_led: options.first,
+        light_of_led: order,
+        max_current_ma: max_ma,
+        white_balance: wb,
+        brightness,
+        ma_per_channel: MA_PER_CHANNEL,
+        idle_ma_per_led: IDLE_MA_PER_LED,
+        volts: LED_VOLTS,
+        cycle_ms: (options.cycle_seconds * 1000.0).round() as u32,
+        data_pin: DATA_PIN,
+        lightings,
+    })
+}
+
+fn round4(x: f64) -> f64 {
+    (x * 10_000.0).round() / 10_000.0
+}
+
+impl LedPlan {
+    /// The most any lighting draws as pushed, in A (idle draw included): the figure the bill of
+    /// materials sizes the supply from.
+    pub fn worst_current_a(&self) -> f64 {
+        self.lightings
+            .iter()
+            .map(|l| l.current_a)
+            .fold(0.0, f64::max)
+    }
+
+    /// The panel's draw at full white with no cap, in A.
+    pub fn full_white_a(&self) -> f64 {
+        (self.leds as u64 * (3 * MA_PER_CHANNEL + IDLE_MA_PER_LED) as u64) as f64 / 1000.0
+    }
+
+    /// `leds/patterns.json`: pretty JSON, fields in a fixed order, one LED's colour a line.
+    pub fn patterns_json(&self) -> String {
+        // Serde writes every `[r, g, b]` over five lines when pretty; the LED lists are written
+        // by hand, one colour a line, so a 256-LED lighting stays readable.
+        let mut head = serde_json::to_value(self).expect("plan serialises");
+        let obj = head.as_object_mut().expect("an object");
+        obj.remove("lightings");
+        obj.remove("light_of_led");
+        let mut out = String::from("{\n");
+        for (k, v) in obj.iter() {
+            let _ = writeln!(out, "  {}: {},", json(k), v);
+        }
+        let order: Vec<String> = self.light_of_led.iter().map(|l| l.to_string()).collect();
+        let _ = writeln!(out, "  \"light_of_led\": [{}],", order.join(", "));
+        out.push_str("  \"lightings\": [\n");
+        for (i, l) in self.lightings.iter().enumerate() {
+            let _ = writeln!(out, "    {{");
+            let _ = writeln!(out, "      \"name\": {},", json(&l.name));
+            let _ = writeln!(out, "      \"current_a\": {},", serde_json::json!(l.current_a));
+            for (key, list, last) in [("design", &l.design, false), ("leds", &l.leds, true)] {
+                let _ = writeln!(out, "      {}: [", json(key));
+                for (p, c) in list.iter().enumerate() {
+                    let comma = if p + 1 < list.len() { "," } else { "" };
+                    let _ = writeln!(out, "        [{}, {}, {}]{comma}", c[0], c[1], c[2]);
+                }
+                let _ = writeln!(out, "      ]{}", if last { "" } else { "," });
+            }
+            let comma = if i + 1 < self.lightings.len() { "," } else { "" };
+            let _ = writeln!(out, "    }}{comma}");
+        }
+        out.push_str("  ]\n}\n");
+        out
+    }
+
+    /// `leds/lamp/lamp.ino`: `templates/lamp.ino` with this plan's constants and patterns (the
+    /// design colours; the sketch balances and caps them itself, by the same integer formulas).
+    pub fn sketch(&self) -> String {
+        let mut patterns = String::new();
+        for (i, l) in self.lightings.iter().enumerate() {
+            let _ = writeln!(
+                patterns,
+                "  // lighting {i}: {} (cap: {:.3} A)",
+                c_string(&l.name),
+                l.current_a
+            );
+            patterns.push_str("  {");
+            for (p, c) in l.design.iter().enumerate() {
+                if p % 8 == 0 {
+                    patterns.push_str("\n    ");
+                } else {
+                    patterns.push(' ');
+                }
+                let _ = write!(patterns, "{}, {}, {},", c[0], c[1], c[2]);
+            }
+            patterns.push_str("\n  },\n");
+        }
+        let names: Vec<String> = self
+            .lightings
+            .iter()
+            .map(|l| format!("\"{}\"", c_string(&l.name)))
+            .collect();
+        let layout = match self.layout {
+            Layout::Matrix { columns, rows } => format!(
+                "a {columns} × {rows} matrix, {} from the {} corner (seen from above)",
+                self.wiring, self.first_led
+            ),
+            Layout::Strip { leds } => format!("a strip of {leds} in the scene's light order"),
+        };
+        let [r, g, b] = self.white_balance;
+        let slots: [(&str, String); 12] = [
+            ("layout", layout),
+            ("leds", self.leds.to_string()),
+            ("lightings", self.lightings.len().to_string()),
+            ("data_pin", self.data_pin.to_string()),
+            ("cycle_ms", self.cycle_ms.to_string()),
+            ("max_current_ma", self.max_current_ma.to_string()),
+            ("ma_per_channel", self.ma_per_channel.to_string()),
+            ("idle_ma_per_led", self.idle_ma_per_led.to_string()),
+            ("white_balance", format!("{r}, {g}, {b}")),
+            ("brightness", self.brightness.to_string()),
+            ("names", names.join(", ")),
+            ("patterns", patterns),
+        ];
+        let mut out = SKETCH.to_string();
+        for (name, value) in slots {
+            out = out.replace(&format!("{{{{{name}}}}}"), &value);
+        }
+        out
+    }
+
+    /// The files of the plan, paths inside the export folder.
+    pub fn files(&self) -> Vec<(&'static str, Vec<u8>)> {
+        vec![
+            ("leds/patterns.json", self.patterns_json().into_bytes()),
+            ("leds/lamp/lamp.ino", self.sketch().into_bytes()),
+        ]
+    }
+
+    /// Lighting `k`'s design colours as a small RGB picture laid out as the lights are (a
+    /// matrix as seen from above, top = +y; a strip as one row in its order), for the report.
+    pub fn pattern_png(&self, k: usize) -> Png {
+        let l = &self.lightings[k];
+        let (w, h) = match self.layout {
+            Layout::Matrix { columns, rows } => (columns, rows),
+            Layout::Strip { leds } => (leds, 1),
+        };
+        let mut rgb = vec![0u8; w * h * 3];
+        for (p, &light) in self.light_of_led.iter().enumerate() {
+            rgb[light * 3..light * 3 + 3].copy_from_slice(&l.design[p]);
+        }
+        let img = image::RgbImage::from_raw(w as u32, h as u32, rgb).expect("buffer size matches");
+        let mut bytes = Vec::new();
+        img.write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .expect("encoding into memory cannot fail");
+        Png {
+            width: w as u32,
+            height: h as u32,
+            bytes,
+        }
+    }
+}
+
+fn json(s: &str) -> String {
+    serde_json::to_string(s).expect("a string serialises")
+}
+
+/// `s` safe inside a C string literal and a `//` comment: printable ASCII without `"`, `\`
+/// (a comment ending in it would swallow the next line) or `?` (trigraphs).
+fn c_string(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if (c.is_ascii_graphic() || c == ' ') && !matches!(c, '"' | '\\' | '?') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    fn points(n: usize) -> Scene {
+        let mut s = preset("small").unwrap();
+        s.lights = Lights::Points((0..n).map(|i| [i as f64, 0.0, 1000.0]).collect());
+        Scene::new(s).unwrap()
+    }
+
+    #[test]
+    fn serpentine_order_on_a_3_by_2_panel() {
+        let m = Layout::Matrix {
+            columns: 3,
+            rows: 2,
+        };
+        // Scene order: row 0 (top) = 0 1 2, row 1 = 3 4 5.
+        assert_eq!(
+            light_of_led(m, Wiring::RowMajor, Corner::TopLeft),
+            [0, 1, 2, 3, 4, 5]
+        );
+        assert_eq!(
+            light_of_led(m, Wiring::Serpentine, Corner::TopLeft),
+            [0, 1, 2, 5, 4, 3]
+        );
+        assert_eq!(
+            light_of_led(m, Wiring::Serpentine, Corner::TopRight),
+            [2, 1, 0, 3, 4, 5]
+        );
+        assert_eq!(
+            light_of_led(m, Wiring::Serpentine, Corner::BottomLeft),
+            [3, 4, 5, 2, 1, 0]
+        );
+        assert_eq!(
+            light_of_led(m, Wiring::RowMajor, Corner::BottomRight),
+            [5, 4, 3, 2, 1, 0]
+        );
+        assert_eq!(
+            light_of_led(m, Wiring::Serpentine, Corner::BottomRight),
+            [5, 4, 3, 0, 1, 2]
+        );
+    }
+
+    #[test]
+    fn every_order_is_a_permutation() {
+        let m = Layout::Matrix {
+            columns: 16,
+            rows: 5,
+        };
+        for w in [Wiring::RowMajor, Wiring::Serpentine] {
+            for c in Corner::ALL {
+                let mut o = light_of_led(m, w, c);
+                o.sort();
+                assert_eq!(o, (0..80).collect::<Vec<_>>(), "{w} {c}");
+                // Neighbours on the data line are neighbours on the panel (serpentine).
+                if w == Wiring::Serpentine {
+                    let o = light_of_led(m, w, c);
+                    for p in o.windows(2) {
+                        let (a, b) = (p[0], p[1]);
+                        let d = (a % 16).abs_diff(b % 16) + (a / 16).abs_diff(b / 16);
+                        assert_eq!(d, 1, "{w} {c}: {a} → {b}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn corner_names_round_trip() {
+        for c in Corner::ALL {
+            assert_eq!(c.to_string().parse::<Corner>().unwrap(), c);
+        }
+        assert!("middle".parse::<Corner>().is_err());
+    }
+
+    #[test]
+    fn lego_lamp_full_white_is_capped_under_the_default_supply() {
+        let scene = preset("lego-lamp").unwrap();
+        let p = plan(&scene, &white_lighting(&scene), &LedOptions::default()).unwrap();
+        assert_eq!(p.leds, 256);
+        // 256 × 60 mA + 256 × 1 mA idle = 15.616 A at full white, 78 W.
+        assert!((p.full_white_a() - 15.616).abs() < 1e-9);
+        // (4000 − 256) · 255² / (20 · 256 · 765) = 62.2 → 62.
+        assert_eq!(p.brightness, 62);
+        let l = &p.lightings[0];
+        assert!(l.leds.iter().all(|c| *c == [62, 62, 62]));
+        assert!(l.current_a <= 4.0, "{}", l.current_a);
+        // One step brighter would break the cap: the cap is tight.
+        let over = (256 * 3 * 63) as f64 * 20.0 / 255.0 + 256.0;
+        assert!(over > 4000.0);
+        assert!((l.current_a - (256.0 * 3.0 * 62.0 * 20.0 / 255.0 + 256.0) / 1000.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn cap_follows_the_worst_lighting_and_balance_scales_channels() {
+        let scene = points(4);
+        let dim = vec![[0.25; 3]; 4];
+        let bright = vec![[1.0, 0.5, 0.0], [1.0; 3], [0.0; 3], [1.0; 3]];
+        let lightings = vec![("dim".to_string(), dim), ("bright".to_string(), bright)];
+        let opts = LedOptions {
+            max_current_a: 0.1,
+            white_balance: [1.0, 0.8, 0.5],
+            ..LedOptions::default()
+        };
+        let p = plan(&scene, &lightings, &opts).unwrap();
+        assert_eq!(p.white_balance, [255, 204, 128]);
+        // Bright: balanced sums 255+102+0 + 255+204+128 + 0 + 255+204+128 = 1531.
+        assert_eq!(balanced(128, 204), 102);
+        let b = brightness_for(1531, 4, 100);
+        assert_eq!(b, ((100 - 4) * 255 * 255 / (20 * 1531)) as u8);
+        assert_eq!(p.brightness, b);
+        for l in &p.lightings {
+            assert!(l.current_a <= 0.1, "{} draws {}", l.name, l.current_a);
+        }
+        assert_eq!(p.lightings[1].leds[1], [b, dimmed(204, b), dimmed(128, b)]);
+        // A cap above the full draw leaves the colours as balanced.
+        let loose = plan(
+            &scene,
+            &lightings,
+            &LedOptions {
+                max_current_a: 10.0,
+                ..LedOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(loose.brightness, 255);
+        assert_eq!(loose.lightings[0].leds[0], [64, 64, 64]);
+    }
+
+    #[test]
+    fn bad_options_and_lightings_are_refused() {
+        let scene = preset("lego-lamp").unwrap();
+        let white = white_lighting(&scene);
+        let refused = |o: LedOptions| plan(&scene, &white, &o).unwrap_err().to_string();
+        assert!(
+            refused(LedOptions {
+                max_current_a: 0.2,
+                ..LedOptions::default()
+            })
+            .contains("--max-current")
+        );
+        assert!(
+            refused(LedOptions {
+                white_balance: [1.0, 0.0, 1.0],
+                ..LedOptions::default()
+            })
+            .contains("--white-balance")
+        );
+        assert!(
+            refused(LedOptions {
+                cycle_seconds: f64::NAN,
+                ..LedOptions::default()
+            })
+            .contains("--cycle-seconds")
+        );
+        let short = vec![("x".to_string(), vec![[1.0; 3]; 3])];
+        assert!(
+            plan(&scene, &short, &LedOptions::default())
+                .unwrap_err()
+                .to_string()
+                .contains("3 colours for 256 lights")
+        );
+        let strip = points(3);
+        let serp = LedOptions {
+            wiring: Wiring::Serpentine,
+            ..LedOptions::default()
+        };
+        assert!(
+            plan(&strip, &white_lighting(&strip), &serp)
+                .unwrap_err()
+                .to_string()
+                .contains("--serpentine")
+        );
+    }
+
+    #[test]
+    fn files_are_deterministic_and_carry_the_plan() {
+        let scene = preset("lego-lamp").unwrap();
+        let opts = LedOptions {
+            wiring: Wiring::Serpentine,
+            first: Corner::BottomRight,
+            ..LedOptions::default()
+        };
+        let a = plan(&scene, &white_lighting(&scene), &opts).unwrap();
+        let b = plan(&scene, &white_lighting(&scene), &opts).unwrap();
+        assert_eq!(a.files(), b.files());
+        let v: serde_json::Value = serde_json::from_str(&a.patterns_json()).unwrap();
+        assert_eq!(v["format"], FORMAT);
+        assert_eq!(v["wiring"], "serpentine");
+        assert_eq!(v["first_led"], "bottom-right");
+        assert_eq!(v["layout"]["columns"], 16);
+        assert_eq!(v["light_of_led"][0], 255);
+        assert_eq!(v["lightings"][0]["leds"].as_array().unwrap().len(), 256);
+        assert_eq!(v["lightings"][0]["leds"][0], serde_json::json!([62, 62, 62]));
+        let ino = a.sketch();
+        assert!(!ino.contains("{{"), "a placeholder is left");
+        assert!(ino.contains("#define NUM_LEDS 256"));
+        assert!(ino.contains("#define MAX_CURRENT_MA 4000"));
+        let png = a.pattern_png(0);
+        assert_eq!((png.width, png.height), (16, 16));
+    }
+
+    #[test]
+    fn names_cannot_break_the_sketch() {
+        let scene = points(2);
+        let l = vec![("a\"b\\c??=\n*/".to_string(), vec![[1.0; 3]; 2])];
+        let ino = plan(&scene, &l, &LedOptions::default()).unwrap().sketch();
+        assert!(ino.contains("\"a_b_c__=_*/\""), "{ino}");
+        assert!(ino.contains("// lighting 0: a_b_c__=_*/ "), "{ino}");
+    }
+}
