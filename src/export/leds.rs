@@ -418,7 +418,11 @@ impl LedPlan {
         for (i, l) in self.lightings.iter().enumerate() {
             let _ = writeln!(out, "    {{");
             let _ = writeln!(out, "      \"name\": {},", json(&l.name));
-            let _ = writeln!(out, "      \"current_a\": {},", serde_json::json!(l.current_a));
+            let _ = writeln!(
+                out,
+                "      \"current_a\": {},",
+                serde_json::json!(l.current_a)
+            );
             for (key, list, last) in [("design", &l.design, false), ("leds", &l.leds, true)] {
                 let _ = writeln!(out, "      {}: [", json(key));
                 for (p, c) in list.iter().enumerate() {
@@ -427,7 +431,11 @@ impl LedPlan {
                 }
                 let _ = writeln!(out, "      ]{}", if last { "" } else { "," });
             }
-            let comma = if i + 1 < self.lightings.len() { "," } else { "" };
+            let comma = if i + 1 < self.lightings.len() {
+                ","
+            } else {
+                ""
+            };
             let _ = writeln!(out, "    }}{comma}");
         }
         out.push_str("  ]\n}\n");
@@ -734,7 +742,10 @@ mod tests {
         assert_eq!(v["layout"]["columns"], 16);
         assert_eq!(v["light_of_led"][0], 255);
         assert_eq!(v["lightings"][0]["leds"].as_array().unwrap().len(), 256);
-        assert_eq!(v["lightings"][0]["leds"][0], serde_json::json!([62, 62, 62]));
+        assert_eq!(
+            v["lightings"][0]["leds"][0],
+            serde_json::json!([62, 62, 62])
+        );
         let ino = a.sketch();
         assert!(!ino.contains("{{"), "a placeholder is left");
         assert!(ino.contains("#define NUM_LEDS 256"));

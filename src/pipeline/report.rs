@@ -137,8 +137,52 @@ pub(crate) fn report_input_with(
     build.picture_svg =
         crate::export::lego::picture::body_svg(&exported.plan, &exported.summary.scene, 480.0);
     input.build_it = Some(build);
+    input.lamp = Some(lamp(&input, exported));
     input.files = files;
     input
+}
+
+/// The "Lamp" section: each lighting's LED pattern beside its shadow. Today one lighting (every
+/// LED white), whose shadow is the design's physical shadow.
+fn lamp(input: &ReportInput, exported: &Exported) -> report::lamp::Lamp {
+    let plan = &exported.leds;
+    let wiring = match plan.layout {
+        crate::export::leds::Layout::Matrix { columns, rows } => format!(
+            "a {columns} × {rows} WS2812B panel wired {} from the {} corner (seen from above, +y at the top)",
+            plan.wiring, plan.first_led
+        ),
+        crate::export::leds::Layout::Strip { leds } => {
+            format!("a strip of {leds} WS2812B LEDs in the scene's light order")
+        }
+    };
+    let note = format!(
+        "The lamp is {wiring}; export/leds/lamp/lamp.ino cycles the lightings every {} s and caps the draw at {} A (brightness {}/255), export/leds/patterns.json lists every LED's colour. Patterns are drawn as the lights lie, seen from above, in the design's colours before the cap.",
+        plan.cycle_ms as f64 / 1000.0,
+        plan.max_current_ma as f64 / 1000.0,
+        plan.brightness
+    );
+    let lightings = plan
+        .lightings
+        .iter()
+        .enumerate()
+        .map(|(k, l)| report::lamp::LampLighting {
+            name: l.name.clone(),
+            pattern: report::Picture {
+                label: format!("LED pattern: {}", l.name),
+                png: plan.pattern_png(k),
+            },
+            // One shadow per design today: it is this lighting's only when there is one.
+            shadow: (plan.lightings.len() == 1)
+                .then(|| input.shadow_png.clone())
+                .flatten()
+                .map(|png| report::Picture {
+                    label: format!("predicted shadow under {}", l.name),
+                    png,
+                }),
+            current_a: l.current_a,
+        })
+        .collect();
+    report::lamp::Lamp { lightings, note }
 }
 
 /// Layer 0's film sheet as it will be cut, for a film build (its sheets are the lamp).

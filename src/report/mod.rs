@@ -15,6 +15,7 @@
 
 pub mod build_it;
 mod input;
+pub mod lamp;
 mod page;
 mod sections;
 #[cfg(test)]
@@ -71,6 +72,8 @@ pub struct ReportInput {
     pub sheet: Option<Picture>,
     /// The "Build it" section: print settings, order, assembly, the body's picture.
     pub build_it: Option<build_it::BuildIt>,
+    /// The "Lamp" section: each lighting's LED pattern beside its predicted shadow.
+    pub lamp: Option<lamp::Lamp>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
 }

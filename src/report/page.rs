@@ -53,6 +53,7 @@ pub fn html(input: &ReportInput) -> String {
                 "build_it",
                 Slot::Html(&super::build_it::build_it(input.build_it.as_ref())),
             ),
+            ("lamp", Slot::Html(&super::lamp::lamp(input.lamp.as_ref()))),
             ("files", Slot::Html(&files(&input.files))),
         ],
     )

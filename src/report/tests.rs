@@ -65,6 +65,15 @@ fn full() -> ReportInput {
             },
         ],
         build_it: None,
+        lamp: Some(super::lamp::Lamp {
+            lightings: vec![super::lamp::LampLighting {
+                name: "white <all>".into(),
+                pattern: pic("LED pattern"),
+                shadow: Some(pic("predicted shadow")),
+                current_a: 3.99,
+            }],
+            note: "a 16 × 16 WS2812B panel".into(),
+        }),
     }
 }
 
@@ -113,6 +122,7 @@ fn every_section_is_present_and_filled() {
         "convergence",
         "metrics",
         "fabrication",
+        "lamp",
         "files",
     ] {
         assert!(page.contains(&format!("<section id=\"{id}\">")), "{id}");
@@ -134,12 +144,13 @@ fn every_section_is_present_and_filled() {
         "<a href=\"design.json\">design.json</a>",
         "<polyline class=\"line\"",
         "layers 0–1",
+        "Lighting 0: white &lt;all&gt; <small>(3.99 A as capped)</small>",
     ] {
         assert!(page.contains(needle), "missing {needle:?}");
     }
-    // Two main pictures, two cumulative, two layers and the film sheet as cut: all embedded,
-    // scaled 256× (2 px wide into a 512 box) with crisp pixels.
-    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 7);
+    // Two main pictures, two cumulative, two layers, the film sheet as cut and the lamp's
+    // pattern and shadow: all embedded, scaled 256× (2 px wide into a 512 box) with crisp pixels.
+    assert_eq!(page.matches("src=\"data:image/png;base64,").count(), 9);
     assert!(page.contains("class=\"px\" alt=\"Target\" width=\"512\" height=\"256\""));
     assert!(!page.contains("class=\"empty\""));
 }
@@ -157,6 +168,7 @@ fn missing_parts_say_so() {
         "No metrics in this run.",
         "This run made no fabrication files.",
         "No files listed.",
+        "No LED plan in this run.",
     ] {
         assert!(page.contains(note), "{note}");
     }

@@ -5,6 +5,7 @@ mod export;
 mod foundation;
 mod halftone;
 mod kit;
+mod leds;
 mod optimize;
 mod optimize_exact;
 mod postprocess;
