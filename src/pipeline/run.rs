@@ -16,7 +16,7 @@ use super::report::{report_input_with, tolerance_renders};
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
 #[rustfmt::skip]
-pub const RUN_OUTPUTS: [(&str, &str); 8] = [
+pub const RUN_OUTPUTS: [(&str, &str); 9] = [
     ("report.html        ", "the report: target, shadow, layers, metrics, fabrication"),
     ("optimize/          ", "the optimised design (design.json, layers, shadow, convergence)"),
     ("postprocess/       ", "the fabrication-ready design and postprocess.json"),
@@ -25,6 +25,7 @@ pub const RUN_OUTPUTS: [(&str, &str); 8] = [
     ("export/sheets.pdf  ", "transparency sheets at 1:1 (also sheets.svg, sheets/NN.svg)"),
     ("export/scene.glb   ", "the installation as a glTF scene"),
     ("export/lego/       ", "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml, a clearance coupon"),
+    ("export/leds/       ", "the LED patterns (patterns.json) and the lamp's Arduino sketch (lamp/lamp.ino)"),
 ];
 
 /// The parts of a run folder that a run with (`stl`) or without STL files (film) writes.
