@@ -507,24 +507,42 @@ impl LedPlan {
     }
 
     /// Lighting `k`'s design colours as a small RGB picture laid out as the lights are (a
-    /// matrix as seen from above, top = +y; a strip as one row in its order), for the report.
+    /// matrix as seen from above, top = +y; a strip as one row in its order), for the report:
+    /// each LED a 4 × 4 pixel square in a 6 × 6 cell of dark panel, so dark LEDs still show.
     pub fn pattern_png(&self, k: usize) -> Png {
+        const CELL: usize = 6;
+        const DOT: usize = 4;
+        const PANEL: [u8; 3] = [32, 33, 36];
         let l = &self.lightings[k];
         let (w, h) = match self.layout {
             Layout::Matrix { columns, rows } => (columns, rows),
             Layout::Strip { leds } => (leds, 1),
         };
-        let mut rgb = vec![0u8; w * h * 3];
+        let (pw, ph) = (w * CELL, h * CELL);
+        let mut rgb: Vec<u8> = PANEL.iter().copied().cycle().take(pw * ph * 3).collect();
+        let edge = (CELL - DOT) / 2;
         for (p, &light) in self.light_of_led.iter().enumerate() {
-            rgb[light * 3..light * 3 + 3].copy_from_slice(&l.design[p]);
+            let (cx, cy) = ((light % w) * CELL + edge, (light / w) * CELL + edge);
+            // A dark LED is drawn a shade lighter than the panel, so the grid stays visible.
+            let c = match l.design[p] {
+                [0, 0, 0] => [56, 58, 64],
+                c => c,
+            };
+            for y in cy..cy + DOT {
+                for x in cx..cx + DOT {
+                    let i = (y * pw + x) * 3;
+                    rgb[i..i + 3].copy_from_slice(&c);
+                }
+            }
         }
-        let img = image::RgbImage::from_raw(w as u32, h as u32, rgb).expect("buffer size matches");
+        let img =
+            image::RgbImage::from_raw(pw as u32, ph as u32, rgb).expect("buffer size matches");
         let mut bytes = Vec::new();
         img.write_to(&mut Cursor::new(&mut bytes), image::ImageFormat::Png)
             .expect("encoding into memory cannot fail");
         Png {
-            width: w as u32,
-            height: h as u32,
+            width: pw as u32,
+            height: ph as u32,
             bytes,
         }
     }
@@ -751,7 +769,12 @@ mod tests {
         assert!(ino.contains("#define NUM_LEDS 256"));
         assert!(ino.contains("#define MAX_CURRENT_MA 4000"));
         let png = a.pattern_png(0);
-        assert_eq!((png.width, png.height), (16, 16));
+        assert_eq!((png.width, png.height), (96, 96));
+        // LED 0 (light 255, bottom-right) is white, the gap between LEDs is the panel's.
+        let img = image::load_from_memory(&png.bytes).unwrap().to_rgb8();
+        assert_eq!(img.get_pixel(93, 93).0, [255, 255, 255]);
+        assert_eq!(img.get_pixel(95, 95).0, [32, 33, 36]);
+        assert_eq!(img.get_pixel(90, 93).0, [32, 33, 36]);
     }
 
     #[test]

@@ -7,8 +7,9 @@ use std::fmt::Write as _;
 use super::Picture;
 use super::page::{empty, escape, img};
 
-/// Largest edge, in CSS pixels, of a pattern and of its shadow.
-const BOX_PX: u32 = 256;
+/// Largest edge, in CSS pixels, of a pattern and of its shadow (`lego-lamp`'s 96-pixel shadow
+/// and its 16-LED pattern at 6 pixels a LED both scale ×3).
+const BOX_PX: u32 = 288;
 
 /// One lighting of the lamp.
 #[derive(Debug, Clone, Default, PartialEq)]
