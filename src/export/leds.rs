@@ -47,6 +47,8 @@ pub const DEFAULT_CYCLE_SECONDS: f64 = 5.0;
 pub const CYCLE_SECONDS_RANGE: [f64; 2] = [0.05, 86_400.0];
 /// The data pin of the sketch (pin 6 is Adafruit's example pin, free on every common board).
 pub const DATA_PIN: u32 = 6;
+/// The most LEDs the sketch drives: the Adafruit NeoPixel library counts them in 16 bits.
+pub const MAX_LEDS: usize = u16::MAX as usize;
 /// The format tag of `patterns.json`.
 pub const FORMAT: &str = "softshadow-leds/1";
 
@@ -206,6 +208,11 @@ pub fn check(scene: &Scene, options: &LedOptions) -> Result<(), ExportError> {
             "--serpentine and --led-first need a grid of lights; point lights are a strip in the scene's order"
                 .into(),
         );
+    }
+    if n > MAX_LEDS {
+        return bad(format!(
+            "{n} lights: the sketch's LED library addresses at most {MAX_LEDS} LEDs"
+        ));
     }
     let idle_a = (n as u32 * IDLE_MA_PER_LED) as f64 / 1000.0;
     let a = options.max_current_a;
