@@ -251,14 +251,26 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         holds.push((p, k));
     }
     holds.sort();
-    // A panel hangs under cross-beams on the wall's top, its back a panel's thickness above
-    // the LED faces: the wall rises to the first plate at or above that. Point lights are
+    // A panel's back is a panel's thickness above the LED faces, whether it rests on a ledge
+    // inside the wall or hangs under cross-beams on its top: the wall rises to the first plate
+    // at or above that, so it hides the panel or carries the beams. Point lights are
     // mounted by the maker: the wall stops at the last plate below the lowest light.
     let top_plates = if led_panel.is_some() {
         ((led_z + layout::PANEL_THICKNESS_MM) / PLATE - 1e-6).ceil() as usize
     } else {
         (led_z / PLATE + 1e-6).floor() as usize
     };
+    // The panel rests on a ledge where one fits (layout::choose_ledge): its course must lie
+    // above every layer's course and the bridge course over it.
+    let panel = layout::Panel::of(scene);
+    let lowest = holds.iter().map(|h| h.0 + 2).max().unwrap_or(0);
+    let ledge = panel
+        .as_ref()
+        .and_then(|pn| layout::choose_ledge(body, pn, lowest, top_plates));
+    let ledge_plates: Vec<usize> = ledge
+        .iter()
+        .flat_map(|l| [l.course_plate, l.course_plate + 1])
+        .collect();
     let mut courses = Vec::new();
     let mut bricks = Vec::new();
     let mut p = 0usize;
@@ -269,6 +281,7 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         let next_boundary = holds
             .iter()
             .map(|h| h.0)
+            .chain(ledge_plates.iter().copied())
             .filter(|&b| b > p)
             .min()
             .unwrap_or(top_plates)
@@ -280,6 +293,8 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             layout::Middle::Gap(gap)
         } else if below_was_gap {
             layout::Middle::Bridge(gap)
+        } else if let Some(l) = ledge.as_ref().filter(|l| l.course_plate == p) {
+            layout::Middle::Ledge { x: l.x, y: l.y }
         } else {
             layout::Middle::Plain
         };
@@ -328,8 +343,11 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             s[0], s[1]
         ));
     }
-    let mount =
-        led_panel.map(|s| layout::mount(body, courses.len() + 1, s, wall_top, led_z, &mut bricks));
+    let number = courses.len() + 1;
+    let mount = match (&ledge, &panel) {
+        (Some(l), Some(pn)) => Some(layout::ledge(body, l, pn, number, wall_top, &mut bricks)),
+        _ => led_panel.map(|s| layout::beams(body, number, s, wall_top, led_z, &mut bricks)),
+    };
     if led_panel.is_none() {
         notes.push(format!(
             "point lights: the wall ends at {wall_top:.1} mm, below the lowest light ({led_z:.1} mm); mount the lights at their positions yourself"
@@ -428,6 +446,13 @@ impl Plan {
         }
         let _ = writeln!(m, "\n## LED panel\n");
         match &self.mount {
+            Some(mount) if mount.kind == "ledge" => {
+                let _ = writeln!(
+                    m,
+                    "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. Mount: {}.",
+                    self.led_z_mm, self.wall_top_mm, mount.how
+                );
+            }
             Some(mount) => {
                 let _ = writeln!(
                     m,

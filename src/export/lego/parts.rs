@@ -13,6 +13,9 @@ pub struct PartKind {
     pub studs: [usize; 2],
     /// Height in plates (a brick is 3).
     pub plates: usize,
+    /// `brick`, `plate`, `tile` (a plate without studs) or `snot` (a brick with studs on one
+    /// side as well: LDraw puts them on its −Z face, 10 LDU below the top, like 87087).
+    pub kind: &'static str,
 }
 
 const fn p(
@@ -22,11 +25,29 @@ const fn p(
     l: usize,
     plates: usize,
 ) -> PartKind {
+    let kind = if plates == 3 { "brick" } else { "plate" };
     PartKind {
         name,
         number,
         studs: [w, l],
         plates,
+        kind,
+    }
+}
+
+const fn special(
+    name: &'static str,
+    number: &'static str,
+    l: usize,
+    plates: usize,
+    kind: &'static str,
+) -> PartKind {
+    PartKind {
+        name,
+        number,
+        studs: [1, l],
+        plates,
+        kind,
     }
 }
 
@@ -52,6 +73,10 @@ pub const CATALOG: &[PartKind] = &[
     p("plate 2×10", "3832", 2, 10, 1),
     p("plate 2×12", "2445", 2, 12, 1),
     p("plate 2×16", "4282", 2, 16, 1),
+    // The panel's ledge (layout::mount): studs on the side for the sideways plates, and a tile
+    // as the smooth face the panel rests on.
+    special("brick 1×4 with 4 studs on 1 side", "30414", 4, 3, "snot"),
+    special("tile 1×4", "2431", 4, 1, "tile"),
 ];
 
 /// LDraw colour code and BrickLink colour id of black.
@@ -65,10 +90,7 @@ pub fn by_name(name: &str) -> Option<&'static PartKind> {
 
 /// The part `kind` (`brick` or `plate`) `w`×`l` studs, if it is standard.
 pub fn find(kind: &str, w: usize, l: usize) -> Option<&'static PartKind> {
-    let plates = if kind == "brick" { 3 } else { 1 };
-    CATALOG
-        .iter()
-        .find(|p| p.plates == plates && p.studs == [w, l])
+    CATALOG.iter().find(|p| p.kind == kind && p.studs == [w, l])
 }
 
 /// Lengths of 1-wide parts of `kind`, longest first, that a wall run is split into: 4, 3, 2, 1

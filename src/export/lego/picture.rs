@@ -1,6 +1,6 @@
 //! A picture of the body for the report: the plan's placed parts drawn as boxes in an
 //! isometric view (from the +x, +y corner, above), back to front so nearer faces cover farther
-//! ones, with the printed layers as thin slabs at their heights and the panel under its beams.
+//! ones, with the printed layers as thin slabs at their heights and the panel on its mount.
 //! The front quarter of the wall is left out (a cut-away) so the layers and tabs show. Pure: a
 //! plan gives the same SVG text.
 
@@ -8,7 +8,6 @@ use std::fmt::Write as _;
 
 use super::Plan;
 use super::layout::{Brick, PANEL_THICKNESS_MM};
-use super::parts;
 use crate::scene::Scene;
 
 /// Isometric projection of (x, y, z) mm onto the page (y down on the page).
@@ -28,26 +27,12 @@ struct Cuboid {
 }
 
 fn brick_box(b: &Brick) -> Cuboid {
-    let p = parts::by_name(&b.part).expect("standard part");
-    let (w, l) = (
-        p.studs[0] as f64 * super::STUD,
-        p.studs[1] as f64 * super::STUD,
-    );
-    let (dx, dy) = if b.along_x { (l, w) } else { (w, l) };
-    let h = p.plates as f64 * super::PLATE;
+    let [lo, hi] = b.bounds_mm();
     // Each part a hair smaller, so joints show.
     let e = 0.3;
     Cuboid {
-        lo: [
-            b.center_mm[0] - dx / 2.0 + e,
-            b.center_mm[1] - dy / 2.0 + e,
-            b.bottom_mm,
-        ],
-        hi: [
-            b.center_mm[0] + dx / 2.0 - e,
-            b.center_mm[1] + dy / 2.0 - e,
-            b.bottom_mm + h - e,
-        ],
+        lo: [lo[0] + e, lo[1] + e, lo[2]],
+        hi: [hi[0] - e, hi[1] - e, hi[2] - e],
         top: "#3a3a3a",
         side: "#1c1c1c",
         front: "#262626",
@@ -83,11 +68,11 @@ pub fn body_svg(plan: &Plan, scene: &Scene, width: f64) -> String {
             front: "#6a6a6a",
         });
     }
-    if let (Some(m), Some(p)) = (&plan.mount, plan.led_panel_mm) {
-        let z = m.bottom_mm - m.spacer_mm;
+    if let (Some(_), Some(p)) = (&plan.mount, plan.led_panel_mm) {
+        let z = plan.led_z_mm;
         boxes.push(Cuboid {
-            lo: [cx - p[0] / 2.0, cy - p[1] / 2.0, z - PANEL_THICKNESS_MM],
-            hi: [cx + p[0] / 2.0, cy + p[1] / 2.0, z],
+            lo: [cx - p[0] / 2.0, cy - p[1] / 2.0, z],
+            hi: [cx + p[0] / 2.0, cy + p[1] / 2.0, z + PANEL_THICKNESS_MM],
             top: "#c9a227",
             side: "#8a6d12",
             front: "#a8861c",

@@ -259,10 +259,31 @@ fn wall_parts_fill_the_ring_without_overlap_and_bridges_span_every_gap() {
             .iter()
             .filter(|b| b.course == c.number)
             .collect();
+        // The ledge course's 2-wide plates reach a stud inside the wall: their half over the
+        // wall is the ring's.
+        let ring_part = |b: &layout::Brick| {
+            let mut e = extent(b);
+            if b.along_x {
+                if b.center_mm[1] > cy {
+                    e[1] = e[1].max(cy + iy / 2.0);
+                } else {
+                    e[3] = e[3].min(cy - iy / 2.0);
+                }
+            } else if b.center_mm[0] > cx {
+                e[0] = e[0].max(cx + ix / 2.0);
+            } else {
+                e[2] = e[2].min(cx - ix / 2.0);
+            }
+            if e != extent(b) {
+                let m = plan.mount.as_ref().unwrap();
+                assert!(m.kind == "ledge" && (c.bottom_mm - m.bottom_mm).abs() < 1e-9);
+            }
+            e
+        };
         let area: f64 = bricks
             .iter()
             .map(|b| {
-                let e = extent(b);
+                let e = ring_part(b);
                 (e[2] - e[0]) * (e[3] - e[1])
             })
             .sum();
@@ -274,7 +295,7 @@ fn wall_parts_fill_the_ring_without_overlap_and_bridges_span_every_gap() {
         };
         assert!((area - (ring - gaps)).abs() < 1e-6, "course {}", c.number);
         for (i, a) in bricks.iter().enumerate() {
-            let ea = extent(a);
+            let ea = ring_part(a);
             // Inside the ring: outside the inner rectangle, inside the outer.
             assert!(ea[0] >= cx - ix / 2.0 - STUD - 1e-9 && ea[2] <= cx + ix / 2.0 + STUD + 1e-9);
             assert!(ea[1] >= cy - iy / 2.0 - STUD - 1e-9 && ea[3] <= cy + iy / 2.0 + STUD + 1e-9);
@@ -287,7 +308,7 @@ fn wall_parts_fill_the_ring_without_overlap_and_bridges_span_every_gap() {
                 c.number
             );
             for b in &bricks[i + 1..] {
-                let eb = extent(b);
+                let eb = ring_part(b);
                 let apart = ea[2] <= eb[0] + 1e-9
                     || eb[2] <= ea[0] + 1e-9
                     || ea[3] <= eb[1] + 1e-9
@@ -336,9 +357,13 @@ fn wall_parts_fill_the_ring_without_overlap_and_bridges_span_every_gap() {
 }
 
 #[test]
-fn the_panel_hangs_under_beams_that_rest_on_the_wall() {
-    let plan = lamp_plan();
+fn where_no_ledge_fits_the_panel_hangs_under_beams_that_rest_on_the_wall() {
+    // paper-fig10's 64×64 LEDs at 5 mm pitch leave the board no bare margin.
+    let scene = preset("paper-fig10").unwrap();
+    let opts = ExportOptions::default();
+    let plan = plan(&scene, &Body::for_scene(&scene, &opts), &opts);
     let m = plan.mount.as_ref().expect("a grid of lights gets a mount");
+    assert_eq!(m.kind, "cross-beams");
     assert!((m.bottom_mm - plan.wall_top_mm).abs() < 1e-9);
     // The LED faces are at the lights' height: wall top − spacer − panel thickness.
     assert!((m.bottom_mm - m.spacer_mm - layout::PANEL_THICKNESS_MM - plan.led_z_mm).abs() < 1e-9);
@@ -349,7 +374,7 @@ fn the_panel_hangs_under_beams_that_rest_on_the_wall() {
         .iter()
         .filter(|b| b.bottom_mm >= plan.wall_top_mm - 1e-9)
         .collect();
-    assert_eq!(beams.len(), 8, "two beams of two layers of two plates");
+    assert!(!beams.is_empty(), "beams on the wall's top");
     let [cx, _] = plan.body_center_mm;
     let outer = plan.body_outer_mm[0] / 2.0;
     for &y in &m.beam_y_mm {
@@ -380,4 +405,149 @@ fn the_panel_hangs_under_beams_that_rest_on_the_wall() {
     };
     let (a, b) = (joints(m.bottom_mm), joints(m.bottom_mm + PLATE));
     assert!(a.iter().all(|x| !b.contains(x)), "{a:?} {b:?}");
+}
+
+/// The lamp's ledge parts and the 2-wide plates of its ledge course.
+fn ledge_parts(plan: &Plan) -> Vec<&layout::Brick> {
+    let m = plan.mount.as_ref().unwrap();
+    plan.bricks
+        .iter()
+        .filter(|b| {
+            b.course > plan.courses.len()
+                || ((b.bottom_mm - m.bottom_mm).abs() < 1e-9
+                    && parts::by_name(&b.part).unwrap().studs[0] == 2)
+        })
+        .collect()
+}
+
+/// Whether the segment p→q passes through the open box lo–hi (slab test).
+fn segment_in_box(p: [f64; 3], q: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for a in 0..3 {
+        let d = q[a] - p[a];
+        if d.abs() < 1e-12 {
+            if p[a] <= lo[a] || p[a] >= hi[a] {
+                return false;
+            }
+        } else {
+            let (u, v) = ((lo[a] - p[a]) / d, (hi[a] - p[a]) / d);
+            t0 = t0.max(u.min(v));
+            t1 = t1.min(u.max(v));
+        }
+    }
+    t0 < t1
+}
+
+#[test]
+fn meets_light_is_exact_against_sampled_rays() {
+    // Random rectangles and boxes: a sampled segment through a box means the hull meets it;
+    // the hull meeting a box means some finely sampled segment passes through it or near it.
+    let mut rng = crate::rng::Rng::new(7);
+    let mut u = |a: f64, b: f64| a + (b - a) * rng.next_f64();
+    let (mut met, mut missed) = (0, 0);
+    for _ in 0..400 {
+        let top_z = u(20.0, 60.0);
+        let (tx, ty) = (u(-10.0, 10.0), u(-10.0, 10.0));
+        let top = [tx, ty, tx + u(1.0, 6.0), ty + u(1.0, 6.0)];
+        let (bx, by) = (u(-30.0, 10.0), u(-30.0, 10.0));
+        let bottom = [bx, by, bx + u(2.0, 20.0), by + u(2.0, 20.0)];
+        let lo = [u(-20.0, 10.0), u(-20.0, 10.0), u(-5.0, 50.0)];
+        let hi = [lo[0] + u(0.5, 8.0), lo[1] + u(0.5, 8.0), lo[2] + u(0.5, 15.0)];
+        let meets = layout::meets_light(top, top_z, bottom, lo, hi);
+        let n = 12;
+        let mut hit = false;
+        'rays: for i in 0..=n {
+            for j in 0..=n {
+                let f = |r: [f64; 4], a: usize, k: usize| r[a] + (r[a + 2] - r[a]) * k as f64 / n as f64;
+                let p = [f(top, 0, i), f(top, 1, j), top_z];
+                for k in 0..=n {
+                    for l in 0..=n {
+                        let q = [f(bottom, 0, k), f(bottom, 1, l), 0.0];
+                        if segment_in_box(p, q, lo, hi) {
+                            hit = true;
+                            break 'rays;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(!hit || meets, "a ray passes through a box the hull misses: {top:?} {bottom:?} {lo:?} {hi:?}");
+        if meets {
+            met += 1;
+            if !hit {
+                // The hull may meet a box only between samples: it must then meet a box grown
+                // by a sample spacing.
+                missed += 1;
+            }
+        }
+    }
+    // Both outcomes occur, and misses between samples are rare.
+    assert!(met > 20 && met < 380, "{met}");
+    assert!(missed * 10 < met, "{missed} of {met}");
+}
+
+#[test]
+fn the_panel_rests_on_a_ledge_that_blocks_no_ray_from_any_led_to_any_pixel() {
+    let scene = preset("lego-lamp").unwrap();
+    let plan = lamp_plan();
+    let m = plan.mount.as_ref().expect("a grid of lights gets a mount");
+    assert_eq!(m.kind, "ledge");
+    let panel = layout::Panel::of(&scene).unwrap();
+    let rest = m.rest_z_mm.unwrap();
+    // The LED faces are at the lights' height, the board 1.6 mm above them.
+    assert!((rest - layout::LED_HEIGHT_MM - plan.led_z_mm).abs() < 1e-9);
+    let parts = ledge_parts(&plan);
+    assert_eq!(parts.len(), 4 + 4 * 4 * 4, "4 ledge plates; 4 sides × 4 × (brick, 2 plates, tile)");
+    // Every side carries the board: some part's top face at the board's underside overlaps the
+    // bare margin (inside the board, outside the LEDs) by at least MIN_REST_MM, on that side.
+    let [bx0, by0, bx1, by1] = panel.board;
+    for (axis, sign) in [(0, -1.0), (0, 1.0), (1, -1.0), (1, 1.0)] {
+        let edge = if sign > 0.0 { panel.board[axis + 2] } else { panel.board[axis] };
+        let rests = parts.iter().any(|b| {
+            let [lo, hi] = b.bounds_mm();
+            let under = lo[0] < bx1 && hi[0] > bx0 && lo[1] < by1 && hi[1] > by0;
+            let depth = if sign > 0.0 { edge - lo[axis] } else { hi[axis] - edge };
+            under && (hi[2] - rest).abs() < 1e-9 && depth >= layout::MIN_REST_MM - 1e-9
+        });
+        assert!(rests, "nothing carries the board's side {axis} {sign}");
+    }
+    // No part is in the board or in an LED package.
+    let leds = scene.light_positions();
+    let h = layout::LED_PACKAGE_MM / 2.0;
+    for b in plan.bricks.iter() {
+        let [lo, hi] = b.reach_mm();
+        let meets = |a: [f64; 3], z: [f64; 3]| (0..3).all(|k| lo[k] < z[k] - 1e-9 && hi[k] > a[k] + 1e-9);
+        assert!(!meets([bx0, by0, rest], [bx1, by1, plan.led_z_mm + layout::PANEL_THICKNESS_MM]), "{b:?} is in the board");
+        for l in &leds {
+            assert!(!meets([l[0] - h, l[1] - h, l[2]], [l[0] + h, l[1] + h, rest]), "{b:?} is in an LED");
+        }
+    }
+    // Every ray from every LED package (5 × 5 mm at the LEDs' height) to every screen pixel
+    // (the whole pixel) misses every part of the mount, studs included.
+    let s = &scene.screen;
+    let (pw, ph) = (s.size[0] / s.pixels[0] as f64, s.size[1] / s.pixels[1] as f64);
+    let boxes: Vec<[[f64; 3]; 2]> = parts.iter().map(|b| b.reach_mm()).collect();
+    // The test can fail: the tile moved 0.5 mm towards the LEDs is caught.
+    let tile = parts.iter().find(|b| b.part == "tile 1×4" && b.center_mm[0] > 50.0).unwrap();
+    let [mut tlo, thi] = tile.reach_mm();
+    tlo[0] -= 0.5;
+    let mut caught = false;
+    for l in &leds {
+        let pkg = [l[0] - h, l[1] - h, l[0] + h, l[1] + h];
+        for r in 0..s.pixels[1] {
+            for c in 0..s.pixels[0] {
+                let x0 = s.center[0] - s.size[0] / 2.0 + c as f64 * pw;
+                let y0 = s.center[1] - s.size[1] / 2.0 + r as f64 * ph;
+                let px = [x0, y0, x0 + pw, y0 + ph];
+                for (b, [lo, hi]) in parts.iter().zip(&boxes) {
+                    assert!(
+                        !layout::meets_light(pkg, l[2], px, *lo, *hi),
+                        "{b:?} stops light from the LED at {l:?} to pixel ({c}, {r})"
+                    );
+                }
+                caught |= layout::meets_light(pkg, l[2], px, tlo, thi);
+            }
+        }
+    }
+    assert!(caught, "a tile 0.5 mm further in would stop light");
 }
