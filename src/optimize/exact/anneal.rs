@@ -76,14 +76,23 @@ pub(super) fn level(
     true
 }
 
-/// Make `state` the best design so far, with a fresh ΔE cache.
+/// Make `state` the best design so far: set the cells that differ, through the engine's own
+/// exact update (as for any flip), and start a fresh ΔE cache, since the ΔE near them changed.
 fn restore(run: &mut Run, problem: &Problem, state: &mut Engine, best: &(f64, Vec<LayerGrid>)) {
-    *state = Engine::new(
-        &problem.scene,
-        best.1.clone(),
-        problem.target.clone(),
-        problem.user_importance.clone(),
-    );
+    for (k, want) in best.1.iter().enumerate() {
+        let (mut block, mut open) = (Vec::new(), Vec::new());
+        for (c, (&have, &w)) in state.layers()[k].blocker.iter().zip(&want.blocker).enumerate() {
+            if have != w {
+                if w { block.push(c) } else { open.push(c) }
+            }
+        }
+        for (cells, to_blocker) in [(block, true), (open, false)] {
+            if !cells.is_empty() {
+                state.set_cells(k, &cells, to_blocker);
+            }
+        }
+    }
+    debug_assert_eq!(state.layers(), &best.1[..]);
     run.cache = Cache::new(state, &problem.init);
 }
 
