@@ -506,11 +506,24 @@ impl Plan {
 /// Stud-hole clearances of the calibration coupon, left (−x) to right (+x), in mm.
 pub const COUPON_CLEARANCES: [f64; 5] = [0.05, 0.10, 0.15, 0.20, 0.25];
 
+/// The coupon's solid outline (µm): five studs by 12 mm, 0.1 mm in from the stud grid.
+const COUPON_OUTLINE: RectUm = RectUm {
+    x0: 100,
+    y0: 100,
+    x1: COUPON_CLEARANCES.len() as i64 * STUD_UM - 100,
+    y1: 12_000,
+};
+
+/// The coupon's footprint (mm): what the print layout packs (the one source of its size).
+pub const COUPON_SIZE_MM: [f64; 2] = [
+    (COUPON_OUTLINE.x1 - COUPON_OUTLINE.x0) as f64 / 1000.0,
+    (COUPON_OUTLINE.y1 - COUPON_OUTLINE.y0) as f64 / 1000.0,
+];
+
 /// A calibration coupon: a 5-stud strip as thick as the layers, with one square stud hole per
 /// clearance of [`COUPON_CLEARANCES`], to press onto a brick and pick `--clearance` before
 /// printing the layers. Built by the same mesher as the layers.
 pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportError> {
-    let n = COUPON_CLEARANCES.len() as i64;
     // The mesher wants a cell grid: one blocker cell in a solid band beside the holes.
     let layer = crate::scene::Layer {
         z: 1.0,
@@ -534,12 +547,7 @@ pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportErro
         })
         .collect();
     let fp = Footprint {
-        frame_outer: RectUm {
-            x0: 100,
-            y0: 100,
-            x1: n * STUD_UM - 100,
-            y1: 12_000,
-        },
+        frame_outer: COUPON_OUTLINE,
         tabs: Vec::new(),
         holes,
     };

@@ -551,3 +551,10 @@ fn the_panel_rests_on_a_ledge_that_blocks_no_ray_from_any_led_to_any_pixel() {
     }
     assert!(caught, "a tile 0.5 mm further in would stop light");
 }
+
+#[test]
+fn the_coupon_mesh_is_as_large_as_the_size_the_print_packs() {
+    let m = coupon(&ExportOptions::default()).unwrap();
+    assert!((m.size_mm[0] - COUPON_SIZE_MM[0]).abs() < 1e-9, "{:?}", m.size_mm);
+    assert!((m.size_mm[1] - COUPON_SIZE_MM[1]).abs() < 1e-9, "{:?}", m.size_mm);
+}

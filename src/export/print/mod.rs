@@ -178,8 +178,8 @@ pub fn parts(scene: &Scene, opts: &ExportOptions) -> Vec<Part> {
     out
 }
 
-/// The clearance coupon's footprint (lego::coupon: 5 studs by 12 mm, inset 0.1 mm).
-pub const COUPON_SIZE_MM: [f64; 2] = [39.8, 11.9];
+/// The clearance coupon's footprint, from the coupon's own outline.
+pub use super::lego::COUPON_SIZE_MM;
 
 /// Refuse a thickness no printable layer height makes and a bed given (`Some`) on which no
 /// layer fits (both before any work: `run` calls this through `pipeline::check_export`). On the
