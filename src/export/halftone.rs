@@ -430,38 +430,27 @@ pub fn page_image(
 /// A 1-bit gray PNG of `raster` (toner black, clear white) whose `pHYs` chunk records `dpi`,
 /// so an image program shows it at true size.
 pub fn png_1bit(raster: &Raster, dpi: u32) -> Vec<u8> {
-    use flate2::Compression;
-    use flate2::write::ZlibEncoder;
-    use std::io::Write;
-    fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
-        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-        let start = out.len();
-        out.extend_from_slice(kind);
-        out.extend_from_slice(data);
-        let crc = crc32(&out[start..]);
-        out.extend_from_slice(&crc.to_be_bytes());
-    }
-    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
-    let mut ihdr = Vec::new();
-    ihdr.extend_from_slice(&(raster.width as u32).to_be_bytes());
-    ihdr.extend_from_slice(&(raster.height as u32).to_be_bytes());
-    ihdr.extend_from_slice(&[1, 0, 0, 0, 0]); // 1 bit, gray, deflate, no filter, no interlace
-    chunk(&mut out, b"IHDR", &ihdr);
+    let mut out = Vec::new();
+    let mut e = png::Encoder::new(&mut out, raster.width as u32, raster.height as u32);
+    e.set_color(png::ColorType::Grayscale);
+    e.set_depth(png::BitDepth::One);
     let ppm = (f64::from(dpi) / 0.0254).round() as u32;
-    let mut phys = Vec::new();
-    phys.extend_from_slice(&ppm.to_be_bytes());
-    phys.extend_from_slice(&ppm.to_be_bytes());
-    phys.push(1); // unit: metre
-    chunk(&mut out, b"pHYs", &phys);
+    e.set_pixel_dims(Some(png::PixelDimensions {
+        xppu: ppm,
+        yppu: ppm,
+        unit: png::Unit::Meter,
+    }));
+    // A fixed deflate level and no filter: the bytes depend on the raster alone.
+    e.set_deflate_compression(png::DeflateCompression::Level(IMAGE_LEVEL as u8));
+    e.set_filter(png::Filter::NoFilter);
     let packed = raster.packed_white_is_one();
     let row = raster.width.div_ceil(8);
-    let mut z = ZlibEncoder::new(Vec::new(), Compression::new(IMAGE_LEVEL));
-    for r in packed.chunks(row.max(1)).take(raster.height) {
-        z.write_all(&[0]).expect("writing to memory");
-        z.write_all(r).expect("writing to memory");
-    }
-    chunk(&mut out, b"IDAT", &z.finish().expect("writing to memory"));
-    chunk(&mut out, b"IEND", &[]);
+    let mut w = e
+        .write_header()
+        .expect("a raster of at least one dot encodes into memory");
+    w.write_image_data(&packed[..row * raster.height])
+        .expect("the packed rows are the image's size");
+    w.finish().expect("writing to memory");
     out
 }
 
@@ -478,22 +467,6 @@ pub fn compress_image(bytes: &[u8]) -> Vec<u8> {
     let mut z = ZlibEncoder::new(Vec::new(), Compression::new(IMAGE_LEVEL));
     z.write_all(bytes).expect("writing to memory");
     z.finish().expect("writing to memory")
-}
-
-/// CRC-32 (ISO 3309, as PNG uses), bit by bit: images are written once per page.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = 0xffff_ffffu32;
-    for &b in bytes {
-        c ^= u32::from(b);
-        for _ in 0..8 {
-            c = if c & 1 == 1 {
-                0xedb8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
 }
 
 #[cfg(test)]
@@ -622,6 +595,12 @@ mod tests {
         };
         let r = screen(&l, &[0.3, 0.8], 600);
         let png = png_1bit(&r, 600);
+        // The dots per inch are recorded (600 dpi = 23 622 dots a metre).
+        let dec = png::Decoder::new(std::io::Cursor::new(&png))
+            .read_info()
+            .unwrap();
+        let d = dec.info().pixel_dims.unwrap();
+        assert_eq!((d.xppu, d.yppu, d.unit), (23622, 23622, png::Unit::Meter));
         let img = image::load_from_memory(&png).unwrap().to_luma8();
         assert_eq!(
             (img.width() as usize, img.height() as usize),
@@ -632,7 +611,6 @@ mod tests {
                 assert_eq!(img.get_pixel(x as u32, y as u32).0[0] == 0, r.get(x, y));
             }
         }
-        assert_eq!(crc32(b"IEND"), 0xae42_6082);
     }
 
     #[test]
