@@ -13,7 +13,13 @@ Usage: kit_check.py EXPORT_DIR [--timeout S] [--keep DIR] [--max-filament-rel R]
    beside the estimate.
 3. ldraw-to-scad (PyPI), an independent LDraw reader, converts every line of lego/body.ldr; its
    part references are counted and must equal lego/plan.json's parts list by part number, as
-   must lego/bricklink.xml (read with ElementTree); the cross-beams must lie on the wall's top.
+   must lego/bricklink.xml (read with ElementTree). From the reader's placements (position and
+   rotation of every part, with each part's size from the table below) and the scene of
+   export.json: a panel on a ledge rests on parts — near each of its four edges a part's top
+   face lies at the board's underside (1.6 mm above the LED faces, the scene's light height)
+   under at least 1 mm of the board's bare margin — no part is inside the board or an LED
+   package, and no part's box (studs left out; the unit test counts them) meets the light from
+   the LED packages to the screen; cross-beams must lie on the wall's top.
 Prints one line per item; exits 1 if any check fails.
 """
 
@@ -39,7 +45,19 @@ NUMBERS = {
     "plate 1×3": "3623", "plate 1×4": "3710", "plate 1×6": "3666", "plate 1×8": "3460",
     "plate 2×2": "3022", "plate 2×3": "3021", "plate 2×4": "3020", "plate 2×6": "3795",
     "plate 2×8": "3034", "plate 2×10": "3832", "plate 2×12": "2445", "plate 2×16": "4282",
+    "brick 1×4 with 4 studs on 1 side": "30414", "tile 1×4": "2431",
 }
+# Part number → (width, length) in studs and height in LDU (brick 24, plate and tile 8): the
+# part's own box, X along its length, Y down from its top face, Z across.
+SIZES = {
+    "3005": (1, 1, 24), "3004": (1, 2, 24), "3622": (1, 3, 24), "3010": (1, 4, 24),
+    "3009": (1, 6, 24), "3008": (1, 8, 24), "3024": (1, 1, 8), "3023": (1, 2, 8),
+    "3623": (1, 3, 8), "3710": (1, 4, 8), "3666": (1, 6, 8), "3460": (1, 8, 8),
+    "3022": (2, 2, 8), "3021": (2, 3, 8), "3020": (2, 4, 8), "3795": (2, 6, 8),
+    "3034": (2, 8, 8), "3832": (2, 10, 8), "2445": (2, 12, 8), "4282": (2, 16, 8),
+    "30414": (1, 4, 24), "2431": (1, 4, 8),
+}
+LED_PACKAGE_MM, LED_HEIGHT_MM = 5.0, 1.6
 
 failures = 0
 
@@ -175,12 +193,15 @@ def check_lego(d):
     conv.filedep = (set(), set())
     got = collections.Counter()
     problems = []
+    boxes = []
     with open(os.path.join(d, "lego", "body.ldr"), encoding="utf-8") as f:
         for line in f:
             for out in conv.convert_line(line):
                 m = re.match(r"^\s*\[1,(\d+),(.*), ldraw_lib__(\w+)\(\)\],$", out)
                 if m:
                     got[m.group(3)] += 1
+                    if m.group(3) in SIZES:
+                        boxes.append(part_box(m.group(3), [float(v) for v in m.group(2).split(",")]))
                     if m.group(1) != "0":
                         problems.append(f"colour {m.group(1)} (not black)")
     if got != want:
@@ -199,12 +220,102 @@ def check_lego(d):
     mount = plan.get("mount")
     if plan.get("led_panel_mm") and not mount:
         problems.append("a panel and no mount")
-    if mount:
+    if mount and mount["kind"] == "ledge":
+        scene = json.load(open(os.path.join(d, "export.json")))["scene"]
+        problems += check_ledge(scene, mount, boxes)
+    elif mount:
         beams = [b for b in plan["bricks"] if b["bottom_mm"] >= plan["wall_top_mm"] - 1e-6]
         if not beams or min(b["bottom_mm"] for b in beams) != plan["wall_top_mm"]:
             problems.append("the cross-beams do not rest on the wall's top")
     report(f"{d}/lego: ldraw-to-scad reads {sum(got.values())} parts of {len(got)} kinds; "
            f"bricklink.xml {sum(bl.values())}; plan.json {sum(want.values())}", problems)
+
+
+def part_box(number, m):
+    """The lamp-mm box (lo, hi) of a part placed at LDraw position m[0:3] with rotation m[3:12]."""
+    w, l, h = SIZES[number]
+    pos, rot = m[0:3], m[3:12]
+    lo, hi = [float("inf")] * 3, [float("-inf")] * 3
+    for cx in (-10 * l, 10 * l):
+        for cy in (0, h):
+            for cz in (-10 * w, 10 * w):
+                g = [pos[r] + rot[3 * r] * cx + rot[3 * r + 1] * cy + rot[3 * r + 2] * cz
+                     for r in range(3)]
+                # LDraw (X, Y, Z) = 2.5·(x, −z, y).
+                p = (g[0] / 2.5, g[2] / 2.5, -g[1] / 2.5)
+                lo = [min(a, b) for a, b in zip(lo, p)]
+                hi = [max(a, b) for a, b in zip(hi, p)]
+    return lo, hi
+
+
+def meets_light(top, top_z, bottom, lo, hi, eps=1e-9):
+    """Whether the box meets the hull of rectangle `top` at top_z and `bottom` at z = 0 (both
+    (x0, y0, x1, y1)): its slice at t = (top_z − z)/top_z is top + t·(bottom − top)."""
+    t0, t1 = max(0.0, (top_z - hi[2]) / top_z), min(1.0, (top_z - lo[2]) / top_z)
+    if t0 >= t1:
+        return False
+    for a in range(2):
+        # slice low edge < box high edge; slice high edge > box low edge: a + b·t > eps.
+        for c0, c1 in ((hi[a] - top[a], -(bottom[a] - top[a])),
+                       (top[a + 2] - lo[a], bottom[a + 2] - top[a + 2])):
+            if abs(c1) < 1e-15:
+                if c0 <= eps:
+                    return False
+            elif c1 > 0:
+                t0 = max(t0, (eps - c0) / c1)
+            else:
+                t1 = min(t1, (eps - c0) / c1)
+    return t0 < t1
+
+
+def check_ledge(scene, mount, boxes):
+    g = scene["lights"]["grid"]
+    c = g.get("center", [0, 0])
+    led_z = g["z"]
+    rest = led_z + LED_HEIGHT_MM
+    problems = []
+    if abs(mount["rest_z_mm"] - rest) > 1e-6:
+        problems.append(f"plan rests the board at {mount['rest_z_mm']}, the lights say {rest}")
+    board = [c[0] - g["size"][0] / 2, c[1] - g["size"][1] / 2,
+             c[0] + g["size"][0] / 2, c[1] + g["size"][1] / 2]
+    pitch = [g["size"][a] / g["count"][a] for a in range(2)]
+    leds = []
+    for i in range(g["count"][0]):
+        for j in range(g["count"][1]):
+            x = board[0] + (i + 0.5) * pitch[0]
+            y = board[1] + (j + 0.5) * pitch[1]
+            h = LED_PACKAGE_MM / 2
+            leds.append(([x - h, y - h, led_z], [x + h, y + h, rest]))
+    hull = [min(l[0][0] for l in leds), min(l[0][1] for l in leds),
+            max(l[1][0] for l in leds), max(l[1][1] for l in leds)]
+    s = scene["screen"]
+    sc = s.get("center", [0, 0])
+    screen = [sc[0] - s["size"][0] / 2, sc[1] - s["size"][1] / 2,
+              sc[0] + s["size"][0] / 2, sc[1] + s["size"][1] / 2]
+
+    def inside(lo, hi, a, b):
+        return all(lo[k] < b[k] - 1e-6 and hi[k] > a[k] + 1e-6 for k in range(3))
+
+    for axis, sign in ((0, -1), (0, 1), (1, -1), (1, 1)):
+        edge = board[axis + 2] if sign > 0 else board[axis]
+        ok = False
+        for lo, hi in boxes:
+            under = (lo[0] < board[2] and hi[0] > board[0] and lo[1] < board[3]
+                     and hi[1] > board[1])
+            depth = edge - lo[axis] if sign > 0 else hi[axis] - edge
+            if under and abs(hi[2] - rest) < 1e-6 and depth >= 1.0 - 1e-6:
+                ok = True
+        if not ok:
+            problems.append(f"no part carries the board's {'+-'[sign < 0]}{'xy'[axis]} edge")
+    top = [board[0], board[1], rest + 1e-6]
+    for lo, hi in boxes:
+        if inside(lo, hi, top, [board[2], board[3], led_z + 2.0]):
+            problems.append(f"a part {lo}–{hi} is inside the board")
+        if any(inside(lo, hi, a, b) for a, b in leds):
+            problems.append(f"a part {lo}–{hi} is inside an LED")
+        if meets_light(hull, led_z, screen, lo, hi):
+            problems.append(f"a part {lo}–{hi} is in the light from the LEDs to the screen")
+    return problems[:5]
 
 
 def main():

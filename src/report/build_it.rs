@@ -55,7 +55,7 @@ pub(super) fn build_it(b: Option<&BuildIt>) -> String {
     if !b.picture_svg.is_empty() {
         let _ = write!(
             s,
-            "<figure class=\"body\">{}<figcaption>The LEGO body, the two nearest walls cut away above the first course: the printed layers (gray) rest on their courses, the LED panel (yellow) hangs under the cross-beams.</figcaption></figure>",
+            "<figure class=\"body\">{}<figcaption>The LEGO body, the two nearest walls cut away above the first course: the printed layers (gray) rest on their courses and the LED panel (yellow) on its mount (the last step below).</figcaption></figure>",
             b.picture_svg
         );
     }
@@ -218,9 +218,20 @@ pub fn from_export(
             });
         }
     };
+    let ledge_course = plan
+        .mount
+        .as_ref()
+        .filter(|m| m.kind == "ledge")
+        .map(|m| m.bottom_mm);
     for (i, c) in plan.courses.iter().enumerate() {
         let bridge = i > 0 && plan.courses[i - 1].holds_layer.is_some();
-        if let Some(k) = c.holds_layer {
+        if ledge_course.is_some_and(|z| (z - c.bottom_mm).abs() < 1e-9) {
+            flush(&mut run, &mut b.steps);
+            b.steps.push(format!(
+                "Course {} ({:.1}–{:.1} mm, plates): the panel's ledge course: lay the 2-wide plates in the middle of each side first, half over the wall and half inside it, then the rest.",
+                c.number, c.bottom_mm, c.top_mm
+            ));
+        } else if let Some(k) = c.holds_layer {
             flush(&mut run, &mut b.steps);
             b.steps.push(format!(
                 "Course {} ({:.1}–{:.1} mm, {}s): set layer {k} on the course below with its four tabs' holes over the studs in the middle of each side, then lay this course round it, leaving the {}-stud gaps where the tabs pass.",
@@ -237,7 +248,12 @@ pub fn from_export(
         }
     }
     flush(&mut run, &mut b.steps);
-    if let Some(m) = &plan.mount {
+    if let Some(m) = plan.mount.as_ref().filter(|m| m.kind == "ledge") {
+        b.steps.push(format!(
+            "Panel ledge: {}. Wire the panel's 5 V and GND to the supply (not through the controller) and its data-in to the controller, lead the wires out over the wall's top, then lay the panel on the ledges.",
+            m.how
+        ));
+    } else if let Some(m) = &plan.mount {
         b.steps.push(format!(
             "Panel mount: {} ({:.1}–{:.1} mm). Wire the panel's 5 V and GND to the supply (not through the controller) and its data-in to the controller before fixing it.",
             m.how, m.bottom_mm, m.top_mm

@@ -125,7 +125,7 @@ fn the_lamp_exports_a_3mf_per_plate_ldraw_bricklink_and_a_bill() {
     assert_eq!(bom["led_panel"]["supply"], serde_json::json!([5.0, 5.0]));
     assert_eq!(bom["lamp_size_mm"][0], 208.0);
     let md = std::fs::read_to_string(x.join("lego/plan.md")).unwrap();
-    assert!(md.contains("## Bill of materials") && md.contains("cross-beams"));
+    assert!(md.contains("## Bill of materials") && md.contains("rests LEDs down on a ledge"));
     // Same design, same bytes.
     ok(&run_in(
         tmp.path(),
