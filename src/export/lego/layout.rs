@@ -201,7 +201,10 @@ pub enum Middle {
     Bridge(usize),
     /// The panel ledge's course: on each side a 2-wide plate over the wall and one stud inside
     /// it, spanning `x` (mm) on the ±y sides and `y` on the ±x sides.
-    Ledge { x: [f64; 2], y: [f64; 2] },
+    Ledge {
+        x: [f64; 2],
+        y: [f64; 2],
+    },
 }
 
 /// Place the parts of one course: `(part name, start index, length)` per run on each side.
@@ -252,7 +255,8 @@ fn place(
             }
         }
         if let Some((s, n)) = ledge_at {
-            let part = parts::find("plate", 2, n).expect("ledge lengths are standard 2-wide plates");
+            let part =
+                parts::find("plate", 2, n).expect("ledge lengths are standard 2-wide plates");
             let mid = side.start_mm + (s as f64 + n as f64 / 2.0) * STUD;
             let c = if side.along_x {
                 body.center_um[1]
@@ -356,7 +360,12 @@ impl Panel {
             return None;
         };
         let h = LED_PACKAGE_MM / 2.0;
-        let mut leds = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        let mut leds = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
         for l in scene.light_positions() {
             leds = [
                 leds[0].min(l[0] - h),
@@ -396,7 +405,13 @@ impl Panel {
 /// is the rectangle `top + t·(bottom − top)`, so each overlap condition is linear in `t` and the
 /// test is exact: the box meets the hull iff one `t` satisfies all of them. Touching is not
 /// meeting.
-pub fn meets_light(top: [f64; 4], top_z: f64, bottom: [f64; 4], lo: [f64; 3], hi: [f64; 3]) -> bool {
+pub fn meets_light(
+    top: [f64; 4],
+    top_z: f64,
+    bottom: [f64; 4],
+    lo: [f64; 3],
+    hi: [f64; 3],
+) -> bool {
     // t range of the box's height within [0, top_z].
     let mut t0 = ((top_z - hi[2]) / top_z).max(0.0);
     let mut t1 = ((top_z - lo[2]) / top_z).min(1.0);

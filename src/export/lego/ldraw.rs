@@ -10,9 +10,9 @@
 
 use std::fmt::Write as _;
 
-use super::parts::{self, LDRAW_BLACK};
 use super::Plan;
 use super::layout::Brick;
+use super::parts::{self, LDRAW_BLACK};
 
 /// LDraw units per millimetre.
 pub const LDU_PER_MM: f64 = 2.5;

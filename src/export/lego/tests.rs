@@ -452,13 +452,19 @@ fn meets_light_is_exact_against_sampled_rays() {
         let (bx, by) = (u(-30.0, 10.0), u(-30.0, 10.0));
         let bottom = [bx, by, bx + u(2.0, 20.0), by + u(2.0, 20.0)];
         let lo = [u(-20.0, 10.0), u(-20.0, 10.0), u(-5.0, 50.0)];
-        let hi = [lo[0] + u(0.5, 8.0), lo[1] + u(0.5, 8.0), lo[2] + u(0.5, 15.0)];
+        let hi = [
+            lo[0] + u(0.5, 8.0),
+            lo[1] + u(0.5, 8.0),
+            lo[2] + u(0.5, 15.0),
+        ];
         let meets = layout::meets_light(top, top_z, bottom, lo, hi);
         let n = 12;
         let mut hit = false;
         'rays: for i in 0..=n {
             for j in 0..=n {
-                let f = |r: [f64; 4], a: usize, k: usize| r[a] + (r[a + 2] - r[a]) * k as f64 / n as f64;
+                let f = |r: [f64; 4], a: usize, k: usize| {
+                    r[a] + (r[a + 2] - r[a]) * k as f64 / n as f64
+                };
                 let p = [f(top, 0, i), f(top, 1, j), top_z];
                 for k in 0..=n {
                     for l in 0..=n {
@@ -471,7 +477,10 @@ fn meets_light_is_exact_against_sampled_rays() {
                 }
             }
         }
-        assert!(!hit || meets, "a ray passes through a box the hull misses: {top:?} {bottom:?} {lo:?} {hi:?}");
+        assert!(
+            !hit || meets,
+            "a ray passes through a box the hull misses: {top:?} {bottom:?} {lo:?} {hi:?}"
+        );
         if meets {
             met += 1;
             if !hit {
@@ -497,16 +506,28 @@ fn the_panel_rests_on_a_ledge_that_blocks_no_ray_from_any_led_to_any_pixel() {
     // The LED faces are at the lights' height, the board 1.6 mm above them.
     assert!((rest - layout::LED_HEIGHT_MM - plan.led_z_mm).abs() < 1e-9);
     let parts = ledge_parts(&plan);
-    assert_eq!(parts.len(), 4 + 4 * 4 * 4, "4 ledge plates; 4 sides × 4 × (brick, 2 plates, tile)");
+    assert_eq!(
+        parts.len(),
+        4 + 4 * 4 * 4,
+        "4 ledge plates; 4 sides × 4 × (brick, 2 plates, tile)"
+    );
     // Every side carries the board: some part's top face at the board's underside overlaps the
     // bare margin (inside the board, outside the LEDs) by at least MIN_REST_MM, on that side.
     let [bx0, by0, bx1, by1] = panel.board;
     for (axis, sign) in [(0, -1.0), (0, 1.0), (1, -1.0), (1, 1.0)] {
-        let edge = if sign > 0.0 { panel.board[axis + 2] } else { panel.board[axis] };
+        let edge = if sign > 0.0 {
+            panel.board[axis + 2]
+        } else {
+            panel.board[axis]
+        };
         let rests = parts.iter().any(|b| {
             let [lo, hi] = b.bounds_mm();
             let under = lo[0] < bx1 && hi[0] > bx0 && lo[1] < by1 && hi[1] > by0;
-            let depth = if sign > 0.0 { edge - lo[axis] } else { hi[axis] - edge };
+            let depth = if sign > 0.0 {
+                edge - lo[axis]
+            } else {
+                hi[axis] - edge
+            };
             under && (hi[2] - rest).abs() < 1e-9 && depth >= layout::MIN_REST_MM - 1e-9
         });
         assert!(rests, "nothing carries the board's side {axis} {sign}");
@@ -516,19 +537,35 @@ fn the_panel_rests_on_a_ledge_that_blocks_no_ray_from_any_led_to_any_pixel() {
     let h = layout::LED_PACKAGE_MM / 2.0;
     for b in plan.bricks.iter() {
         let [lo, hi] = b.reach_mm();
-        let meets = |a: [f64; 3], z: [f64; 3]| (0..3).all(|k| lo[k] < z[k] - 1e-9 && hi[k] > a[k] + 1e-9);
-        assert!(!meets([bx0, by0, rest], [bx1, by1, plan.led_z_mm + layout::PANEL_THICKNESS_MM]), "{b:?} is in the board");
+        let meets =
+            |a: [f64; 3], z: [f64; 3]| (0..3).all(|k| lo[k] < z[k] - 1e-9 && hi[k] > a[k] + 1e-9);
+        assert!(
+            !meets(
+                [bx0, by0, rest],
+                [bx1, by1, plan.led_z_mm + layout::PANEL_THICKNESS_MM]
+            ),
+            "{b:?} is in the board"
+        );
         for l in &leds {
-            assert!(!meets([l[0] - h, l[1] - h, l[2]], [l[0] + h, l[1] + h, rest]), "{b:?} is in an LED");
+            assert!(
+                !meets([l[0] - h, l[1] - h, l[2]], [l[0] + h, l[1] + h, rest]),
+                "{b:?} is in an LED"
+            );
         }
     }
     // Every ray from every LED package (5 × 5 mm at the LEDs' height) to every screen pixel
     // (the whole pixel) misses every part of the mount, studs included.
     let s = &scene.screen;
-    let (pw, ph) = (s.size[0] / s.pixels[0] as f64, s.size[1] / s.pixels[1] as f64);
+    let (pw, ph) = (
+        s.size[0] / s.pixels[0] as f64,
+        s.size[1] / s.pixels[1] as f64,
+    );
     let boxes: Vec<[[f64; 3]; 2]> = parts.iter().map(|b| b.reach_mm()).collect();
     // The test can fail: the tile moved 0.5 mm towards the LEDs is caught.
-    let tile = parts.iter().find(|b| b.part == "tile 1×4" && b.center_mm[0] > 50.0).unwrap();
+    let tile = parts
+        .iter()
+        .find(|b| b.part == "tile 1×4" && b.center_mm[0] > 50.0)
+        .unwrap();
     let [mut tlo, thi] = tile.reach_mm();
     tlo[0] -= 0.5;
     let mut caught = false;
@@ -555,6 +592,14 @@ fn the_panel_rests_on_a_ledge_that_blocks_no_ray_from_any_led_to_any_pixel() {
 #[test]
 fn the_coupon_mesh_is_as_large_as_the_size_the_print_packs() {
     let m = coupon(&ExportOptions::default()).unwrap();
-    assert!((m.size_mm[0] - COUPON_SIZE_MM[0]).abs() < 1e-9, "{:?}", m.size_mm);
-    assert!((m.size_mm[1] - COUPON_SIZE_MM[1]).abs() < 1e-9, "{:?}", m.size_mm);
+    assert!(
+        (m.size_mm[0] - COUPON_SIZE_MM[0]).abs() < 1e-9,
+        "{:?}",
+        m.size_mm
+    );
+    assert!(
+        (m.size_mm[1] - COUPON_SIZE_MM[1]).abs() < 1e-9,
+        "{:?}",
+        m.size_mm
+    );
 }

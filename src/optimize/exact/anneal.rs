@@ -81,7 +81,12 @@ pub(super) fn level(
 fn restore(run: &mut Run, problem: &Problem, state: &mut Engine, best: &(f64, Vec<LayerGrid>)) {
     for (k, want) in best.1.iter().enumerate() {
         let (mut block, mut open) = (Vec::new(), Vec::new());
-        for (c, (&have, &w)) in state.layers()[k].blocker.iter().zip(&want.blocker).enumerate() {
+        for (c, (&have, &w)) in state.layers()[k]
+            .blocker
+            .iter()
+            .zip(&want.blocker)
+            .enumerate()
+        {
             if have != w {
                 if w { block.push(c) } else { open.push(c) }
             }
