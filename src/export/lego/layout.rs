@@ -555,7 +555,8 @@ pub fn choose_ledge(body: &Body, panel: &Panel, lowest: usize, top: usize) -> Op
     ];
     let rest = panel.rest_z() / PLATE;
     let frac = rest - rest.floor();
-    let row = if frac < 1e-6 || frac > 1.0 - 1e-6 {
+    // On a plate multiple (tile on the side-stud row) or half one above (upper row).
+    let row = if (frac - 0.5).abs() > 0.5 - 1e-6 {
         Some(false)
     } else if (frac - 0.5).abs() < 1e-6 {
         Some(true)
@@ -679,11 +680,12 @@ pub fn ledge(
         rest_z_mm: Some((panel.rest_z() * 1000.0).round() / 1000.0),
         spacer_mm: 0.0,
         how: format!(
-            "the panel rests LEDs down on a ledge on each side, {studs} studs long: the wall's course at {:.1} mm has a 2-wide plate there reaching a stud inside the wall, on its inner row stand bricks with 4 studs on one side (30414) facing in, and on their side studs, laid on edge, {stack}; the tiles' top edges, at z = {:.1} mm, end {:.1} mm in from the wall, so {rest:.1} mm of the board's bare margin rests on them and its LEDs stay {gap:.1} mm clear of them, with the LED faces at z = {:.1} mm; centre the panel (it has {rest:.1} mm to spare each way), and no part of the ledge is in the light from any LED to the screen",
+            "the panel rests LEDs down on a ledge on each side, {studs} studs long: the wall's course at {:.1} mm has a 2-wide plate there reaching a stud inside the wall, on its inner row stand bricks with 4 studs on one side (30414) facing in, and on their side studs, laid on edge, {stack}; the tiles' top edges, at z = {:.1} mm, end {:.1} mm in from the wall, so {rest:.1} mm of the board's bare margin rests on them and its LEDs stay {gap:.1} mm clear of them, with the LED faces at z = {:.1} mm; centre the panel: it can move {gap:.1} mm each way before its outer LEDs touch the tiles, which keeps at least {:.1} mm of board on every ledge; no part of the ledge is in the light from any LED to the screen",
             l.course_plate as f64 * PLATE,
             panel.rest_z(),
             l.reach_mm,
             panel.led_z,
+            rest - gap,
         ),
     }
 }

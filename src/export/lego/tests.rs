@@ -603,3 +603,71 @@ fn the_coupon_mesh_is_as_large_as_the_size_the_print_packs() {
         m.size_mm
     );
 }
+
+#[test]
+fn every_ldraw_line_places_its_part_and_its_studs_where_the_plan_does() {
+    let plan = lamp_plan();
+    let ldr = ldraw::body_ldr(&plan);
+    let lines: Vec<&str> = ldr.lines().filter(|l| l.starts_with("1 ")).collect();
+    assert_eq!(lines.len(), plan.bricks.len());
+    // LDraw (X, Y, Z) → the lamp's mm (x, y, z) = (X, Z, −Y) / 2.5.
+    let lamp = |g: [f64; 3]| [g[0] / 2.5, g[2] / 2.5, -g[1] / 2.5];
+    let dir = |g: [f64; 3]| [g[0], g[2], -g[1]];
+    let mut turned = 0;
+    for (line, b) in lines.iter().zip(&plan.bricks) {
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .skip(2)
+            .take(12)
+            .map(|t| t.parse().unwrap())
+            .collect();
+        let m = &v[3..12];
+        let det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6])
+            + m[2] * (m[3] * m[7] - m[4] * m[6]);
+        assert_eq!(det, 1.0, "{line}: not a rotation");
+        let p = parts::by_name(&b.part).unwrap();
+        // The part's own box: X along its length, Y down from its top face, Z across (LDU).
+        let (w, l, h) = (
+            p.studs[0] as f64 * 10.0,
+            p.studs[1] as f64 * 10.0,
+            p.plates as f64 * 8.0,
+        );
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for cx in [-l, l] {
+            for cy in [0.0, h] {
+                for cz in [-w, w] {
+                    let q = lamp([
+                        v[0] + m[0] * cx + m[1] * cy + m[2] * cz,
+                        v[1] + m[3] * cx + m[4] * cy + m[5] * cz,
+                        v[2] + m[6] * cx + m[7] * cy + m[8] * cz,
+                    ]);
+                    for a in 0..3 {
+                        lo[a] = lo[a].min(q[a]);
+                        hi[a] = hi[a].max(q[a]);
+                    }
+                }
+            }
+        }
+        let [blo, bhi] = b.bounds_mm();
+        for a in 0..3 {
+            assert!(
+                (lo[a] - blo[a]).abs() < 1e-6 && (hi[a] - bhi[a]).abs() < 1e-6,
+                "{line}: {lo:?}–{hi:?}, the plan has {blo:?}–{bhi:?}"
+            );
+        }
+        // Where the studs point: the part's −Y (its top studs), and a side-stud brick's −Z.
+        let top = dir([-m[1], -m[4], -m[7]]);
+        let want_top = if b.on_edge() {
+            b.studs.vector()
+        } else {
+            [0.0, 0.0, 1.0]
+        };
+        assert_eq!(top, want_top, "{line}");
+        if p.kind == "snot" {
+            assert_eq!(dir([-m[2], -m[5], -m[8]]), b.studs.vector(), "{line}");
+        }
+        turned += usize::from(b.studs != layout::Facing::Up);
+    }
+    assert_eq!(turned, 4 * 4 * 4, "every ledge part faces the inside");
+}
