@@ -666,8 +666,9 @@ pub fn ledge(
     let stack = if plates == 0 {
         "a 1×4 tile".to_string()
     } else {
+        let n = ["one", "two", "three"].get(plates - 1).copied().unwrap_or("four");
         format!(
-            "{plates} 2×4 plate{} and a 1×4 tile (on the {} stud row)",
+            "{n} 2×4 plate{} and a 1×4 tile (on the {} stud row)",
             if plates == 1 { "" } else { "s" },
             if l.upper { "upper" } else { "lower" }
         )
