@@ -666,7 +666,10 @@ pub fn ledge(
     let stack = if plates == 0 {
         "a 1×4 tile".to_string()
     } else {
-        let n = ["one", "two", "three"].get(plates - 1).copied().unwrap_or("four");
+        let n = ["one", "two", "three"]
+            .get(plates - 1)
+            .copied()
+            .unwrap_or("four");
         format!(
             "{n} 2×4 plate{} and a 1×4 tile (on the {} stud row)",
             if plates == 1 { "" } else { "s" },
