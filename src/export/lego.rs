@@ -251,14 +251,26 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         holds.push((p, k));
     }
     holds.sort();
-    // A panel hangs under cross-beams on the wall's top, its back a panel's thickness above
-    // the LED faces: the wall rises to the first plate at or above that. Point lights are
+    // A panel's back is a panel's thickness above the LED faces, whether it rests on a ledge
+    // inside the wall or hangs under cross-beams on its top: the wall rises to the first plate
+    // at or above that, so it hides the panel or carries the beams. Point lights are
     // mounted by the maker: the wall stops at the last plate below the lowest light.
     let top_plates = if led_panel.is_some() {
         ((led_z + layout::PANEL_THICKNESS_MM) / PLATE - 1e-6).ceil() as usize
     } else {
         (led_z / PLATE + 1e-6).floor() as usize
     };
+    // The panel rests on a ledge where one fits (layout::choose_ledge): its course must lie
+    // above every layer's course and the bridge course over it.
+    let panel = layout::Panel::of(scene);
+    let lowest = holds.iter().map(|h| h.0 + 2).max().unwrap_or(0);
+    let ledge = panel
+        .as_ref()
+        .and_then(|pn| layout::choose_ledge(body, pn, lowest, top_plates));
+    let ledge_plates: Vec<usize> = ledge
+        .iter()
+        .flat_map(|l| [l.course_plate, l.course_plate + 1])
+        .collect();
     let mut courses = Vec::new();
     let mut bricks = Vec::new();
     let mut p = 0usize;
@@ -269,6 +281,7 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         let next_boundary = holds
             .iter()
             .map(|h| h.0)
+            .chain(ledge_plates.iter().copied())
             .filter(|&b| b > p)
             .min()
             .unwrap_or(top_plates)
@@ -280,6 +293,8 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             layout::Middle::Gap(gap)
         } else if below_was_gap {
             layout::Middle::Bridge(gap)
+        } else if let Some(l) = ledge.as_ref().filter(|l| l.course_plate == p) {
+            layout::Middle::Ledge { x: l.x, y: l.y }
         } else {
             layout::Middle::Plain
         };
@@ -328,8 +343,11 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
             s[0], s[1]
         ));
     }
-    let mount =
-        led_panel.map(|s| layout::mount(body, courses.len() + 1, s, wall_top, led_z, &mut bricks));
+    let number = courses.len() + 1;
+    let mount = match (&ledge, &panel) {
+        (Some(l), Some(pn)) => Some(layout::ledge(body, l, pn, number, wall_top, &mut bricks)),
+        _ => led_panel.map(|s| layout::beams(body, number, s, wall_top, led_z, &mut bricks)),
+    };
     if led_panel.is_none() {
         notes.push(format!(
             "point lights: the wall ends at {wall_top:.1} mm, below the lowest light ({led_z:.1} mm); mount the lights at their positions yourself"
@@ -428,6 +446,13 @@ impl Plan {
         }
         let _ = writeln!(m, "\n## LED panel\n");
         match &self.mount {
+            Some(mount) if mount.kind == "ledge" => {
+                let _ = writeln!(
+                    m,
+                    "The lights are at z = {:.1} mm; the wall ends at {:.1} mm. Mount: {}.",
+                    self.led_z_mm, self.wall_top_mm, mount.how
+                );
+            }
             Some(mount) => {
                 let _ = writeln!(
                     m,
@@ -481,11 +506,24 @@ impl Plan {
 /// Stud-hole clearances of the calibration coupon, left (−x) to right (+x), in mm.
 pub const COUPON_CLEARANCES: [f64; 5] = [0.05, 0.10, 0.15, 0.20, 0.25];
 
+/// The coupon's solid outline (µm): five studs by 12 mm, 0.1 mm in from the stud grid.
+const COUPON_OUTLINE: RectUm = RectUm {
+    x0: 100,
+    y0: 100,
+    x1: COUPON_CLEARANCES.len() as i64 * STUD_UM - 100,
+    y1: 12_000,
+};
+
+/// The coupon's footprint (mm): what the print layout packs (the one source of its size).
+pub const COUPON_SIZE_MM: [f64; 2] = [
+    (COUPON_OUTLINE.x1 - COUPON_OUTLINE.x0) as f64 / 1000.0,
+    (COUPON_OUTLINE.y1 - COUPON_OUTLINE.y0) as f64 / 1000.0,
+];
+
 /// A calibration coupon: a 5-stud strip as thick as the layers, with one square stud hole per
 /// clearance of [`COUPON_CLEARANCES`], to press onto a brick and pick `--clearance` before
 /// printing the layers. Built by the same mesher as the layers.
 pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportError> {
-    let n = COUPON_CLEARANCES.len() as i64;
     // The mesher wants a cell grid: one blocker cell in a solid band beside the holes.
     let layer = crate::scene::Layer {
         z: 1.0,
@@ -509,12 +547,7 @@ pub fn coupon(opts: &ExportOptions) -> Result<super::mesh::LayerMesh, ExportErro
         })
         .collect();
     let fp = Footprint {
-        frame_outer: RectUm {
-            x0: 100,
-            y0: 100,
-            x1: n * STUD_UM - 100,
-            y1: 12_000,
-        },
+        frame_outer: COUPON_OUTLINE,
         tabs: Vec::new(),
         holes,
     };
