@@ -113,6 +113,7 @@ fn scene(d: &mut impl Draw, points: bool, b: &Bounds) -> Result<Scene> {
         layers,
         outside,
         build: None,
+        light_groups: Vec::new(),
     })
     .expect("every drawn scene is valid"))
 }
@@ -230,6 +231,7 @@ pub fn one_page_scene() -> Scene {
         ],
         outside: Outside::Blocked,
         build: None,
+        light_groups: Vec::new(),
     })
     .expect("a valid scene")
 }

@@ -12,6 +12,7 @@ mod coarse;
 pub mod exact;
 pub mod gray;
 pub mod importance;
+pub mod lighting;
 pub mod paper;
 
 use std::sync::Arc;

@@ -21,6 +21,7 @@
 pub mod engine;
 pub mod gray;
 pub mod halftone;
+pub mod lighting;
 /// The slow ray-by-ray evaluation the tests compare every fast path with (tests and the
 /// `testkit` feature only).
 #[cfg(any(test, feature = "testkit"))]

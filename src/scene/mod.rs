@@ -5,10 +5,12 @@
 //! light, and the arrays the renderer and optimizer allocate fit in memory.
 
 mod build;
+mod groups;
 mod presets;
 
 pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
+pub use groups::{GridSelect, Group, LightGroup, MAX_GROUPS, MAX_LIGHTINGS, Select};
 pub use presets::{PRESET_NAMES, preset};
 
 use serde::{Deserialize, Serialize};
@@ -165,6 +167,10 @@ pub struct Scene {
     /// How the layers are made; `None` is the ideal model (zero-thickness opaque planes).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub build: Option<Build>,
+    /// Named groups of lights with a colour and a lighting number ([`groups`]); empty is one
+    /// white group of every light in lighting 0 (and is not written).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub light_groups: Vec<LightGroup>,
 }
 
 /// Largest number of pixels, cells or lights in one scene; beyond it the optimizer's
@@ -363,6 +369,7 @@ impl Scene {
         if let Some(build) = &self.build {
             self.validate_build(build, lowest_light)?;
         }
+        self.validate_groups()?;
         let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
         if tests > MAX_RAY_TESTS {
             return Err(invalid(

@@ -85,6 +85,7 @@ fn lego_lamp(build: Build) -> Scene {
         ],
         outside: Outside::Blocked,
         build: Some(build),
+        light_groups: Vec::new(),
     }
 }
 
@@ -108,5 +109,6 @@ fn paper_geometry(pixels: usize, cells: usize, lights: usize, build: Option<Buil
         ],
         outside: Outside::Blocked,
         build,
+        light_groups: Vec::new(),
     }
 }

@@ -1,0 +1,389 @@
+//! The optimiser of scenes with light groups (colour shadows, switched images): one stack of
+//! layers against one target per lighting, by the exact ΔE of [`Lightings`].
+//!
+//! The method is the exact optimiser's, on the combined state: levels coarse to fine (the
+//! same problem at half resolution first, [`super::coarse::coarsen`], upsampled as the start);
+//! per level greedy sweeps of exact single flips in a seeded random order, then Metropolis
+//! sweeps on a geometric schedule counted in sweeps (start temperature from the level's median
+//! uphill ΔE, so it does not depend on the clock), a final descent, and the best design seen.
+//! Rays of the next cells are counted in parallel against the same state and used only when no
+//! flip since touched the cell's footprint, so results are the same at any thread count.
+
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+use super::{Control, Problem, Step};
+use crate::grid::LayerGrid;
+use crate::render::lighting::{Lightings, Picture};
+use crate::rng::Rng;
+use crate::scene::Scene;
+
+/// What to optimise: the scene (with its groups), one target per lighting, pixel weights.
+#[derive(Debug, Clone)]
+pub struct LightingProblem {
+    pub scene: Scene,
+    pub targets: Vec<Picture>,
+    pub weight: Option<Vec<f64>>,
+}
+
+/// Tuning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightingOptions {
+    /// Solve half resolution first.
+    pub coarse_to_fine: bool,
+    /// Coarsen only while every layer keeps this many cells per axis.
+    pub min_coarse_cells: usize,
+    /// Annealing work per level in cell visits × screen pixels × group engines; a level gets
+    /// `level_work / (cells·pixels·groups)` sweeps, none under `min_sweeps`, at most `max_sweeps`.
+    pub level_work: f64,
+    pub min_sweeps: usize,
+    pub max_sweeps: usize,
+    /// Start temperature as a multiple of the median uphill ΔE at the first local minimum.
+    pub start_temperature: f64,
+    /// Last sweep's temperature as a fraction of the first.
+    pub cool_to: f64,
+    /// A descent ends when a sweep gains less than this fraction of the energy.
+    pub tolerance: f64,
+}
+
+impl Default for LightingOptions {
+    fn default() -> Self {
+        LightingOptions {
+            coarse_to_fine: true,
+            min_coarse_cells: 24,
+            level_work: 8e8,
+            min_sweeps: 8,
+            max_sweeps: 200,
+            start_temperature: 0.5,
+            cool_to: 0.05,
+            tolerance: 1e-4,
+        }
+    }
+}
+
+/// What the optimiser returns.
+#[derive(Debug, Clone)]
+pub struct LightingOutcome {
+    pub layers: Vec<LayerGrid>,
+    pub history: Vec<Step>,
+    pub iterations: usize,
+    pub seconds: f64,
+    pub stopped_early: bool,
+}
+
+/// Cells counted in parallel before being visited in order.
+const SPECULATE: usize = 64;
+
+struct Log<'a> {
+    start: Instant,
+    control: &'a Control,
+    history: Vec<Step>,
+    iteration: usize,
+    on_step: &'a mut dyn FnMut(&Step),
+}
+
+impl Log<'_> {
+    fn should_stop(&self) -> bool {
+        self.control.stop.load(Ordering::Relaxed)
+            || self
+                .control
+                .time_limit
+                .is_some_and(|t| self.start.elapsed() >= t)
+    }
+
+    fn step(&mut self, state: &Lightings, flips: usize, tau: f64, tried: usize) {
+        let step = Step {
+            iteration: self.iteration,
+            seconds: self.start.elapsed().as_secs_f64(),
+            batch: flips,
+            energy: state.energy(),
+            psnr_db: state.psnr(),
+            temperature: Some(tau),
+            acceptance: Some(flips as f64 / tried.max(1) as f64),
+        };
+        (self.on_step)(&step);
+        self.history.push(step);
+    }
+}
+
+/// Optimise the layers of `problem` for every lighting's target at once.
+pub fn optimize(
+    problem: &LightingProblem,
+    options: &LightingOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+) -> LightingOutcome {
+    let mut log = Log {
+        start: Instant::now(),
+        control,
+        history: Vec::new(),
+        iteration: 0,
+        on_step,
+    };
+    let mut rng = Rng::new(control.seed);
+    let init = problem
+        .scene
+        .layers
+        .iter()
+        .map(LayerGrid::open_for)
+        .collect();
+    let (layers, stopped_early) = solve(problem, init, options, &mut log, &mut rng);
+    LightingOutcome {
+        layers,
+        iterations: log.iteration,
+        seconds: log.start.elapsed().as_secs_f64(),
+        history: log.history,
+        stopped_early,
+    }
+}
+
+/// The same problem at half resolution, when [`super::coarse::coarsen`] allows it (the lights
+/// are kept, so the groups still name the same lights).
+fn coarsen(problem: &LightingProblem, min_cells: usize) -> Option<LightingProblem> {
+    let half = |target: Vec<f64>, weight: Option<Vec<f64>>| {
+        let p = Problem {
+            scene: problem.scene.clone(),
+            target,
+            user_importance: weight,
+            init: problem.scene.layers.iter().map(LayerGrid::open_for).collect(),
+            fixed: vec![false; problem.scene.layers.len()],
+        };
+        super::coarse::coarsen(&p, min_cells, false)
+    };
+    let first = half(problem.targets[0].channels[0].clone(), problem.weight.clone())?;
+    let targets = problem
+        .targets
+        .iter()
+        .map(|t| Picture {
+            channels: t
+                .channels
+                .iter()
+                .map(|c| half(c.clone(), None).map(|p| p.target))
+                .collect::<Option<Vec<_>>>()
+                .expect("the same scene coarsens the same way"),
+        })
+        .collect();
+    Some(LightingProblem {
+        scene: first.scene,
+        targets,
+        weight: first.user_importance,
+    })
+}
+
+fn upsample(g: &LayerGrid) -> LayerGrid {
+    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
+    for r in 0..fine.rows {
+        for c in 0..fine.cols {
+            fine.set(c, r, g.get(c / 2, r / 2));
+        }
+    }
+    fine
+}
+
+fn solve(
+    problem: &LightingProblem,
+    mut init: Vec<LayerGrid>,
+    options: &LightingOptions,
+    log: &mut Log,
+    rng: &mut Rng,
+) -> (Vec<LayerGrid>, bool) {
+    if options.coarse_to_fine
+        && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
+    {
+        let open = coarse.scene.layers.iter().map(LayerGrid::open_for).collect();
+        let (layers, stopped) = solve(&coarse, open, options, log, rng);
+        init = layers.iter().map(upsample).collect();
+        if stopped {
+            return (init, true);
+        }
+    }
+    let mut state = Lightings::new(
+        &problem.scene,
+        init,
+        &problem.targets,
+        problem.weight.clone(),
+    );
+    let mut order: Vec<(usize, usize)> = (0..problem.scene.layers.len())
+        .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
+        .collect();
+    let mut best = (state.energy(), state.layers().to_vec());
+    let mut stopped = !descend(&mut state, &mut order, log, rng);
+    if !stopped {
+        let groups = problem.scene.groups().len();
+        let share = options.level_work
+            / (order.len().max(1) * problem.scene.pixel_count() * groups) as f64;
+        let sweeps = if share >= options.min_sweeps as f64 {
+            (share as usize).min(options.max_sweeps)
+        } else {
+            0
+        };
+        if sweeps > 0 {
+            let mut uphill: Vec<f64> = state
+                .count_many(&order)
+                .into_iter()
+                .map(|(d, _)| d)
+                .filter(|&d| d > 1e-12)
+                .collect();
+            uphill.sort_by(f64::total_cmp);
+            let t0 = uphill.get(uphill.len() / 2).copied().unwrap_or(0.0)
+                * options.start_temperature;
+            best = (state.energy(), state.layers().to_vec());
+            for s in 0..sweeps {
+                if t0 <= 0.0 {
+                    break;
+                }
+                let tau = t0 * options.cool_to.powf(s as f64 / (sweeps - 1).max(1) as f64);
+                shuffle(&mut order, rng);
+                if !sweep(&mut state, &order, Some(tau), log, rng) {
+                    stopped = true;
+                    break;
+                }
+                if state.energy() < best.0 {
+                    best = (state.energy(), state.layers().to_vec());
+                }
+            }
+            if !stopped {
+                stopped = !descend(&mut state, &mut order, log, rng);
+            }
+        }
+    }
+    if state.energy() > best.0 {
+        return (best.1, stopped);
+    }
+    (state.into_layers(), stopped)
+}
+
+/// Greedy sweeps until a sweep gains less than the tolerance; false when stopped.
+fn descend(
+    state: &mut Lightings,
+    order: &mut [(usize, usize)],
+    log: &mut Log,
+    rng: &mut Rng,
+) -> bool {
+    loop {
+        shuffle(order, rng);
+        let before = state.energy();
+        if !sweep(state, order, None, log, rng) {
+            return false;
+        }
+        if before - state.energy() <= 1e-4 * before.max(1e-300) {
+            return true;
+        }
+    }
+}
+
+/// One pass over `order`; false when stopped first.
+fn sweep(
+    state: &mut Lightings,
+    order: &[(usize, usize)],
+    tau: Option<f64>,
+    log: &mut Log,
+    rng: &mut Rng,
+) -> bool {
+    let mut flips = 0;
+    for chunk in order.chunks(SPECULATE) {
+        if log.should_stop() {
+            return false;
+        }
+        let mut counted: Vec<Option<_>> = state.count_many(chunk).into_iter().map(Some).collect();
+        let mut touched: Vec<(usize, usize, usize, usize)> = Vec::new();
+        for (n, &(k, c)) in chunk.iter().enumerate() {
+            let rect = state.footprint_rect(k, c);
+            let valid = !touched.iter().any(|t| overlap(*t, rect));
+            let (d, rays) = if valid {
+                counted[n].take().expect("counted once")
+            } else {
+                state.count(k, c)
+            };
+            let accept = match tau {
+                None => d < -1e-12,
+                Some(t) => d < -1e-12 || (d > 1e-12 && rng.next_f64() < (-d / t).exp()),
+            };
+            if accept {
+                state.flip_counted(k, c, d, rays);
+                touched.push(rect);
+                flips += 1;
+            }
+        }
+    }
+    log.iteration += 1;
+    log.step(state, flips, tau.unwrap_or(0.0), order.len());
+    true
+}
+
+fn overlap(a: (usize, usize, usize, usize), b: (usize, usize, usize, usize)) -> bool {
+    a.0 < b.1 && b.0 < a.1 && a.2 < b.3 && b.2 < a.3
+}
+
+fn shuffle<T>(v: &mut [T], rng: &mut Rng) {
+    for i in (1..v.len()).rev() {
+        let j = rng.below(i + 1);
+        v.swap(i, j);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{GridSelect, LightGroup, Select, preset};
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+
+    fn two_lightings() -> LightingProblem {
+        let mut scene = preset("small").unwrap();
+        let half = |c: [usize; 2], l: usize, name: &str| LightGroup {
+            name: name.into(),
+            colour: [1.0; 3],
+            lighting: l,
+            select: Select::Grid(GridSelect::rect(c, [0, 8])),
+        };
+        scene.light_groups = vec![half([0, 4], 0, "left"), half([4, 8], 1, "right")];
+        let scene = Scene::new(scene).unwrap();
+        let n = scene.pixel_count();
+        let [nx, _] = scene.screen.pixels;
+        let a = (0..n).map(|p| if p % nx < nx / 2 { 0.9 } else { 0.2 }).collect();
+        let b = (0..n).map(|p| if p / nx < nx / 2 { 0.8 } else { 0.1 }).collect();
+        LightingProblem {
+            scene,
+            targets: vec![Picture::gray(a), Picture::gray(b)],
+            weight: None,
+        }
+    }
+
+    fn control() -> Control {
+        Control {
+            seed: 3,
+            time_limit: None,
+            stop: Arc::new(AtomicBool::new(false)),
+        }
+    }
+
+    #[test]
+    fn lowers_the_error_and_is_deterministic_at_any_thread_count() {
+        let p = two_lightings();
+        let opts = LightingOptions {
+            level_work: 1e6,
+            min_sweeps: 2,
+            max_sweeps: 4,
+            ..LightingOptions::default()
+        };
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| optimize(&p, &opts, &control(), &mut |_| {}))
+        };
+        let a = run(1);
+        let b = run(3);
+        assert_eq!(a.layers, b.layers);
+        let open = Lightings::new(
+            &p.scene,
+            p.scene.layers.iter().map(LayerGrid::open_for).collect(),
+            &p.targets,
+            None,
+        );
+        let done = Lightings::new(&p.scene, a.layers, &p.targets, None);
+        assert!(done.energy() < 0.5 * open.energy(), "{} vs {}", done.energy(), open.energy());
+    }
+}

@@ -1,0 +1,477 @@
+//! The physical images of a scene with light groups: one [`Engine`] per group (each on the
+//! group's own lights, all holding the same layers), and per lighting the colour sum of its
+//! groups' images, kept exact flip by flip with the exact ΔE of any flip.
+//!
+//! **Image.** A lighting's image in channel c is `I_c,p = Σ_g a_g,c · lit_g,p / D_c`, over the
+//! groups g of the lighting, with `lit_g` the group engine's raw [`Engine::lit`]. A colour
+//! target has the three channels R, G, B with `a_g,c = colour_g[c]`; a gray target one channel
+//! with `a_g = luminance(colour_g)`. The normaliser `D_c = Σ_g a_g,c · scale_g` is the channel's
+//! value with every light of the lighting in view, `scale_g` the group engine's divisor (its
+//! light count today): so a scene without groups is today's `lit / L` bit for bit, an open
+//! design under a balanced R+G+B panel is white, and one number per channel is the whole
+//! calibration. (The maximum of the all-open image, the other choice, would depend on the
+//! layers' housing and make a design's scale change with `outside`.) A channel no group emits
+//! has `D = 1` and image 0: its error is a constant the optimiser cannot change.
+//!
+//! **Exact ΔE.** Flipping cell x changes each group's `lit` by `s·m_g,p` on the pixels of the
+//! group engine's [`Engine::count`]; channel c of a lighting moves by
+//! `d_p = Σ_g a_g,c s m_g,p / D_c` and `ΔE = Σ_c Σ_p w_p d_p (2 R_c,p + d_p)` with the current
+//! residuals R. Nothing else changes, so the running state equals a full recompute (checked by
+//! the tests against a fresh build and the ray-by-ray reference).
+
+use std::cell::RefCell;
+
+use rayon::prelude::*;
+
+use super::Engine;
+use crate::colour::luminance;
+use crate::grid::LayerGrid;
+use crate::scene::Scene;
+
+/// A lighting's target: one channel (gray) or three (linear R, G, B), each one value per
+/// screen pixel in [0, 1], row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Picture {
+    pub channels: Vec<Vec<f64>>,
+}
+
+impl Picture {
+    /// A gray picture.
+    pub fn gray(values: Vec<f64>) -> Picture {
+        Picture {
+            channels: vec![values],
+        }
+    }
+
+    /// Whether it has the three colour channels.
+    pub fn is_colour(&self) -> bool {
+        self.channels.len() == 3
+    }
+
+    /// Per pixel linear RGB (a gray picture repeated on the three channels).
+    pub fn rgb(&self) -> Vec<[f64; 3]> {
+        let c = &self.channels;
+        (0..c[0].len())
+            .map(|p| {
+                if c.len() == 3 {
+                    [c[0][p], c[1][p], c[2][p]]
+                } else {
+                    [c[0][p]; 3]
+                }
+            })
+            .collect()
+    }
+}
+
+/// The divisor of a group engine's raw `lit` (its light count today; the light model may
+/// give each light another weight, which this one function will then follow).
+pub fn group_scale(engine: &Engine) -> f64 {
+    engine.light_count() as f64
+}
+
+#[derive(Debug, Clone)]
+struct Channel {
+    /// (group engine, coefficient `a`).
+    terms: Vec<(usize, f64)>,
+    /// The normaliser `D`.
+    d: f64,
+    target: Vec<f64>,
+    image: Vec<f64>,
+    resid: Vec<f64>,
+}
+
+/// Per group engine: (its own ΔE, the rays it was counted from).
+pub type GroupRays = Vec<(f64, Vec<(u32, f64)>)>;
+
+/// The physical images of every lighting, exact flip by flip. Build with [`Lightings::new`].
+#[derive(Debug, Clone)]
+pub struct Lightings {
+    engines: Vec<Engine>,
+    /// Per lighting, the indices of its channels in `channels`.
+    lightings: Vec<Vec<usize>>,
+    channels: Vec<Channel>,
+    weight: Option<Vec<f64>>,
+    energy: f64,
+    updates: usize,
+    pixels: usize,
+}
+
+thread_local! {
+    // Per-pixel change of one channel while a flip is counted, and the pixels it touched.
+    static SCRATCH: RefCell<(Vec<f64>, Vec<u32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+impl Lightings {
+    /// The images of `layers` on every group of `scene` against one target per lighting
+    /// (`targets.len() == scene.lighting_count()`), error weighted per pixel by `weight`.
+    pub fn new(
+        scene: &Scene,
+        layers: Vec<LayerGrid>,
+        targets: &[Picture],
+        weight: Option<Vec<f64>>,
+    ) -> Lightings {
+        let groups = scene.groups();
+        assert_eq!(targets.len(), scene.lighting_count(), "one target per lighting");
+        let n = scene.pixel_count();
+        let engines: Vec<Engine> = groups
+            .iter()
+            .map(|g| Engine::new(&g.scene, layers.clone(), vec![0.0; n], None))
+            .collect();
+        let mut channels = Vec::new();
+        let mut lightings = Vec::new();
+        for (l, target) in targets.iter().enumerate() {
+            let mut ids = Vec::new();
+            for (c, t) in target.channels.iter().enumerate() {
+                assert_eq!(t.len(), n, "one target value per pixel");
+                let coef = |g: &crate::scene::Group| {
+                    if target.is_colour() {
+                        g.colour[c]
+                    } else {
+                        luminance(g.colour)
+                    }
+                };
+                let members: Vec<(usize, f64)> = groups
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, g)| g.lighting == l)
+                    .map(|(i, g)| (i, coef(g)))
+                    .filter(|&(_, a)| a > 0.0)
+                    .collect();
+                let d: f64 = members
+                    .iter()
+                    .map(|&(i, a)| a * group_scale(&engines[i]))
+                    .sum();
+                let d = if d > 0.0 { d } else { 1.0 };
+                ids.push(channels.len());
+                channels.push(Channel {
+                    terms: members,
+                    d,
+                    target: t.clone(),
+                    image: Vec::new(),
+                    resid: Vec::new(),
+                });
+            }
+            lightings.push(ids);
+        }
+        let mut s = Lightings {
+            engines,
+            lightings,
+            channels,
+            weight,
+            energy: 0.0,
+            updates: 0,
+            pixels: n,
+        };
+        s.recompute();
+        s
+    }
+
+    /// Rebuild every channel image and the energy from the group engines' images.
+    pub fn recompute(&mut self) {
+        let n = self.pixels;
+        for ch in &mut self.channels {
+            let mut image = vec![0.0; n];
+            for &(g, a) in &ch.terms {
+                for (v, &lit) in image.iter_mut().zip(self.engines[g].lit()) {
+                    *v += a * lit;
+                }
+            }
+            for v in &mut image {
+                *v /= ch.d;
+            }
+            ch.resid = image.iter().zip(&ch.target).map(|(i, t)| i - t).collect();
+            ch.image = image;
+        }
+        self.energy = self
+            .channels
+            .iter()
+            .map(|ch| {
+                ch.resid
+                    .iter()
+                    .enumerate()
+                    .map(|(p, r)| w(&self.weight, p) * r * r)
+                    .sum::<f64>()
+            })
+            .sum();
+        self.updates = 0;
+    }
+
+    /// The weighted squared error summed over every lighting and channel.
+    pub fn energy(&self) -> f64 {
+        self.energy
+    }
+
+    /// The current layers.
+    pub fn layers(&self) -> &[LayerGrid] {
+        self.engines[0].layers()
+    }
+
+    /// Take the layers out.
+    pub fn into_layers(mut self) -> Vec<LayerGrid> {
+        self.engines.swap_remove(0).into_layers()
+    }
+
+    /// Number of cells of layer k.
+    pub fn cells(&self, k: usize) -> usize {
+        self.engines[0].cells(k)
+    }
+
+    /// Number of lightings.
+    pub fn lighting_count(&self) -> usize {
+        self.lightings.len()
+    }
+
+    /// Lighting l's image, one vector per channel of its target.
+    pub fn image(&self, l: usize) -> Vec<Vec<f64>> {
+        self.lightings[l]
+            .iter()
+            .map(|&c| self.channels[c].image.clone())
+            .collect()
+    }
+
+    /// Mean PSNR (dB) over every lighting and channel, unweighted.
+    pub fn psnr(&self) -> f64 {
+        let mse: f64 = self
+            .channels
+            .iter()
+            .map(|ch| ch.resid.iter().map(|r| r * r).sum::<f64>())
+            .sum::<f64>()
+            / (self.channels.len() * self.pixels).max(1) as f64;
+        if mse <= 1e-10 {
+            99.0
+        } else {
+            (10.0 * (1.0 / mse).log10()).min(99.0)
+        }
+    }
+
+    /// The union over the group engines of the pixel rectangle cell (k, cell) can shade.
+    pub fn footprint_rect(&self, k: usize, cell: usize) -> (usize, usize, usize, usize) {
+        self.engines
+            .iter()
+            .map(|e| e.footprint_rect(k, cell))
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1), a.2.min(b.2), a.3.max(b.3)))
+            .expect("at least one group")
+    }
+
+    /// The exact ΔE of flipping one cell and the per-group rays it was counted from, changing
+    /// nothing (safe from many threads). Pass both to [`Lightings::flip_counted`] while no
+    /// other flip has touched the cell's footprint.
+    pub fn count(&self, k: usize, cell: usize) -> (f64, GroupRays) {
+        let rays: GroupRays = self.engines.iter().map(|e| e.count(k, cell)).collect();
+        let s = if self.layers()[k].blocker[cell] { 1.0 } else { -1.0 };
+        let d = SCRATCH.with_borrow_mut(|(acc, touched)| {
+            if acc.len() != self.pixels {
+                *acc = vec![0.0; self.pixels];
+            }
+            let mut d = 0.0;
+            for ch in &self.channels {
+                for &(g, a) in &ch.terms {
+                    for &(p, m) in &rays[g].1 {
+                        acc[p as usize] += s * a * m;
+                        touched.push(p);
+                    }
+                }
+                touched.sort_unstable();
+                touched.dedup();
+                for &p in touched.iter() {
+                    let p = p as usize;
+                    let dp = acc[p] / ch.d;
+                    d += w(&self.weight, p) * dp * (2.0 * ch.resid[p] + dp);
+                    acc[p] = 0.0;
+                }
+                touched.clear();
+            }
+            d
+        });
+        (d, rays)
+    }
+
+    /// Flip a cell counted by [`Lightings::count`] on the current state.
+    pub fn flip_counted(&mut self, k: usize, cell: usize, d: f64, rays: GroupRays) {
+        let s = if self.layers()[k].blocker[cell] { 1.0 } else { -1.0 };
+        for ch in &mut self.channels {
+            for &(g, a) in &ch.terms {
+                for &(p, m) in &rays[g].1 {
+                    let p = p as usize;
+                    ch.image[p] += s * a * m / ch.d;
+                    ch.resid[p] = ch.image[p] - ch.target[p];
+                }
+            }
+            self.updates += ch.terms.iter().map(|&(g, _)| rays[g].1.len()).sum::<usize>();
+        }
+        for (e, (dg, r)) in self.engines.iter_mut().zip(rays) {
+            e.flip_counted(k, cell, dg, r);
+        }
+        self.energy += d;
+        if self.updates >= 16 * self.pixels * self.channels.len().max(1) {
+            // Re-sum so the running values do not drift.
+            self.recompute();
+        }
+    }
+
+    /// Count and flip one cell.
+    pub fn flip(&mut self, k: usize, cell: usize) -> f64 {
+        let (d, rays) = self.count(k, cell);
+        self.flip_counted(k, cell, d, rays);
+        d
+    }
+
+    /// [`Lightings::count`] of many cells in parallel against the same state.
+    pub fn count_many(&self, cells: &[(usize, usize)]) -> Vec<(f64, GroupRays)> {
+        cells.par_iter().map(|&(k, c)| self.count(k, c)).collect()
+    }
+}
+
+fn w(weight: &Option<Vec<f64>>, p: usize) -> f64 {
+    weight.as_ref().map_or(1.0, |w| w[p])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::reference::{self, Slab};
+    use crate::render::tables::PRINTED_SLABS;
+    use crate::rng::Rng;
+    use crate::scene::{GridSelect, LightGroup, Lights, Select};
+    use crate::testkit::{Bounds, random_layers, random_scene};
+
+    const BOUNDS: Bounds = Bounds {
+        cells: 12,
+        points: 30,
+        grid: [12, 8],
+        pixels: 12,
+    };
+
+    /// A random scene with 2–4 random groups over 1–2 lightings.
+    fn grouped(rng: &mut Rng) -> Scene {
+        loop {
+            let points = rng.chance(0.3);
+            let mut scene = random_scene(rng, points, &BOUNDS);
+            let n = scene.light_count();
+            let lightings = 1 + rng.below(2);
+            let mut groups = Vec::new();
+            for l in 0..lightings {
+                let parts = 1 + rng.below(3);
+                for part in 0..parts {
+                    let colour = [rng.next_f64(), rng.next_f64(), rng.next_f64()];
+                    let select = match &scene.lights {
+                        Lights::Grid(g) if rng.chance(0.6) => {
+                            // Disjoint column strides: group `part` of `parts`.
+                            let stride = [parts, 1 + rng.below(2)];
+                            Select::Grid(GridSelect {
+                                columns: None,
+                                rows: Some([0, g.count[1]]),
+                                stride,
+                                offset: [part, 0],
+                            })
+                        }
+                        _ => Select::Indices((0..n).filter(|i| i % parts == part).collect()),
+                    };
+                    groups.push(LightGroup {
+                        name: format!("g{l}-{part}"),
+                        colour,
+                        lighting: l,
+                        select,
+                    });
+                }
+            }
+            scene.light_groups = groups;
+            if let Ok(s) = Scene::new(scene) {
+                return s;
+            }
+        }
+    }
+
+    /// The ray-by-ray image of a group: the reference on the full scene's positions of the
+    /// group's lights as point lights (independent of the sub-grid construction).
+    fn reference_lit(scene: &Scene, lights: &[usize], layers: &[LayerGrid]) -> Vec<f64> {
+        let all = scene.light_positions();
+        let mut s = scene.clone();
+        s.light_groups.clear();
+        s.lights = Lights::Points(lights.iter().map(|&i| all[i]).collect());
+        reference::built(&s, layers, Slab::Boxes(PRINTED_SLABS))
+    }
+
+    fn reference_energy(scene: &Scene, layers: &[LayerGrid], targets: &[Picture]) -> f64 {
+        let groups = scene.groups();
+        let lits: Vec<Vec<f64>> = groups
+            .iter()
+            .map(|g| reference_lit(scene, &g.lights, layers))
+            .collect();
+        let mut e = 0.0;
+        for (l, t) in targets.iter().enumerate() {
+            for (c, tc) in t.channels.iter().enumerate() {
+                let a = |g: &crate::scene::Group| {
+                    if t.is_colour() { g.colour[c] } else { luminance(g.colour) }
+                };
+                let d: f64 = groups
+                    .iter()
+                    .filter(|g| g.lighting == l)
+                    .map(|g| a(g) * g.lights.len() as f64)
+                    .sum();
+                let d = if d > 0.0 { d } else { 1.0 };
+                for p in 0..tc.len() {
+                    let v: f64 = groups
+                        .iter()
+                        .zip(&lits)
+                        .filter(|(g, _)| g.lighting == l)
+                        .map(|(g, lit)| a(g) * lit[p])
+                        .sum::<f64>()
+                        / d;
+                    e += (v - tc[p]).powi(2);
+                }
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn combined_delta_is_recompute_is_reference() {
+        let mut rng = Rng::new(13);
+        for case in 0..12 {
+            let scene = grouped(&mut rng);
+            let scene = crate::testkit::random_build(&mut rng, &scene);
+            let n = scene.pixel_count();
+            let targets: Vec<Picture> = (0..scene.lighting_count())
+                .map(|_| {
+                    let ch = if rng.chance(0.5) { 3 } else { 1 };
+                    Picture {
+                        channels: (0..ch)
+                            .map(|_| (0..n).map(|_| rng.next_f64()).collect())
+                            .collect(),
+                    }
+                })
+                .collect();
+            let layers = random_layers(&mut rng, &scene);
+            let mut state = Lightings::new(&scene, layers.clone(), &targets, None);
+            let e0 = reference_energy(&scene, &layers, &targets);
+            assert!((state.energy() - e0).abs() < 1e-9 * (1.0 + e0), "case {case}");
+            for _ in 0..6 {
+                let k = rng.below(scene.layers.len());
+                let c = rng.below(state.cells(k));
+                let before = state.energy();
+                let d = state.flip(k, c);
+                let now = reference_energy(&scene, state.layers(), &targets);
+                assert!(
+                    (before + d - now).abs() < 1e-9 * (1.0 + now),
+                    "case {case}: ΔE {d} vs reference {}",
+                    now - before
+                );
+                let fresh = Lightings::new(&scene, state.layers().to_vec(), &targets, None);
+                assert!((fresh.energy() - state.energy()).abs() < 1e-9 * (1.0 + now));
+            }
+        }
+    }
+
+    #[test]
+    fn no_groups_is_the_single_engine_bit_for_bit() {
+        let scene = crate::scene::preset("small").unwrap();
+        let mut rng = Rng::new(4);
+        let layers = random_layers(&mut rng, &scene);
+        let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+        let engine = Engine::new(&scene, layers.clone(), target.clone(), None);
+        let state = Lightings::new(&scene, layers, &[Picture::gray(target)], None);
+        assert_eq!(state.image(0)[0], engine.brightness());
+        assert!((state.energy() - engine.energy()).abs() < 1e-9 * engine.energy());
+    }
+}
