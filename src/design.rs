@@ -3,6 +3,13 @@
 //! [`Design::to_files`] turns a design into bytes (no I/O); [`read_design`] is the one function
 //! that reads a folder from disk, and checks that its files agree with its scene.
 
+mod lighting;
+
+pub use lighting::{
+    LightingDesign, LightingImages, LightingMetrics, LightingTarget, read_lighting_design,
+    shadow_path, target_path,
+};
+
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -25,6 +32,10 @@ pub const FORMAT_V3: &str = "softshadow-design/3";
 /// ideal model); still read, and rendered as before. Reading is not stricter than that: a
 /// version-1 file whose scene has a build (a hand-made fixture) is read with it.
 pub const FORMAT_V1: &str = "softshadow-design/1";
+/// The format tag of a design whose scene has light groups: version 4 adds `lightings`, one
+/// target and shadow per lighting (colour or gray), and no top-level `target`. A reader that
+/// knows only versions 1–3 refuses it instead of comparing one lighting with no target.
+pub const FORMAT_V4: &str = "softshadow-design/4";
 
 /// Why a design folder could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -346,11 +357,11 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let file: DesignFile =
         serde_json::from_str(text).map_err(|e| DesignError::Json(shown.clone(), e.to_string()))?;
-    if file.format != FORMAT && file.format != FORMAT_V1 && file.format != FORMAT_V3 {
+    if ![FORMAT, FORMAT_V1, FORMAT_V3, FORMAT_V4].contains(&file.format.as_str()) {
         return Err(DesignError::Json(
             shown,
             format!(
-                "format is {:?}, expected {FORMAT_V3:?}, {FORMAT:?} or {FORMAT_V1:?}",
+                "format is {:?}, expected {FORMAT_V4:?}, {FORMAT_V3:?}, {FORMAT:?} or {FORMAT_V1:?}",
                 file.format
             ),
         ));
@@ -363,6 +374,12 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     }
     let scene = Scene::from_json(&file.scene.to_string())
         .map_err(|e| DesignError::Scene(shown.clone(), e))?;
+    if (file.format == FORMAT_V4) != file.extra.contains_key("lightings") {
+        return Err(DesignError::Json(
+            shown,
+            format!("\"lightings\" is given exactly when the format is {FORMAT_V4:?}"),
+        ));
+    }
     if file.layers.len() != scene.layers.len() {
         return Err(DesignError::Inconsistent(
             shown,

@@ -248,6 +248,70 @@ pub fn load_picture(
         .collect())
 }
 
+/// Load a colour target like [`load_picture`] (crop to the screen's aspect, resample to
+/// `pixels`), keeping the three channels: 8-bit encoded values quantised first (so the saved
+/// target PNG is exactly what was optimised for), then decoded to linear light by `transfer`.
+/// Returns the encoded 8-bit RGB (for the target PNG) and the linear values, one per pixel.
+pub fn load_picture_rgb(
+    bytes: &[u8],
+    pixels: [usize; 2],
+    aspect: f64,
+    transfer: crate::colour::Transfer,
+    what: &str,
+) -> Result<(Vec<[u8; 3]>, Vec<[f64; 3]>), ImageIoError> {
+    let img = decode(bytes, what)?;
+    refuse_transparent(&img, what)?;
+    let rgb = img.to_rgb32f();
+    let (w, h) = (rgb.width() as f64, rgb.height() as f64);
+    let (cw, ch) = if w / h > aspect {
+        (h * aspect, h)
+    } else {
+        (w, w / aspect)
+    };
+    let (cw, ch) = (
+        (cw.round().max(1.0) as u32).min(w as u32),
+        (ch.round().max(1.0) as u32).min(h as u32),
+    );
+    let (x0, y0) = ((w as u32 - cw) / 2, (h as u32 - ch) / 2);
+    let cropped = image::imageops::crop_imm(&rgb, x0, y0, cw, ch).to_image();
+    let resized = image::imageops::resize(
+        &cropped,
+        pixels[0] as u32,
+        pixels[1] as u32,
+        image::imageops::FilterType::Triangle,
+    );
+    let encoded: Vec<[u8; 3]> = resized
+        .pixels()
+        .map(|p| p.0.map(|v| ((v as f64).clamp(0.0, 1.0) * 255.0).round() as u8))
+        .collect();
+    let linear = encoded
+        .iter()
+        .map(|p| p.map(|v| transfer.decode(v as f64 / 255.0)))
+        .collect();
+    Ok((encoded, linear))
+}
+
+/// Decode an image at screen resolution as 8-bit RGB (a design's colour target).
+pub fn decode_rgb8(bytes: &[u8], what: &str) -> Result<(usize, usize, Vec<[u8; 3]>), ImageIoError> {
+    let img = decode(bytes, what)?;
+    refuse_transparent(&img, what)?;
+    let rgb = img.to_rgb8();
+    let v = rgb.pixels().map(|p| p.0).collect();
+    Ok((rgb.width() as usize, rgb.height() as usize, v))
+}
+
+/// Encode an 8-bit RGB PNG.
+pub fn encode_rgb_png(width: usize, height: usize, pixels: &[[u8; 3]]) -> Vec<u8> {
+    assert_eq!(pixels.len(), width * height);
+    let raw = pixels.iter().flatten().copied().collect();
+    let img = image::RgbImage::from_raw(width as u32, height as u32, raw)
+        .expect("buffer size matches");
+    let mut out = Vec::new();
+    img.write_to(&mut Cursor::new(&mut out), ImageFormat::Png)
+        .expect("encoding into memory cannot fail");
+    out
+}
+
 /// Load an importance mask like a target, refusing one whose aspect ratio differs from the
 /// target picture's by more than 1 %.
 pub fn load_mask(
