@@ -336,6 +336,12 @@ pub fn input_files(path: &Path) -> Vec<PathBuf> {
             .flatten()
             .chain(std::iter::once(&v["target"]));
         out.extend(names.filter_map(Value::as_str).map(|r| dir.join(r)));
+        let lightings = v["lightings"].as_array().into_iter().flatten();
+        out.extend(
+            lightings
+                .filter_map(|l| l["target"].as_str())
+                .map(|r| dir.join(r)),
+        );
     }
     out
 }

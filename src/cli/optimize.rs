@@ -22,9 +22,11 @@ pub struct Args {
     /// lego-lamp-film).
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
-    /// Target picture (any common format; gray or colour, any size).
-    #[arg(long, value_name = "T.png")]
-    target: PathBuf,
+    /// Target picture (any common format; gray or colour, any size). A scene with light
+    /// groups takes one per lighting, in lighting order (repeat the flag); a coloured lighting
+    /// takes a colour picture (sRGB).
+    #[arg(long, value_name = "T.png", required = true)]
+    target: Vec<PathBuf>,
     /// Output design folder.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
@@ -63,11 +65,33 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let scene_files = ProblemFiles {
+        scene: args.scene.clone(),
+        preset: args.preset.clone().unwrap_or_default(),
+        lego: args.search.lego,
+        target: None,
+        gamma: args.search.gamma,
+        importance: None,
+        importance_max: args.importance_max,
+        edges: false,
+        fixed_layers: Vec::new(),
+        init_layers: Vec::new(),
+    };
+    let scene = scene_files.read_scene()?;
+    if scene.has_groups() {
+        return run_lightings(args, scene);
+    }
+    if args.target.len() != 1 {
+        anyhow::bail!(
+            "--target: the scene has one lighting, so give one --target picture, not {} (a scene with light_groups takes one per lighting)",
+            args.target.len()
+        );
+    }
     let files = ProblemFiles {
         scene: args.scene,
         preset: args.preset.unwrap_or_default(),
         lego: args.search.lego,
-        target: Some(args.target),
+        target: args.target.into_iter().next(),
         gamma: args.search.gamma,
         importance: args.importance,
         importance_max: args.importance_max,
@@ -97,6 +121,50 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     commit(&optimized.files(), &args.output)?;
     if let Some(line) = optimized.summary() {
+        eprintln!("{}: {line}", args.output.display());
+    }
+    Ok(())
+}
+
+/// `optimize` on a scene with light groups: one target per lighting, the lightings optimiser,
+/// a version-4 design. Flags of the single-image optimiser that it does not take are refused.
+fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
+    use softshadow::input::check_output_dir;
+    use softshadow::optimize::lighting::LightingOptions;
+    use softshadow::pipeline::{Layers, Method, lighting};
+    let unsupported = [
+        (args.importance.is_some(), "--importance"),
+        (args.edges, "--edges"),
+        (!args.fixed_layer.is_empty(), "--fixed-layer"),
+        (!args.init_layer.is_empty(), "--init-layer"),
+        (args.search.method != Method::Exact, "--method paper"),
+        (args.search.layers != Layers::Binary, "--layers gray"),
+    ];
+    if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
+        anyhow::bail!(
+            "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
+        );
+    }
+    let mut inputs = args.target.clone();
+    inputs.extend(args.scene.clone());
+    check_output_dir("-o", &args.output, &inputs)?;
+    softshadow::pipeline::estimate(&scene, Work::Optimize)
+        .checked()
+        .map_err(anyhow::Error::msg)
+        .map(warn)?;
+    let targets = lighting::read_targets(&scene, &args.target, args.search.gamma)?;
+    let control = args.search.control()?;
+    let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
+    let optimized = lighting::optimize(
+        &scene,
+        targets,
+        &LightingOptions::default(),
+        &control,
+        &mut |s| show_step(&bar, s),
+    );
+    bar.finish_and_clear();
+    commit(&optimized.files(), &args.output)?;
+    for line in optimized.summary().lines() {
         eprintln!("{}: {line}", args.output.display());
     }
     Ok(())

@@ -48,9 +48,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<()> {
     let files = RenderFiles {
-        design: args.design,
-        scene: args.scene,
-        layers: args.layer,
+        design: args.design.clone(),
+        scene: args.scene.clone(),
+        layers: args.layer.clone(),
     };
     let inputs = files.inputs();
     check_output_file("-o", &args.output, &inputs)?;
@@ -59,6 +59,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     let d = files.read()?;
     check_work(&d.scene, Work::Render)?;
+    if d.scene.has_groups() {
+        return render_lightings(&args, d);
+    }
     let printed = args.halftone.map(|dpi| (dpi, args.subpixels));
     let wanted = args.cumulative.is_some();
     let out = pipeline::render_design(&d, args.model, wanted, printed)?;
@@ -68,5 +71,62 @@ pub fn run(args: Args) -> Result<()> {
     }
     write_out(&args.output, &out.image.bytes)?;
     print!("{}", out.lines);
+    Ok(())
+}
+
+/// `render` of a scene with light groups: the physical image of every lighting, written as
+/// `STEM-NN.png` beside `-o` (colour lightings as sRGB-encoded RGB), with each lighting's
+/// metrics when the design has targets.
+fn render_lightings(args: &Args, d: softshadow::design::Design) -> Result<()> {
+    use softshadow::colour::Transfer;
+    use softshadow::design::{LightingDesign, LightingTarget, read_lighting_design};
+    use softshadow::pipeline::lighting::is_colour_lighting;
+    if args.model != Model::Physical || args.cumulative.is_some() || args.halftone.is_some() {
+        anyhow::bail!(
+            "a scene with light groups renders only its physical image per lighting (no --model, --cumulative or --halftone)"
+        );
+    }
+    let with_targets = d.is_lighting();
+    let design = match (&args.design, with_targets) {
+        (Some(path), true) => read_lighting_design(path)?,
+        _ => {
+            let n = d.scene.pixel_count();
+            let targets = (0..d.scene.lighting_count())
+                .map(|l| {
+                    let colour = is_colour_lighting(&d.scene, l);
+                    LightingTarget {
+                        colour,
+                        encoded: vec![[0; 3]; n],
+                        transfer: if colour {
+                            Transfer::Srgb
+                        } else {
+                            Transfer::Gamma(1.0)
+                        },
+                    }
+                })
+                .collect();
+            LightingDesign { design: d, targets }
+        }
+    };
+    let images = design.images();
+    let stem = args
+        .output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "shadow".into());
+    let dir = args.output.parent().unwrap_or(std::path::Path::new(""));
+    for (l, png) in images.shadows.iter().enumerate() {
+        let path = dir.join(format!("{stem}-{l:02}.png"));
+        write_out(&path, &png.bytes)?;
+        let mut line = format!("lighting {l}: {}", path.display());
+        if with_targets {
+            let m = &images.metrics[l];
+            line.push_str(&format!(
+                ", physical PSNR R {:.2} G {:.2} B {:.2} dB (mean {:.2}), CIEDE2000 mean {:.2}",
+                m.psnr_db[0], m.psnr_db[1], m.psnr_db[2], m.mean_psnr_db, m.ciede2000
+            ));
+        }
+        println!("{line}");
+    }
     Ok(())
 }

@@ -27,6 +27,7 @@ mod convergence;
 mod estimate;
 mod export;
 mod inputs;
+pub mod lighting;
 mod method;
 mod optimize;
 mod postprocess;

@@ -491,7 +491,11 @@ mod tests {
             assert_eq!(&Scene::from_json(&s.to_json()).unwrap(), &s, "{name}");
             match (*name, s.build) {
                 ("small", None) => {}
-                ("paper-fig10" | "lego-lamp", Some(Build::Printed(p))) => {
+                (
+                    "paper-fig10" | "lego-lamp" | "lego-lamp-bayer" | "lego-lamp-rgb3"
+                    | "lego-lamp-halves",
+                    Some(Build::Printed(p)),
+                ) => {
                     assert_eq!((p.thickness, p.growth), (1.2, 0.2), "{name}")
                 }
                 ("paper-fig10-film" | "lego-lamp-film", Some(Build::Film(f))) => {

@@ -1,6 +1,9 @@
 //! Built-in scenes printed by `softshadow scene --preset NAME`.
 
-use super::{Build, Film, Layer, LightGrid, Lights, Outside, Printed, Scene, Screen};
+use super::{
+    Build, Film, GridSelect, Layer, LightGrid, LightGroup, Lights, Outside, Printed, Scene, Screen,
+    Select,
+};
 
 /// Every preset name, in the order `--help` lists them.
 pub const PRESET_NAMES: &[&str] = &[
@@ -9,6 +12,9 @@ pub const PRESET_NAMES: &[&str] = &[
     "lego-lamp",
     "paper-fig10-film",
     "lego-lamp-film",
+    "lego-lamp-bayer",
+    "lego-lamp-rgb3",
+    "lego-lamp-halves",
 ];
 
 /// The printed build of the `lego-lamp` and `paper-fig10` presets: the export's defaults
@@ -56,6 +62,38 @@ pub fn preset(name: &str) -> Option<Scene> {
         "lego-lamp" => lego_lamp(Build::Printed(PRINTED)),
         // The same lamp with layers printed on transparency film (the paper's own Lego lamp).
         "lego-lamp-film" => lego_lamp(Build::Film(FILM)),
+        // The lamp's RGB panel lit as a Bayer mosaic: per 2×2 block of LEDs one red, two green
+        // (one group each: the two are different strided sub-grids) and one blue, all in one
+        // lighting; the open image is white (docs/colour.md).
+        "lego-lamp-bayer" => with_groups(
+            lego_lamp(Build::Printed(PRINTED)),
+            vec![
+                group("red", [1.0, 0.0, 0.0], 0, strided([2, 2], [0, 0])),
+                group("green-a", [0.0, 1.0, 0.0], 0, strided([2, 2], [1, 0])),
+                group("green-b", [0.0, 1.0, 0.0], 0, strided([2, 2], [0, 1])),
+                group("blue", [0.0, 0.0, 1.0], 0, strided([2, 2], [1, 1])),
+            ],
+        ),
+        // The same panel as three separate single-colour arrays side by side: columns 0–4 red,
+        // 5–10 green, 11–15 blue (each colour's shadow is cast from its own place, so the
+        // layers can send each colour somewhere else).
+        "lego-lamp-rgb3" => with_groups(
+            lego_lamp(Build::Printed(PRINTED)),
+            vec![
+                group("red", [1.0, 0.0, 0.0], 0, rect([0, 5], [0, 16])),
+                group("green", [0.0, 1.0, 0.0], 0, rect([5, 11], [0, 16])),
+                group("blue", [0.0, 0.0, 1.0], 0, rect([11, 16], [0, 16])),
+            ],
+        ),
+        // Switched images: the panel's left half (lighting 0) and right half (lighting 1),
+        // white, one picture each (`--target a.png --target b.png`).
+        "lego-lamp-halves" => with_groups(
+            lego_lamp(Build::Printed(PRINTED)),
+            vec![
+                group("left", [1.0; 3], 0, rect([0, 8], [0, 16])),
+                group("right", [1.0; 3], 1, rect([8, 16], [0, 16])),
+            ],
+        ),
         _ => return None,
     };
     Some(Scene::new(scene).expect("presets are valid"))
@@ -111,4 +149,28 @@ fn paper_geometry(pixels: usize, cells: usize, lights: usize, build: Option<Buil
         build,
         light_groups: Vec::new(),
     }
+}
+
+fn with_groups(scene: Scene, light_groups: Vec<LightGroup>) -> Scene {
+    Scene {
+        light_groups,
+        ..scene
+    }
+}
+
+fn group(name: &str, colour: [f64; 3], lighting: usize, select: Select) -> LightGroup {
+    LightGroup {
+        name: name.into(),
+        colour,
+        lighting,
+        select,
+    }
+}
+
+fn strided(stride: [usize; 2], offset: [usize; 2]) -> Select {
+    Select::Grid(GridSelect::strided(stride, offset))
+}
+
+fn rect(columns: [usize; 2], rows: [usize; 2]) -> Select {
+    Select::Grid(GridSelect::rect(columns, rows))
 }

@@ -1,0 +1,160 @@
+//! The measurements of docs/colour.md: colour shadows against the best gray design, and switched
+//! images against the single-image optimum, each side by side on this machine.
+//!
+//! ```text
+//! cargo run --release --example lightings -- colour PRESET PICTURE OUT_DIR
+//! cargo run --release --example lightings -- switched A.png B.png OUT_DIR
+//! ```
+//!
+//! `colour`: the colour design (every group's colour, the colour target) and the gray design
+//! (the same layers' scene with every light white, optimised on the target's luminance by the
+//! default exact optimiser), both viewed under the preset's coloured lights; prints per-channel
+//! PSNR, CIEDE2000 mean and seconds, writes both shadows and the target as PNG.
+//! `switched`: `lego-lamp-halves` with one target per half, against each target's single-image
+//! optimum on `lego-lamp` (every light); prints each lighting's PSNR against its own and the
+//! other target, and seconds.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use softshadow::colour::luminance;
+use softshadow::design::{Design, LightingDesign};
+use softshadow::metrics::psnr;
+use softshadow::optimize::exact::{self, ExactOptions};
+use softshadow::optimize::lighting::LightingOptions;
+use softshadow::optimize::{Control, Problem};
+use softshadow::pipeline::lighting;
+use softshadow::render::Renderer;
+use softshadow::scene::{Scene, preset};
+use softshadow::{LayerGrid, imageio};
+
+fn control() -> Control {
+    Control {
+        seed: 1,
+        time_limit: None,
+        stop: Arc::new(AtomicBool::new(false)),
+    }
+}
+
+/// The best single-image design of `scene` (no groups) for `target`, and its seconds.
+fn single(scene: &Scene, target: Vec<f64>) -> (Vec<LayerGrid>, f64) {
+    let problem = Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        scene: scene.clone(),
+        target,
+        user_importance: None,
+    };
+    let t = Instant::now();
+    let out = exact::optimize(&problem, &ExactOptions::default(), &control(), &mut |_| {});
+    (out.layers, t.elapsed().as_secs_f64())
+}
+
+fn write(path: &Path, bytes: &[u8]) {
+    std::fs::write(path, bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+}
+
+fn colour(name: &str, picture: &Path, out: &Path) {
+    let scene = preset(name).unwrap_or_else(|| panic!("no preset {name}"));
+    let bytes = std::fs::read(picture).expect("picture");
+    let target = lighting::load_target(&scene, 0, &bytes, 1.0, "picture").expect("target");
+    let t = Instant::now();
+    let col = lighting::optimize(
+        &scene,
+        vec![target.clone()],
+        &LightingOptions::default(),
+        &control(),
+        &mut |_| {},
+    );
+    let colour_s = t.elapsed().as_secs_f64();
+    let lum: Vec<f64> = target.picture().rgb().into_iter().map(luminance).collect();
+    let plain = Scene {
+        light_groups: Vec::new(),
+        ..scene.clone()
+    };
+    let (gray_layers, gray_s) = single(&plain, lum.clone());
+    let white_psnr = psnr(&Renderer::new(&plain).physical(&gray_layers).brightness(), &lum);
+    let gray = LightingDesign {
+        design: Design::binary(scene.clone(), gray_layers, None),
+        targets: vec![target],
+    };
+    let gi = gray.images();
+    let (c, g) = (col.images.metrics[0], gi.metrics[0]);
+    println!("{name}: colour design  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {colour_s:.1} s",
+        c.psnr_db[0], c.psnr_db[1], c.psnr_db[2], c.mean_psnr_db, c.ciede2000);
+    println!("{name}: gray design    PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {gray_s:.1} s (under white light: {white_psnr:.2} dB vs luminance)",
+        g.psnr_db[0], g.psnr_db[1], g.psnr_db[2], g.mean_psnr_db, g.ciede2000);
+    println!(
+        "{name}: colour − gray: {:+.2} dB mean PSNR, {:+.2} CIEDE2000; time ratio colour/gray {:.2}",
+        c.mean_psnr_db - g.mean_psnr_db,
+        c.ciede2000 - g.ciede2000,
+        colour_s / gray_s
+    );
+    std::fs::create_dir_all(out).expect("out dir");
+    write(&out.join(format!("{name}-colour.png")), &col.images.shadows[0].bytes);
+    write(&out.join(format!("{name}-gray.png")), &gi.shadows[0].bytes);
+    write(&out.join("target-colour.png"), &col.images.targets[0].bytes);
+}
+
+fn switched(a: &Path, b: &Path, out: &Path) {
+    let scene = preset("lego-lamp-halves").unwrap();
+    let plain = preset("lego-lamp").unwrap();
+    let targets: Vec<_> = [a, b]
+        .iter()
+        .enumerate()
+        .map(|(l, p)| {
+            let bytes = std::fs::read(p).expect("picture");
+            lighting::load_target(&scene, l, &bytes, 1.0, "picture").expect("target")
+        })
+        .collect();
+    let pictures: Vec<Vec<f64>> = targets
+        .iter()
+        .map(|t| t.picture().channels[0].clone())
+        .collect();
+    let t = Instant::now();
+    let sw = lighting::optimize(
+        &scene,
+        targets,
+        &LightingOptions::default(),
+        &control(),
+        &mut |_| {},
+    );
+    let sw_s = t.elapsed().as_secs_f64();
+    let state = sw.design.state();
+    std::fs::create_dir_all(out).expect("out dir");
+    for l in 0..2 {
+        let img = &state.image(l)[0];
+        let own = psnr(img, &pictures[l]);
+        let other = psnr(img, &pictures[1 - l]);
+        let (layers, single_s) = single(&plain, pictures[l].clone());
+        let best = psnr(&Renderer::new(&plain).physical(&layers).brightness(), &pictures[l]);
+        println!(
+            "lighting {l}: PSNR vs own target {own:.2} dB, vs the other {other:.2} dB (margin {:+.2}); single-image optimum {best:.2} dB in {single_s:.1} s (gap {:.2} dB)",
+            own - other,
+            best - own
+        );
+        write(&out.join(format!("switched-{l}.png")), &sw.images.shadows[l].bytes);
+        let [w, h] = plain.screen.pixels;
+        let single_png = imageio::encode_gray_png(
+            w,
+            h,
+            &softshadow::render::to_gray8(&Renderer::new(&plain).physical(&layers).brightness()),
+        );
+        write(&out.join(format!("single-{l}.png")), &single_png);
+    }
+    println!("switched: {sw_s:.1} s for both lightings");
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+        ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
+        ["switched", a, b, out] => switched(Path::new(a), Path::new(b), Path::new(out)),
+        _ => {
+            eprintln!("usage: lightings colour PRESET PICTURE OUT | switched A.png B.png OUT");
+            std::process::exit(2);
+        }
+    }
+}
