@@ -48,6 +48,12 @@ pub fn run(args: Args) -> Result<()> {
     let limit = time_limit(args.time_limit)?;
     check_output_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
+    if design.scene.has_groups() {
+        anyhow::bail!(
+            "{}: a design with light groups is not post-processed yet (its costs are one image's, not every lighting's); export its layers as they are",
+            args.design.display()
+        );
+    }
     check_work(&design.scene, Work::Postprocess)?;
     let done = pipeline::postprocess_within(&design, &options, limit)
         .with_context(|| args.design.display().to_string())?;

@@ -173,6 +173,11 @@ impl ProblemFiles {
         self.check()?;
         check_output_dir("-o", out, &self.inputs())?;
         let scene = self.read_scene()?;
+        if scene.has_groups() {
+            return Err(InputError::Refused(
+                "the scene has light groups: optimise it with `softshadow optimize` (one --target per lighting); `run` does not take one yet".into(),
+            ));
+        }
         options.check_scene(&scene).map_err(InputError::Refused)?;
         let warning = estimate(&scene, work)
             .checked()

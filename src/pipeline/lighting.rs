@@ -152,7 +152,10 @@ pub fn optimize(
     provenance.insert("method".into(), "exact-lightings".into());
     provenance.insert("seed".into(), control.seed.into());
     provenance.insert("iterations".into(), outcome.iterations.into());
-    provenance.insert("seconds".into(), Value::from(outcome.seconds));
+    provenance.insert(
+        "seconds".into(),
+        Value::from((outcome.seconds * 1000.0).round() / 1000.0),
+    );
     provenance.insert("stopped_early".into(), outcome.stopped_early.into());
     let mut design = Design::binary(scene.clone(), outcome.layers, None);
     design.provenance = provenance;

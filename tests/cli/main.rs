@@ -1,6 +1,7 @@
 //! One integration-test binary that drives the real `softshadow` CLI, one module per area.
 
 mod build;
+mod colour;
 mod export;
 mod foundation;
 mod halftone;
