@@ -135,7 +135,7 @@ fn refusals_are_one_line() {
     assert_user_error(&out, "one lighting");
     let args = ["optimize", "--scene", &scene, "--target", a, "--target", a, "--edges", "-o", "x"];
     assert_user_error(&run_in(tmp.path(), &args), "--edges");
-    let out = run_in(tmp.path(), &["run", "--scene", &scene, "--target", a, "-o", "x"]);
+    let out = run_in(tmp.path(), &["run", a, "--scene", &scene, "-o", "x"]);
     assert_user_error(&out, "light groups");
     let args = ["optimize", "--scene", &scene, "--target", a, "--target", a, "-o", "d"];
     ok(&run_in(tmp.path(), &args));
