@@ -75,17 +75,24 @@ fn colour(name: &str, picture: &Path, out: &Path) {
         ..scene.clone()
     };
     let (gray_layers, gray_s) = single(&plain, lum.clone());
-    let white_psnr = psnr(&Renderer::new(&plain).physical(&gray_layers).brightness(), &lum);
+    let white_psnr = psnr(
+        &Renderer::new(&plain).physical(&gray_layers).brightness(),
+        &lum,
+    );
     let gray = LightingDesign {
         design: Design::binary(scene.clone(), gray_layers, None),
         targets: vec![target],
     };
     let gi = gray.images();
     let (c, g) = (col.images.metrics[0], gi.metrics[0]);
-    println!("{name}: colour design  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {colour_s:.1} s",
-        c.psnr_db[0], c.psnr_db[1], c.psnr_db[2], c.mean_psnr_db, c.ciede2000);
-    println!("{name}: gray design    PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {gray_s:.1} s (under white light: {white_psnr:.2} dB vs luminance)",
-        g.psnr_db[0], g.psnr_db[1], g.psnr_db[2], g.mean_psnr_db, g.ciede2000);
+    println!(
+        "{name}: colour design  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {colour_s:.1} s",
+        c.psnr_db[0], c.psnr_db[1], c.psnr_db[2], c.mean_psnr_db, c.ciede2000
+    );
+    println!(
+        "{name}: gray design    PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {gray_s:.1} s (under white light: {white_psnr:.2} dB vs luminance)",
+        g.psnr_db[0], g.psnr_db[1], g.psnr_db[2], g.mean_psnr_db, g.ciede2000
+    );
     println!(
         "{name}: colour − gray: {:+.2} dB mean PSNR, {:+.2} CIEDE2000; time ratio colour/gray {:.2}",
         c.mean_psnr_db - g.mean_psnr_db,
@@ -93,7 +100,10 @@ fn colour(name: &str, picture: &Path, out: &Path) {
         colour_s / gray_s
     );
     std::fs::create_dir_all(out).expect("out dir");
-    write(&out.join(format!("{name}-colour.png")), &col.images.shadows[0].bytes);
+    write(
+        &out.join(format!("{name}-colour.png")),
+        &col.images.shadows[0].bytes,
+    );
     write(&out.join(format!("{name}-gray.png")), &gi.shadows[0].bytes);
     write(&out.join("target-colour.png"), &col.images.targets[0].bytes);
 }
@@ -129,13 +139,19 @@ fn switched(a: &Path, b: &Path, out: &Path) {
         let own = psnr(img, &pictures[l]);
         let other = psnr(img, &pictures[1 - l]);
         let (layers, single_s) = single(&plain, pictures[l].clone());
-        let best = psnr(&Renderer::new(&plain).physical(&layers).brightness(), &pictures[l]);
+        let best = psnr(
+            &Renderer::new(&plain).physical(&layers).brightness(),
+            &pictures[l],
+        );
         println!(
             "lighting {l}: PSNR vs own target {own:.2} dB, vs the other {other:.2} dB (margin {:+.2}); single-image optimum {best:.2} dB in {single_s:.1} s (gap {:.2} dB)",
             own - other,
             best - own
         );
-        write(&out.join(format!("switched-{l}.png")), &sw.images.shadows[l].bytes);
+        write(
+            &out.join(format!("switched-{l}.png")),
+            &sw.images.shadows[l].bytes,
+        );
         let [w, h] = plain.screen.pixels;
         let single_png = imageio::encode_gray_png(
             w,
@@ -149,7 +165,12 @@ fn switched(a: &Path, b: &Path, out: &Path) {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+    match args
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>()
+        .as_slice()
+    {
         ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
         ["switched", a, b, out] => switched(Path::new(a), Path::new(b), Path::new(out)),
         _ => {

@@ -282,7 +282,9 @@ pub fn load_picture_rgb(
     );
     let encoded: Vec<[u8; 3]> = resized
         .pixels()
-        .map(|p| p.0.map(|v| ((v as f64).clamp(0.0, 1.0) * 255.0).round() as u8))
+        .map(|p| {
+            p.0.map(|v| ((v as f64).clamp(0.0, 1.0) * 255.0).round() as u8)
+        })
         .collect();
     let linear = encoded
         .iter()
@@ -304,8 +306,8 @@ pub fn decode_rgb8(bytes: &[u8], what: &str) -> Result<(usize, usize, Vec<[u8; 3
 pub fn encode_rgb_png(width: usize, height: usize, pixels: &[[u8; 3]]) -> Vec<u8> {
     assert_eq!(pixels.len(), width * height);
     let raw = pixels.iter().flatten().copied().collect();
-    let img = image::RgbImage::from_raw(width as u32, height as u32, raw)
-        .expect("buffer size matches");
+    let img =
+        image::RgbImage::from_raw(width as u32, height as u32, raw).expect("buffer size matches");
     let mut out = Vec::new();
     img.write_to(&mut Cursor::new(&mut out), ImageFormat::Png)
         .expect("encoding into memory cannot fail");

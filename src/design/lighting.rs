@@ -299,7 +299,9 @@ pub fn read_lighting_design(path: &Path) -> Result<LightingDesign, DesignError> 
             transfer,
         });
     }
-    design.extra.insert("lightings".into(), Value::Array(list.clone()));
+    design
+        .extra
+        .insert("lightings".into(), Value::Array(list.clone()));
     Ok(LightingDesign { design, targets })
 }
 
@@ -360,6 +362,11 @@ mod tests {
         assert!(back.design.is_lighting());
         assert_eq!(back.images(), images);
         // The old reader reads the layers but never a target for a lighting design.
-        assert!(super::super::read_design(tmp.path()).unwrap().target.is_none());
+        assert!(
+            super::super::read_design(tmp.path())
+                .unwrap()
+                .target
+                .is_none()
+        );
     }
 }

@@ -145,12 +145,20 @@ fn coarsen(problem: &LightingProblem, min_cells: usize) -> Option<LightingProble
             scene: problem.scene.clone(),
             target,
             user_importance: weight,
-            init: problem.scene.layers.iter().map(LayerGrid::open_for).collect(),
+            init: problem
+                .scene
+                .layers
+                .iter()
+                .map(LayerGrid::open_for)
+                .collect(),
             fixed: vec![false; problem.scene.layers.len()],
         };
         super::coarse::coarsen(&p, min_cells, false)
     };
-    let first = half(problem.targets[0].channels[0].clone(), problem.weight.clone())?;
+    let first = half(
+        problem.targets[0].channels[0].clone(),
+        problem.weight.clone(),
+    )?;
     let targets = problem
         .targets
         .iter()
@@ -190,7 +198,12 @@ fn solve(
     if options.coarse_to_fine
         && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
     {
-        let open = coarse.scene.layers.iter().map(LayerGrid::open_for).collect();
+        let open = coarse
+            .scene
+            .layers
+            .iter()
+            .map(LayerGrid::open_for)
+            .collect();
         let (layers, stopped) = solve(&coarse, open, options, log, rng);
         init = layers.iter().map(upsample).collect();
         if stopped {
@@ -210,8 +223,8 @@ fn solve(
     let mut stopped = !descend(&mut state, &mut order, log, rng);
     if !stopped {
         let groups = problem.scene.groups().len();
-        let share = options.level_work
-            / (order.len().max(1) * problem.scene.pixel_count() * groups) as f64;
+        let share =
+            options.level_work / (order.len().max(1) * problem.scene.pixel_count() * groups) as f64;
         let sweeps = if share >= options.min_sweeps as f64 {
             (share as usize).min(options.max_sweeps)
         } else {
@@ -225,8 +238,8 @@ fn solve(
                 .filter(|&d| d > 1e-12)
                 .collect();
             uphill.sort_by(f64::total_cmp);
-            let t0 = uphill.get(uphill.len() / 2).copied().unwrap_or(0.0)
-                * options.start_temperature;
+            let t0 =
+                uphill.get(uphill.len() / 2).copied().unwrap_or(0.0) * options.start_temperature;
             best = (state.energy(), state.layers().to_vec());
             for s in 0..sweeps {
                 if t0 <= 0.0 {
@@ -341,8 +354,12 @@ mod tests {
         let scene = Scene::new(scene).unwrap();
         let n = scene.pixel_count();
         let [nx, _] = scene.screen.pixels;
-        let a = (0..n).map(|p| if p % nx < nx / 2 { 0.9 } else { 0.2 }).collect();
-        let b = (0..n).map(|p| if p / nx < nx / 2 { 0.8 } else { 0.1 }).collect();
+        let a = (0..n)
+            .map(|p| if p % nx < nx / 2 { 0.9 } else { 0.2 })
+            .collect();
+        let b = (0..n)
+            .map(|p| if p / nx < nx / 2 { 0.8 } else { 0.1 })
+            .collect();
         LightingProblem {
             scene,
             targets: vec![Picture::gray(a), Picture::gray(b)],
@@ -384,6 +401,11 @@ mod tests {
             None,
         );
         let done = Lightings::new(&p.scene, a.layers, &p.targets, None);
-        assert!(done.energy() < 0.5 * open.energy(), "{} vs {}", done.energy(), open.energy());
+        assert!(
+            done.energy() < 0.5 * open.energy(),
+            "{} vs {}",
+            done.energy(),
+            open.energy()
+        );
     }
 }

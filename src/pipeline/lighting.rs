@@ -40,8 +40,7 @@ pub fn load_target(
     let pixels = scene.screen.pixels;
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     if is_colour_lighting(scene, l) {
-        let (encoded, _) =
-            imageio::load_picture_rgb(bytes, pixels, aspect, Transfer::Srgb, name)?;
+        let (encoded, _) = imageio::load_picture_rgb(bytes, pixels, aspect, Transfer::Srgb, name)?;
         Ok(LightingTarget {
             colour: true,
             encoded,
@@ -80,7 +79,13 @@ pub fn read_targets(
         .enumerate()
         .map(|(l, p)| {
             let bytes = read_picture(p)?;
-            Ok(load_target(scene, l, &bytes, gamma, &p.display().to_string())?)
+            Ok(load_target(
+                scene,
+                l,
+                &bytes,
+                gamma,
+                &p.display().to_string(),
+            )?)
         })
         .collect()
 }
@@ -144,7 +149,10 @@ pub fn optimize(
 ) -> LightingOptimized {
     let problem = LightingProblem {
         scene: scene.clone(),
-        targets: targets.iter().map(LightingTarget::picture).collect::<Vec<Picture>>(),
+        targets: targets
+            .iter()
+            .map(LightingTarget::picture)
+            .collect::<Vec<Picture>>(),
         weight: None,
     };
     let outcome = lighting::optimize(&problem, options, control, on_step);

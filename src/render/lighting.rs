@@ -111,7 +111,11 @@ impl Lightings {
         weight: Option<Vec<f64>>,
     ) -> Lightings {
         let groups = scene.groups();
-        assert_eq!(targets.len(), scene.lighting_count(), "one target per lighting");
+        assert_eq!(
+            targets.len(),
+            scene.lighting_count(),
+            "one target per lighting"
+        );
         let n = scene.pixel_count();
         let engines: Vec<Engine> = groups
             .iter()
@@ -258,7 +262,11 @@ impl Lightings {
     /// other flip has touched the cell's footprint.
     pub fn count(&self, k: usize, cell: usize) -> (f64, GroupRays) {
         let rays: GroupRays = self.engines.iter().map(|e| e.count(k, cell)).collect();
-        let s = if self.layers()[k].blocker[cell] { 1.0 } else { -1.0 };
+        let s = if self.layers()[k].blocker[cell] {
+            1.0
+        } else {
+            -1.0
+        };
         let d = SCRATCH.with_borrow_mut(|(acc, touched)| {
             if acc.len() != self.pixels {
                 *acc = vec![0.0; self.pixels];
@@ -288,7 +296,11 @@ impl Lightings {
 
     /// Flip a cell counted by [`Lightings::count`] on the current state.
     pub fn flip_counted(&mut self, k: usize, cell: usize, d: f64, rays: GroupRays) {
-        let s = if self.layers()[k].blocker[cell] { 1.0 } else { -1.0 };
+        let s = if self.layers()[k].blocker[cell] {
+            1.0
+        } else {
+            -1.0
+        };
         for ch in &mut self.channels {
             for &(g, a) in &ch.terms {
                 for &(p, m) in &rays[g].1 {
@@ -297,7 +309,11 @@ impl Lightings {
                     ch.resid[p] = ch.image[p] - ch.target[p];
                 }
             }
-            self.updates += ch.terms.iter().map(|&(g, _)| rays[g].1.len()).sum::<usize>();
+            self.updates += ch
+                .terms
+                .iter()
+                .map(|&(g, _)| rays[g].1.len())
+                .sum::<usize>();
         }
         for (e, (dg, r)) in self.engines.iter_mut().zip(rays) {
             e.flip_counted(k, cell, dg, r);
@@ -402,7 +418,11 @@ mod tests {
         for (l, t) in targets.iter().enumerate() {
             for (c, tc) in t.channels.iter().enumerate() {
                 let a = |g: &crate::scene::Group| {
-                    if t.is_colour() { g.colour[c] } else { luminance(g.colour) }
+                    if t.is_colour() {
+                        g.colour[c]
+                    } else {
+                        luminance(g.colour)
+                    }
                 };
                 let d: f64 = groups
                     .iter()
@@ -445,7 +465,10 @@ mod tests {
             let layers = random_layers(&mut rng, &scene);
             let mut state = Lightings::new(&scene, layers.clone(), &targets, None);
             let e0 = reference_energy(&scene, &layers, &targets);
-            assert!((state.energy() - e0).abs() < 1e-9 * (1.0 + e0), "case {case}");
+            assert!(
+                (state.energy() - e0).abs() < 1e-9 * (1.0 + e0),
+                "case {case}"
+            );
             for _ in 0..6 {
                 let k = rng.below(scene.layers.len());
                 let c = rng.below(state.cells(k));

@@ -91,7 +91,9 @@ impl GridSelect {
     fn axes(&self, count: [usize; 2]) -> [Vec<usize>; 2] {
         let range = |r: Option<[usize; 2]>, n: usize, a: usize| {
             let [lo, hi] = r.unwrap_or([0, n]);
-            (lo + self.offset[a]..hi).step_by(self.stride[a].max(1)).collect()
+            (lo + self.offset[a]..hi)
+                .step_by(self.stride[a].max(1))
+                .collect()
         };
         [
             range(self.columns, count[0], 0),
@@ -227,7 +229,9 @@ impl Scene {
         if lightings > MAX_LIGHTINGS {
             return Err(invalid(
                 "light_groups",
-                format!("{lightings} lightings is more than the {MAX_LIGHTINGS} one scene may have"),
+                format!(
+                    "{lightings} lightings is more than the {MAX_LIGHTINGS} one scene may have"
+                ),
             ));
         }
         let mut owner: Vec<Vec<Option<usize>>> = vec![vec![None; n]; lightings];
@@ -251,7 +255,10 @@ impl Scene {
                 }
             }
             if g.colour.iter().all(|&v| v == 0.0) {
-                return Err(invalid(f("colour"), "a group must emit some light (not [0, 0, 0])"));
+                return Err(invalid(
+                    f("colour"),
+                    "a group must emit some light (not [0, 0, 0])",
+                ));
             }
             match (&g.select, &self.lights) {
                 (Select::Grid(_), Lights::Points(_)) => {
@@ -318,7 +325,9 @@ impl Scene {
             if !groups.iter().any(|g| g.lighting == l) {
                 return Err(invalid(
                     "light_groups",
-                    format!("lighting {l} has no group (lightings are numbered 0, 1, … with none skipped)"),
+                    format!(
+                        "lighting {l} has no group (lightings are numbered 0, 1, … with none skipped)"
+                    ),
                 ));
             }
         }
@@ -366,7 +375,11 @@ mod tests {
         assert_eq!(sub.len(), 3 * 2);
         for (&i, p) in g.lights.iter().zip(&sub) {
             for a in 0..3 {
-                assert!((all[i][a] - p[a]).abs() < 1e-9, "{i}: {:?} vs {p:?}", all[i]);
+                assert!(
+                    (all[i][a] - p[a]).abs() < 1e-9,
+                    "{i}: {:?} vs {p:?}",
+                    all[i]
+                );
             }
         }
     }
@@ -385,14 +398,33 @@ mod tests {
     fn rules_are_one_line_each() {
         let all = || Select::Grid(GridSelect::strided([1, 1], [0, 0]));
         let cases: Vec<(Vec<LightGroup>, &str)> = vec![
-            (vec![group("a", 0, all()), group("b", 0, all())], "already in light_groups[0]"),
-            (vec![group("a", 1, all())], "lighting 0 has no group"),
-            (vec![group("a", 0, all()), group("a", 1, all())], "already the name"),
-            (vec![group("a", 0, Select::Indices(vec![64]))], "not one of the scene's 64"),
-            (vec![group("a", 0, Select::Indices(vec![3, 3]))], "listed twice"),
-            (vec![group("a", 0, Select::Indices(vec![]))], "selects no light"),
             (
-                vec![group("a", 0, Select::Grid(GridSelect::rect([4, 4], [0, 8])))],
+                vec![group("a", 0, all()), group("b", 0, all())],
+                "already in light_groups[0]",
+            ),
+            (vec![group("a", 1, all())], "lighting 0 has no group"),
+            (
+                vec![group("a", 0, all()), group("a", 1, all())],
+                "already the name",
+            ),
+            (
+                vec![group("a", 0, Select::Indices(vec![64]))],
+                "not one of the scene's 64",
+            ),
+            (
+                vec![group("a", 0, Select::Indices(vec![3, 3]))],
+                "listed twice",
+            ),
+            (
+                vec![group("a", 0, Select::Indices(vec![]))],
+                "selects no light",
+            ),
+            (
+                vec![group(
+                    "a",
+                    0,
+                    Select::Grid(GridSelect::rect([4, 4], [0, 8])),
+                )],
                 "lo < hi",
             ),
             (

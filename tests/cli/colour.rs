@@ -76,7 +76,9 @@ fn a_colour_target_gives_a_colour_design_the_same_for_a_seed() {
     let picture = fixtures().join("astronaut-colour.png");
     let picture = picture.to_str().unwrap();
     for out in ["a", "b"] {
-        let args = ["optimize", "--scene", &scene, "--target", picture, "-o", out];
+        let args = [
+            "optimize", "--scene", &scene, "--target", picture, "-o", out,
+        ];
         let said = ok(&run_in(tmp.path(), &args));
         assert!(said.contains("CIEDE2000 mean"), "{said}");
     }
@@ -90,7 +92,12 @@ fn a_colour_target_gives_a_colour_design_the_same_for_a_seed() {
     // The shadow is RGB (colour type 2 in the PNG header).
     let shadow = std::fs::read(tmp.path().join("a/shadows/00.png")).unwrap();
     assert_eq!(shadow[25], 2, "colour type of the shadow PNG");
-    for f in ["layers/00.png", "layers/01.png", "shadows/00.png", "targets/00.png"] {
+    for f in [
+        "layers/00.png",
+        "layers/01.png",
+        "shadows/00.png",
+        "targets/00.png",
+    ] {
         let a = std::fs::read(tmp.path().join("a").join(f)).unwrap();
         let b = std::fs::read(tmp.path().join("b").join(f)).unwrap();
         assert_eq!(a, b, "{f} differs between two runs of one seed");
@@ -104,13 +111,21 @@ fn two_targets_on_two_lightings_and_render_renders_both() {
     let a = fixtures().join("astronaut.png");
     let b = fixtures().join("horse.png");
     let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
-    let args = ["optimize", "--scene", &scene, "--target", a, "--target", b, "-o", "d"];
+    let args = [
+        "optimize", "--scene", &scene, "--target", a, "--target", b, "-o", "d",
+    ];
     let said = ok(&run_in(tmp.path(), &args));
     assert!(said.contains("lighting 1: physical PSNR"), "{said}");
     let d = json(&tmp.path().join("d/design.json"));
     assert_eq!(d["lightings"].as_array().unwrap().len(), 2);
-    let said = ok(&run_in(tmp.path(), &["render", "--design", "d", "-o", "r.png"]));
-    assert!(said.contains("lighting 0: r-00.png") && said.contains("lighting 1: r-01.png"), "{said}");
+    let said = ok(&run_in(
+        tmp.path(),
+        &["render", "--design", "d", "-o", "r.png"],
+    ));
+    assert!(
+        said.contains("lighting 0: r-00.png") && said.contains("lighting 1: r-01.png"),
+        "{said}"
+    );
     // render's images are the design's shadows.
     for l in 0..2 {
         assert_eq!(
@@ -126,18 +141,27 @@ fn refusals_are_one_line() {
     let scene = halves(tmp.path());
     let a = fixtures().join("astronaut.png");
     let a = a.to_str().unwrap();
-    let out = run_in(tmp.path(), &["optimize", "--scene", &scene, "--target", a, "-o", "x"]);
+    let out = run_in(
+        tmp.path(),
+        &["optimize", "--scene", &scene, "--target", a, "-o", "x"],
+    );
     assert_user_error(&out, "2 lightings");
     let out = run_in(
         tmp.path(),
-        &["optimize", "--preset", "small", "--target", a, "--target", a, "-o", "x"],
+        &[
+            "optimize", "--preset", "small", "--target", a, "--target", a, "-o", "x",
+        ],
     );
     assert_user_error(&out, "one lighting");
-    let args = ["optimize", "--scene", &scene, "--target", a, "--target", a, "--edges", "-o", "x"];
+    let args = [
+        "optimize", "--scene", &scene, "--target", a, "--target", a, "--edges", "-o", "x",
+    ];
     assert_user_error(&run_in(tmp.path(), &args), "--edges");
     let out = run_in(tmp.path(), &["run", a, "--scene", &scene, "-o", "x"]);
     assert_user_error(&out, "light groups");
-    let args = ["optimize", "--scene", &scene, "--target", a, "--target", a, "-o", "d"];
+    let args = [
+        "optimize", "--scene", &scene, "--target", a, "--target", a, "-o", "d",
+    ];
     ok(&run_in(tmp.path(), &args));
     let out = run_in(tmp.path(), &["postprocess", "--design", "d", "-o", "p"]);
     assert_user_error(&out, "light groups");
