@@ -251,14 +251,14 @@ pub fn load_picture(
 /// Load a colour target like [`load_picture`] (crop to the screen's aspect, resample to
 /// `pixels`), keeping the three channels: 8-bit encoded values quantised first (so the saved
 /// target PNG is exactly what was optimised for), then decoded to linear light by `transfer`.
-/// Returns the encoded 8-bit RGB (for the target PNG) and the linear values, one per pixel.
+/// Returns the encoded 8-bit RGB (for the target PNG) and the linear values.
 pub fn load_picture_rgb(
     bytes: &[u8],
     pixels: [usize; 2],
     aspect: f64,
     transfer: crate::colour::Transfer,
     what: &str,
-) -> Result<(Vec<[u8; 3]>, Vec<[f64; 3]>), ImageIoError> {
+) -> Result<RgbPicture, ImageIoError> {
     let img = decode(bytes, what)?;
     refuse_transparent(&img, what)?;
     let rgb = img.to_rgb32f();
@@ -290,7 +290,16 @@ pub fn load_picture_rgb(
         .iter()
         .map(|p| p.map(|v| transfer.decode(v as f64 / 255.0)))
         .collect();
-    Ok((encoded, linear))
+    Ok(RgbPicture { encoded, linear })
+}
+
+/// A colour picture at screen resolution, one entry per pixel, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbPicture {
+    /// The 8-bit encoded values.
+    pub encoded: Vec<[u8; 3]>,
+    /// The same decoded to linear light.
+    pub linear: Vec<[f64; 3]>,
 }
 
 /// Decode an image at screen resolution as 8-bit RGB (a design's colour target).

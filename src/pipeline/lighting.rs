@@ -40,7 +40,8 @@ pub fn load_target(
     let pixels = scene.screen.pixels;
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     if is_colour_lighting(scene, l) {
-        let (encoded, _) = imageio::load_picture_rgb(bytes, pixels, aspect, Transfer::Srgb, name)?;
+        let encoded =
+            imageio::load_picture_rgb(bytes, pixels, aspect, Transfer::Srgb, name)?.encoded;
         Ok(LightingTarget {
             colour: true,
             encoded,
