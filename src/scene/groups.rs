@@ -155,6 +155,27 @@ impl Scene {
             .collect()
     }
 
+    /// Per lighting its name (its groups' names joined by `+`) and the linear RGB of every
+    /// light of the scene in that lighting, in [`Scene::light_positions`] order (`[0, 0, 0]`
+    /// for a light it leaves off): the input of an LED plan. Without groups: one lighting
+    /// `"all"` with every light white.
+    pub fn lighting_colours(&self) -> Vec<(String, Vec<[f64; 3]>)> {
+        let groups = self.groups();
+        (0..self.lighting_count())
+            .map(|l| {
+                let mut colours = vec![[0.0; 3]; self.light_count()];
+                let mut names = Vec::new();
+                for g in groups.iter().filter(|g| g.lighting == l) {
+                    names.push(g.name.clone());
+                    for &i in &g.lights {
+                        colours[i] = g.colour;
+                    }
+                }
+                (names.join("+"), colours)
+            })
+            .collect()
+    }
+
     /// The light indices a selection names, ascending (unchecked: out-of-range grid ranges are
     /// clipped; validation refuses them first).
     fn selected(&self, select: &Select) -> Vec<usize> {
@@ -441,6 +462,32 @@ mod tests {
         }
         // Two lightings may share lights.
         assert!(with(vec![group("a", 0, all()), group("b", 1, all())]).is_ok());
+    }
+
+    #[test]
+    fn lighting_colours_give_every_light_its_groups_colour() {
+        let s = preset("lego-lamp-bayer").unwrap();
+        let l = s.lighting_colours();
+        assert_eq!(l.len(), 1);
+        assert_eq!(l[0].0, "red+green-a+green-b+blue");
+        let c = &l[0].1;
+        // Row 0: red, green, red, …; row 1: green, blue, …
+        assert_eq!(
+            (c[0], c[1], c[16], c[17]),
+            (
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 0.0, 1.0]
+            )
+        );
+        let h = preset("lego-lamp-halves").unwrap().lighting_colours();
+        assert_eq!(
+            (h[0].1[7], h[0].1[8], h[1].1[8]),
+            ([1.0; 3], [0.0; 3], [1.0; 3])
+        );
+        let plain = preset("small").unwrap().lighting_colours();
+        assert!(plain.len() == 1 && plain[0].1.iter().all(|&c| c == [1.0; 3]));
     }
 
     #[test]
