@@ -148,7 +148,7 @@ fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
     let mut inputs = args.target.clone();
     inputs.extend(args.scene.clone());
     check_output_dir("-o", &args.output, &inputs)?;
-    softshadow::pipeline::estimate(&scene, Work::Optimize)
+    lighting::estimate(&scene, Work::Optimize)
         .checked()
         .map_err(anyhow::Error::msg)
         .map(warn)?;

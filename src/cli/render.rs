@@ -86,6 +86,8 @@ fn render_lightings(args: &Args, d: softshadow::design::Design) -> Result<()> {
             "a scene with light groups renders only its physical image per lighting (no --model, --cumulative or --halftone)"
         );
     }
+    let warning = softshadow::pipeline::lighting::estimate(&d.scene, Work::Render).checked();
+    super::common::warn(warning.map_err(anyhow::Error::msg)?);
     let with_targets = d.is_lighting();
     let design = match (&args.design, with_targets) {
         (Some(path), true) => read_lighting_design(path)?,

@@ -20,6 +20,26 @@ use crate::optimize::{Control, Step};
 use crate::render::lighting::Picture;
 use crate::scene::Scene;
 
+/// The work of `work` on a scene with light groups: one engine per group, so the sum of each
+/// group scene's estimate (each counts the screen's own arrays again: a little over, never
+/// under).
+pub fn estimate(scene: &Scene, work: super::Work) -> super::Estimate {
+    scene
+        .groups()
+        .iter()
+        .map(|g| super::estimate(&g.scene, work))
+        .fold(
+            super::Estimate {
+                ray_tests: 0.0,
+                bytes: 0.0,
+            },
+            |a, b| super::Estimate {
+                ray_tests: a.ray_tests + b.ray_tests,
+                bytes: a.bytes + b.bytes,
+            },
+        )
+}
+
 /// Whether lighting `l` of `scene` is coloured (some group of it emits unequal R, G, B).
 pub fn is_colour_lighting(scene: &Scene, l: usize) -> bool {
     scene
