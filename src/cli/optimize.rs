@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long, value_name = "S.json")]
     scene: Option<PathBuf>,
     /// A preset scene instead of a file (paper-fig10, small, lego-lamp, paper-fig10-film,
-    /// lego-lamp-film).
+    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves).
     #[arg(long, value_name = "NAME")]
     preset: Option<String>,
     /// Target picture (any common format; gray or colour, any size). A scene with light
