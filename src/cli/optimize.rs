@@ -131,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
 fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
     use softshadow::input::check_output_dir;
     use softshadow::optimize::lighting::LightingOptions;
-    use softshadow::pipeline::{Layers, Method, lighting};
+    use softshadow::pipeline::{Effort, Layers, Method, lighting};
     let unsupported = [
         (args.importance.is_some(), "--importance"),
         (args.edges, "--edges"),
@@ -139,6 +139,7 @@ fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
         (!args.init_layer.is_empty(), "--init-layer"),
         (args.search.method != Method::Exact, "--method paper"),
         (args.search.layers != Layers::Binary, "--layers gray"),
+        (args.search.effort != Effort::Default, "--effort"),
     ];
     if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
         anyhow::bail!(
