@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# How well `--time-limit` is honoured: runs `optimize`, `postprocess` and `run` with a limit at
+# several scales and both methods, and prints one table row per command: the limit, the wall
+# time, one render's time of the same design (`softshadow render`, measured right after, on the
+# machine as loaded then) and the overrun in renders, (wall − limit) / render. The bound
+# `docs/reliability.md` promises is wall ≤ 1.1 · limit + one render; the last column says
+# whether it held.
+#
+# Usage: scripts/time_limits.sh [LIMIT...]   (seconds; default 0.25 and 2)
+# Environment: SOFTSHADOW (the binary; default target/release/softshadow), SCALES (default
+# "small lego-lamp paper-fig10 fig10x2 points"), METHODS (default "exact paper").
+#
+# Scales: the three presets; fig10x2 is paper-fig10 with twice the pixels and cells per axis
+# (same 64² lights); points is 1024 point lights over 256² pixels and three 64² layers, where
+# one render (the per-ray path) is longer than a small limit.
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")/.." && pwd)
+bin=${SOFTSHADOW:-$here/target/release/softshadow}
+target=$here/fixtures/horse.png
+limits=("$@")
+[ ${#limits[@]} -gt 0 ] || limits=(0.25 2)
+scales=${SCALES:-"small lego-lamp paper-fig10 fig10x2 points"}
+methods=${METHODS:-"exact paper"}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# The scene flags of a scale (writing its scene file when it is not a preset).
+scene_of() {
+    case $1 in
+    fig10x2)
+        "$bin" scene --preset paper-fig10 | python3 -c '
+import json, sys
+s = json.load(sys.stdin)
+s["screen"]["pixels"] = [2 * v for v in s["screen"]["pixels"]]
+for l in s["layers"]:
+    l["cells"] = [2 * v for v in l["cells"]]
+print(json.dumps(s))' >"$work/fig10x2.json"
+        echo "--scene $work/fig10x2.json"
+        ;;
+    points)
+        "$bin" scene --preset small | python3 -c '
+import json, sys
+s = json.load(sys.stdin)
+n = 32
+at = lambda i: -150.0 + 300.0 * (i + 0.5) / n
+s["lights"] = {"points": [[at(i % n), at(i // n), 1200.0] for i in range(n * n)]}
+s["screen"]["pixels"] = [256, 256]
+base = s["layers"][0]
+s["layers"] = [dict(base, z=300.0 + 200.0 * k, cells=[64, 64]) for k in range(3)]
+print(json.dumps(s))' >"$work/points.json"
+        echo "--scene $work/points.json"
+        ;;
+    *) echo "--preset $1" ;;
+    esac
+}
+
+# Wall seconds of a command (its output discarded; a failure stops the script).
+wall() {
+    local t0 t1
+    t0=$(date +%s.%N)
+    "$@" >/dev/null 2>"$work/err" || {
+        echo "failed: $*" >&2
+        cat "$work/err" >&2
+        exit 1
+    }
+    t1=$(date +%s.%N)
+    echo "$t1 - $t0" | bc -l
+}
+
+row() { # command scale method limit wall render
+    python3 -c '
+import sys
+cmd, scale, method, limit, wall, render = sys.argv[1:]
+limit, wall, render = float(limit), float(wall), float(render)
+over = (wall - limit) / render if render > 0 else float("inf")
+ok = "yes" if wall <= 1.1 * limit + render else "NO"
+print(f"| {cmd} | {scale} | {method} | {limit:g} | {wall:.2f} | {render:.2f} | {over:+.1f} | {ok} |")
+' "$@"
+}
+
+echo "| command | scale | method | limit s | wall s | one render s | overrun (renders) | within 1.1·limit + render |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
+for scale in $scales; do
+    # shellcheck disable=SC2046 # the flags are words
+    set -- $(scene_of "$scale")
+    for method in $methods; do
+        for limit in "${limits[@]}"; do
+            d=$work/$scale-$method-$limit
+            mkdir -p "$d"
+            w=$(wall "$bin" optimize "$@" --target "$target" --method "$method" \
+                -o "$d/o" --time-limit "$limit")
+            r=$(wall "$bin" render --design "$d/o" -o "$d/o.png")
+            row optimize "$scale" "$method" "$limit" "$w" "$r"
+            w=$(wall "$bin" postprocess --design "$d/o" -o "$d/p" --time-limit "$limit")
+            r=$(wall "$bin" render --design "$d/p" -o "$d/p.png")
+            row postprocess "$scale" "$method" "$limit" "$w" "$r"
+            w=$(wall "$bin" run "$target" "$@" --method "$method" -o "$d/r" \
+                --time-limit "$limit")
+            r=$(wall "$bin" render --design "$d/r/postprocess" -o "$d/r.png")
+            row run "$scale" "$method" "$limit" "$w" "$r"
+        done
+    done
+done
