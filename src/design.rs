@@ -12,7 +12,7 @@ use crate::atomic::FileSet;
 use crate::grid::{GrayGrid, LayerGrid, LayerKind};
 use crate::imageio::{self, ImageIoError};
 use crate::metrics::Metrics;
-use crate::render::Renderer;
+use crate::render::{Renderer, Shadow};
 use crate::scene::{Scene, SceneError};
 
 /// The format tag written in `design.json` of a design whose layers are all binary: version 2,
@@ -155,28 +155,45 @@ impl Design {
     /// one render instead of one per layer (plus one for a build): what a command whose time
     /// limit leaves no room for them still writes (`docs/reliability.md`).
     pub fn images_with(&self, renderer: &Renderer, extras: bool) -> DesignImages {
-        let [w, h] = self.scene.screen.pixels;
-        let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
+        self.images_and_shadow(renderer, extras).0
+    }
+
+    /// [`Design::images_with`] and the physical shadow it was made from, so that a later stage
+    /// (the export's `shadow.png` and glTF texture) reuses it instead of rendering again.
+    pub fn images_and_shadow(&self, renderer: &Renderer, extras: bool) -> (DesignImages, Shadow) {
         // The last cumulative image has every layer engaged: it is the physical shadow, so the
         // scene is rendered once per layer, not once more.
-        let cumulative_shadows = if extras {
+        let mut cumulative = if extras {
             renderer.cumulative_mixed(&self.layers, &self.gray)
         } else {
             vec![renderer.physical_mixed(&self.layers, &self.gray)]
         };
-        let shadow = cumulative_shadows
-            .last()
-            .expect("a valid scene has at least one layer")
-            .clone();
-        let cumulative_shadows = if extras {
-            cumulative_shadows
+        let shadow = if extras {
+            cumulative
+                .last()
+                .expect("a valid scene has at least one layer")
+                .clone()
         } else {
-            Vec::new()
+            cumulative.pop().expect("one render")
         };
-        let cumulative = cumulative_shadows
-            .iter()
-            .map(|s| screen(s.to_gray8()))
-            .collect();
+        let ideal = (extras && self.scene.build.is_some())
+            .then(|| renderer.ideal_mixed(&self.layers, &self.gray));
+        let images = self.images_of(&shadow, &cumulative, ideal.as_ref());
+        (images, shadow)
+    }
+
+    /// The design's pictures from renders already made: its physical `shadow`, the
+    /// `cumulative` shadows (none to leave them out) and the `ideal` one (none to leave it out).
+    /// No render; what [`Design::images_with`] builds once it has rendered.
+    pub fn images_of(
+        &self,
+        shadow: &Shadow,
+        cumulative: &[Shadow],
+        ideal: Option<&Shadow>,
+    ) -> DesignImages {
+        let [w, h] = self.scene.screen.pixels;
+        let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
+        let cumulative = cumulative.iter().map(|s| screen(s.to_gray8())).collect();
         let layers = (0..self.layers.len())
             .map(|k| match self.gray_layer(k) {
                 Some(g) => Png {
@@ -202,8 +219,7 @@ impl Design {
             .target
             .as_ref()
             .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
-        let ideal = (extras && self.scene.build.is_some())
-            .then(|| screen(renderer.ideal_mixed(&self.layers, &self.gray).to_gray8()));
+        let ideal = ideal.map(|i| screen(i.to_gray8()));
         DesignImages {
             ideal,
             shadow: screen(shadow.to_gray8()),

@@ -184,7 +184,24 @@ pub fn optimize(
     let scene = &problem.scene;
     let [w, h] = scene.screen.pixels;
     let target = &problem.target;
+    let out_of_time = || {
+        control.stop.load(Ordering::Relaxed)
+            || control.time_limit.is_some_and(|t| start.elapsed() >= t)
+    };
+    // The geometry and the engine are each about a render at full size: the clock is read
+    // after each, so a limit shorter than them costs at most one of them, and the start layers
+    // are returned (the best design so far) with no step logged.
     let geo = Geometry::new(scene);
+    let unstarted = || Outcome {
+        layers: problem.init.clone(),
+        history: Vec::new(),
+        iterations: 0,
+        seconds: start.elapsed().as_secs_f64(),
+        stopped_early: true,
+    };
+    if out_of_time() {
+        return unstarted();
+    }
     let mut layers = problem.init.clone();
 
     let free: Vec<(usize, usize)> = layers
@@ -205,6 +222,9 @@ pub fn optimize(
 
     let mut open = geo.open_sum(&layers);
     let mut engine = Engine::new(scene, layers.clone(), target.clone(), None);
+    if out_of_time() {
+        return unstarted();
+    }
     let mut physical = engine.brightness();
     let mut e_frac = fractional_energy(&geo, &open, target);
     let mut e_phys = metrics::energy(&physical, target);
@@ -235,10 +255,7 @@ pub fn optimize(
     let mut rng = Rng::new(control.seed);
     let mut iteration = 0usize;
     let mut stopped_early = false;
-    let should_stop = || {
-        control.stop.load(Ordering::Relaxed)
-            || control.time_limit.is_some_and(|t| start.elapsed() >= t)
-    };
+    let should_stop = out_of_time;
     let mut log_q = vec![0.0f64; free.len()];
     let mut keys = vec![0.0f64; free.len()];
     let mut order: Vec<usize> = (0..free.len()).collect();

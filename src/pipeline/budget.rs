@@ -4,9 +4,8 @@
 //! (`docs/reliability.md`).
 //!
 //! What one render costs is measured, not guessed: a probe renders the scene at a quarter of
-//! its pixels per axis (a sixteenth of the ray tests; the tables scale the same way) and scales
-//! the time up. The probe's own cost is the "one render time" of slack the limit allows, and
-//! only a sixteenth of it.
+//! its pixels per axis and scales the time up (after an untimed warm-up at an eighth). The
+//! probe is counted: the clock starts before it, and it costs about a twelfth of a render.
 
 use std::time::{Duration, Instant};
 
@@ -55,16 +54,38 @@ impl Budget {
 }
 
 /// Seconds one full render of `scene` takes, from a render at a quarter of the pixels per axis
-/// (of all-portal layers: a render's cost hardly depends on what the cells hold).
+/// (of all-portal layers: a render's cost hardly depends on what the cells hold) scaled by the
+/// pixel ratio. That counts a render's fixed part (tables, threads) sixteen times, an
+/// overestimate on purpose: a low estimate would let a stage overrun the limit, a high one
+/// only stops it early. (A line fitted through two probe sizes was tried: on a loaded
+/// machine it fell to a tenth of the render.) A first, untimed render at an eighth of the
+/// pixels starts the thread pool, which otherwise counted sixteen times as well.
 fn probe(scene: &Scene) -> f64 {
     let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
     let [nx, ny] = scene.screen.pixels;
-    let mut small = scene.clone();
-    small.screen.pixels = [nx, ny].map(|v| (v / PROBE_DIVISOR).clamp(v.min(8), v));
-    let [sx, sy] = small.screen.pixels;
-    let t = Instant::now();
-    let _ = Renderer::new(&small).physical(&layers);
-    t.elapsed().as_secs_f64() * (nx * ny) as f64 / (sx * sy) as f64
+    let at = |divisor: usize| {
+        let mut small = scene.clone();
+        small.screen.pixels = [nx, ny].map(|v| (v / divisor).clamp(v.min(8), v));
+        let [sx, sy] = small.screen.pixels;
+        let t = Instant::now();
+        let _ = Renderer::new(&small).physical(&layers);
+        t.elapsed().as_secs_f64() * (nx * ny) as f64 / (sx * sy) as f64
+    };
+    let _ = at(2 * PROBE_DIVISOR);
+    at(PROBE_DIVISOR)
+}
+
+#[cfg(test)]
+impl Budget {
+    /// A budget of `limit` seconds started now, with one render costing `render` seconds (no
+    /// probe): the arithmetic alone, for tests.
+    pub(crate) fn fixed(limit: Option<f64>, render: f64) -> Budget {
+        Budget {
+            start: Instant::now(),
+            limit: limit.map(Duration::from_secs_f64),
+            render,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -83,5 +104,57 @@ mod tests {
         assert!(b.affords(1.0) && !b.affords(1e12));
         assert_eq!(b.left_after(1e12), Some(Duration::from_millis(1)));
         assert!(b.left_after(0.0).unwrap() > Duration::from_secs(99));
+    }
+
+    #[test]
+    fn the_time_left_is_the_limit_less_the_elapsed_and_the_reserved_renders() {
+        // 100 s, 2 s a render: keeping 10 renders leaves 80 s (less the few µs elapsed).
+        let b = Budget::fixed(Some(100.0), 2.0);
+        let left = b.left_after(10.0).unwrap().as_secs_f64();
+        assert!(left <= 80.0 && left > 79.9, "{left}");
+        assert!(b.affords(49.9) && !b.affords(50.0));
+        // Reserving more than the limit leaves the 1 ms floor: the stage stops at its first
+        // look at the clock instead of getting no limit at all.
+        assert_eq!(b.left_after(51.0), Some(Duration::from_millis(1)));
+        // Renders that cost nothing always fit a limit not yet reached.
+        let free = Budget::fixed(Some(1.0), 0.0);
+        assert!(free.affords(1e9));
+        // No limit: nothing reserved, everything affordable whatever a render costs.
+        let none = Budget::fixed(None, 5.0);
+        assert!(none.left_after(1e9).is_none() && none.affords(1e9));
+    }
+
+    #[test]
+    fn a_spent_limit_affords_nothing_but_free_work() {
+        let b = Budget::fixed(Some(1e-6), 1.0);
+        std::thread::sleep(Duration::from_millis(2));
+        assert!(!b.affords(0.0) && !b.affords(1.0));
+        assert_eq!(b.left_after(0.0), Some(Duration::from_millis(1)));
+    }
+
+    #[test]
+    fn the_probe_costs_a_small_part_of_the_render_it_estimates() {
+        // paper-fig10 at 2x: the probe renders 1/64 + 1/16 of the pixels.
+        let mut s = preset("paper-fig10").unwrap();
+        s.screen.pixels = [512, 512];
+        let t = Instant::now();
+        let b = Budget::new(&s, Some(Duration::from_secs(100)));
+        let probe = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let layers: Vec<LayerGrid> = s.layers.iter().map(LayerGrid::open_for).collect();
+        let _ = Renderer::new(&s).physical(&layers);
+        let render = t.elapsed().as_secs_f64();
+        // Loose on purpose (a shared machine): the estimate not far below the render it stands
+        // for (it counts the fixed part 16 times, so it is rather above), the probe under a
+        // render or two.
+        assert!(
+            b.render > render / 3.0 && b.render < 32.0 * render,
+            "{} vs {render}",
+            b.render
+        );
+        assert!(
+            probe < 2.0 * render + 0.05,
+            "probe {probe} s, render {render} s"
+        );
     }
 }

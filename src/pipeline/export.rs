@@ -18,7 +18,7 @@ use crate::export::summary::{
 use crate::export::{ExportError, ExportOptions, TriMesh, gltf, halftone, stl};
 use crate::imageio;
 use crate::metrics::Metrics;
-use crate::render::Renderer;
+use crate::render::{Renderer, Shadow};
 use crate::scene::Scene;
 
 /// What to export and how.
@@ -128,6 +128,18 @@ fn printed_scene(scene: &Scene, settings: &ExportSettings) -> Result<Scene, Expo
 /// Build every fabrication file of `design` (nothing is written). Options the geometry cannot
 /// honour are refused before any work.
 pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, ExportError> {
+    export_with(design, settings, None)
+}
+
+/// [`export`] reusing `shadow`, the design's physical shadow rendered by an earlier stage (the
+/// post-processed design's images), so that a run renders its final design once. It is used
+/// only when the printed scene is the design's own (no `--film-curve`); otherwise the export
+/// renders its scene as [`export`] does.
+pub(crate) fn export_with(
+    design: &Design,
+    settings: &ExportSettings,
+    shadow: Option<&Shadow>,
+) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
     build::check_stl_layers(design, &used_build)?;
     if design.has_gray() && used_build.kind == "film" {
@@ -177,7 +189,10 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
             halftone::calibration::svg(&scene, opts.dpi, page),
         );
     }
-    let shadow = Renderer::new(&scene).physical_mixed(&design.layers, &design.gray);
+    let shadow = match shadow {
+        Some(s) if settings.options.film_curve.is_none() => s.clone(),
+        _ => Renderer::new(&scene).physical_mixed(&design.layers, &design.gray),
+    };
     let [w, h] = scene.screen.pixels;
     files.add(
         "shadow.png",

@@ -116,6 +116,10 @@ pub(crate) fn image_renders(design_scene: &crate::scene::Scene) -> f64 {
     (design_scene.layers.len() + usize::from(design_scene.build.is_some())) as f64
 }
 
+/// Full renders' worth of work the paper method does before its first look at the clock: its
+/// geometry (the per-layer ray incidences, about one render) and its engine (one render).
+pub(crate) const PAPER_SETUP_RENDERS: f64 = 2.0;
+
 /// [`optimize`] within `budget`, keeping `later` renders' worth of time for the stages after it;
 /// `cap` limits the optimiser's loop alone on top of that.
 pub(crate) fn optimize_within(
@@ -127,6 +131,61 @@ pub(crate) fn optimize_within(
     later: f64,
     cap: Option<Duration>,
 ) -> Optimized {
+    let searched = search(problem, options, control, on_step, budget, later, cap);
+    let extras = budget.affords(image_renders(&problem.scene) + later);
+    let (images, _) = searched
+        .design
+        .images_and_shadow(&Renderer::new(&searched.design.scene), extras);
+    searched.finish(images)
+}
+
+/// An optimised design before its images: what [`optimize_within`] and a run (which may make
+/// the images from post-processing's engine instead of a render) finish differently.
+pub(crate) struct Searched {
+    pub(crate) design: Design,
+    provenance: Provenance,
+    steps: Vec<Step>,
+    /// Out of time before the optimiser's first step (not started, or the paper method stopped
+    /// after its geometry): the log gets one row describing the returned design.
+    unstarted: bool,
+}
+
+impl Searched {
+    /// The stage's result with the design's `images` (made for `self.design`).
+    pub(crate) fn finish(self, images: DesignImages) -> Optimized {
+        let mut steps = self.steps;
+        if let (true, Some(m)) = (self.unstarted, images.metrics) {
+            // The one row of an optimiser out of time before its first step describes the
+            // design it returns.
+            steps.push(Step {
+                iteration: 0,
+                seconds: 0.0,
+                batch: 0,
+                energy: m.energy,
+                psnr_db: m.psnr_db,
+                temperature: None,
+                acceptance: None,
+            });
+        }
+        Optimized {
+            design: self.design,
+            provenance: self.provenance,
+            log: ConvergenceLog { steps },
+            images,
+        }
+    }
+}
+
+/// The optimiser's part of [`optimize_within`]: the design, without its images.
+pub(crate) fn search(
+    problem: &Problem,
+    options: &OptimizeOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+    budget: &Budget,
+    later: f64,
+    cap: Option<Duration>,
+) -> Searched {
     let images = image_renders(&problem.scene);
     let limit = match (budget.left_after(images + later), cap) {
         (Some(a), Some(b)) => Some(a.min(b)),
@@ -138,8 +197,14 @@ pub(crate) fn optimize_within(
     };
     let control = &limited;
     // When the images alone use up the limit, even the optimiser's first engine (a render of
-    // its coarsest level) is not built: the design is the start layers.
-    let skipped = !budget.affords(images + later);
+    // its coarsest level) is not built: the design is the start layers. The paper method
+    // builds its geometry and engine at full size before it first looks at the clock, so it
+    // also needs room for those.
+    let setup = match (options.layers, options.method) {
+        (Layers::Binary, Method::Paper) => PAPER_SETUP_RENDERS,
+        _ => 0.0,
+    };
+    let skipped = !budget.affords(images + later + setup);
     let (outcome, gray_layers) = match (options.layers, options.method) {
         _ if skipped => (
             Outcome {
@@ -184,25 +249,11 @@ pub(crate) fn optimize_within(
         provenance: provenance.to_map(),
         extra: Default::default(),
     };
-    let extras = budget.affords(images + later);
-    let images = design.images_with(&Renderer::new(&design.scene), extras);
-    let mut steps = outcome.history;
-    if let (true, Some(m)) = (skipped, images.metrics) {
-        // The one row of a skipped optimiser describes the design it returns.
-        steps.push(Step {
-            iteration: 0,
-            seconds: 0.0,
-            batch: 0,
-            energy: m.energy,
-            psnr_db: m.psnr_db,
-            temperature: None,
-            acceptance: None,
-        });
-    }
-    Optimized {
+    let unstarted = skipped || (outcome.stopped_early && outcome.history.is_empty());
+    Searched {
         design,
         provenance,
-        log: ConvergenceLog { steps },
-        images,
+        steps: outcome.history,
+        unstarted,
     }
 }

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use crate::atomic::FileSet;
 use crate::design::{Design, DesignImages};
 use crate::postprocess::{self, PostError, PostOptions, PostReport, StepQuality};
-use crate::render::Renderer;
+use crate::render::{Engine, Renderer, Shadow};
 
 use super::budget::Budget;
 use super::optimize::image_renders;
@@ -18,6 +18,8 @@ pub struct PostProcessed {
     pub report: PostReport,
     /// The design's pictures and metrics (one render).
     pub images: DesignImages,
+    /// The physical shadow `images` were made from (the export reuses it).
+    pub shadow: Shadow,
 }
 
 impl PostProcessed {
@@ -56,17 +58,44 @@ pub(crate) fn postprocess_with(
     budget: &Budget,
     later: f64,
 ) -> Result<PostProcessed, PostError> {
+    postprocess_on(design, options, budget, later, None)
+}
+
+/// [`postprocess_with`] on `engine`, post-processing's engine already built for `design` (a
+/// run builds it once for the optimised design's images and this stage). The images are
+/// rendered afresh when the budget affords them (the same bytes as without a limit); when it
+/// does not, they come from the engine's final image, so the stage does not render again.
+pub(crate) fn postprocess_on(
+    design: &Design,
+    options: &PostOptions,
+    budget: &Budget,
+    later: f64,
+    engine: Option<Engine>,
+) -> Result<PostProcessed, PostError> {
     let images = image_renders(&design.scene);
     let deadline = budget
         .left_after(images + later)
         .map(|d| Instant::now() + d);
-    let (design, report) = postprocess::postprocess_until(design, options, deadline)?;
+    let (design, report, lit) = postprocess::postprocess_on(design, options, deadline, engine)?;
     let extras = budget.affords(images + later);
-    let images = design.images_with(&Renderer::new(&design.scene), extras);
+    let (images, shadow) = match lit {
+        Some(lit) if !extras => {
+            let [width, height] = design.scene.screen.pixels;
+            let shadow = Shadow {
+                width,
+                height,
+                lights: design.scene.light_count(),
+                lit,
+            };
+            (design.images_of(&shadow, &[], None), shadow)
+        }
+        _ => design.images_and_shadow(&Renderer::new(&design.scene), extras),
+    };
     Ok(PostProcessed {
         design,
         report,
         images,
+        shadow,
     })
 }
 

@@ -8,9 +8,11 @@ use crate::postprocess::{PostError, PostOptions};
 use crate::report::file_links;
 
 use super::budget::Budget;
-use super::export::{ExportSettings, Exported, export};
-use super::optimize::{OptimizeOptions, Optimized, image_renders, optimize_within};
-use super::postprocess::{PostProcessed, postprocess_with};
+use crate::render::{Engine, Renderer, Shadow};
+
+use super::export::{ExportSettings, Exported, export_with};
+use super::optimize::{OptimizeOptions, Optimized, image_renders, search};
+use super::postprocess::{PostProcessed, postprocess_on};
 use super::report::{report_input_with, tolerance_renders};
 
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
@@ -138,13 +140,17 @@ pub fn run(
         name: "optimize",
     });
     // The time limit covers the whole run: the optimiser keeps what the later stages need —
-    // post-processing's engine and indecisive test (about two renders) and its images, the
-    // export's shadow (one) and the report's tolerance section — and post-processing keeps
-    // the last two.
-    let budget = Budget::new(&problem.scene, control.time_limit);
-    let after_post = 1.0 + tolerance_renders(&problem.scene);
-    let later = 2.0 + image_renders(&problem.scene) + after_post;
-    let optimized = optimize_within(
+    // post-processing's engine and indecisive test (about two renders), its images and the
+    // report's tolerance section — and post-processing keeps the last. The final design is
+    // rendered once: the export reuses post-processing's shadow (unless `--film-curve` changes
+    // the printed scene, then it renders its own, kept too).
+    let scene = &problem.scene;
+    let budget = Budget::new(scene, control.time_limit);
+    let images = image_renders(scene);
+    let export_render = f64::from(u8::from(options.export.options.film_curve.is_some()));
+    let after_post = export_render + tolerance_renders(scene);
+    let later = 2.0 + images + after_post;
+    let searched = search(
         problem,
         &options.optimize,
         control,
@@ -153,6 +159,27 @@ pub fn run(
         later,
         options.optimiser_limit,
     );
+    let (optimized, engine) = if budget.affords(images + later) || searched.design.has_gray() {
+        let d = &searched.design;
+        let extras = budget.affords(images + later);
+        let (images, _) = d.images_and_shadow(&Renderer::new(&d.scene), extras);
+        (searched.finish(images), None)
+    } else {
+        // No room for the images' renders: post-processing's engine, built now, gives the
+        // optimised design's shadow (the same kernel and tables as a render, so the same
+        // image) and post-processing starts from it instead of building its own.
+        let d = &searched.design;
+        let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), None);
+        let [width, height] = scene.screen.pixels;
+        let shadow = Shadow {
+            width,
+            height,
+            lights: scene.light_count(),
+            lit: engine.lit().to_vec(),
+        };
+        let images = d.images_of(&shadow, &[], None);
+        (searched.finish(images), Some(engine))
+    };
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
@@ -160,16 +187,25 @@ pub fn run(
         number: 2,
         name: "post-process",
     });
-    let postprocessed =
-        postprocess_with(&optimized.design, &options.postprocess, &budget, after_post)
-            .map_err(RunError::Postprocess)?;
+    let postprocessed = postprocess_on(
+        &optimized.design,
+        &options.postprocess,
+        &budget,
+        after_post,
+        engine,
+    )
+    .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
     progress(Progress::Stage {
         number: 3,
         name: "export",
     });
-    let exported = export(&postprocessed.design, &options.export)?;
+    let exported = export_with(
+        &postprocessed.design,
+        &options.export,
+        Some(&postprocessed.shadow),
+    )?;
     files.merge("export", exported.files.clone());
 
     progress(Progress::Stage {
@@ -191,4 +227,33 @@ pub fn run(
         exported,
         files,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn the_engine_of_a_design_gives_its_render_bit_for_bit() {
+        // A run out of time takes the optimised design's shadow from post-processing's engine
+        // instead of a render: the same tables and kernel, so the same bytes, on every build
+        // model and both paths (grid lights; the points path of `small` with points).
+        let mut points = preset("small").unwrap();
+        points.lights = crate::scene::Lights::Points(points.light_positions());
+        for scene in [
+            preset("small").unwrap(),
+            preset("lego-lamp").unwrap(),
+            preset("paper-fig10-film").unwrap(),
+            points,
+        ] {
+            let mut rng = crate::rng::Rng::new(3);
+            let layers = crate::testkit::random_layers(&mut rng, &scene);
+            let target = vec![0.5; scene.pixel_count()];
+            let engine = Engine::new(&scene, layers.clone(), target, None);
+            let shadow = Renderer::new(&scene).physical(&layers);
+            assert_eq!(engine.lit(), &shadow.lit[..]);
+            assert_eq!(engine.light_count(), shadow.lights);
+        }
+    }
 }

@@ -247,6 +247,29 @@ fn quality(st: &Engine, w: usize, h: usize, step: &str, layer: Option<usize>) ->
     }
 }
 
+/// The quality after a step: the last step's figures when the step flipped no cell (the same
+/// image, so the same figures bit for bit, without the SSIM's passes over the screen — at a
+/// large screen they cost about a render each), else measured.
+fn requality(
+    steps: &[StepQuality],
+    unchanged: bool,
+    st: &Engine,
+    step: &str,
+    layer: Option<usize>,
+) -> StepQuality {
+    match steps.last() {
+        Some(last) if unchanged => StepQuality {
+            step: step.into(),
+            layer,
+            ..last.clone()
+        },
+        _ => {
+            let [w, h] = st.pixels();
+            quality(st, w, h, step, layer)
+        }
+    }
+}
+
 /// Post-process a design for fabrication: indecisive cells filled, every layer one piece with
 /// the frame. Returns the new design (scene and target unchanged; provenance gains a
 /// `postprocess` entry and the design a `frame` key) and the report.
@@ -265,27 +288,54 @@ pub fn postprocess_until(
     options: &PostOptions,
     deadline: Option<Instant>,
 ) -> Result<(Design, PostReport), PostError> {
+    postprocess_on(design, options, deadline, None).map(|(d, r, _)| (d, r))
+}
+
+/// [`postprocess_until`] on an engine already built for `design` (its layers against its
+/// target, no weight), so that a caller who has one does not pay for a second; also returns
+/// the engine's final image (`lit`, exact up to float rounding of its incremental updates:
+/// the physical image of the returned layers without another render). `engine` is ignored for
+/// a design without a target or with gray layers.
+pub fn postprocess_on(
+    design: &Design,
+    options: &PostOptions,
+    deadline: Option<Instant>,
+    engine: Option<Engine>,
+) -> Result<(Design, PostReport, Option<Vec<f64>>), PostError> {
     check(design, options)?;
     if design.has_gray() {
-        return Ok(pass_gray(design, options));
+        let (d, r) = pass_gray(design, options);
+        return Ok((d, r, None));
     }
     let late = || deadline.is_some_and(|d| Instant::now() >= d);
     let started = Instant::now();
     let scene = &design.scene;
     let [w, h] = scene.screen.pixels;
-    let (target, target_name) = match &design.target {
-        Some(t) => (t.clone(), "design"),
-        None => {
+    let (mut st, target_name) = match (&design.target, engine) {
+        (Some(_), Some(st)) => (st, "design"),
+        (Some(t), None) => (
+            Engine::new(scene, design.layers.clone(), t.clone(), None),
+            "design",
+        ),
+        (None, _) => {
             let st = Engine::new(
                 scene,
                 design.layers.clone(),
                 vec![0.0; scene.pixel_count()],
                 None,
             );
-            (st.brightness(), "shadow before post-processing")
+            let target = st.brightness();
+            (
+                Engine::new(scene, design.layers.clone(), target, None),
+                "shadow before post-processing",
+            )
         }
     };
-    let mut st = Engine::new(scene, design.layers.clone(), target, None);
+    debug_assert_eq!(
+        st.layers(),
+        &design.layers[..],
+        "the engine is the design's"
+    );
     let order = scene.layers_top_down();
     let mut steps = vec![quality(&st, w, h, "input", None)];
     let mut reports = Vec::new();
@@ -293,14 +343,11 @@ pub fn postprocess_until(
         let blockers_before = st.layers()[k].blocker_count();
         // Filling only helps the search (more blockers, fewer pieces): past the deadline the
         // pieces are removed anyway, so it is skipped.
-        let filled = if late() {
-            0
-        } else {
-            fill_indecisive(&mut st, k, &order[..n])
-        };
-        steps.push(quality(&st, w, h, "indecisive", Some(k)));
+        let filled = fill_indecisive_until(&mut st, k, &order[..n], &late);
+        steps.push(requality(&steps, filled == 0, &st, "indecisive", Some(k)));
         let mut rep = connect_layer(&mut st, k, options.epsilon, &late);
-        steps.push(quality(&st, w, h, "connect", Some(k)));
+        let same = rep.joined.is_empty() && rep.removed.is_empty() && rep.removed_unsearched == 0;
+        steps.push(requality(&steps, same, &st, "connect", Some(k)));
         rep.indecisive_filled = filled;
         rep.blockers_before = blockers_before;
         rep.blockers_after = st.layers()[k].blocker_count();
@@ -310,7 +357,8 @@ pub fn postprocess_until(
     let changed = st.take_flips();
     let polish = polish(&mut st, &order, options.polish_passes, changed, &late);
     if options.polish_passes > 0 {
-        steps.push(quality(&st, w, h, "polish", None));
+        let same = polish.cleared + polish.filled == 0;
+        steps.push(requality(&steps, same, &st, "polish", None));
     }
     let seconds = started.elapsed().as_secs_f64();
     let report = PostReport {
@@ -326,6 +374,7 @@ pub fn postprocess_until(
         seconds,
         time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
     };
+    let lit = st.lit().to_vec();
     let mut out = design.clone();
     out.layers = st.into_layers();
     let entry = serde_json::json!({
@@ -345,7 +394,7 @@ pub fn postprocess_until(
         "frame".into(),
         serde_json::json!({ "width_cells": options.frame_width }),
     );
-    Ok((out, report))
+    Ok((out, report, Some(lit)))
 }
 
 /// A design with gray layers is film: each layer is printed on one transparent sheet, so it is
@@ -408,12 +457,38 @@ fn pass_gray(design: &Design, options: &PostOptions) -> (Design, PostReport) {
 /// The image is unchanged: each such cell only ever meets rays that are already stopped, and
 /// the decision for one cell of layer k does not depend on the other cells of layer k.
 pub fn fill_indecisive(st: &mut Engine, k: usize, upper: &[usize]) -> usize {
+    fill_indecisive_until(st, k, upper, &|| false)
+}
+
+/// Cells per clock check of the passes over a whole layer: small enough that one chunk is a
+/// small part of one render (a cell's test looks at the rays of its footprint), large enough to
+/// keep every core busy. Fixed, so the result does not depend on the thread count.
+const CHUNK_CELLS: usize = 4096;
+
+/// [`fill_indecisive`] that stops at the first chunk of [`CHUNK_CELLS`] cells that starts once
+/// `late()` says the time limit is reached: the cells found so far are filled (each one alone
+/// leaves the image unchanged, so any subset does too).
+fn fill_indecisive_until(
+    st: &mut Engine,
+    k: usize,
+    upper: &[usize],
+    late: &dyn Fn() -> bool,
+) -> usize {
     use rayon::prelude::*;
     let g = &st.layers()[k];
-    let cells: Vec<usize> = (0..g.blocker.len())
-        .into_par_iter()
-        .filter(|&i| !g.blocker[i] && !st.reached_past(k, i, upper))
-        .collect();
+    let mut cells: Vec<usize> = Vec::new();
+    for start in (0..g.blocker.len()).step_by(CHUNK_CELLS) {
+        if late() {
+            break;
+        }
+        let end = (start + CHUNK_CELLS).min(g.blocker.len());
+        cells.extend(
+            (start..end)
+                .into_par_iter()
+                .filter(|&i| !g.blocker[i] && !st.reached_past(k, i, upper))
+                .collect::<Vec<usize>>(),
+        );
+    }
     let de = st.set_cells(k, &cells, true);
     debug_assert!(
         de.abs() < 1e-9,
@@ -600,17 +675,28 @@ pub fn polish(
         for &k in order {
             let stref: &Engine = st;
             let g = &stref.layers()[k];
-            let candidates: Vec<usize> = (0..g.blocker.len())
-                .into_par_iter()
-                .filter(|&i| {
-                    (near[k][i] || {
-                        let (i0, i1, j0, j1) = stref.footprint_rect(k, i);
-                        dirty.any(i0, i1, j0, j1)
-                    }) && (g.blocker[i] || pieces::can_fill(g, i))
-                        && stref.delta(k, i) < -MIN_GAIN
-                        && allowed(g, i)
-                })
-                .collect();
+            // In chunks, so that a pass over a large layer stops at the clock; the candidates
+            // found so far are still checked and flipped one by one below.
+            let mut candidates: Vec<usize> = Vec::new();
+            for start in (0..g.blocker.len()).step_by(CHUNK_CELLS) {
+                if late() {
+                    break;
+                }
+                let end = (start + CHUNK_CELLS).min(g.blocker.len());
+                candidates.extend(
+                    (start..end)
+                        .into_par_iter()
+                        .filter(|&i| {
+                            (near[k][i] || {
+                                let (i0, i1, j0, j1) = stref.footprint_rect(k, i);
+                                dirty.any(i0, i1, j0, j1)
+                            }) && (g.blocker[i] || pieces::can_fill(g, i))
+                                && stref.delta(k, i) < -MIN_GAIN
+                                && allowed(g, i)
+                        })
+                        .collect::<Vec<usize>>(),
+                );
+            }
             for i in candidates {
                 let g = &st.layers()[k];
                 let to = !g.blocker[i];
