@@ -10,6 +10,7 @@ mod optimize_exact;
 mod postprocess;
 mod reliability;
 mod run;
+mod time_limits;
 mod tolerance;
 
 use std::path::{Path, PathBuf};

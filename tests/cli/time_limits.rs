@@ -1,0 +1,160 @@
+//! `--time-limit` honoured by every command that takes it (`optimize`, `postprocess`, `run`),
+//! both methods, on a scene where one render is long next to the limit: 1024 point lights
+//! (the per-ray path) over 256² pixels and three 64² layers, about a second a render on a quiet
+//! machine, against a limit of a quarter or half of one.
+//!
+//! The promise (`docs/reliability.md`) is wall ≤ 1.1 · limit + one render. Each test times the
+//! command and then one `softshadow render` of what it wrote, on the machine as loaded then,
+//! and allows on top of the promise a generous slack of 3 s plus half a render: process start,
+//! PNG reading and writing, and a shared 2-core CI machine whose load changes between the two
+//! timings. They catch a stage that ignores the clock (a render or more each), not noise.
+
+use std::path::Path;
+use std::process::Output;
+use std::time::Instant;
+
+use softshadow::scene::{Lights, Scene, preset};
+
+use crate::{fixtures, run_in};
+
+/// 1024 point lights, 256² pixels, three 64² layers.
+fn slow_scene() -> Scene {
+    let mut s = preset("small").unwrap();
+    let n = 32;
+    let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
+    s.lights = Lights::Points((0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect());
+    s.screen.pixels = [256, 256];
+    let base = s.layers[0].clone();
+    s.layers = (0..3)
+        .map(|k| {
+            let mut l = base.clone();
+            l.z = 300.0 + 200.0 * k as f64;
+            l.cells = [64, 64];
+            l
+        })
+        .collect();
+    Scene::new(s).expect("a valid scene")
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Run `args` in `dir`, returning its wall seconds (it must succeed).
+fn timed(dir: &Path, args: &[&str]) -> f64 {
+    let t = Instant::now();
+    let out = run_in(dir, args);
+    let wall = t.elapsed().as_secs_f64();
+    ok(&out);
+    wall
+}
+
+/// Wall seconds of one `softshadow render` of the design folder `d`.
+fn render_seconds(dir: &Path, d: &str) -> f64 {
+    timed(dir, &["render", "--design", d, "-o", "render.png"])
+}
+
+fn within(what: &str, limit: f64, wall: f64, render: f64) {
+    let bound = 1.1 * limit + render;
+    assert!(
+        wall <= bound + 3.0 + 0.5 * render,
+        "{what} --time-limit {limit} took {wall:.2} s; one render {render:.2} s, bound {bound:.2} s"
+    );
+}
+
+/// A temporary folder holding the slow scene as `s.json`.
+fn setup() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.json"), slow_scene().to_json()).unwrap();
+    tmp
+}
+
+fn optimize(dir: &Path, method: &str, limit: &str) -> f64 {
+    let horse = fixtures().join("horse.png");
+    timed(
+        dir,
+        &[
+            "optimize",
+            "--scene",
+            "s.json",
+            "--target",
+            horse.to_str().unwrap(),
+            "--method",
+            method,
+            "-o",
+            "o",
+            "--time-limit",
+            limit,
+        ],
+    )
+}
+
+#[test]
+fn optimize_holds_its_time_limit_with_either_method_when_a_render_is_slow() {
+    for method in ["exact", "paper"] {
+        let tmp = setup();
+        let wall = optimize(tmp.path(), method, "0.25");
+        let render = render_seconds(tmp.path(), "o");
+        within(&format!("optimize --method {method}"), 0.25, wall, render);
+    }
+}
+
+#[test]
+fn postprocess_holds_its_time_limit_when_a_render_is_slow() {
+    let tmp = setup();
+    optimize(tmp.path(), "exact", "0.25");
+    let wall = timed(
+        tmp.path(),
+        &[
+            "postprocess",
+            "--design",
+            "o",
+            "-o",
+            "p",
+            "--time-limit",
+            "0.25",
+        ],
+    );
+    let render = render_seconds(tmp.path(), "p");
+    within("postprocess", 0.25, wall, render);
+    let d = softshadow::design::read_design(&tmp.path().join("p")).unwrap();
+    assert!(d.layers.iter().all(softshadow::postprocess::is_one_piece));
+}
+
+#[test]
+fn run_holds_its_time_limit_with_either_method_when_a_render_is_slow() {
+    // Before: about four renders past the limit (the optimised shadow, post-processing's
+    // engine, the final shadow and the export's); now the final design is rendered once.
+    let horse = fixtures().join("horse.png");
+    for method in ["exact", "paper"] {
+        let tmp = setup();
+        let wall = timed(
+            tmp.path(),
+            &[
+                "run",
+                horse.to_str().unwrap(),
+                "--scene",
+                "s.json",
+                "--method",
+                method,
+                "-o",
+                "r",
+                "--time-limit",
+                "0.5",
+            ],
+        );
+        let render = render_seconds(tmp.path(), "r/postprocess");
+        within(&format!("run --method {method}"), 0.5, wall, render);
+        let d = softshadow::design::read_design(&tmp.path().join("r/postprocess")).unwrap();
+        assert!(d.layers.iter().all(softshadow::postprocess::is_one_piece));
+        // The export's shadow is post-processing's, not a second render of something else.
+        assert_eq!(
+            std::fs::read(tmp.path().join("r/export/shadow.png")).unwrap(),
+            std::fs::read(tmp.path().join("r/postprocess/shadow.png")).unwrap()
+        );
+    }
+}
