@@ -164,3 +164,48 @@ pub fn summary(r: &PostReport) -> String {
     );
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn an_engine_handed_over_gives_the_same_design_report_and_images() {
+        // A run out of time hands post-processing the engine it built for the optimised
+        // design's shadow: the result must be the one post-processing gets on its own.
+        for name in ["small", "lego-lamp"] {
+            let scene = preset(name).unwrap();
+            let mut d = crate::testkit::random_design(scene.clone(), 5);
+            d.target = Some(vec![0.4; scene.pixel_count()]);
+            let opts = PostOptions::default();
+            let budget = Budget::new(&scene, None);
+            let own = postprocess_with(&d, &opts, &budget, 0.0).unwrap();
+            let target = d.target.clone().unwrap();
+            let engine = Engine::new(&scene, d.layers.clone(), target, None);
+            let given = postprocess_on(&d, &opts, &budget, 0.0, Some(engine)).unwrap();
+            assert_eq!(own.design.layers, given.design.layers, "{name}");
+            assert_eq!(own.report.steps, given.report.steps, "{name}");
+            assert_eq!(own.images.shadow.bytes, given.images.shadow.bytes, "{name}");
+            assert_eq!(own.shadow.lit, given.shadow.lit, "{name}");
+        }
+    }
+
+    #[test]
+    fn out_of_time_the_images_come_from_the_engine_and_match_a_render() {
+        // A spent budget: no search, the floating pieces removed, the images made from the
+        // engine's image, which equals a fresh render of the returned layers up to rounding.
+        let scene = preset("small").unwrap();
+        let mut d = crate::testkit::random_design(scene.clone(), 9);
+        d.target = Some(vec![0.4; scene.pixel_count()]);
+        let budget = Budget::fixed(Some(1e-9), 1.0);
+        let p = postprocess_with(&d, &PostOptions::default(), &budget, 0.0).unwrap();
+        assert!(p.report.time_limit_reached);
+        assert!(p.design.layers.iter().all(crate::postprocess::is_one_piece));
+        assert!(p.images.cumulative.is_empty(), "no room for the extras");
+        let fresh = Renderer::new(&scene).physical(&p.design.layers);
+        for (a, b) in p.shadow.lit.iter().zip(&fresh.lit) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+    }
+}
