@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use crate::atomic::FileSet;
 use crate::design::{Design, DesignImages};
 use crate::postprocess::{self, PostError, PostOptions, PostReport, StepQuality};
-use crate::render::Renderer;
+use crate::render::{Engine, Renderer, Shadow};
 
 use super::budget::Budget;
 use super::optimize::image_renders;
@@ -18,6 +18,8 @@ pub struct PostProcessed {
     pub report: PostReport,
     /// The design's pictures and metrics (one render).
     pub images: DesignImages,
+    /// The physical shadow `images` were made from (the export reuses it).
+    pub shadow: Shadow,
 }
 
 impl PostProcessed {
@@ -56,17 +58,44 @@ pub(crate) fn postprocess_with(
     budget: &Budget,
     later: f64,
 ) -> Result<PostProcessed, PostError> {
+    postprocess_on(design, options, budget, later, None)
+}
+
+/// [`postprocess_with`] on `engine`, post-processing's engine already built for `design` (a
+/// run builds it once for the optimised design's images and this stage). The images are
+/// rendered afresh when the budget affords them (the same bytes as without a limit); when it
+/// does not, they come from the engine's final image, so the stage does not render again.
+pub(crate) fn postprocess_on(
+    design: &Design,
+    options: &PostOptions,
+    budget: &Budget,
+    later: f64,
+    engine: Option<Engine>,
+) -> Result<PostProcessed, PostError> {
     let images = image_renders(&design.scene);
     let deadline = budget
         .left_after(images + later)
         .map(|d| Instant::now() + d);
-    let (design, report) = postprocess::postprocess_until(design, options, deadline)?;
+    let (design, report, lit) = postprocess::postprocess_on(design, options, deadline, engine)?;
     let extras = budget.affords(images + later);
-    let images = design.images_with(&Renderer::new(&design.scene), extras);
+    let (images, shadow) = match lit {
+        Some(lit) if !extras => {
+            let [width, height] = design.scene.screen.pixels;
+            let shadow = Shadow {
+                width,
+                height,
+                lights: design.scene.light_count(),
+                lit,
+            };
+            (design.images_of(&shadow, &[], None), shadow)
+        }
+        _ => design.images_and_shadow(&Renderer::new(&design.scene), extras),
+    };
     Ok(PostProcessed {
         design,
         report,
         images,
+        shadow,
     })
 }
 
@@ -134,4 +163,49 @@ pub fn summary(r: &PostReport) -> String {
         r.seconds
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::preset;
+
+    #[test]
+    fn an_engine_handed_over_gives_the_same_design_report_and_images() {
+        // A run out of time hands post-processing the engine it built for the optimised
+        // design's shadow: the result must be the one post-processing gets on its own.
+        for name in ["small", "lego-lamp"] {
+            let scene = preset(name).unwrap();
+            let mut d = crate::testkit::random_design(scene.clone(), 5);
+            d.target = Some(vec![0.4; scene.pixel_count()]);
+            let opts = PostOptions::default();
+            let budget = Budget::new(&scene, None);
+            let own = postprocess_with(&d, &opts, &budget, 0.0).unwrap();
+            let target = d.target.clone().unwrap();
+            let engine = Engine::new(&scene, d.layers.clone(), target, None);
+            let given = postprocess_on(&d, &opts, &budget, 0.0, Some(engine)).unwrap();
+            assert_eq!(own.design.layers, given.design.layers, "{name}");
+            assert_eq!(own.report.steps, given.report.steps, "{name}");
+            assert_eq!(own.images.shadow.bytes, given.images.shadow.bytes, "{name}");
+            assert_eq!(own.shadow.lit, given.shadow.lit, "{name}");
+        }
+    }
+
+    #[test]
+    fn out_of_time_the_images_come_from_the_engine_and_match_a_render() {
+        // A spent budget: no search, the floating pieces removed, the images made from the
+        // engine's image, which equals a fresh render of the returned layers up to rounding.
+        let scene = preset("small").unwrap();
+        let mut d = crate::testkit::random_design(scene.clone(), 9);
+        d.target = Some(vec![0.4; scene.pixel_count()]);
+        let budget = Budget::fixed(Some(1e-9), 1.0);
+        let p = postprocess_with(&d, &PostOptions::default(), &budget, 0.0).unwrap();
+        assert!(p.report.time_limit_reached);
+        assert!(p.design.layers.iter().all(crate::postprocess::is_one_piece));
+        assert!(p.images.cumulative.is_empty(), "no room for the extras");
+        let fresh = Renderer::new(&scene).physical(&p.design.layers);
+        for (a, b) in p.shadow.lit.iter().zip(&fresh.lit) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+    }
 }
