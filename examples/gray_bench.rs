@@ -36,8 +36,14 @@ fn main() {
     let scene = preset(&args[1]).expect("a preset name");
     let bytes = std::fs::read(&args[2]).expect("target readable");
     let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = imageio::load_picture(&bytes, scene.screen.pixels, aspect, 1.0, &args[2])
-        .expect("target decodes");
+    let target = imageio::load_picture(
+        &bytes,
+        scene.screen.pixels,
+        aspect,
+        softshadow::colour::Transfer::Gamma(1.0),
+        &args[2],
+    )
+    .expect("target decodes");
     let seed: u64 = flag("--seed").map_or(1, |s| s.parse().unwrap());
     let seconds: Option<f64> = flag("--seconds").map(|s| s.parse().unwrap());
     let control = Control {

@@ -22,8 +22,14 @@ fn main() {
     let scene = preset(&args[1]).expect("a preset name");
     let bytes = std::fs::read(&args[2]).expect("target readable");
     let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = imageio::load_picture(&bytes, scene.screen.pixels, aspect, 1.0, &args[2])
-        .expect("target decodes");
+    let target = imageio::load_picture(
+        &bytes,
+        scene.screen.pixels,
+        aspect,
+        softshadow::colour::Transfer::Gamma(1.0),
+        &args[2],
+    )
+    .expect("target decodes");
     let passes: usize = args[3].parse().expect("PASSES is a number");
     let seed: u64 = args
         .get(5)

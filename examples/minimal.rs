@@ -4,6 +4,7 @@
 //!
 //! `cargo run --release --example minimal` (from the repository root).
 
+use softshadow::colour::Transfer;
 use softshadow::optimize::{Control, Problem, exact};
 use softshadow::{LayerGrid, Renderer, imageio, metrics::Metrics, scene};
 
@@ -12,7 +13,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let [w, h] = scene.screen.pixels;
     let aspect = scene.screen.size[0] / scene.screen.size[1];
     let bytes = std::fs::read("fixtures/astronaut.png")?;
-    let target = imageio::load_picture(&bytes, [w, h], aspect, 1.0, "astronaut.png")?;
+    let target = imageio::load_picture(
+        &bytes,
+        [w, h],
+        aspect,
+        Transfer::Gamma(1.0),
+        "astronaut.png",
+    )?;
     let problem = Problem {
         init: scene.layers.iter().map(LayerGrid::open_for).collect(),
         fixed: vec![false; scene.layers.len()],

@@ -16,7 +16,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = args.next().unwrap_or_else(|| "horse-out".into());
 
     let scene = softshadow::scene::preset("small").ok_or("no preset 'small'")?;
-    let problem = ProblemBuilder::new(scene, &std::fs::read(&picture)?, &picture, 1.0)?.build();
+    let problem = ProblemBuilder::new(
+        scene,
+        &std::fs::read(&picture)?,
+        &picture,
+        softshadow::colour::Transfer::Gamma(1.0),
+    )?
+    .build();
     let control = Control {
         seed: 1,
         time_limit: Some(Duration::from_secs(10)),

@@ -53,6 +53,58 @@ impl Transfer {
     }
 }
 
+impl std::str::FromStr for Transfer {
+    type Err = String;
+
+    /// `srgb` or a positive number γ (`1` = values are linear light), as `--gamma` takes it.
+    fn from_str(text: &str) -> Result<Transfer, String> {
+        let t = text.trim();
+        if t.eq_ignore_ascii_case("srgb") {
+            return Ok(Transfer::Srgb);
+        }
+        match t.parse::<f64>() {
+            Ok(g) if g.is_finite() && g > 0.0 && g <= 10.0 => Ok(Transfer::Gamma(g)),
+            _ => Err(format!(
+                "{text:?} is neither srgb nor a number in (0, 10] (1 = values are linear light)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Transfer {
+    /// `srgb`, or the power as a plain number (`1`, `2.2`): what [`str::parse`] reads back.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Transfer::Srgb => f.write_str("srgb"),
+            Transfer::Gamma(g) => write!(f, "{g}"),
+        }
+    }
+}
+
+/// The slope d(encoded)/d(linear) of the sRGB curve at linear light `v` (the weight of an error
+/// measured in encoded values, linearised at `v`): 12.92 on the linear segment, falling to
+/// about 0.44 at white.
+pub fn linear_to_srgb_slope(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        12.92
+    } else {
+        1.055 / 2.4 * v.powf(1.0 / 2.4 - 1.0)
+    }
+}
+
+/// The slope dL*/dY of [`lightness`] at relative luminance `y` (L* from 0 to 100): about 903
+/// below y = 0.008856, 116/3 ≈ 38.7 at white.
+pub fn lightness_slope(y: f64) -> f64 {
+    const D: f64 = 6.0 / 29.0;
+    let y = y.max(0.0);
+    if y > D * D * D {
+        116.0 / 3.0 * y.powf(-2.0 / 3.0)
+    } else {
+        116.0 / (3.0 * D * D)
+    }
+}
+
 /// Luminance (relative, Y of CIE XYZ) of linear sRGB primaries, Rec. 709 weights.
 pub fn luminance(rgb: [f64; 3]) -> f64 {
     0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
@@ -189,6 +241,31 @@ mod tests {
             }
         }
         assert_eq!(Transfer::Gamma(1.0).decode(0.3), 0.3);
+    }
+
+    #[test]
+    fn transfer_parses_and_prints_back_and_slopes_match_the_curves() {
+        for (text, want) in [
+            ("srgb", Transfer::Srgb),
+            ("sRGB", Transfer::Srgb),
+            ("1", Transfer::Gamma(1.0)),
+            ("2.2", Transfer::Gamma(2.2)),
+        ] {
+            let t: Transfer = text.parse().unwrap();
+            assert_eq!(t, want);
+            assert_eq!(t.to_string().parse::<Transfer>().unwrap(), t);
+        }
+        for bad in ["", "0", "-1", "nan", "inf", "11", "linear"] {
+            assert!(bad.parse::<Transfer>().is_err(), "{bad:?}");
+        }
+        // The slopes are the curves' derivatives (central differences away from the kinks).
+        for v in [0.001, 0.01, 0.2, 0.5, 0.99] {
+            let h = 1e-7;
+            let d = (linear_to_srgb(v + h) - linear_to_srgb(v - h)) / (2.0 * h);
+            assert!((linear_to_srgb_slope(v) - d).abs() < 1e-4 * d, "{v}");
+            let d = (lightness(v + h) - lightness(v - h)) / (2.0 * h);
+            assert!((lightness_slope(v) - d).abs() < 1e-4 * d, "{v}");
+        }
     }
 
     #[test]

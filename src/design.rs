@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::atomic::FileSet;
+use crate::colour::Transfer;
 use crate::grid::{GrayGrid, LayerGrid, LayerKind};
 use crate::imageio::{self, ImageIoError};
 use crate::metrics::Metrics;
@@ -25,6 +26,10 @@ pub const FORMAT_V3: &str = "softshadow-design/3";
 /// ideal model); still read, and rendered as before. Reading is not stricter than that: a
 /// version-1 file whose scene has a build (a hand-made fixture) is read with it.
 pub const FORMAT_V1: &str = "softshadow-design/1";
+/// The `provenance` key that says how `target.png`'s 8-bit values decode to linear light:
+/// `"srgb"` or a number γ (`v^γ`). A design without it (older ones) stores linear values,
+/// γ = 1, and reads as it always did.
+pub const GAMMA_KEY: &str = "gamma";
 
 /// Why a design folder could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -102,6 +107,15 @@ impl Design {
         }
     }
 
+    /// How `target.png` stores the target (linear light in `target`): the provenance's
+    /// [`GAMMA_KEY`], γ = 1 when absent (designs made before colour management), and γ = 1 too
+    /// for a value that does not parse (which [`read_design`] refuses).
+    pub fn target_transfer(&self) -> Transfer {
+        transfer_of(&self.provenance)
+            .and_then(Result::ok)
+            .unwrap_or(Transfer::Gamma(1.0))
+    }
+
     /// Layer `k` as gray levels, if it is a gray layer.
     pub fn gray_layer(&self, k: usize) -> Option<&GrayGrid> {
         self.gray.get(k).and_then(Option::as_ref)
@@ -156,7 +170,7 @@ impl Design {
     /// limit leaves no room for them still writes (`docs/reliability.md`).
     pub fn images_with(&self, renderer: &Renderer, extras: bool) -> DesignImages {
         let [w, h] = self.scene.screen.pixels;
-        let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
+        let light = |s: &crate::render::Shadow| Png::light(w, h, &s.brightness());
         // The last cumulative image has every layer engaged: it is the physical shadow, so the
         // scene is rendered once per layer, not once more.
         let cumulative_shadows = if extras {
@@ -173,10 +187,7 @@ impl Design {
         } else {
             Vec::new()
         };
-        let cumulative = cumulative_shadows
-            .iter()
-            .map(|s| screen(s.to_gray8()))
-            .collect();
+        let cumulative = cumulative_shadows.iter().map(light).collect();
         let layers = (0..self.layers.len())
             .map(|k| match self.gray_layer(k) {
                 Some(g) => Png {
@@ -194,19 +205,20 @@ impl Design {
                 }
             })
             .collect();
-        let target = self
-            .target
-            .as_ref()
-            .map(|t| screen(crate::render::to_gray8(t)));
+        let target = self.target.as_ref().map(|t| Png {
+            width: w as u32,
+            height: h as u32,
+            bytes: imageio::encode_target_png(w, h, t, self.target_transfer()),
+        });
         let metrics = self
             .target
             .as_ref()
             .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
         let ideal = (extras && self.scene.build.is_some())
-            .then(|| screen(renderer.ideal_mixed(&self.layers, &self.gray).to_gray8()));
+            .then(|| light(&renderer.ideal_mixed(&self.layers, &self.gray)));
         DesignImages {
             ideal,
-            shadow: screen(shadow.to_gray8()),
+            shadow: light(&shadow),
             cumulative,
             layers,
             target,
@@ -265,12 +277,21 @@ pub struct Png {
 }
 
 impl Png {
-    /// An 8-bit gray PNG of `width` × `height` pixels.
+    /// An 8-bit gray PNG of `width` × `height` pixels, untagged (values that are not light).
     pub fn gray(width: usize, height: usize, pixels: Vec<u8>) -> Png {
         Png {
             width: width as u32,
             height: height as u32,
             bytes: imageio::encode_gray_png(width, height, &pixels),
+        }
+    }
+
+    /// Linear light (a shadow) as an eye sees it: sRGB-encoded 8-bit gray, tagged `sRGB`.
+    pub fn light(width: usize, height: usize, linear: &[f64]) -> Png {
+        Png {
+            width: width as u32,
+            height: height as u32,
+            bytes: imageio::encode_light_png(width, height, linear),
         }
     }
 }
@@ -292,6 +313,17 @@ pub struct DesignImages {
     /// opaque cells), shown beside the built one; `None` for an ideal scene (it would be the
     /// same image).
     pub ideal: Option<Png>,
+}
+
+/// The provenance's [`GAMMA_KEY`]: `None` when absent, else the transfer or why it is not one.
+fn transfer_of(provenance: &Map<String, Value>) -> Option<Result<Transfer, String>> {
+    let v = provenance.get(GAMMA_KEY)?;
+    let text = match v {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => n.to_string(),
+        other => other.to_string(),
+    };
+    Some(text.parse::<Transfer>())
 }
 
 /// The folder holding a design, given either the folder or its `design.json`.
@@ -422,12 +454,22 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     if file.layer_kinds.is_none() {
         gray.clear();
     }
+    let transfer = match transfer_of(&file.provenance) {
+        None => Transfer::Gamma(1.0),
+        Some(Ok(t)) => t,
+        Some(Err(e)) => {
+            return Err(DesignError::Json(
+                shown,
+                format!("provenance.{GAMMA_KEY}: {e}"),
+            ));
+        }
+    };
     let target = match &file.target {
         None => None,
         Some(rel) => {
             let p = inside(rel, "target")?;
             let bytes = read(&p)?;
-            let (w, h, v) = imageio::decode_gray(&bytes, &p.display().to_string())?;
+            let (w, h, v) = imageio::decode_target(&bytes, transfer, &p.display().to_string())?;
             if [w, h] != scene.screen.pixels {
                 return Err(DesignError::Inconsistent(
                     p.display().to_string(),
@@ -437,7 +479,7 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
                     ),
                 ));
             }
-            Some(v.into_iter().map(|x| (x * 255.0).round() / 255.0).collect())
+            Some(v)
         }
     };
     Ok(Design {

@@ -9,6 +9,7 @@ use std::io::Cursor;
 
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader, Limits};
 
+use crate::colour::{self, Transfer};
 use crate::grid::{GrayGrid, LayerGrid};
 
 /// Largest picture we decode: 100 megapixels (an 8-bit gray copy is 100 MB).
@@ -205,21 +206,33 @@ pub fn aspect_of(bytes: &[u8], what: &str) -> Result<f64, ImageIoError> {
     Ok(img.width() as f64 / img.height() as f64)
 }
 
-/// Load a target picture as docs/format.md says: gray, scaled to cover a screen of aspect
-/// `aspect` (= width/height in mm), centre-cropped, resampled to `pixels`, values in [0, 1].
-/// `gamma` is applied afterwards (1.0 for none). The result is quantised to 8 bits so the
-/// saved `target.png` is exactly what was optimised for.
+/// Load a target picture as docs/format.md says: each channel decoded to linear light with
+/// `transfer` (`Transfer::Srgb` for pictures as cameras and editors write them,
+/// `Transfer::Gamma(1.0)` to take the values as linear), the luminance of those
+/// ([`colour::luminance`], not a luma of encoded values), scaled in linear light to cover a
+/// screen of aspect `aspect` (= width/height in mm), centre-cropped, resampled to `pixels`.
+/// Returns linear light in [0, 1], quantised to 8 bits *in the encoded space*
+/// ([`quantise`]) so that `target.png`, stored encoded ([`encode_target_png`]), is exactly
+/// what was optimised for.
 pub fn load_picture(
     bytes: &[u8],
     pixels: [usize; 2],
     aspect: f64,
-    gamma: f64,
+    transfer: Transfer,
     what: &str,
 ) -> Result<Vec<f64>, ImageIoError> {
     let img = decode(bytes, what)?;
     refuse_transparent(&img, what)?;
-    let gray = img.to_luma32f();
-    let (w, h) = (gray.width() as f64, gray.height() as f64);
+    let rgb = img.to_rgb32f();
+    let linear = image::ImageBuffer::<image::Luma<f32>, Vec<f32>>::from_fn(
+        rgb.width(),
+        rgb.height(),
+        |x, y| {
+            let p = rgb.get_pixel(x, y).0.map(|c| transfer.decode(c as f64));
+            image::Luma([colour::luminance(p) as f32])
+        },
+    );
+    let (w, h) = (linear.width() as f64, linear.height() as f64);
     // Largest centred crop with the screen's aspect.
     let (cw, ch) = if w / h > aspect {
         (h * aspect, h)
@@ -232,7 +245,9 @@ pub fn load_picture(
         (h as u32 - ch.min(h as u32)) / 2,
     );
     let cropped =
-        image::imageops::crop_imm(&gray, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32)).to_image();
+        image::imageops::crop_imm(&linear, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32))
+            .to_image();
+    // Resampled in linear light: a pixel's value is the light its area would cast.
     let resized = image::imageops::resize(
         &cropped,
         pixels[0] as u32,
@@ -241,11 +256,92 @@ pub fn load_picture(
     );
     Ok(resized
         .pixels()
-        .map(|p| {
-            let v = (p.0[0] as f64).clamp(0.0, 1.0).powf(gamma);
-            (v * 255.0).round() / 255.0
-        })
+        .map(|p| quantise(transfer, p.0[0] as f64))
         .collect())
+}
+
+/// The 8-bit level (0..=255) that stores linear light `v` encoded with `transfer`.
+pub fn level_of(transfer: Transfer, v: f64) -> u8 {
+    (transfer.encode(v) * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
+/// Linear light `v` rounded to the nearest 8-bit level of its `transfer` encoding, so that
+/// storing it with [`level_of`] and reading it back ([`decode_target`]) gives it again.
+pub fn quantise(transfer: Transfer, v: f64) -> f64 {
+    transfer.decode(level_of(transfer, v) as f64 / 255.0)
+}
+
+/// How a gray PNG's values are tagged for viewers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PngTag {
+    /// No colour chunk: cell states and other values that are not light (layers).
+    None,
+    /// Values encoded with this transfer: `sRGB` (with its `gAMA`) for [`Transfer::Srgb`],
+    /// `gAMA` = 1/γ for [`Transfer::Gamma`] (1/1 for linear values).
+    Light(Transfer),
+}
+
+/// Encode an 8-bit gray PNG tagged with `tag`.
+pub fn encode_gray_png_tagged(width: usize, height: usize, pixels: &[u8], tag: PngTag) -> Vec<u8> {
+    assert_eq!(pixels.len(), width * height);
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width as u32, height as u32);
+    encoder.set_color(png::ColorType::Grayscale);
+    encoder.set_depth(png::BitDepth::Eight);
+    match tag {
+        PngTag::None => {}
+        PngTag::Light(Transfer::Srgb) => {
+            encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+            // The gAMA a reader that knows no sRGB chunk should use (PNG spec, 11.3.3.5).
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(45_455));
+        }
+        PngTag::Light(Transfer::Gamma(g)) => {
+            encoder.set_source_gamma(png::ScaledFloat::new((1.0 / g) as f32));
+        }
+    }
+    let mut writer = encoder.write_header().expect("valid PNG header");
+    writer
+        .write_image_data(pixels)
+        .expect("encoding into memory cannot fail");
+    writer.finish().expect("encoding into memory cannot fail");
+    out
+}
+
+/// Encode linear light (a shadow, physical irradiance in [0, 1]) as what an eye or a camera
+/// sees: sRGB-encoded 8-bit gray, tagged `sRGB`.
+pub fn encode_light_png(width: usize, height: usize, linear: &[f64]) -> Vec<u8> {
+    let levels: Vec<u8> = linear
+        .iter()
+        .map(|&v| level_of(Transfer::Srgb, v))
+        .collect();
+    encode_gray_png_tagged(width, height, &levels, PngTag::Light(Transfer::Srgb))
+}
+
+/// Encode a target (linear light) as `target.png`: its 8-bit levels in `transfer`'s encoding,
+/// tagged with it.
+pub fn encode_target_png(
+    width: usize,
+    height: usize,
+    target: &[f64],
+    transfer: Transfer,
+) -> Vec<u8> {
+    let levels: Vec<u8> = target.iter().map(|&v| level_of(transfer, v)).collect();
+    encode_gray_png_tagged(width, height, &levels, PngTag::Light(transfer))
+}
+
+/// Decode a stored target (`target.png` of a design) whose values are encoded with
+/// `transfer`: its size and linear light per pixel, on the 8-bit levels it was stored at.
+pub fn decode_target(
+    bytes: &[u8],
+    transfer: Transfer,
+    what: &str,
+) -> Result<(usize, usize, Vec<f64>), ImageIoError> {
+    let (w, h, v) = decode_gray(bytes, what)?;
+    let v = v
+        .into_iter()
+        .map(|x| transfer.decode((x * 255.0).round() / 255.0))
+        .collect();
+    Ok((w, h, v))
 }
 
 /// Load an importance mask like a target, refusing one whose aspect ratio differs from the
@@ -263,7 +359,8 @@ pub fn load_mask(
             "{what}: mask aspect ratio {a:.4} differs from the target's {target_aspect:.4}"
         )));
     }
-    load_picture(bytes, pixels, screen_aspect, 1.0, what)
+    // A mask is an importance painted by eye, not light: its values are used as stored.
+    load_picture(bytes, pixels, screen_aspect, Transfer::Gamma(1.0), what)
 }
 
 #[cfg(test)]
@@ -318,7 +415,7 @@ mod tests {
             "viewed as portrait"
         );
         // Rotated 90° clockwise the stored left (black) half is on top.
-        let v = load_picture(&bytes, [8, 16], 0.5, 1.0, "t").unwrap();
+        let v = load_picture(&bytes, [8, 16], 0.5, Transfer::Gamma(1.0), "t").unwrap();
         let top: f64 = v[..8 * 4].iter().sum::<f64>() / 32.0;
         let bottom: f64 = v[8 * 12..].iter().sum::<f64>() / 32.0;
         assert!(top < 0.1 && bottom > 0.9, "top {top} bottom {bottom}");

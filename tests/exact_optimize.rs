@@ -17,7 +17,14 @@ fn problem(picture: &str) -> Problem {
     let scene = preset("small").unwrap();
     let path = format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"));
     let bytes = std::fs::read(path).unwrap();
-    let target = load_picture(&bytes, scene.screen.pixels, 1.0, 1.0, picture).unwrap();
+    let target = load_picture(
+        &bytes,
+        scene.screen.pixels,
+        1.0,
+        softshadow::colour::Transfer::Gamma(1.0),
+        picture,
+    )
+    .unwrap();
     Problem {
         init: scene.layers.iter().map(LayerGrid::open_for).collect(),
         fixed: vec![false; scene.layers.len()],
@@ -100,7 +107,14 @@ fn stops_at_the_time_limit_with_the_best_so_far() {
         env!("CARGO_MANIFEST_DIR")
     ))
     .unwrap();
-    p.target = load_picture(&bytes, p.scene.screen.pixels, 1.0, 1.0, "t").unwrap();
+    p.target = load_picture(
+        &bytes,
+        p.scene.screen.pixels,
+        1.0,
+        softshadow::colour::Transfer::Gamma(1.0),
+        "t",
+    )
+    .unwrap();
     p.init = p.scene.layers.iter().map(LayerGrid::open_for).collect();
     let start = std::time::Instant::now();
     let out = exact::optimize(

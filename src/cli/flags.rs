@@ -8,10 +8,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Result;
 use clap::Args;
 
+use softshadow::colour::Transfer;
 use softshadow::export::print::Bed;
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
-use softshadow::pipeline::{Effort, ExportSettings, Layers, Method, OptimizeOptions, time_limit};
+use softshadow::pipeline::{
+    Effort, ErrorSpace, ExportSettings, Layers, Method, OptimizeOptions, time_limit,
+};
 
 use super::common::named;
 
@@ -38,9 +41,15 @@ pub struct SearchFlags {
     /// made within the limit too.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
-    /// Raise target values to this power first (2.2 for sRGB pictures).
-    #[arg(long, value_name = "G", default_value_t = 1.0)]
-    pub gamma: f64,
+    /// How the target's values decode to linear light: srgb (pictures as cameras and editors
+    /// write them), or a number G (value^G; 1 takes the values as linear light, the behaviour
+    /// before colour management).
+    #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb")]
+    pub gamma: Transfer,
+    /// The space the error is minimised in: linear irradiance, sRGB-encoded values or CIE L*
+    /// (both linearised at the target, per-pixel weights; docs/colour-management.md).
+    #[arg(long, value_parser = named::<ErrorSpace>(), default_value = "srgb")]
+    pub error_space: ErrorSpace,
     /// Snap the scene's layer heights to LEGO plate multiples (3.2 mm) before optimising, so
     /// the design is made at the heights the LEGO body holds it at (`export --lego` needs it;
     /// `run --lego` exports for the LEGO body too).
@@ -55,6 +64,8 @@ impl SearchFlags {
             method: self.method,
             layers: self.layers,
             exact: ExactOptions::of(self.effort),
+            gamma: self.gamma,
+            error_space: self.error_space,
             ..OptimizeOptions::default()
         }
     }

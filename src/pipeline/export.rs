@@ -181,7 +181,7 @@ pub fn export(design: &Design, settings: &ExportSettings) -> Result<Exported, Ex
     let [w, h] = scene.screen.pixels;
     files.add(
         "shadow.png",
-        imageio::encode_gray_png(w, h, &shadow.to_gray8()),
+        imageio::encode_light_png(w, h, &shadow.brightness()),
     );
     let metrics = design
         .target

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use crate::colour::Transfer;
 use crate::design::{Design, input_files, read_design};
 use crate::export::lego::snap_scene;
 use crate::grid::LayerGrid;
@@ -54,8 +55,9 @@ pub struct ProblemFiles {
     pub lego: bool,
     /// The target picture; without one, [`DEFAULT_PICTURE`].
     pub target: Option<PathBuf>,
-    /// Target values are raised to this power first.
-    pub gamma: f64,
+    /// How the target's values decode to linear light (`--gamma`: sRGB by default, `Gamma(1.0)`
+    /// to take them as linear).
+    pub gamma: Transfer,
     /// A gray importance mask: black = 1, white = `importance_max`.
     pub importance: Option<PathBuf>,
     pub importance_max: f64,
@@ -74,7 +76,7 @@ impl Default for ProblemFiles {
             preset: DEFAULT_PRESET.into(),
             lego: false,
             target: None,
-            gamma: 1.0,
+            gamma: Transfer::Srgb,
             importance: None,
             importance_max: 8.0,
             edges: false,
@@ -88,8 +90,10 @@ impl ProblemFiles {
     /// Refuse flags out of range, before anything is read; the message names the flag.
     pub fn check(&self) -> Result<(), InputError> {
         let refuse = |m: String| Err(InputError::Refused(m));
-        if !(self.gamma.is_finite() && self.gamma > 0.0) {
-            return refuse(format!("--gamma {}: must be a positive number", self.gamma));
+        if let Transfer::Gamma(g) = self.gamma
+            && !(g.is_finite() && g > 0.0)
+        {
+            return refuse(format!("--gamma {g}: must be srgb or a positive number"));
         }
         if !(self.importance_max.is_finite() && self.importance_max >= 1.0) {
             let m = self.importance_max;

@@ -106,6 +106,24 @@ named!(Layers {
     Gray => "gray", "Gray film cells of any transmittance between the film's darkest and clear (film builds or none)";
 });
 
+/// The space the optimiser's squared error is measured in (`--error-space`): the linear
+/// irradiance itself, or that error weighted per pixel by the slope of a perceptual encoding at
+/// the target (sRGB-encoded values, CIE L*), which the exact ΔE keeps exact as a weighted
+/// quadratic error (`ProblemBuilder::error_space`, docs/colour-management.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ErrorSpace {
+    #[default]
+    Linear,
+    Srgb,
+    Lstar,
+}
+
+named!(ErrorSpace {
+    Linear => "linear", "Squared error of the irradiance (linear light)";
+    Srgb => "srgb", "Squared error of sRGB-encoded values, linearised at the target (per-pixel weights)";
+    Lstar => "lstar", "Squared error of CIE L*, linearised at the target (per-pixel weights)";
+});
+
 named!(Model {
     Physical => "physical", "What the installation as built shows: the light reaching each pixel through the layers as the scene's build section makes them";
     Ideal => "ideal", "The same with the paper's ideal layers (zero thickness, exact opaque cells), as if the scene had no build section";

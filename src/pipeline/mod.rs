@@ -45,12 +45,12 @@ pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
     RenderFiles, read_design_with_target, read_scene_layers, time_limit,
 };
-pub use method::{Effort, Layers, Method, Named, UnknownName, parse_named};
+pub use method::{Effort, ErrorSpace, Layers, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{
     PostProcessed, postprocess, postprocess_within, summary as postprocess_summary,
 };
-pub use problem::{ProblemBuilder, layer_spec};
+pub use problem::{ProblemBuilder, error_space_weights, layer_spec, weighted};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{
     DesignRender, Model, Printed, Rendered, render, render_design, render_mixed, render_printed,

@@ -4,6 +4,7 @@
 use std::time::Duration;
 
 use crate::atomic::FileSet;
+use crate::colour::Transfer;
 use crate::design::{Design, DesignImages};
 use crate::optimize::exact::{self, ExactOptions};
 use crate::optimize::gray::{self, GrayOptions};
@@ -13,11 +14,12 @@ use crate::render::Renderer;
 
 use super::budget::Budget;
 use super::convergence::ConvergenceLog;
-use super::method::{Layers, Method};
+use super::method::{ErrorSpace, Layers, Method};
+use super::problem::weighted;
 use super::provenance::Provenance;
 
 /// Which optimiser runs, with the settings of each.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct OptimizeOptions {
     pub method: Method,
     /// Used when `method` is [`Method::Paper`].
@@ -29,6 +31,28 @@ pub struct OptimizeOptions {
     pub layers: Layers,
     /// Used when `layers` is [`Layers::Gray`].
     pub gray: GrayOptions,
+    /// How the problem's target was decoded to linear light (the transfer given to
+    /// [`ProblemBuilder::new`](super::ProblemBuilder::new)): recorded in the provenance
+    /// (`gamma`) and used to store `target.png` in that encoding.
+    pub gamma: Transfer,
+    /// The space the error is minimised in: the problem's pixels weighted by
+    /// [`error_space_weights`](super::problem::error_space_weights) of its target.
+    pub error_space: ErrorSpace,
+}
+
+impl Default for OptimizeOptions {
+    /// The exact method on binary layers, a target decoded from sRGB, the linear error.
+    fn default() -> OptimizeOptions {
+        OptimizeOptions {
+            method: Method::default(),
+            paper: PaperOptions::default(),
+            exact: ExactOptions::default(),
+            layers: Layers::default(),
+            gray: GrayOptions::default(),
+            gamma: Transfer::Srgb,
+            error_space: ErrorSpace::default(),
+        }
+    }
 }
 
 impl OptimizeOptions {
@@ -90,8 +114,10 @@ impl Optimized {
             ""
         };
         Some(format!(
-            "{} iterations in {:.1} s{early}, physical PSNR {:.2} dB, SSIM {:.4}",
-            p.iterations, p.seconds, m.psnr_db, m.ssim
+            "{} iterations in {:.1} s{early}, physical {}",
+            p.iterations,
+            p.seconds,
+            m.summary()
         ))
     }
 }
@@ -140,6 +166,8 @@ pub(crate) fn optimize_within(
     // When the images alone use up the limit, even the optimiser's first engine (a render of
     // its coarsest level) is not built: the design is the start layers.
     let skipped = !budget.affords(images + later);
+    let target = problem;
+    let problem = &*weighted(problem, options.error_space);
     let (outcome, gray_layers) = match (options.layers, options.method) {
         _ if skipped => (
             Outcome {
@@ -176,11 +204,13 @@ pub(crate) fn optimize_within(
     };
     provenance.effort = (options.layers == Layers::Binary && options.method == Method::Exact)
         .then_some(options.exact.effort);
+    provenance.gamma = options.gamma;
+    provenance.error_space = options.error_space;
     let design = Design {
         gray: gray_layers,
         scene: problem.scene.clone(),
         layers: outcome.layers,
-        target: Some(problem.target.clone()),
+        target: Some(target.target.clone()),
         provenance: provenance.to_map(),
         extra: Default::default(),
     };

@@ -9,7 +9,8 @@ use crate::format::round3;
 use crate::optimize::paper::{Accept, PaperOptions, Weighting};
 use crate::optimize::{Outcome, Problem};
 
-use super::method::{Effort, Layers, Method};
+use super::method::{Effort, ErrorSpace, Layers, Method};
+use crate::colour::Transfer;
 
 /// The record of one optimisation.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +31,10 @@ pub struct Provenance {
     /// Binary layers (by `method`) or gray layers (by the gray optimiser, which then names
     /// the method: `"gray"`).
     pub layers: Layers,
+    /// How the target was decoded to linear light (`target.png` is stored in that encoding).
+    pub gamma: Transfer,
+    /// The space the error was minimised in.
+    pub error_space: ErrorSpace,
 }
 
 /// The settings of the paper's method that change its result.
@@ -75,6 +80,8 @@ impl Provenance {
                 .filter(|&k| problem.fixed[k])
                 .collect(),
             layers: Layers::Binary,
+            gamma: Transfer::Srgb,
+            error_space: ErrorSpace::Linear,
         }
     }
 
@@ -122,6 +129,13 @@ impl Provenance {
             m.insert("patience".into(), json!(p.patience));
         }
         m.insert("fixed_layers".into(), json!(self.fixed_layers));
+        // `design::GAMMA_KEY`: "srgb", or the power as a number.
+        let gamma = match self.gamma {
+            Transfer::Srgb => json!("srgb"),
+            Transfer::Gamma(g) => json!(g),
+        };
+        m.insert(crate::design::GAMMA_KEY.into(), gamma);
+        m.insert("error_space".into(), json!(self.error_space.to_string()));
         m
     }
 }

@@ -6,7 +6,7 @@ use crate::atomic::FileSet;
 use crate::design::Png;
 use crate::grid::{GrayGrid, LayerGrid};
 use crate::metrics::Metrics;
-use crate::render::{Renderer, to_gray8};
+use crate::render::Renderer;
 use crate::scene::Scene;
 
 /// Which image [`render`] makes.
@@ -69,18 +69,21 @@ pub fn render_mixed(
     let renderer = Renderer::new(scene);
     let [w, h] = scene.screen.pixels;
     let physical = renderer.physical_mixed(layers, gray);
-    let pixels = match model {
-        Model::Physical | Model::Ideal => physical.to_gray8(),
-        Model::Fractional => to_gray8(&renderer.fractional(layers)),
+    let light = match model {
+        Model::Physical | Model::Ideal => physical.brightness(),
+        Model::Fractional => renderer.fractional(layers),
     };
     let mut files = FileSet::new();
     if cumulative {
         for (n, s) in renderer.cumulative_mixed(layers, gray).iter().enumerate() {
-            files.add(format!("{n:02}.png"), Png::gray(w, h, s.to_gray8()).bytes);
+            files.add(
+                format!("{n:02}.png"),
+                Png::light(w, h, &s.brightness()).bytes,
+            );
         }
     }
     Rendered {
-        image: Png::gray(w, h, pixels),
+        image: Png::light(w, h, &light),
         cumulative: files,
         metrics: target.map(|t| Metrics::compare(&physical.brightness(), t, w, h)),
     }
@@ -131,7 +134,7 @@ pub fn render_printed(
             .map(|img| Metrics::compare(img, t, w, h))
     });
     Ok(Printed {
-        image: Png::gray(w, h, shadow.to_gray8()),
+        image: Png::light(w, h, &shadow.brightness()),
         metrics,
     })
 }

@@ -114,8 +114,8 @@ impl Run {
         let mut lines = vec![format!("softshadow run: {target_name} in {seconds:.1} s")];
         if let Some(m) = self.postprocessed.images.metrics {
             lines.push(format!(
-                "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
-                m.psnr_db, m.ssim
+                "  physical shadow: {} (after post-processing)",
+                m.summary()
             ));
         }
         for (path, what) in run_outputs(self.exported.summary.build.stl) {

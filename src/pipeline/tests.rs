@@ -15,7 +15,7 @@ fn problem() -> Problem {
     let [w, h] = scene.screen.pixels;
     let gray: Vec<u8> = (0..w * h).map(|p| (p % w * 255 / w) as u8).collect();
     let png = crate::imageio::encode_gray_png(w, h, &gray);
-    ProblemBuilder::new(scene, &png, "gradient", 1.0)
+    ProblemBuilder::new(scene, &png, "gradient", crate::colour::Transfer::Gamma(1.0))
         .unwrap()
         .build()
 }

@@ -41,15 +41,27 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let scene = preset(preset_name).ok_or(format!("no preset {preset_name}"))?;
     let bytes = std::fs::read(picture).map_err(|e| format!("{picture}: {e}"))?;
     let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = load_picture(&bytes, scene.screen.pixels, aspect, 1.0, picture)
-        .map_err(|e| e.to_string())?;
+    let target = load_picture(
+        &bytes,
+        scene.screen.pixels,
+        aspect,
+        softshadow::colour::Transfer::Gamma(1.0),
+        picture,
+    )
+    .map_err(|e| e.to_string())?;
     // BENCH_MASK=M.png: importance 1 (black) to 8 (white), and the PSNR inside (> 0.5) printed.
     let mask: Option<Vec<f64>> = match std::env::var("BENCH_MASK") {
         Ok(path) => {
             let b = std::fs::read(&path).map_err(|e| format!("{path}: {e}"))?;
             Some(
-                load_picture(&b, scene.screen.pixels, aspect, 1.0, &path)
-                    .map_err(|e| e.to_string())?,
+                load_picture(
+                    &b,
+                    scene.screen.pixels,
+                    aspect,
+                    softshadow::colour::Transfer::Gamma(1.0),
+                    &path,
+                )
+                .map_err(|e| e.to_string())?,
             )
         }
         Err(_) => None,

@@ -32,8 +32,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let scene = scene::preset("small").expect("the small preset exists");
     let [w, h] = scene.screen.pixels;
     let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = imageio::load_picture(&bytes, [w, h], aspect, 1.0, "horse.png")
-        .expect("the fixture decodes");
+    let target = imageio::load_picture(
+        &bytes,
+        [w, h],
+        aspect,
+        softshadow::colour::Transfer::Gamma(1.0),
+        "horse.png",
+    )
+    .expect("the fixture decodes");
     let renderer = Renderer::new(&scene);
 
     // Greedy random flips on the physical error: keep a flip only if it lowers the error.
