@@ -144,16 +144,40 @@ def psnr(a, b):
     return 99.0 if mse <= 1e-10 else min(99.0, 10 * np.log10(1.0 / mse))
 
 
+def srgb_encode(v):
+    """Linear light -> sRGB-encoded value (IEC 61966-2-1), as softshadow's colour module."""
+    v = np.clip(v, 0.0, 1.0)
+    return np.where(v <= 0.0031308, v * 12.92, 1.055 * np.power(v, 1 / 2.4) - 0.055)
+
+
+def srgb_decode(v):
+    v = np.clip(v, 0.0, 1.0)
+    return np.where(v <= 0.04045, v / 12.92, np.power((v + 0.055) / 1.055, 2.4))
+
+
 def to_gray8(v):
-    """round(255·v) with halves away from zero, as the renderer's PNGs (numpy's round would
-    take halves to even: 40 of 48 lights is 212.5)."""
-    x = np.clip(v, 0.0, 1.0) * 255.0
+    """The 8-bit levels of the renderer's shadow PNGs: round(255·srgb(v)) with halves away
+    from zero (numpy's round would take halves to even)."""
+    x = srgb_encode(v) * 255.0
     r = np.trunc(x)
     return (r + ((x - r) >= 0.5)).astype(np.uint8)
 
 
-def gray(path):
+def levels(path):
     return np.asarray(Image.open(path).convert("L")).astype(np.float64) / 255.0
+
+
+def light(path):
+    """A shadow PNG (sRGB-encoded) as linear light."""
+    return srgb_decode(levels(path))
+
+
+def target_light(path, design):
+    """A design's target.png as linear light: its provenance's gamma ("srgb" or a power;
+    absent in designs made before colour management, whose targets are linear)."""
+    g = design.get("provenance", {}).get("gamma", 1.0)
+    v = levels(path)
+    return srgb_decode(v) if g == "srgb" else np.power(v, float(g))
 
 
 def main():
@@ -233,7 +257,7 @@ def main():
     panels = [ideal_img]
     render_img = None
     if a.render:
-        render_img = gray(a.render)
+        render_img = light(a.render)
         if render_img.shape != cast_img.shape:
             print(f"FAIL {a.render} is {render_img.shape[1]}×{render_img.shape[0]} pixels, the "
                   f"screen {cast_img.shape[1]}×{cast_img.shape[0]}")
@@ -254,7 +278,7 @@ def main():
     panels.append(cast_img)
     target = design.get("target")
     if target:
-        t = gray(os.path.join(a.design_dir, target))
+        t = target_light(os.path.join(a.design_dir, target), design)
         fig["psnr_ideal_vs_target_db"] = psnr(ideal_img, t)
         fig["psnr_cast_vs_target_db"] = psnr(cast_img, t)
         reported = (design.get("metrics") or {}).get("psnr_db")

@@ -525,6 +525,56 @@ mod tests {
     }
 
     #[test]
+    fn the_target_is_stored_encoded_and_older_designs_read_as_linear() {
+        use crate::colour::srgb_to_linear;
+        let scene = preset("small").unwrap();
+        let n = scene.pixel_count();
+        let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+        let level = |i: usize| (i % 256) as f64 / 255.0;
+        let target: Vec<f64> = (0..n).map(|i| srgb_to_linear(level(i))).collect();
+        let mut d = Design::binary(scene.clone(), layers, Some(target.clone()));
+        d.provenance.insert(GAMMA_KEY.into(), "srgb".into());
+        assert_eq!(d.target_transfer(), Transfer::Srgb);
+        let r = Renderer::new(&scene);
+        let tmp = tempfile::tempdir().unwrap();
+        d.to_files(&r).commit(tmp.path()).unwrap();
+        let back = read_design(tmp.path()).unwrap();
+        assert_eq!(
+            back.target.as_ref(),
+            Some(&target),
+            "exactly what was optimised for"
+        );
+        let stored = std::fs::read(tmp.path().join("target.png")).unwrap();
+        let (_, _, v) = imageio::decode_gray(&stored, "t").unwrap();
+        assert!(
+            (0..n).all(|i| (v[i] - level(i)).abs() < 1e-9),
+            "stored encoded"
+        );
+
+        // A design without the key (made before colour management): target.png is linear.
+        let mut json: Value =
+            serde_json::from_slice(&std::fs::read(tmp.path().join("design.json")).unwrap())
+                .unwrap();
+        json["provenance"]
+            .as_object_mut()
+            .unwrap()
+            .remove(GAMMA_KEY);
+        std::fs::write(tmp.path().join("design.json"), json.to_string()).unwrap();
+        let old = read_design(tmp.path()).unwrap();
+        assert_eq!(old.target_transfer(), Transfer::Gamma(1.0));
+        let t = old.target.unwrap();
+        assert!(
+            (0..n).all(|i| (t[i] - level(i)).abs() < 1e-9),
+            "read as linear"
+        );
+
+        json["provenance"][GAMMA_KEY] = "sRGB-ish".into();
+        std::fs::write(tmp.path().join("design.json"), json.to_string()).unwrap();
+        let e = read_design(tmp.path()).unwrap_err().to_string();
+        assert!(e.contains("provenance.gamma"), "{e}");
+    }
+
+    #[test]
     fn version_2_carries_the_build_and_version_1_still_reads() {
         let scene = preset("lego-lamp").unwrap();
         assert!(scene.build.is_some());

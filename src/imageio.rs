@@ -296,7 +296,9 @@ pub fn encode_gray_png_tagged(width: usize, height: usize, pixels: &[u8], tag: P
             encoder.set_source_gamma(png::ScaledFloat::from_scaled(45_455));
         }
         PngTag::Light(Transfer::Gamma(g)) => {
-            encoder.set_source_gamma(png::ScaledFloat::new((1.0 / g) as f32));
+            // gAMA stores the file gamma 1/γ in units of 1/100000, rounded.
+            let scaled = (100_000.0 / g).round().clamp(1.0, u32::MAX as f64) as u32;
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(scaled));
         }
     }
     let mut writer = encoder.write_header().expect("valid PNG header");
@@ -421,6 +423,80 @@ mod tests {
         assert!(top < 0.1 && bottom > 0.9, "top {top} bottom {bottom}");
         let plain = jpeg_with_orientation(64, 32, 1);
         assert!((aspect_of(&plain, "t").unwrap() - 2.0).abs() < 1e-9);
+    }
+
+    /// A 2×1 RGB PNG of these two pixels.
+    fn rgb_png(p: [[u8; 3]; 2]) -> Vec<u8> {
+        let img = image::RgbImage::from_fn(2, 1, |x, _| image::Rgb(p[x as usize]));
+        let mut out = Vec::new();
+        img.write_to(&mut Cursor::new(&mut out), ImageFormat::Png)
+            .unwrap();
+        out
+    }
+
+    #[test]
+    fn load_picture_decodes_each_channel_then_takes_the_luminance() {
+        let gray = encode_gray_png(2, 1, &[128, 128]);
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Srgb, "t").unwrap();
+        // sRGB 128 is about 21.6 % light, on its 8-bit level.
+        assert!(
+            (v[0] - colour::srgb_to_linear(128.0 / 255.0)).abs() < 1e-12,
+            "{v:?}"
+        );
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Gamma(1.0), "t").unwrap();
+        assert_eq!(v[0], 128.0 / 255.0, "gamma 1: the value as stored");
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Gamma(2.2), "t").unwrap();
+        assert!((v[0] - (128.0f64 / 255.0).powf(2.2)).abs() < 1e-12, "{v:?}");
+        // Pure red: luminance of the decoded channels (0.2126), not a luma of encoded values;
+        // half-level red: 0.2126 × decode(128) (a luma of encoded values would give 0.107).
+        let red = rgb_png([[255, 0, 0], [128, 0, 0]]);
+        let v = load_picture(&red, [2, 1], 2.0, Transfer::Srgb, "t").unwrap();
+        let want = |y: f64| quantise(Transfer::Srgb, y);
+        assert!((v[0] - want(0.2126)).abs() < 1e-12, "{v:?}");
+        let half = 0.2126 * colour::srgb_to_linear(128.0 / 255.0);
+        assert!((v[1] - want(half)).abs() < 1e-12 && v[1] < 0.05, "{v:?}");
+    }
+
+    #[test]
+    fn an_encoded_target_round_trips_exactly() {
+        let linear: Vec<f64> = (0..256).map(|i| (i as f64 / 255.0).powi(3)).collect();
+        for t in [Transfer::Srgb, Transfer::Gamma(1.0), Transfer::Gamma(2.2)] {
+            let target: Vec<f64> = linear.iter().map(|&v| quantise(t, v)).collect();
+            let png = encode_target_png(16, 16, &target, t);
+            let (w, h, back) = decode_target(&png, t, "t").unwrap();
+            assert_eq!((w, h), (16, 16));
+            assert_eq!(back, target, "{t:?}");
+            for (&q, &v) in target.iter().zip(&linear) {
+                assert_eq!(quantise(t, q), q, "{t:?}: quantising is idempotent");
+                assert!((t.encode(q) - t.encode(v)).abs() <= 0.5 / 255.0 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn light_pngs_carry_the_srgb_chunk_and_layers_none() {
+        let find = |bytes: &[u8]| {
+            let r = png::Decoder::new(Cursor::new(bytes.to_vec()))
+                .read_info()
+                .unwrap();
+            let info = r.info();
+            (
+                info.srgb.is_some(),
+                info.gama_chunk.map(|g| g.into_scaled()),
+            )
+        };
+        assert_eq!(
+            find(&encode_light_png(2, 1, &[0.0, 0.5])),
+            (true, Some(45_455))
+        );
+        let t = encode_target_png(2, 1, &[0.0, 0.5], Transfer::Gamma(2.2));
+        assert_eq!(find(&t), (false, Some(45_455)));
+        let t = encode_target_png(2, 1, &[0.0, 0.5], Transfer::Gamma(1.0));
+        assert_eq!(find(&t), (false, Some(100_000)));
+        assert_eq!(find(&encode_layer(&LayerGrid::open(2, 1))), (false, None));
+        // The light PNG stores the sRGB levels: 0.5 linear is level 188.
+        let (_, _, v) = decode_gray(&encode_light_png(2, 1, &[0.0, 0.5]), "t").unwrap();
+        assert_eq!((v[1] * 255.0).round(), 188.0);
     }
 
     #[test]

@@ -322,7 +322,13 @@ fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
     );
     assert_eq!(d.provenance["method"], "gray");
     let r = Renderer::new(&d.scene);
-    let shadow = r.physical_mixed(&d.layers, &d.gray).to_gray8();
+    // shadow.png is sRGB-encoded (docs/format.md).
+    let shadow: Vec<u8> = r
+        .physical_mixed(&d.layers, &d.gray)
+        .brightness()
+        .iter()
+        .map(|&v| softshadow::imageio::level_of(softshadow::colour::Transfer::Srgb, v))
+        .collect();
     let (_, _, written) = softshadow::imageio::decode_gray(
         &std::fs::read(dir.join("a/shadow.png")).unwrap(),
         "shadow",

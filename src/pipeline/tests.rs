@@ -52,7 +52,9 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
     assert_eq!(
         keys,
         [
+            "error_space",
             "fixed_layers",
+            "gamma",
             "iterations",
             "method",
             "seconds",
@@ -60,13 +62,14 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
             "stopped_early"
         ]
     );
+    assert_eq!((&exact["gamma"], &exact["error_space"]), (&"srgb".into(), &"linear".into()));
     assert_eq!(exact["seconds"], 1.235);
     let by_paper = Provenance::of(Method::Paper, &paper, 3, &p, &outcome).to_map();
     assert_eq!(by_paper["method"], "paper");
     assert_eq!(by_paper["accept"], "fractional");
     assert_eq!(by_paper["weighting"], "energy");
     assert_eq!(by_paper["patience"], 1);
-    assert_eq!(by_paper.len(), 11);
+    assert_eq!(by_paper.len(), 13);
 }
 
 #[test]

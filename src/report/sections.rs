@@ -49,8 +49,9 @@ pub(super) fn chips(input: &ReportInput) -> String {
         );
     };
     if let Some(m) = &input.metrics {
-        chip(format!("{:.2} dB", m.psnr_db), "PSNR");
-        chip(format!("{:.3}", m.ssim), "SSIM");
+        chip(format!("{:.2} dB", m.psnr_db), "PSNR (linear)");
+        chip(format!("{:.2} dB", m.psnr_srgb_db), "PSNR (sRGB-encoded)");
+        chip(format!("{:.3}", m.ssim_srgb), "SSIM (sRGB-encoded)");
     }
     if let Some(s) = input.seconds {
         chip(format::duration(s), "time");
@@ -139,10 +140,28 @@ fn rows_table(heading: &str, rows: &[(String, String)]) -> String {
 pub(super) fn metrics(input: &ReportInput) -> String {
     let mut quality = Vec::new();
     if let Some(m) = &input.metrics {
-        quality.push(("PSNR".to_string(), format!("{:.2} dB", m.psnr_db)));
-        quality.push(("SSIM".to_string(), format!("{:.4}", m.ssim)));
+        // Linear: irradiance against the linear target, what the optimiser matches (and the
+        // figure of designs made before colour management); sRGB-encoded: what a viewer
+        // compares on a screen (docs/colour-management.md).
         quality.push((
-            "Energy (squared error)".to_string(),
+            "PSNR, linear (irradiance vs linear target)".to_string(),
+            format!("{:.2} dB", m.psnr_db),
+        ));
+        quality.push(("SSIM, linear".to_string(), format!("{:.4}", m.ssim)));
+        quality.push((
+            "PSNR, sRGB-encoded (as viewed)".to_string(),
+            format!("{:.2} dB", m.psnr_srgb_db),
+        ));
+        quality.push((
+            "SSIM, sRGB-encoded".to_string(),
+            format!("{:.4}", m.ssim_srgb),
+        ));
+        quality.push((
+            "Mean CIEDE2000 (as grays)".to_string(),
+            format!("{:.2}", m.ciede2000_mean),
+        ));
+        quality.push((
+            "Energy (squared linear error)".to_string(),
             format!("{:.2}", m.energy),
         ));
     }

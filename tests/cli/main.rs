@@ -1,6 +1,7 @@
 //! One integration-test binary that drives the real `softshadow` CLI, one module per area.
 
 mod build;
+mod colour;
 mod export;
 mod foundation;
 mod halftone;
@@ -14,6 +15,19 @@ mod tolerance;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// The flags of the behaviour before colour management (issue 13): target values taken as
+/// linear light, the linear error. Tests whose thresholds were measured that way pass them.
+pub const LINEAR: [&str; 4] = ["--gamma", "1", "--error-space", "linear"];
+
+/// A shadow PNG (sRGB-encoded, docs/format.md) as linear light.
+pub fn light(path: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    let srgb = softshadow::colour::Transfer::Srgb;
+    softshadow::imageio::decode_target(&bytes, srgb, "shadow")
+        .unwrap()
+        .2
+}
 
 /// The built binary.
 pub fn bin() -> Command {

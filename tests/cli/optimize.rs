@@ -4,7 +4,7 @@ use std::path::Path;
 
 use softshadow::imageio;
 
-use super::{assert_user_error, files_under, fixtures, run_in};
+use super::{LINEAR, assert_user_error, files_under, fixtures, light, run_in};
 
 fn portrait() -> String {
     fixtures().join("astronaut.png").display().to_string()
@@ -17,6 +17,7 @@ fn optimize(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         "optimize", "--preset", "small", "--target", &target, "-o", name, "--method", "paper",
     ];
+    args.extend(LINEAR);
     args.extend_from_slice(extra);
     run_in(dir, &args)
 }
@@ -141,8 +142,8 @@ fn face_psnr(dir: &Path, seeds: u64) -> (f64, f64) {
             &["--seed", &s, "--importance", "mask.png"],
         ));
         let target = gray(&dir.join(&p).join("target.png"));
-        plain += masked_psnr(&gray(&dir.join(&p).join("shadow.png")), &target, &inside);
-        masked += masked_psnr(&gray(&dir.join(&m).join("shadow.png")), &target, &inside);
+        plain += masked_psnr(&light(&dir.join(&p).join("shadow.png")), &target, &inside);
+        masked += masked_psnr(&light(&dir.join(&m).join("shadow.png")), &target, &inside);
     }
     (plain / seeds as f64, masked / seeds as f64)
 }
@@ -190,12 +191,13 @@ fn on_the_papers_set_up_a_face_mask_raises_psnr_inside_it() {
                 "--seed",
                 &s,
             ];
+            args.extend(LINEAR);
             if mask {
                 args.extend(["--importance", "mask.png"]);
             }
             ok(&run_in(dir, &args));
             let t = gray(&dir.join(&out).join("target.png"));
-            let p = masked_psnr(&gray(&dir.join(&out).join("shadow.png")), &t, &inside);
+            let p = masked_psnr(&light(&dir.join(&out).join("shadow.png")), &t, &inside);
             if mask { masked += p } else { plain += p }
         }
     }

@@ -2,13 +2,14 @@
 
 use std::path::Path;
 
-use super::{fixtures, run_in};
+use super::{LINEAR, fixtures, light, run_in};
 
 fn run(dir: &Path, name: &str, picture: &str, extra: &[&str]) -> serde_json::Value {
     let target = fixtures().join(picture).display().to_string();
     let mut args = vec![
         "optimize", "--preset", "small", "--target", &target, "-o", name,
     ];
+    args.extend(LINEAR);
     args.extend_from_slice(extra);
     let out = run_in(dir, &args);
     assert!(
@@ -100,7 +101,7 @@ fn a_face_mask_raises_psnr_inside_it() {
     let target = gray(&tmp.path().join("plain/target.png"));
     let psnr = |d: &str| {
         masked_psnr(
-            &gray(&tmp.path().join(d).join("shadow.png")),
+            &light(&tmp.path().join(d).join("shadow.png")),
             &target,
             &inside,
         )
