@@ -38,7 +38,10 @@ pub fn bytes(n: u64) -> String {
 /// `render` prints).
 pub fn metrics_lines(m: &crate::metrics::Metrics) -> String {
     let (p, s, e) = (m.psnr_db, m.ssim, m.energy);
-    format!("psnr_db {p:.4}\nssim {s:.4}\nenergy {e:.4}\n")
+    let (ps, ss, de) = (m.psnr_srgb_db, m.ssim_srgb, m.ciede2000_mean);
+    format!(
+        "psnr_db {p:.4}\nssim {s:.4}\nenergy {e:.4}\npsnr_srgb_db {ps:.4}\nssim_srgb {ss:.4}\nciede2000_mean {de:.4}\n"
+    )
 }
 
 /// A PSNR in dB with two decimals; an infinite one (identical images) says so.
