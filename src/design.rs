@@ -210,6 +210,10 @@ impl Design {
             height: h as u32,
             bytes: imageio::encode_target_png(w, h, t, self.target_transfer()),
         });
+        let target_view = match self.target_transfer() {
+            Transfer::Srgb => target.clone(),
+            Transfer::Gamma(_) => self.target.as_ref().map(|t| Png::light(w, h, t)),
+        };
         let metrics = self
             .target
             .as_ref()
@@ -222,6 +226,7 @@ impl Design {
             cumulative,
             layers,
             target,
+            target_view,
             metrics,
         }
     }
@@ -305,8 +310,11 @@ pub struct DesignImages {
     pub cumulative: Vec<Png>,
     /// One image per layer (`layers/NN.png`), a pixel per cell.
     pub layers: Vec<Png>,
-    /// The target (`target.png`), if the design has one.
+    /// The target (`target.png`), if the design has one, in its stored encoding.
     pub target: Option<Png>,
+    /// The target as viewed, sRGB-encoded like the shadows (what the report shows beside them):
+    /// the same bytes as `target` when it is stored sRGB-encoded.
+    pub target_view: Option<Png>,
     /// The physical shadow against the target.
     pub metrics: Option<Metrics>,
     /// For a scene with a build section, the same layers' ideal image (zero thickness, exact

@@ -44,7 +44,8 @@ pub struct SearchFlags {
     /// How the target's values decode to linear light: srgb (pictures as cameras and editors
     /// write them), or a number G (value^G; 1 takes the values as linear light, the behaviour
     /// before colour management).
-    #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb")]
+    #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb",
+        allow_negative_numbers = true)]
     pub gamma: Transfer,
     /// The space the error is minimised in: linear irradiance, sRGB-encoded values or CIE L*
     /// (both linearised at the target, per-pixel weights; docs/colour-management.md).

@@ -62,7 +62,10 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
             "stopped_early"
         ]
     );
-    assert_eq!((&exact["gamma"], &exact["error_space"]), (&"srgb".into(), &"linear".into()));
+    assert_eq!(
+        (&exact["gamma"], &exact["error_space"]),
+        (&"srgb".into(), &"linear".into())
+    );
     assert_eq!(exact["seconds"], 1.235);
     let by_paper = Provenance::of(Method::Paper, &paper, 3, &p, &outcome).to_map();
     assert_eq!(by_paper["method"], "paper");

@@ -47,7 +47,7 @@ impl ReportInput {
             })
             .collect();
         ReportInput {
-            target_png: images.target.clone(),
+            target_png: images.target_view.clone(),
             shadow_png: Some(images.shadow.clone()),
             ideal_png: images.ideal.clone(),
             cumulative,

@@ -234,7 +234,23 @@ fn design_images_fill_pictures_metrics_and_setup() {
     let files = design.files_with(&images);
     let input = ReportInput::for_design(&scene, &images);
     let bytes = |p: &Option<Png>| p.as_ref().map(|p| p.bytes.clone());
-    assert_eq!(bytes(&input.target_png).as_deref(), files.get("target.png"));
+    // A design without `provenance.gamma` stores a linear target.png; the report shows it
+    // sRGB-encoded like the shadow, and an sRGB design's target.png as it is.
+    let view = bytes(&input.target_png).unwrap();
+    assert_ne!(Some(view.as_slice()), files.get("target.png"));
+    assert_eq!(
+        view,
+        crate::imageio::encode_light_png(32, 32, &[0.5; 32 * 32])
+    );
+    let mut srgb = design.clone();
+    srgb.provenance
+        .insert(crate::design::GAMMA_KEY.into(), "srgb".into());
+    let srgb_images = srgb.images(&renderer);
+    let srgb_input = ReportInput::for_design(&scene, &srgb_images);
+    assert_eq!(
+        bytes(&srgb_input.target_png).as_deref(),
+        srgb.files_with(&srgb_images).get("target.png")
+    );
     assert_eq!(bytes(&input.shadow_png).as_deref(), files.get("shadow.png"));
     assert_eq!(input.layers.len(), 3);
     assert_eq!(input.layers[0].label, "layer 0 · z 300 mm · 32×32");

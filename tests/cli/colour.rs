@@ -53,15 +53,10 @@ fn picture(dir: &Path, a: u8, b: u8) -> String {
 fn optimize(dir: &Path, out: &str, extra: &[&str]) -> std::process::Output {
     let target = picture(dir, 64, 192);
     let mut args = vec![
-        "optimize",
-        "--preset",
-        "small",
-        "--target",
-        &target,
-        "-o",
-        out,
-        "--time-limit",
-        "1",
+        "optimize", "--preset", "small", "--target", &target, "-o", out,
+        // The greedy level: quick and independent of the machine's load (no time limit, so
+        // every image, cumulative ones included, is made).
+        "--effort", "fast",
     ];
     args.extend_from_slice(extra);
     run_in(dir, &args)
@@ -147,8 +142,9 @@ fn gamma_decodes_the_target_and_target_png_keeps_the_encoded_levels() {
         );
     }
     // The default decodes sRGB: level 64 is about 5 % light, not 25 %.
-    let t = read_design(&dir.join("d0")).unwrap().target.unwrap();
-    assert!((t[34] - srgb_to_linear(64.0 / 255.0)).abs() < 1e-9 && t[34] < 0.06);
+    let d0 = read_design(&dir.join("d0")).unwrap();
+    let (t, w) = (d0.target.unwrap(), d0.scene.screen.pixels[0]);
+    assert!((t[w + 2] - srgb_to_linear(64.0 / 255.0)).abs() < 1e-9 && t[w + 2] < 0.06);
 }
 
 #[test]

@@ -64,14 +64,9 @@ pub(super) fn dir_to_gltf(d: [f64; 3]) -> [f32; 3] {
 
 /// Linear brightness to an 8-bit sRGB level, so viewers (which decode base colour textures
 /// as sRGB) reflect the simulated linear brightness.
+/// The curve is `colour`'s, the one every shadow PNG uses.
 pub(super) fn srgb8(v: f64) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let s = if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
+    crate::imageio::level_of(crate::colour::Transfer::Srgb, v)
 }
 
 #[cfg(test)]
