@@ -312,11 +312,20 @@ pub fn encode_gray_png_tagged(width: usize, height: usize, pixels: &[u8], tag: P
 /// Encode linear light (a shadow, physical irradiance in [0, 1]) as what an eye or a camera
 /// sees: sRGB-encoded 8-bit gray, tagged `sRGB`.
 pub fn encode_light_png(width: usize, height: usize, linear: &[f64]) -> Vec<u8> {
-    let levels: Vec<u8> = linear
+    encode_gray_png_tagged(
+        width,
+        height,
+        &light_levels(linear),
+        PngTag::Light(Transfer::Srgb),
+    )
+}
+
+/// The 8-bit levels of linear light as a shadow PNG stores them: `round(255 · srgb(v))`.
+pub fn light_levels(linear: &[f64]) -> Vec<u8> {
+    linear
         .iter()
         .map(|&v| level_of(Transfer::Srgb, v))
-        .collect();
-    encode_gray_png_tagged(width, height, &levels, PngTag::Light(Transfer::Srgb))
+        .collect()
 }
 
 /// Encode a target (linear light) as `target.png`: its 8-bit levels in `transfer`'s encoding,

@@ -237,10 +237,11 @@ fn design_images_fill_pictures_metrics_and_setup() {
     // A design without `provenance.gamma` stores a linear target.png; the report shows it
     // sRGB-encoded like the shadow, and an sRGB design's target.png as it is.
     let view = bytes(&input.target_png).unwrap();
+    let [w, h] = scene.screen.pixels;
     assert_ne!(Some(view.as_slice()), files.get("target.png"));
     assert_eq!(
         view,
-        crate::imageio::encode_light_png(32, 32, &[0.5; 32 * 32])
+        crate::imageio::encode_light_png(w, h, &vec![0.5; w * h])
     );
     let mut srgb = design.clone();
     srgb.provenance

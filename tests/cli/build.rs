@@ -305,7 +305,7 @@ fn designs_are_written_as_version_2_and_version_1_still_renders() {
     // And the library's own ideal render gives the same pixels.
     let design = softshadow::design::read_design(&d).unwrap();
     let ideal = Renderer::new(&design.scene.ideal()).physical(&design.layers);
-    let png = softshadow::imageio::encode_gray_png(64, 64, &ideal.to_gray8());
+    let png = softshadow::imageio::encode_light_png(64, 64, &ideal.brightness());
     assert_eq!(png, std::fs::read(tmp.path().join("ideal.png")).unwrap());
     // The physical model is the default and is written too.
     ok(&run_in(
@@ -314,7 +314,7 @@ fn designs_are_written_as_version_2_and_version_1_still_renders() {
     ));
     let built = Renderer::new(&design.scene).physical(&design.layers);
     assert_eq!(
-        softshadow::imageio::encode_gray_png(64, 64, &built.to_gray8()),
+        softshadow::imageio::encode_light_png(64, 64, &built.brightness()),
         std::fs::read(tmp.path().join("built.png")).unwrap()
     );
 }

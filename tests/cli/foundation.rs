@@ -5,7 +5,8 @@ use std::path::Path;
 use softshadow::atomic::FileSet;
 use softshadow::design::{Design, read_design};
 use softshadow::imageio;
-use softshadow::render::{Renderer, reference, to_gray8};
+use softshadow::imageio::light_levels;
+use softshadow::render::{Renderer, reference};
 use softshadow::scene::{Layer, Lights, Outside, Scene, Screen, preset};
 use softshadow::{LayerGrid, rng::Rng, testkit};
 
@@ -114,7 +115,8 @@ fn render_design_equals_reference_for_grid_and_points() {
             String::from_utf8_lossy(&out.stderr)
         );
         let lit = reference::physical(&scene, &layers);
-        let want: Vec<u8> = to_gray8(
+        // Shadow PNGs are sRGB-encoded (docs/format.md).
+        let want: Vec<u8> = light_levels(
             &lit.iter()
                 .map(|&c| c as f64 / scene.light_count() as f64)
                 .collect::<Vec<_>>(),
@@ -143,7 +145,7 @@ fn render_design_equals_reference_for_grid_and_points() {
         );
         assert_eq!(
             read_png(&tmp.path().join("frac.png")),
-            to_gray8(&reference::fractional(&scene, &layers))
+            light_levels(&reference::fractional(&scene, &layers))
         );
         assert_eq!(
             files_under(&tmp.path().join("cum"))
@@ -190,7 +192,7 @@ fn render_scene_with_layer_images() {
     );
     assert_eq!(
         read_png(&tmp.path().join("o.png")),
-        Renderer::new(&scene).physical(&layers).to_gray8()
+        light_levels(&Renderer::new(&scene).physical(&layers).brightness())
     );
 }
 
@@ -350,7 +352,8 @@ fn odd_png_kinds_accepted_when_unambiguous() {
     let (w, h) = (g.cols as u32, g.rows as u32);
     let want = Renderer::new(&scene)
         .physical(&random_layers(&scene, 1, 0.3))
-        .to_gray8();
+        .brightness();
+    let want = light_levels(&want);
     // 16-bit gray.
     let d16: Vec<u8> = g
         .blocker
