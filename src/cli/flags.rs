@@ -48,9 +48,10 @@ pub struct SearchFlags {
         allow_negative_numbers = true)]
     pub gamma: Transfer,
     /// The space the error is minimised in: linear irradiance, sRGB-encoded values or CIE L*
-    /// (both linearised at the target, per-pixel weights; docs/colour-management.md).
-    #[arg(long, value_parser = named::<ErrorSpace>(), default_value = "srgb")]
-    pub error_space: ErrorSpace,
+    /// (both linearised at the target, per-pixel weights; docs/colour-management.md). Default
+    /// srgb; linear with --method paper, which takes no other.
+    #[arg(long, value_parser = named::<ErrorSpace>())]
+    pub error_space: Option<ErrorSpace>,
     /// Snap the scene's layer heights to LEGO plate multiples (3.2 mm) before optimising, so
     /// the design is made at the heights the LEGO body holds it at (`export --lego` needs it;
     /// `run --lego` exports for the LEGO body too).
@@ -66,7 +67,10 @@ impl SearchFlags {
             layers: self.layers,
             exact: ExactOptions::of(self.effort),
             gamma: self.gamma,
-            error_space: self.error_space,
+            error_space: self.error_space.unwrap_or(match self.method {
+                Method::Paper => ErrorSpace::Linear,
+                Method::Exact => ErrorSpace::Srgb,
+            }),
             ..OptimizeOptions::default()
         }
     }

@@ -70,6 +70,7 @@ pub fn run(args: Args) -> Result<()> {
     let export = args.bed.settings(args.search.lego);
     let limited = args.search.time_limit.is_some();
     let options = files.run_options(args.search.options(), export, limited);
+    options.optimize.check().map_err(anyhow::Error::msg)?;
     let (problem, warning) = files.prepare(&args.output, Work::Run, &options.optimize)?;
     warn(warning);
     pipeline::check_run(&problem.scene, &options)?;

@@ -64,6 +64,17 @@ impl OptimizeOptions {
                 "--layers gray has its own optimiser: --method paper is for binary layers".into(),
             );
         }
+        if self.method == Method::Paper
+            && self.layers == Layers::Binary
+            && self.error_space != ErrorSpace::Linear
+        {
+            // Its acceptance test renders through an unweighted engine: the weights would only
+            // reach its pixel importance, not the error it accepts batches by.
+            return Err(format!(
+                "--error-space {}: the paper method measures the linear error only; use --method exact",
+                self.error_space
+            ));
+        }
         if !(p.sigma.is_finite() && p.sigma > 0.0) {
             return Err(format!("--sigma {}: must be a positive number", p.sigma));
         }

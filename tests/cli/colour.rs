@@ -218,6 +218,22 @@ fn bad_gamma_and_error_space_are_refused_in_one_line() {
     }
     let o = optimize(tmp.path(), "x", &["--error-space", "cielab"]);
     assert_user_error(&o, "--error-space");
+    // The paper method takes only the linear error, and defaults to it.
+    let o = optimize(
+        tmp.path(),
+        "x",
+        &["--method", "paper", "--error-space", "srgb"],
+    );
+    assert_user_error(&o, "--error-space srgb");
+    assert!(!tmp.path().join("x").exists());
+    let o = optimize(
+        tmp.path(),
+        "p",
+        &["--method", "paper", "--time-limit", "0.5"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = json(&tmp.path().join("p/design.json"));
+    assert_eq!(j["provenance"]["error_space"], "linear");
     let o = run_in(
         tmp.path(),
         &["run", "--preset", "small", "-o", "y", "--gamma", "linear"],
