@@ -116,6 +116,17 @@ impl Design {
             .unwrap_or(Transfer::Gamma(1.0))
     }
 
+    /// The error space the design was optimised in (`provenance.error_space`): later stages
+    /// that change cells (post-processing) measure the error in the same space. Linear when
+    /// absent (designs made before colour management) or unknown.
+    pub fn error_space(&self) -> crate::pipeline::ErrorSpace {
+        self.provenance
+            .get("error_space")
+            .and_then(Value::as_str)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_default()
+    }
+
     /// Layer `k` as gray levels, if it is a gray layer.
     pub fn gray_layer(&self, k: usize) -> Option<&GrayGrid> {
         self.gray.get(k).and_then(Option::as_ref)

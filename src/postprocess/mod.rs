@@ -285,7 +285,10 @@ pub fn postprocess_until(
             (st.brightness(), "shadow before post-processing")
         }
     };
-    let mut st = Engine::new(scene, design.layers.clone(), target, None);
+    // The error of the space the design was optimised in (docs/colour-management.md), so the
+    // joins and the polish do not undo what the optimiser weighed.
+    let weights = crate::pipeline::error_space_weights(&target, design.error_space());
+    let mut st = Engine::new(scene, design.layers.clone(), target, weights);
     let order = scene.layers_top_down();
     let mut steps = vec![quality(&st, w, h, "input", None)];
     let mut reports = Vec::new();
