@@ -59,7 +59,14 @@ fn write(path: &Path, bytes: &[u8]) {
 fn colour(name: &str, picture: &Path, out: &Path) {
     let scene = preset(name).unwrap_or_else(|| panic!("no preset {name}"));
     let bytes = std::fs::read(picture).expect("picture");
-    let target = lighting::load_target(&scene, 0, &bytes, 1.0, "picture").expect("target");
+    let target = lighting::load_target(
+        &scene,
+        0,
+        &bytes,
+        softshadow::colour::Transfer::Gamma(1.0),
+        "picture",
+    )
+    .expect("target");
     let t = Instant::now();
     let col = lighting::optimize(
         &scene,
@@ -116,7 +123,14 @@ fn switched(a: &Path, b: &Path, out: &Path) {
         .enumerate()
         .map(|(l, p)| {
             let bytes = std::fs::read(p).expect("picture");
-            lighting::load_target(&scene, l, &bytes, 1.0, "picture").expect("target")
+            lighting::load_target(
+                &scene,
+                l,
+                &bytes,
+                softshadow::colour::Transfer::Gamma(1.0),
+                "picture",
+            )
+            .expect("target")
         })
         .collect();
     let pictures: Vec<Vec<f64>> = targets

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::atomic::FileSet;
+use crate::colour::Transfer;
 use crate::grid::{GrayGrid, LayerGrid, LayerKind};
 use crate::imageio::{self, ImageIoError};
 use crate::metrics::Metrics;
@@ -36,6 +37,11 @@ pub const FORMAT_V1: &str = "softshadow-design/1";
 /// target and shadow per lighting (colour or gray), and no top-level `target`. A reader that
 /// knows only versions 1–3 refuses it instead of comparing one lighting with no target.
 pub const FORMAT_V4: &str = "softshadow-design/4";
+
+/// The `provenance` key that says how `target.png`'s 8-bit values decode to linear light:
+/// `"srgb"` or a number γ (`v^γ`). A design without it (older ones) stores linear values,
+/// γ = 1, and reads as it always did.
+pub const GAMMA_KEY: &str = "gamma";
 
 /// Why a design folder could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -111,6 +117,26 @@ impl Design {
             provenance: Map::new(),
             extra: Map::new(),
         }
+    }
+
+    /// How `target.png` stores the target (linear light in `target`): the provenance's
+    /// [`GAMMA_KEY`], γ = 1 when absent (designs made before colour management), and γ = 1 too
+    /// for a value that does not parse (which [`read_design`] refuses).
+    pub fn target_transfer(&self) -> Transfer {
+        transfer_of(&self.provenance)
+            .and_then(Result::ok)
+            .unwrap_or(Transfer::Gamma(1.0))
+    }
+
+    /// The error space the design was optimised in (`provenance.error_space`): later stages
+    /// that change cells (post-processing) measure the error in the same space. Linear when
+    /// absent (designs made before colour management) or unknown.
+    pub fn error_space(&self) -> crate::pipeline::ErrorSpace {
+        self.provenance
+            .get("error_space")
+            .and_then(Value::as_str)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or_default()
     }
 
     /// Layer `k` as gray levels, if it is a gray layer.
@@ -203,8 +229,8 @@ impl Design {
         ideal: Option<&Shadow>,
     ) -> DesignImages {
         let [w, h] = self.scene.screen.pixels;
-        let screen = |gray: Vec<u8>| Png::gray(w, h, gray);
-        let cumulative = cumulative.iter().map(|s| screen(s.to_gray8())).collect();
+        let light = |s: &Shadow| Png::light(w, h, &s.brightness());
+        let cumulative = cumulative.iter().map(light).collect();
         let layers = (0..self.layers.len())
             .map(|k| match self.gray_layer(k) {
                 Some(g) => Png {
@@ -222,21 +248,27 @@ impl Design {
                 }
             })
             .collect();
-        let target = self
-            .target
-            .as_ref()
-            .map(|t| screen(crate::render::to_gray8(t)));
+        let target = self.target.as_ref().map(|t| Png {
+            width: w as u32,
+            height: h as u32,
+            bytes: imageio::encode_target_png(w, h, t, self.target_transfer()),
+        });
+        let target_view = match self.target_transfer() {
+            Transfer::Srgb => target.clone(),
+            Transfer::Gamma(_) => self.target.as_ref().map(|t| Png::light(w, h, t)),
+        };
         let metrics = self
             .target
             .as_ref()
             .map(|t| Metrics::compare(&shadow.brightness(), t, w, h));
-        let ideal = ideal.map(|i| screen(i.to_gray8()));
+        let ideal = ideal.map(light);
         DesignImages {
             ideal,
-            shadow: screen(shadow.to_gray8()),
+            shadow: light(&shadow),
             cumulative,
             layers,
             target,
+            target_view,
             metrics,
         }
     }
@@ -292,12 +324,21 @@ pub struct Png {
 }
 
 impl Png {
-    /// An 8-bit gray PNG of `width` × `height` pixels.
+    /// An 8-bit gray PNG of `width` × `height` pixels, untagged (values that are not light).
     pub fn gray(width: usize, height: usize, pixels: Vec<u8>) -> Png {
         Png {
             width: width as u32,
             height: height as u32,
             bytes: imageio::encode_gray_png(width, height, &pixels),
+        }
+    }
+
+    /// Linear light (a shadow) as an eye sees it: sRGB-encoded 8-bit gray, tagged `sRGB`.
+    pub fn light(width: usize, height: usize, linear: &[f64]) -> Png {
+        Png {
+            width: width as u32,
+            height: height as u32,
+            bytes: imageio::encode_light_png(width, height, linear),
         }
     }
 }
@@ -311,14 +352,28 @@ pub struct DesignImages {
     pub cumulative: Vec<Png>,
     /// One image per layer (`layers/NN.png`), a pixel per cell.
     pub layers: Vec<Png>,
-    /// The target (`target.png`), if the design has one.
+    /// The target (`target.png`), if the design has one, in its stored encoding.
     pub target: Option<Png>,
+    /// The target as viewed, sRGB-encoded like the shadows (what the report shows beside them):
+    /// the same bytes as `target` when it is stored sRGB-encoded.
+    pub target_view: Option<Png>,
     /// The physical shadow against the target.
     pub metrics: Option<Metrics>,
     /// For a scene with a build section, the same layers' ideal image (zero thickness, exact
     /// opaque cells), shown beside the built one; `None` for an ideal scene (it would be the
     /// same image).
     pub ideal: Option<Png>,
+}
+
+/// The provenance's [`GAMMA_KEY`]: `None` when absent, else the transfer or why it is not one.
+fn transfer_of(provenance: &Map<String, Value>) -> Option<Result<Transfer, String>> {
+    let v = provenance.get(GAMMA_KEY)?;
+    let text = match v {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => n.to_string(),
+        other => other.to_string(),
+    };
+    Some(text.parse::<Transfer>())
 }
 
 /// The folder holding a design, given either the folder or its `design.json`.
@@ -461,12 +516,22 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
     if file.layer_kinds.is_none() {
         gray.clear();
     }
+    let transfer = match transfer_of(&file.provenance) {
+        None => Transfer::Gamma(1.0),
+        Some(Ok(t)) => t,
+        Some(Err(e)) => {
+            return Err(DesignError::Json(
+                shown,
+                format!("provenance.{GAMMA_KEY}: {e}"),
+            ));
+        }
+    };
     let target = match &file.target {
         None => None,
         Some(rel) => {
             let p = inside(rel, "target")?;
             let bytes = read(&p)?;
-            let (w, h, v) = imageio::decode_gray(&bytes, &p.display().to_string())?;
+            let (w, h, v) = imageio::decode_target(&bytes, transfer, &p.display().to_string())?;
             if [w, h] != scene.screen.pixels {
                 return Err(DesignError::Inconsistent(
                     p.display().to_string(),
@@ -476,7 +541,7 @@ pub fn read_design(path: &Path) -> Result<Design, DesignError> {
                     ),
                 ));
             }
-            Some(v.into_iter().map(|x| (x * 255.0).round() / 255.0).collect())
+            Some(v)
         }
     };
     Ok(Design {
@@ -519,6 +584,56 @@ mod tests {
                 .map(|t| t.iter().map(|x| (x * 255.0f64).round() / 255.0).collect())
         );
         assert_eq!(back.scene, scene);
+    }
+
+    #[test]
+    fn the_target_is_stored_encoded_and_older_designs_read_as_linear() {
+        use crate::colour::srgb_to_linear;
+        let scene = preset("small").unwrap();
+        let n = scene.pixel_count();
+        let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+        let level = |i: usize| (i % 256) as f64 / 255.0;
+        let target: Vec<f64> = (0..n).map(|i| srgb_to_linear(level(i))).collect();
+        let mut d = Design::binary(scene.clone(), layers, Some(target.clone()));
+        d.provenance.insert(GAMMA_KEY.into(), "srgb".into());
+        assert_eq!(d.target_transfer(), Transfer::Srgb);
+        let r = Renderer::new(&scene);
+        let tmp = tempfile::tempdir().unwrap();
+        d.to_files(&r).commit(tmp.path()).unwrap();
+        let back = read_design(tmp.path()).unwrap();
+        assert_eq!(
+            back.target.as_ref(),
+            Some(&target),
+            "exactly what was optimised for"
+        );
+        let stored = std::fs::read(tmp.path().join("target.png")).unwrap();
+        let (_, _, v) = imageio::decode_gray(&stored, "t").unwrap();
+        assert!(
+            (0..n).all(|i| (v[i] - level(i)).abs() < 1e-9),
+            "stored encoded"
+        );
+
+        // A design without the key (made before colour management): target.png is linear.
+        let mut json: Value =
+            serde_json::from_slice(&std::fs::read(tmp.path().join("design.json")).unwrap())
+                .unwrap();
+        json["provenance"]
+            .as_object_mut()
+            .unwrap()
+            .remove(GAMMA_KEY);
+        std::fs::write(tmp.path().join("design.json"), json.to_string()).unwrap();
+        let old = read_design(tmp.path()).unwrap();
+        assert_eq!(old.target_transfer(), Transfer::Gamma(1.0));
+        let t = old.target.unwrap();
+        assert!(
+            (0..n).all(|i| (t[i] - level(i)).abs() < 1e-9),
+            "read as linear"
+        );
+
+        json["provenance"][GAMMA_KEY] = "sRGB-ish".into();
+        std::fs::write(tmp.path().join("design.json"), json.to_string()).unwrap();
+        let e = read_design(tmp.path()).unwrap_err().to_string();
+        assert!(e.contains("provenance.gamma"), "{e}");
     }
 
     #[test]

@@ -9,6 +9,7 @@ use std::io::Cursor;
 
 use image::{DynamicImage, ImageDecoder, ImageFormat, ImageReader, Limits};
 
+use crate::colour::{self, Transfer};
 use crate::grid::{GrayGrid, LayerGrid};
 
 /// Largest picture we decode: 100 megapixels (an 8-bit gray copy is 100 MB).
@@ -205,21 +206,33 @@ pub fn aspect_of(bytes: &[u8], what: &str) -> Result<f64, ImageIoError> {
     Ok(img.width() as f64 / img.height() as f64)
 }
 
-/// Load a target picture as docs/format.md says: gray, scaled to cover a screen of aspect
-/// `aspect` (= width/height in mm), centre-cropped, resampled to `pixels`, values in [0, 1].
-/// `gamma` is applied afterwards (1.0 for none). The result is quantised to 8 bits so the
-/// saved `target.png` is exactly what was optimised for.
+/// Load a target picture as docs/format.md says: each channel decoded to linear light with
+/// `transfer` (`Transfer::Srgb` for pictures as cameras and editors write them,
+/// `Transfer::Gamma(1.0)` to take the values as linear), the luminance of those
+/// ([`colour::luminance`], not a luma of encoded values), scaled in linear light to cover a
+/// screen of aspect `aspect` (= width/height in mm), centre-cropped, resampled to `pixels`.
+/// Returns linear light in [0, 1], quantised to 8 bits *in the encoded space*
+/// ([`quantise`]) so that `target.png`, stored encoded ([`encode_target_png`]), is exactly
+/// what was optimised for.
 pub fn load_picture(
     bytes: &[u8],
     pixels: [usize; 2],
     aspect: f64,
-    gamma: f64,
+    transfer: Transfer,
     what: &str,
 ) -> Result<Vec<f64>, ImageIoError> {
     let img = decode(bytes, what)?;
     refuse_transparent(&img, what)?;
-    let gray = img.to_luma32f();
-    let (w, h) = (gray.width() as f64, gray.height() as f64);
+    let rgb = img.to_rgb32f();
+    let linear = image::ImageBuffer::<image::Luma<f32>, Vec<f32>>::from_fn(
+        rgb.width(),
+        rgb.height(),
+        |x, y| {
+            let p = rgb.get_pixel(x, y).0.map(|c| transfer.decode(c as f64));
+            image::Luma([colour::luminance(p) as f32])
+        },
+    );
+    let (w, h) = (linear.width() as f64, linear.height() as f64);
     // Largest centred crop with the screen's aspect.
     let (cw, ch) = if w / h > aspect {
         (h * aspect, h)
@@ -232,7 +245,9 @@ pub fn load_picture(
         (h as u32 - ch.min(h as u32)) / 2,
     );
     let cropped =
-        image::imageops::crop_imm(&gray, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32)).to_image();
+        image::imageops::crop_imm(&linear, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32))
+            .to_image();
+    // Resampled in linear light: a pixel's value is the light its area would cast.
     let resized = image::imageops::resize(
         &cropped,
         pixels[0] as u32,
@@ -241,10 +256,7 @@ pub fn load_picture(
     );
     Ok(resized
         .pixels()
-        .map(|p| {
-            let v = (p.0[0] as f64).clamp(0.0, 1.0).powf(gamma);
-            (v * 255.0).round() / 255.0
-        })
+        .map(|p| quantise(transfer, p.0[0] as f64))
         .collect())
 }
 
@@ -323,6 +335,101 @@ pub fn encode_rgb_png(width: usize, height: usize, pixels: &[[u8; 3]]) -> Vec<u8
     out
 }
 
+/// The 8-bit level (0..=255) that stores linear light `v` encoded with `transfer`.
+pub fn level_of(transfer: Transfer, v: f64) -> u8 {
+    (transfer.encode(v) * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
+/// Linear light `v` rounded to the nearest 8-bit level of its `transfer` encoding, so that
+/// storing it with [`level_of`] and reading it back ([`decode_target`]) gives it again.
+pub fn quantise(transfer: Transfer, v: f64) -> f64 {
+    transfer.decode(level_of(transfer, v) as f64 / 255.0)
+}
+
+/// How a gray PNG's values are tagged for viewers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PngTag {
+    /// No colour chunk: cell states and other values that are not light (layers).
+    None,
+    /// Values encoded with this transfer: `sRGB` (with its `gAMA`) for [`Transfer::Srgb`],
+    /// `gAMA` = 1/γ for [`Transfer::Gamma`] (1/1 for linear values).
+    Light(Transfer),
+}
+
+/// Encode an 8-bit gray PNG tagged with `tag`.
+pub fn encode_gray_png_tagged(width: usize, height: usize, pixels: &[u8], tag: PngTag) -> Vec<u8> {
+    assert_eq!(pixels.len(), width * height);
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width as u32, height as u32);
+    encoder.set_color(png::ColorType::Grayscale);
+    encoder.set_depth(png::BitDepth::Eight);
+    match tag {
+        PngTag::None => {}
+        PngTag::Light(Transfer::Srgb) => {
+            encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+            // The gAMA a reader that knows no sRGB chunk should use (PNG spec, 11.3.3.5).
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(45_455));
+        }
+        PngTag::Light(Transfer::Gamma(g)) => {
+            // gAMA stores the file gamma 1/γ in units of 1/100000, rounded.
+            let scaled = (100_000.0 / g).round().clamp(1.0, u32::MAX as f64) as u32;
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(scaled));
+        }
+    }
+    let mut writer = encoder.write_header().expect("valid PNG header");
+    writer
+        .write_image_data(pixels)
+        .expect("encoding into memory cannot fail");
+    writer.finish().expect("encoding into memory cannot fail");
+    out
+}
+
+/// Encode linear light (a shadow, physical irradiance in [0, 1]) as what an eye or a camera
+/// sees: sRGB-encoded 8-bit gray, tagged `sRGB`.
+pub fn encode_light_png(width: usize, height: usize, linear: &[f64]) -> Vec<u8> {
+    encode_gray_png_tagged(
+        width,
+        height,
+        &light_levels(linear),
+        PngTag::Light(Transfer::Srgb),
+    )
+}
+
+/// The 8-bit levels of linear light as a shadow PNG stores them: `round(255 · srgb(v))`.
+pub fn light_levels(linear: &[f64]) -> Vec<u8> {
+    linear
+        .iter()
+        .map(|&v| level_of(Transfer::Srgb, v))
+        .collect()
+}
+
+/// Encode a target (linear light) as `target.png`: its 8-bit levels in `transfer`'s encoding,
+/// tagged with it.
+pub fn encode_target_png(
+    width: usize,
+    height: usize,
+    target: &[f64],
+    transfer: Transfer,
+) -> Vec<u8> {
+    let levels: Vec<u8> = target.iter().map(|&v| level_of(transfer, v)).collect();
+    encode_gray_png_tagged(width, height, &levels, PngTag::Light(transfer))
+}
+
+/// Decode a stored target (`target.png` of a design) whose values are encoded with
+/// `transfer`: its size and linear light per pixel, on the 8-bit levels it was stored at.
+pub fn decode_target(
+    bytes: &[u8],
+    transfer: Transfer,
+    what: &str,
+) -> Result<(usize, usize, Vec<f64>), ImageIoError> {
+    let (w, h, v) = decode_gray(bytes, what)?;
+    let v = v
+        .into_iter()
+        .map(|x| transfer.decode((x * 255.0).round() / 255.0))
+        .collect();
+    Ok((w, h, v))
+}
+
 /// Load an importance mask like a target, refusing one whose aspect ratio differs from the
 /// target picture's by more than 1 %.
 pub fn load_mask(
@@ -338,7 +445,8 @@ pub fn load_mask(
             "{what}: mask aspect ratio {a:.4} differs from the target's {target_aspect:.4}"
         )));
     }
-    load_picture(bytes, pixels, screen_aspect, 1.0, what)
+    // A mask is an importance painted by eye, not light: its values are used as stored.
+    load_picture(bytes, pixels, screen_aspect, Transfer::Gamma(1.0), what)
 }
 
 #[cfg(test)]
@@ -393,12 +501,86 @@ mod tests {
             "viewed as portrait"
         );
         // Rotated 90° clockwise the stored left (black) half is on top.
-        let v = load_picture(&bytes, [8, 16], 0.5, 1.0, "t").unwrap();
+        let v = load_picture(&bytes, [8, 16], 0.5, Transfer::Gamma(1.0), "t").unwrap();
         let top: f64 = v[..8 * 4].iter().sum::<f64>() / 32.0;
         let bottom: f64 = v[8 * 12..].iter().sum::<f64>() / 32.0;
         assert!(top < 0.1 && bottom > 0.9, "top {top} bottom {bottom}");
         let plain = jpeg_with_orientation(64, 32, 1);
         assert!((aspect_of(&plain, "t").unwrap() - 2.0).abs() < 1e-9);
+    }
+
+    /// A 2×1 RGB PNG of these two pixels.
+    fn rgb_png(p: [[u8; 3]; 2]) -> Vec<u8> {
+        let img = image::RgbImage::from_fn(2, 1, |x, _| image::Rgb(p[x as usize]));
+        let mut out = Vec::new();
+        img.write_to(&mut Cursor::new(&mut out), ImageFormat::Png)
+            .unwrap();
+        out
+    }
+
+    #[test]
+    fn load_picture_decodes_each_channel_then_takes_the_luminance() {
+        let gray = encode_gray_png(2, 1, &[128, 128]);
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Srgb, "t").unwrap();
+        // sRGB 128 is about 21.6 % light, on its 8-bit level.
+        assert!(
+            (v[0] - colour::srgb_to_linear(128.0 / 255.0)).abs() < 1e-12,
+            "{v:?}"
+        );
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Gamma(1.0), "t").unwrap();
+        assert_eq!(v[0], 128.0 / 255.0, "gamma 1: the value as stored");
+        let v = load_picture(&gray, [2, 1], 2.0, Transfer::Gamma(2.2), "t").unwrap();
+        assert!((v[0] - (128.0f64 / 255.0).powf(2.2)).abs() < 1e-12, "{v:?}");
+        // Pure red: luminance of the decoded channels (0.2126), not a luma of encoded values;
+        // half-level red: 0.2126 × decode(128) (a luma of encoded values would give 0.107).
+        let red = rgb_png([[255, 0, 0], [128, 0, 0]]);
+        let v = load_picture(&red, [2, 1], 2.0, Transfer::Srgb, "t").unwrap();
+        let want = |y: f64| quantise(Transfer::Srgb, y);
+        assert!((v[0] - want(0.2126)).abs() < 1e-12, "{v:?}");
+        let half = 0.2126 * colour::srgb_to_linear(128.0 / 255.0);
+        assert!((v[1] - want(half)).abs() < 1e-12 && v[1] < 0.05, "{v:?}");
+    }
+
+    #[test]
+    fn an_encoded_target_round_trips_exactly() {
+        let linear: Vec<f64> = (0..256).map(|i| (i as f64 / 255.0).powi(3)).collect();
+        for t in [Transfer::Srgb, Transfer::Gamma(1.0), Transfer::Gamma(2.2)] {
+            let target: Vec<f64> = linear.iter().map(|&v| quantise(t, v)).collect();
+            let png = encode_target_png(16, 16, &target, t);
+            let (w, h, back) = decode_target(&png, t, "t").unwrap();
+            assert_eq!((w, h), (16, 16));
+            assert_eq!(back, target, "{t:?}");
+            for (&q, &v) in target.iter().zip(&linear) {
+                assert_eq!(quantise(t, q), q, "{t:?}: quantising is idempotent");
+                assert!((t.encode(q) - t.encode(v)).abs() <= 0.5 / 255.0 + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn light_pngs_carry_the_srgb_chunk_and_layers_none() {
+        let find = |bytes: &[u8]| {
+            let r = png::Decoder::new(Cursor::new(bytes.to_vec()))
+                .read_info()
+                .unwrap();
+            let info = r.info();
+            (
+                info.srgb.is_some(),
+                info.gama_chunk.map(|g| g.into_scaled()),
+            )
+        };
+        assert_eq!(
+            find(&encode_light_png(2, 1, &[0.0, 0.5])),
+            (true, Some(45_455))
+        );
+        let t = encode_target_png(2, 1, &[0.0, 0.5], Transfer::Gamma(2.2));
+        assert_eq!(find(&t), (false, Some(45_455)));
+        let t = encode_target_png(2, 1, &[0.0, 0.5], Transfer::Gamma(1.0));
+        assert_eq!(find(&t), (false, Some(100_000)));
+        assert_eq!(find(&encode_layer(&LayerGrid::open(2, 1))), (false, None));
+        // The light PNG stores the sRGB levels: 0.5 linear is level 188.
+        let (_, _, v) = decode_gray(&encode_light_png(2, 1, &[0.0, 0.5]), "t").unwrap();
+        assert_eq!((v[1] * 255.0).round(), 188.0);
     }
 
     #[test]

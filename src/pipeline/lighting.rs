@@ -54,7 +54,7 @@ pub fn load_target(
     scene: &Scene,
     l: usize,
     bytes: &[u8],
-    gamma: f64,
+    gamma: Transfer,
     name: &str,
 ) -> Result<LightingTarget, ImageIoError> {
     let pixels = scene.screen.pixels;
@@ -68,13 +68,16 @@ pub fn load_target(
             transfer: Transfer::Srgb,
         })
     } else {
-        // The gray loader quantises after `gamma`: keep its 8-bit values as the target (γ 1
-        // on the stored values), so the gray lighting is exactly today's single-image target.
+        // The gray loader rounds to 8-bit levels of `gamma`'s encoding: keep those levels as
+        // the target, so the gray lighting is exactly today's single-image target.
         let v = imageio::load_picture(bytes, pixels, aspect, gamma, name)?;
         Ok(LightingTarget {
             colour: false,
-            encoded: v.iter().map(|x| [(x * 255.0).round() as u8; 3]).collect(),
-            transfer: Transfer::Gamma(1.0),
+            encoded: v
+                .iter()
+                .map(|&x| [imageio::level_of(gamma, x); 3])
+                .collect(),
+            transfer: gamma,
         })
     }
 }
@@ -84,7 +87,7 @@ pub fn load_target(
 pub fn read_targets(
     scene: &Scene,
     paths: &[PathBuf],
-    gamma: f64,
+    gamma: Transfer,
 ) -> Result<Vec<LightingTarget>, InputError> {
     let want = scene.lighting_count();
     if paths.len() != want {

@@ -117,8 +117,8 @@ impl Run {
         let mut lines = vec![format!("softshadow run: {target_name} in {seconds:.1} s")];
         if let Some(m) = self.postprocessed.images.metrics {
             lines.push(format!(
-                "  physical shadow: PSNR {:.2} dB, SSIM {:.4} (after post-processing)",
-                m.psnr_db, m.ssim
+                "  physical shadow: {} (after post-processing)",
+                m.summary()
             ));
         }
         for (path, what) in run_outputs(self.exported.summary.build.stl) {
@@ -170,7 +170,8 @@ pub fn run(
         // optimised design's shadow (the same kernel and tables as a render, so the same
         // image) and post-processing starts from it instead of building its own.
         let d = &searched.design;
-        let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), None);
+        let weights = super::error_space_weights(&problem.target, d.error_space());
+        let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), weights);
         let [width, height] = scene.screen.pixels;
         let shadow = Shadow {
             width,

@@ -15,7 +15,7 @@ fn problem() -> Problem {
     let [w, h] = scene.screen.pixels;
     let gray: Vec<u8> = (0..w * h).map(|p| (p % w * 255 / w) as u8).collect();
     let png = crate::imageio::encode_gray_png(w, h, &gray);
-    ProblemBuilder::new(scene, &png, "gradient", 1.0)
+    ProblemBuilder::new(scene, &png, "gradient", crate::colour::Transfer::Gamma(1.0))
         .unwrap()
         .build()
 }
@@ -52,7 +52,9 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
     assert_eq!(
         keys,
         [
+            "error_space",
             "fixed_layers",
+            "gamma",
             "iterations",
             "method",
             "seconds",
@@ -60,13 +62,17 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
             "stopped_early"
         ]
     );
+    assert_eq!(
+        (&exact["gamma"], &exact["error_space"]),
+        (&"srgb".into(), &"linear".into())
+    );
     assert_eq!(exact["seconds"], 1.235);
     let by_paper = Provenance::of(Method::Paper, &paper, 3, &p, &outcome).to_map();
     assert_eq!(by_paper["method"], "paper");
     assert_eq!(by_paper["accept"], "fractional");
     assert_eq!(by_paper["weighting"], "energy");
     assert_eq!(by_paper["patience"], 1);
-    assert_eq!(by_paper.len(), 11);
+    assert_eq!(by_paper.len(), 13);
 }
 
 #[test]

@@ -292,7 +292,7 @@ pub fn postprocess_until(
 }
 
 /// [`postprocess_until`] on an engine already built for `design` (its layers against its
-/// target, no weight), so that a caller who has one does not pay for a second; also returns
+/// target, weighted for the design's error space), so that a caller who has one does not pay for a second; also returns
 /// the engine's final image (`lit`, exact up to float rounding of its incremental updates:
 /// the physical image of the returned layers without another render). `engine` is ignored for
 /// a design without a target or with gray layers.
@@ -311,10 +311,13 @@ pub fn postprocess_on(
     let started = Instant::now();
     let scene = &design.scene;
     let [w, h] = scene.screen.pixels;
+    // The error of the space the design was optimised in (docs/colour-management.md), so the
+    // joins and the polish do not undo what the optimiser weighed.
+    let weighed = |t: &[f64]| crate::pipeline::error_space_weights(t, design.error_space());
     let (mut st, target_name) = match (&design.target, engine) {
         (Some(_), Some(st)) => (st, "design"),
         (Some(t), None) => (
-            Engine::new(scene, design.layers.clone(), t.clone(), None),
+            Engine::new(scene, design.layers.clone(), t.clone(), weighed(t)),
             "design",
         ),
         (None, _) => {
@@ -325,8 +328,9 @@ pub fn postprocess_on(
                 None,
             );
             let target = st.brightness();
+            let weights = weighed(&target);
             (
-                Engine::new(scene, design.layers.clone(), target, None),
+                Engine::new(scene, design.layers.clone(), target, weights),
                 "shadow before post-processing",
             )
         }

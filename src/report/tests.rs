@@ -33,6 +33,9 @@ fn full() -> ReportInput {
             psnr_db: 21.347,
             ssim: 0.61234,
             energy: 123.4,
+            psnr_srgb_db: 24.568,
+            ssim_srgb: 0.70123,
+            ciede2000_mean: 3.217,
         }),
         method: Some("paper".into()),
         seed: Some(7),
@@ -131,6 +134,11 @@ fn every_section_is_present_and_filled() {
         "<h1>Horse</h1>",
         "21.35 dB",
         "0.6123",
+        "PSNR, linear (irradiance vs linear target)",
+        "PSNR, sRGB-encoded (as viewed)",
+        "24.57 dB",
+        "0.7012",
+        "3.22",
         "9.7 s",
         "paper",
         "<td class=\"v\">7</td>",
@@ -238,7 +246,24 @@ fn design_images_fill_pictures_metrics_and_setup() {
     let files = design.files_with(&images);
     let input = ReportInput::for_design(&scene, &images);
     let bytes = |p: &Option<Png>| p.as_ref().map(|p| p.bytes.clone());
-    assert_eq!(bytes(&input.target_png).as_deref(), files.get("target.png"));
+    // A design without `provenance.gamma` stores a linear target.png; the report shows it
+    // sRGB-encoded like the shadow, and an sRGB design's target.png as it is.
+    let view = bytes(&input.target_png).unwrap();
+    let [w, h] = scene.screen.pixels;
+    assert_ne!(Some(view.as_slice()), files.get("target.png"));
+    assert_eq!(
+        view,
+        crate::imageio::encode_light_png(w, h, &vec![0.5; w * h])
+    );
+    let mut srgb = design.clone();
+    srgb.provenance
+        .insert(crate::design::GAMMA_KEY.into(), "srgb".into());
+    let srgb_images = srgb.images(&renderer);
+    let srgb_input = ReportInput::for_design(&scene, &srgb_images);
+    assert_eq!(
+        bytes(&srgb_input.target_png).as_deref(),
+        srgb.files_with(&srgb_images).get("target.png")
+    );
     assert_eq!(bytes(&input.shadow_png).as_deref(), files.get("shadow.png"));
     assert_eq!(input.layers.len(), 3);
     assert_eq!(input.layers[0].label, "layer 0 · z 300 mm · 32×32");

@@ -2,6 +2,7 @@
 
 mod build;
 mod colour;
+mod colour_management;
 mod export;
 mod foundation;
 mod halftone;
@@ -17,6 +18,19 @@ mod tolerance;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// The flags of the behaviour before colour management (issue 13): target values taken as
+/// linear light, the linear error. Tests whose thresholds were measured that way pass them.
+pub const LINEAR: [&str; 4] = ["--gamma", "1", "--error-space", "linear"];
+
+/// A shadow PNG (sRGB-encoded, docs/format.md) as linear light.
+pub fn light(path: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    let srgb = softshadow::colour::Transfer::Srgb;
+    softshadow::imageio::decode_target(&bytes, srgb, "shadow")
+        .unwrap()
+        .2
+}
 
 /// The built binary.
 pub fn bin() -> Command {
