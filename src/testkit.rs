@@ -113,6 +113,7 @@ fn scene(d: &mut impl Draw, points: bool, b: &Bounds) -> Result<Scene> {
         layers,
         outside,
         build: None,
+        light_model: None,
     })
     .expect("every drawn scene is valid"))
 }
@@ -230,6 +231,7 @@ pub fn one_page_scene() -> Scene {
         ],
         outside: Outside::Blocked,
         build: None,
+        light_model: None,
     })
     .expect("a valid scene")
 }
@@ -282,6 +284,33 @@ pub fn tool_missing(tool: &str, what: &str) {
     eprintln!(
         "{tool} is missing: {what} skipped (this fails when CI is set; scripts/setup installs it)"
     );
+}
+
+/// The same scene with a random light model: an emitter (square or disc, 0.5–30.5 mm, 1–3
+/// samples per axis) or a point, any profile, falloff or not.
+pub fn random_light_model(rng: &mut Rng, scene: &Scene) -> Scene {
+    use crate::scene::{Emitter, LightModel, Profile, Shape};
+    let emitter = rng.chance(0.8).then(|| Emitter {
+        shape: if rng.chance(0.5) {
+            Shape::Square
+        } else {
+            Shape::Disc
+        },
+        size: 0.5 + 30.0 * rng.next_f64(),
+        samples: 1 + rng.below(3),
+    });
+    let profile = match rng.below(3) {
+        0 => Profile::Isotropic,
+        1 => Profile::Lambertian,
+        _ => Profile::Beam(10.0 + 160.0 * rng.next_f64()),
+    };
+    let mut s = scene.clone();
+    s.light_model = Some(LightModel {
+        emitter,
+        profile,
+        falloff: rng.chance(0.7),
+    });
+    Scene::new(s).expect("a drawn light model is valid")
 }
 
 /// The same scene with a random build: none, printed slabs (thickness up to most of the

@@ -2,7 +2,9 @@
 //! `outside` rules), layers, pixel weights and builds (none, printed slabs, film), flip by flip,
 //! every ΔE the engine predicts (single flips, batches, sets of one layer's cells) equals the
 //! change of the error of the ray-by-ray reference image, and the engine's image after every
-//! change equals the reference image of the current layers.
+//! change equals the reference image of the current layers. Half the scenes carry a random
+//! light model (emitter area, profile, falloff), which the reference evaluates from first
+//! principles.
 
 use softshadow::render::reference::{self, Slab};
 use softshadow::render::tables::PRINTED_SLABS;
@@ -33,6 +35,11 @@ impl Case {
         let points = rng.chance(0.4);
         let scene = common::random_scene(rng, points, &BOUNDS);
         let scene = common::random_build(rng, &scene);
+        let scene = if rng.chance(0.5) {
+            common::random_light_model(rng, &scene)
+        } else {
+            scene
+        };
         let layers = random_layers(rng, &scene);
         let n = scene.pixel_count();
         let target = (0..n).map(|_| rng.next_f64()).collect();
@@ -54,7 +61,7 @@ impl Case {
 
     /// The weighted squared error of the reference image of `layers`.
     fn energy(&self, layers: &[LayerGrid]) -> f64 {
-        let l = self.scene.light_count() as f64;
+        let l = reference::scale(&self.scene);
         self.image(layers)
             .iter()
             .zip(&self.target)
@@ -104,8 +111,19 @@ fn engine_equals_the_ray_by_ray_reference_flip_by_flip() {
         let seed: u64 = u.arbitrary()?;
         let mut rng = Rng::new(seed);
         let case = Case::random(&mut rng);
-        let what = |s: &str| format!("seed {seed}, build {:?}: {s}", case.scene.build);
+        let what = |s: &str| {
+            format!(
+                "seed {seed}, build {:?}, light model {:?}: {s}",
+                case.scene.build, case.scene.light_model
+            )
+        };
         let mut e = case.engine(&case.layers);
+        let scale = reference::scale(&case.scene);
+        assert!(
+            close(e.scale(), scale),
+            "{}",
+            what(&format!("scale {} vs {scale}", e.scale()))
+        );
         let mut layers = case.layers.clone();
         assert_matches_reference(&e, &case, &layers, &what("start"));
         for step in 0..6 {

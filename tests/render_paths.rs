@@ -1,5 +1,6 @@
 //! Property tests: the grid fast path, the general point path and the ray-by-ray reference
-//! agree exactly on random scenes and layers.
+//! agree exactly on random scenes and layers, with and without a light model (the reference
+//! sampling emitters and weighing rays from first principles).
 
 use softshadow::render::Renderer;
 use softshadow::render::reference::{self, Slab};
@@ -42,11 +43,18 @@ fn grid_point_and_reference_paths_agree() {
         let points = rng.chance(0.4);
         let scene = random_scene(&mut rng, points);
         let scene = common::random_build(&mut rng, &scene);
+        let scene = if rng.chance(0.4) {
+            common::random_light_model(&mut rng, &scene)
+        } else {
+            scene
+        };
+        let model = scene.light_model.is_some();
         let layers = random_layers(&mut rng, &scene);
         let boxes = reference::built(&scene, &layers, Slab::Boxes(PRINTED_SLABS));
         let fast = Renderer::new(&scene).physical(&layers);
         let general = Renderer::new_point_path(&scene).physical(&layers);
-        if scene.build.is_none_or(|b| b.blocker_transmittance() == 0.0) {
+        // Ideal lights on opaque layers count rays: exact integers on every path.
+        if !model && scene.build.is_none_or(|b| b.blocker_transmittance() == 0.0) {
             assert_eq!(fast.lit, boxes, "fast path vs reference, seed {seed}");
             assert_eq!(general.lit, boxes, "point path vs reference, seed {seed}");
         } else {
@@ -67,15 +75,40 @@ fn grid_point_and_reference_paths_agree() {
         if !matches!(scene.build, Some(Build::Printed(_))) {
             same(&fast.lit, &exact, &format!("exact reference, seed {seed}"));
         }
-        let ideal: Vec<f64> = reference::physical(&scene, &layers)
-            .iter()
-            .map(|&n| n as f64)
-            .collect();
-        assert_eq!(
-            Renderer::new(&scene).ideal(&layers).lit,
-            ideal,
-            "ideal image, seed {seed}"
+        let scale = reference::scale(&scene);
+        same(&[fast.scale], &[scale], &format!("scale, seed {seed}"));
+        same(
+            &[general.scale],
+            &[scale],
+            &format!("point scale, seed {seed}"),
         );
+        if model {
+            let plain = Scene {
+                build: None,
+                ..scene.clone()
+            };
+            let ideal = reference::built(&plain, &layers, Slab::Exact);
+            same(
+                &Renderer::new(&scene).ideal(&layers).lit,
+                &ideal,
+                &format!("ideal image under the light model, seed {seed}"),
+            );
+            same(
+                &Renderer::new(&scene).brightest().lit,
+                &reference::built(&scene, &[], Slab::Exact)[..],
+                &format!("brightest image, seed {seed}"),
+            );
+        } else {
+            let ideal: Vec<f64> = reference::physical(&scene, &layers)
+                .iter()
+                .map(|&n| n as f64)
+                .collect();
+            assert_eq!(
+                Renderer::new(&scene).ideal(&layers).lit,
+                ideal,
+                "ideal image, seed {seed}"
+            );
+        }
         let frac = Renderer::new(&scene).fractional(&layers);
         let frac_ref = reference::fractional(&scene, &layers);
         for (a, b) in frac.iter().zip(&frac_ref) {

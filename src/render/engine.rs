@@ -202,7 +202,8 @@ impl Engine {
     }
 
     /// Light reaching each pixel in units of one unblocked light (the visible-light count when
-    /// blockers pass nothing).
+    /// blockers pass nothing); under a light model the raw weighted sum of the rays, to be
+    /// divided by [`Engine::scale`].
     pub fn lit(&self) -> &[f64] {
         &self.lit
     }
@@ -212,14 +213,26 @@ impl Engine {
         &self.target
     }
 
-    /// Number of point lights.
+    /// Number of ray lights: the point lights, or every emitter sample under a light model.
     pub fn light_count(&self) -> usize {
         self.lights
     }
 
+    /// The divisor of brightness: brightness = [`Engine::lit`] / scale. The light count for
+    /// ideal lights; under a light model the global maximum of the brightest image the set-up
+    /// can make (no layers), so vignetting is part of the picture.
+    pub fn scale(&self) -> f64 {
+        self.t.scale
+    }
+
+    /// The brightest image the set-up can make (no layers), in the units of [`Engine::lit`].
+    pub fn brightest(&self) -> Vec<f64> {
+        self.t.brightest()
+    }
+
     /// Physical brightness per pixel.
     pub fn brightness(&self) -> Vec<f64> {
-        let l = self.lights as f64;
+        let l = self.t.scale;
         self.lit.iter().map(|&n| n / l).collect()
     }
 
@@ -365,7 +378,7 @@ impl Engine {
             -1.0
         };
         self.toggle(k, cell);
-        let l = self.lights as f64;
+        let l = self.t.scale;
         for &(p, m) in &rays {
             let p = p as usize;
             self.lit[p] += s * m;
@@ -383,7 +396,7 @@ impl Engine {
 
     /// ΔE of flipping the cell given its (pixel, m) rays.
     fn delta_of_rays(&self, k: usize, cell: usize, rays: &[(u32, f64)]) -> f64 {
-        let l = self.lights as f64;
+        let l = self.t.scale;
         let s = if self.layers[k].blocker[cell] {
             1.0
         } else {
@@ -413,7 +426,7 @@ impl Engine {
             return;
         }
         let values = self.values_of(&pixels);
-        let l = self.lights as f64;
+        let l = self.t.scale;
         let mut d_energy = 0.0;
         for (&p, v) in pixels.iter().zip(values) {
             let p = p as usize;
@@ -438,7 +451,7 @@ impl Engine {
         for &(k, cell) in batch {
             self.toggle(k, cell);
         }
-        let l = self.lights as f64;
+        let l = self.t.scale;
         let d: f64 = pixels
             .iter()
             .zip(values)
@@ -524,7 +537,7 @@ impl Engine {
 
     /// ΔE of a rectangle of value changes, summed row by row.
     fn delta_of_change(&self, i0: usize, j0: usize, w: usize, d: &[f64]) -> f64 {
-        let l = self.lights as f64;
+        let l = self.t.scale;
         let mut de = 0.0;
         if w == 0 {
             return de;
@@ -560,7 +573,7 @@ impl Engine {
         for &cell in &todo {
             self.toggle(k, cell);
         }
-        let l = self.lights as f64;
+        let l = self.t.scale;
         if w > 0 {
             for (jj, drow) in d.chunks_exact(w).enumerate() {
                 let base = (j0 + jj) * self.nx + i0;
@@ -649,7 +662,7 @@ impl Engine {
             }
             None => point_image(&self.t, &self.layers, &all),
         };
-        let l = self.lights as f64;
+        let l = self.t.scale;
         self.resid = lit
             .iter()
             .zip(&self.target)
@@ -758,6 +771,9 @@ impl Engine {
 
     /// Value of pixel (i, j) on the current state.
     fn pixel_value(&self, i: usize, j: usize) -> f64 {
+        if let Some(wt) = &self.t.weight {
+            return self.pixel_value_weighted(wt, i, j);
+        }
         match &self.grid {
             Some(g) => {
                 let t = &self.t;
@@ -872,6 +888,9 @@ impl Engine {
         let cols = self.layers[k].cols;
         let (c, r) = (cell % cols, cell / cols);
         let blocker = self.layers[k].blocker[cell];
+        if let (Some(wt), Some(g)) = (&self.t.weight, &self.grid) {
+            return self.grid_cell_rays_weighted(g, wt, k, c, r, blocker, out);
+        }
         let n = self.layers.len();
         let tau = self.t.model.tau;
         let scale = 1.0 - tau;
@@ -897,10 +916,14 @@ impl Engine {
             None => {
                 let (i0, i1) = self.foot_i[k][c];
                 let (j0, j1) = self.foot_j[k][r];
-                let mut acc = vec![0u32; slots];
+                // Ray weights of the light model (1 for ideal lights, summed as exact integers).
+                let wt = self.t.weight.as_deref();
+                let nl = self.lights;
+                let mut acc = vec![0.0f64; slots];
                 for j in j0 as usize..j1 as usize {
                     for i in i0 as usize..i1 as usize {
-                        acc.fill(0);
+                        acc.fill(0.0);
+                        let p = j * self.nx + i;
                         for l in 0..self.lights {
                             if !self.point_touches(k, c, r, i, j, l) {
                                 continue;
@@ -913,10 +936,14 @@ impl Engine {
                                 .filter(|&q| q != k && self.point_blocked(q, i, j, l, usize::MAX))
                                 .count();
                             if others < slots {
-                                acc[others] += 1;
+                                acc[others] += wt.map_or(1.0, |w| w[p * nl + l]);
                             }
                         }
-                        let m = to_m(&acc);
+                        let m = if tau == 0.0 {
+                            acc[0]
+                        } else {
+                            scale * acc.iter().zip(&self.pow).map(|(a, p)| a * p).sum::<f64>()
+                        };
                         if m > 0.0 {
                             out.push(((j * self.nx + i) as u32, m));
                         }
@@ -1194,6 +1221,225 @@ impl Engine {
             }
         }
     }
+}
+
+impl Engine {
+    /// [`Engine::pixel_value`] under a light model: the weighted sum of the pixel's rays.
+    fn pixel_value_weighted(&self, wt: &[f64], i: usize, j: usize) -> f64 {
+        let n = self.layers.len();
+        match &self.grid {
+            Some(g) => weighted_pixel(&self.t, wt, &self.pow, n, i, j, |h, jb, w| {
+                own_word(&self.t, g, h, jb, i, w)
+            }),
+            None => {
+                let p = j * self.nx + i;
+                let nl = self.lights;
+                (0..nl)
+                    .map(|l| {
+                        let nblk = (0..n)
+                            .filter(|&k| self.point_blocked(k, i, j, l, usize::MAX))
+                            .count();
+                        wt[p * nl + l] * self.pow[nblk]
+                    })
+                    .sum()
+            }
+        }
+    }
+
+    /// [`Engine::cell_rays`] of the grid path under a light model, any build: per ray meeting
+    /// the cell, its weight when no other blocker of layer k stops it, times `τ^{n_other}`.
+    /// The popcounts of [`Engine::grid_cell_rays`] become sums of the weights of the set bits.
+    #[allow(clippy::too_many_arguments)]
+    fn grid_cell_rays_weighted(
+        &self,
+        g: &Grid,
+        wt: &[f64],
+        k: usize,
+        c: usize,
+        r: usize,
+        blocker: bool,
+        out: &mut Vec<(u32, f64)>,
+    ) {
+        let t = &self.t;
+        let (nx, na, nb, nw, slabs) = (t.nx, t.na, t.nb, t.words(), t.slabs());
+        let single = t.model.single_cell();
+        let lt = &g.layers[k];
+        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
+        if ents.is_empty() {
+            return;
+        }
+        let n_e = ents.len();
+        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
+        let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
+        let tau = t.model.tau;
+        let slots = if tau > 0.0 { self.layers.len() } else { 1 };
+        let layer = &self.layers[k];
+        let cell = r * layer.cols + c;
+        let rows1 = layer.rows + 1;
+        // As in `grid_cell_rays`: a blocker's row words with the cell taken out. A plane ray
+        // meets only this cell of layer k, so there the layer is open once the cell is.
+        let without: Vec<u64> = if blocker && !single {
+            let mut v = vec![0u64; slabs * n_e * nw];
+            for (x, e) in ents.clone().enumerate() {
+                let i = lt.ct_i[e] as usize;
+                for s in 0..slabs {
+                    for w in 0..nw {
+                        let m = lt.ct_mask[(e * slabs + s) * nw + w];
+                        let word = g.words[k][((s * rows1 + r) * nx + i) * nw + w];
+                        v[(s * n_e + x) * nw + w] =
+                            recount_bits(t, k, layer, s, r, i, w, m, word, cell);
+                    }
+                }
+            }
+            v
+        } else {
+            Vec::new()
+        };
+        let mut acc = vec![0.0f64; n_e * slots];
+        let mut cnt = vec![0u64; slots + 1];
+        let mut kr: Vec<(usize, usize)> = Vec::new();
+        let words_k = g.words[k].as_slice();
+        let mut q = 0;
+        while q < rts.len() {
+            let j = rts[q].0 as usize;
+            acc.fill(0.0);
+            while q < rts.len() && rts[q].0 as usize == j {
+                let (_, b, smask) = rts[q];
+                q += 1;
+                let jb = j * nb + b as usize;
+                kr.clear();
+                if blocker && !single {
+                    for &row in
+                        &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize]
+                    {
+                        let row = row as usize;
+                        let s = if row % rows1 == r {
+                            row / rows1
+                        } else {
+                            usize::MAX
+                        };
+                        kr.push((row * nx * nw, s));
+                    }
+                }
+                for (x, e) in ents.clone().enumerate() {
+                    let i = lt.ct_i[e] as usize;
+                    for w in 0..nw {
+                        let tmask = touch_word(lt, e, slabs, nw, w, smask);
+                        if tmask == 0 {
+                            continue;
+                        }
+                        let kc = if single {
+                            !0u64
+                        } else if !blocker {
+                            own_word(t, g, k, jb, i, w)
+                        } else {
+                            let mut v = !0u64;
+                            for &(off, s) in &kr {
+                                v &= if s != usize::MAX {
+                                    without[(s * n_e + x) * nw + w]
+                                } else {
+                                    words_k[off + i * nw + w]
+                                };
+                            }
+                            v
+                        };
+                        let base_v = tmask & kc;
+                        if base_v == 0 {
+                            continue;
+                        }
+                        let ws = &wt[(jb * nx + i) * na + w * 64..];
+                        if slots == 1 {
+                            let mut v = base_v;
+                            for &o in &others {
+                                v &= own_word(t, g, o, jb, i, w);
+                            }
+                            acc[x] += weigh(v, ws);
+                        } else {
+                            cnt.fill(0);
+                            cnt[0] = base_v;
+                            for (h, &o) in others.iter().enumerate() {
+                                let ow = own_word(t, g, o, jb, i, w);
+                                for m in (1..=h + 1).rev() {
+                                    cnt[m] = (cnt[m] & ow) | (cnt[m - 1] & !ow);
+                                }
+                                cnt[0] &= ow;
+                            }
+                            for m in 0..slots {
+                                acc[x * slots + m] += weigh(cnt[m], ws);
+                            }
+                        }
+                    }
+                }
+            }
+            for (x, e) in ents.clone().enumerate() {
+                let a = &acc[x * slots..(x + 1) * slots];
+                let m = if tau == 0.0 {
+                    a[0]
+                } else {
+                    (1.0 - tau) * a.iter().zip(&self.pow).map(|(v, p)| v * p).sum::<f64>()
+                };
+                if m > 0.0 {
+                    out.push(((j * nx + lt.ct_i[e] as usize) as u32, m));
+                }
+            }
+        }
+    }
+}
+
+/// Σ of the weights of the set bits of `word`; `ws[a]` is the weight of bit a.
+#[inline]
+fn weigh(mut word: u64, ws: &[f64]) -> f64 {
+    let mut s = 0.0;
+    while word != 0 {
+        s += ws[word.trailing_zeros() as usize];
+        word &= word - 1;
+    }
+    s
+}
+
+/// One pixel's weighted value on the grid path: Σ over rays of weight × τ^(blocking layers),
+/// `word(h, jb, w)` giving layer h's (of n) openness word w for light row `jb = j·nb + b`.
+#[allow(clippy::too_many_arguments)]
+fn weighted_pixel(
+    t: &Tables,
+    wt: &[f64],
+    pow: &[f64],
+    n: usize,
+    i: usize,
+    j: usize,
+    word: impl Fn(usize, usize, usize) -> u64,
+) -> f64 {
+    let (nx, na, nb, nw) = (t.nx, t.na, t.nb, t.words());
+    let tau = t.model.tau;
+    let mut v = 0.0;
+    let mut cnt = vec![0u64; n + 1];
+    for b in 0..nb {
+        let jb = j * nb + b;
+        for w in 0..nw {
+            let ws = &wt[(jb * nx + i) * na + w * 64..];
+            if tau == 0.0 {
+                let mut acc = valid_bits(na, w);
+                for h in 0..n {
+                    acc &= word(h, jb, w);
+                }
+                v += weigh(acc, ws);
+            } else {
+                cnt.fill(0);
+                cnt[0] = valid_bits(na, w);
+                for h in 0..n {
+                    let o = word(h, jb, w);
+                    for m in (1..=h + 1).rev() {
+                        cnt[m] = (cnt[m] & o) | (cnt[m - 1] & !o);
+                    }
+                    cnt[0] &= o;
+                }
+                for (m, &c) in cnt.iter().enumerate() {
+                    v += pow[m] * weigh(c, ws);
+                }
+            }
+        }
+    }
+    v
 }
 
 /// Whether virtual or real cell (c, r) of a layer blocks, `exclude` counting as a portal.
@@ -1525,6 +1771,27 @@ pub fn grid_image(
     let (nx, ny, nb, nw) = (t.nx, t.ny, t.nb, t.words());
     let lights = (t.na * t.nb) as f64;
     let tau = t.model.tau;
+    if let Some(wt) = &t.weight {
+        if active.is_empty() {
+            return t.brightest();
+        }
+        let n = active.len();
+        let pow: Vec<f64> = (0..=n as i32).map(|m| tau.powi(m)).collect();
+        let mut lit = vec![0.0; nx * ny];
+        lit.par_chunks_mut(nx).enumerate().for_each(|(j, out)| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = weighted_pixel(t, wt, &pow, n, i, j, |h, jb, w| {
+                    let (start, list) = lists[active[h]];
+                    let mut v = !0u64;
+                    for &row in &list[start[jb] as usize..start[jb + 1] as usize] {
+                        v &= words[active[h]][(row as usize * nx + i) * nw + w];
+                    }
+                    v
+                });
+            }
+        });
+        return lit;
+    }
     let mut lit = vec![0.0; nx * ny];
     if active.is_empty() {
         lit.fill(lights);
@@ -1631,11 +1898,13 @@ pub fn point_image(t: &Tables, layers: &[LayerGrid], active: &[usize]) -> Vec<f6
     let tau = t.model.tau;
     let n = active.len();
     let pow: Vec<f64> = (0..=n as i32).map(|m| tau.powi(m)).collect();
+    let wt = t.weight.as_deref();
     let mut lit = vec![0.0; nx * ny];
     lit.par_chunks_mut(nx).enumerate().for_each(|(j, out)| {
         let mut counts = vec![0u32; n + 1];
         for (i, o) in out.iter_mut().enumerate() {
             counts.fill(0);
+            let mut weighted = 0.0;
             for l in 0..nl {
                 let mut blocked = 0;
                 for &k in active {
@@ -1656,8 +1925,13 @@ pub fn point_image(t: &Tables, layers: &[LayerGrid], active: &[usize]) -> Vec<f6
                     }
                 }
                 counts[blocked] += 1;
+                if let Some(w) = wt {
+                    weighted += w[(j * nx + i) * nl + l] * pow[blocked];
+                }
             }
-            *o = if tau == 0.0 {
+            *o = if wt.is_some() {
+                weighted
+            } else if tau == 0.0 {
                 counts[0] as f64
             } else {
                 counts.iter().zip(&pow).map(|(&c, &p)| c as f64 * p).sum()

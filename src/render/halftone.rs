@@ -295,6 +295,7 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
         width: nx,
         height: ny,
         lights: scene.light_count(),
+        scale: scene.light_count() as f64,
         lit,
     }
 }

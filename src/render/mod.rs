@@ -38,8 +38,11 @@ use crate::scene::{Scene, crossing};
 pub struct Shadow {
     pub width: usize,
     pub height: usize,
-    /// Number of point lights L; brightness is `lit / L`.
+    /// Number of point lights L.
     pub lights: usize,
+    /// The divisor of brightness, `lit / scale`: L for ideal lights, the global maximum of the
+    /// brightest image under a light model ([`Renderer::scale`]).
+    pub scale: f64,
     /// Light reaching each pixel in units of one unblocked light, row-major from the top row:
     /// the visible-light count (an exact integer) when blockers pass nothing, `Σ τ^n` over the
     /// lights on film.
@@ -49,7 +52,7 @@ pub struct Shadow {
 impl Shadow {
     /// Brightness in [0, 1] per pixel.
     pub fn brightness(&self) -> Vec<f64> {
-        let l = self.lights as f64;
+        let l = self.scale;
         self.lit.iter().map(|&n| n / l).collect()
     }
 
@@ -155,6 +158,9 @@ pub struct Renderer {
     built: Path,
     /// The ideal plane, when the build model is another one.
     ideal: Option<Path>,
+    /// The ideal plane under ideal point lights, for the paper's fractional potential when the
+    /// scene has a light model (built on first use).
+    plain: std::sync::OnceLock<Path>,
 }
 
 impl Renderer {
@@ -182,7 +188,31 @@ impl Renderer {
             scene: scene.clone(),
             built: Path::new(tables(model)),
             ideal: (model != Model::IDEAL).then(|| Path::new(tables(Model::IDEAL))),
+            plain: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The divisor of brightness (`lit / scale`): the light count for ideal lights, the global
+    /// maximum of [`Renderer::brightest`] under a light model. Combine raw `lit` of several
+    /// renders or engines with a common divisor rather than each one's own.
+    pub fn scale(&self) -> f64 {
+        self.built.t.scale
+    }
+
+    /// The brightest image the set-up can make (no layers, so every ray arrives), in the units
+    /// of `lit`: divided by [`Renderer::scale`] it is the vignette map, 1 at its brightest pixel
+    /// (and everywhere for ideal lights).
+    pub fn brightest(&self) -> Shadow {
+        self.shadow(self.built.t.brightest())
+    }
+
+    /// The ideal plane under ideal point lights (the paper's fractional model).
+    fn plain_path(&self) -> &Path {
+        if self.scene.light_model.is_none() {
+            return self.ideal_path();
+        }
+        self.plain
+            .get_or_init(|| Path::new(Tables::new(&self.scene.without_light_model(), Model::IDEAL)))
     }
 
     /// The ray tables of the scene's build model (what [`Engine::with_tables`] takes).
@@ -211,6 +241,7 @@ impl Renderer {
             width: nx,
             height: ny,
             lights: self.scene.light_count(),
+            scale: self.built.t.scale,
             lit,
         }
     }
@@ -238,7 +269,7 @@ impl Renderer {
     }
 
     /// The paper's fractional potential Î(p) = (1/L)·Σ_l (N − α)/N in [0, 1] (on the ideal
-    /// plane, as the paper defines it).
+    /// plane under ideal point lights, as the paper defines it, whatever the light model).
     pub fn fractional(&self, layers: &[LayerGrid]) -> Vec<f64> {
         self.check(layers);
         let [nx, ny] = self.scene.screen.pixels;
@@ -263,7 +294,7 @@ impl Renderer {
         let mut layers: Vec<LayerGrid> =
             self.scene.layers.iter().map(LayerGrid::open_for).collect();
         layers[k] = grid.clone();
-        self.ideal_path()
+        self.plain_path()
             .image(&layers, &[k])
             .into_iter()
             .map(|v| v as u32)

@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use crate::grid::LayerGrid;
-use crate::scene::{Build, Outside, Scene, crossing};
+use crate::scene::{Build, Outside, Profile, Scene, Shape, crossing};
 
 /// Visible-light count per pixel on the ideal plane, by tracing every segment through every
 /// layer.
@@ -41,8 +41,27 @@ pub enum Slab {
 /// the segment through its slab meets a grown blocker (or grown housing), tested as `slab`
 /// says. Without a build this is [`physical`].
 pub fn built(scene: &Scene, layers: &[LayerGrid], slab: Slab) -> Vec<f64> {
+    let n = scene.light_model.map_or(1, |m| m.per_axis());
+    built_sampled(scene, layers, slab, n, COVERAGE)
+}
+
+/// Points per axis of each emitter sample cell at which a disc's coverage is tested (the
+/// definition of a disc's sample weights, docs/format.md).
+const COVERAGE: usize = 8;
+
+/// [`built`] with every emitter sampled `n × n` times, each sample's disc coverage tested at
+/// `cover × cover` points (the brute-force reference: large n). Under a light model each ray
+/// carries `sample weight × cos θ_screen · I(θ_emitter) / r²` (times z², so a light straight
+/// above gives 1), traced from the sample's own position; without one, 1.
+pub fn built_sampled(
+    scene: &Scene,
+    layers: &[LayerGrid],
+    slab: Slab,
+    n: usize,
+    cover: usize,
+) -> Vec<f64> {
     let (xs, ys) = scene.pixel_centers();
-    let lights = scene.light_positions();
+    let lights = ray_lights(scene, n, cover);
     let (tau, thickness, growth) = match scene.build {
         None => (0.0, 0.0, 0.0),
         Some(Build::Film(f)) => (f.blocker_transmittance, 0.0, 0.0),
@@ -54,8 +73,8 @@ pub fn built(scene: &Scene, layers: &[LayerGrid], slab: Slab) -> Vec<f64> {
             let lights = &lights;
             xs.iter().map(move |&px| {
                 let mut v = 0.0;
-                for l in lights {
-                    let mut t = 1.0;
+                for (l, sw) in lights {
+                    let mut t = radiometry(scene, [px, py], l) * sw;
                     for k in 0..layers.len() {
                         let blocked = if thickness == 0.0 {
                             !ray_open(scene, layers, k, px, py, l)
@@ -72,6 +91,103 @@ pub fn built(scene: &Scene, layers: &[LayerGrid], slab: Slab) -> Vec<f64> {
             })
         })
         .collect()
+}
+
+/// The divisor of brightness from first principles: the largest pixel value with no layers
+/// (the light count for ideal lights).
+pub fn scale(scene: &Scene) -> f64 {
+    scale_sampled(
+        scene,
+        scene.light_model.map_or(1, |m| m.per_axis()),
+        COVERAGE,
+    )
+}
+
+/// [`scale`] with every emitter sampled `n × n` times (see [`built_sampled`]).
+pub fn scale_sampled(scene: &Scene, n: usize, cover: usize) -> f64 {
+    let (xs, ys) = scene.pixel_centers();
+    let lights = ray_lights(scene, n, cover);
+    ys.iter()
+        .flat_map(|&py| xs.iter().map(move |&px| (px, py)))
+        .map(|(px, py)| {
+            lights
+                .iter()
+                .map(|(l, sw)| radiometry(scene, [px, py], l) * sw)
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Every ray's light: each light itself (weight 1) without a light model; under one, the
+/// emitter's `n × n` samples over its bounding square (centres of equal sub-squares), each
+/// weighted by its share of the emitter's area: `1/n²` for a square, for a disc the share of
+/// `cover²` points of the sub-square that lie in the disc over all points in the disc.
+fn ray_lights(scene: &Scene, n: usize, cover: usize) -> Vec<([f64; 3], f64)> {
+    let centres = scene.light_positions();
+    let Some(model) = scene.light_model else {
+        return centres.into_iter().map(|q| (q, 1.0)).collect();
+    };
+    let Some(e) = model.emitter else {
+        return centres.into_iter().map(|q| (q, 1.0)).collect();
+    };
+    let size = e.size;
+    // Position of sample s of n along an axis, from the low edge.
+    let at = |s: usize| size * ((s as f64 + 0.5) / n as f64 - 0.5);
+    let mut weights = vec![0.0; n * n];
+    match e.shape {
+        Shape::Square => weights.fill(1.0),
+        Shape::Disc => {
+            let m = n * cover;
+            let fine = |s: usize| size * ((s as f64 + 0.5) / m as f64 - 0.5);
+            for yb in 0..m {
+                for xa in 0..m {
+                    let (x, y) = (fine(xa), fine(yb));
+                    if x * x + y * y <= size * size / 4.0 {
+                        weights[(yb / cover) * n + xa / cover] += 1.0;
+                    }
+                }
+            }
+        }
+    }
+    let total: f64 = weights.iter().sum();
+    let mut out = Vec::with_capacity(centres.len() * n * n);
+    for q in &centres {
+        for b in 0..n {
+            for a in 0..n {
+                // Rows from +y, as grid lights.
+                out.push((
+                    [q[0] + at(a), q[1] - at(b), q[2]],
+                    weights[b * n + a] / total,
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Irradiance factor of the ray from light sample `l` to screen point `p` (z = 0) under the
+/// scene's light model, from the vectors: the profile `cosⁿ` of the angle between the
+/// emitter's normal (straight down) and the ray, the screen's cosine and `1/r²` when the
+/// model has falloff, scaled by the sample's height² so a light straight above gives 1.
+fn radiometry(scene: &Scene, p: [f64; 2], l: &[f64; 3]) -> f64 {
+    let Some(m) = scene.light_model else {
+        return 1.0;
+    };
+    let d = [p[0] - l[0], p[1] - l[1], -l[2]];
+    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let cos_emitter = -d[2] / r; // emitter normal (0, 0, −1)
+    let cos_screen = -d[2] / r; // screen normal (0, 0, 1) against the incoming direction −d
+    let exponent = match m.profile {
+        Profile::Isotropic => 0.0,
+        Profile::Lambertian => 1.0,
+        Profile::Beam(angle) => 0.5f64.ln() / (angle / 2.0).to_radians().cos().ln(),
+    };
+    let intensity = cos_emitter.powf(exponent);
+    if m.falloff {
+        intensity * cos_screen * l[2] * l[2] / (r * r)
+    } else {
+        intensity
+    }
 }
 
 /// Cell indices that can meet `[lo, hi]` (in cell units), with a margin of two cells (more

@@ -16,7 +16,11 @@
 //! cell row, pixel column) as 64-light-column words, and a ray's openness in a layer is the AND
 //! of the words of the rows its sub-slabs cover.
 
-use crate::scene::{Build, Layer, Lights, Scene, crossing, grid_light_axes};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::scene::{Build, Layer, LightModel, Lights, Scene, crossing, grid_light_axes};
 
 /// Inclusive range of cell indices, `−1` and `cols` (or `rows`) being the housing.
 pub type Span = (i32, i32);
@@ -153,6 +157,95 @@ pub struct Tables {
     pub grid: bool,
     pub outside_open: bool,
     pub layers: Vec<LayerTable>,
+    /// Per-ray weights of the scene's light model (emitter sample × profile × falloff), `None`
+    /// for ideal lights (every ray 1). Grid lights: at `((j·nb + b)·nx + i)·na + a`, the
+    /// layout of the engine's per-ray words; point lights: at `p·L + l`.
+    pub weight: Option<Arc<[f64]>>,
+    /// The divisor of brightness: the global maximum of [`Tables::brightest`] (the light
+    /// count for ideal lights, so a plain scene is unchanged).
+    pub scale: f64,
+}
+
+/// Every ray light of a scene on the point path: each light's emitter samples (the light
+/// itself without a light model), light by light, with the sample weight.
+pub fn sampled_positions(scene: &Scene) -> Vec<([f64; 3], f64)> {
+    let pos = scene.light_positions();
+    match &scene.light_model {
+        None => pos.into_iter().map(|q| (q, 1.0)).collect(),
+        Some(m) => {
+            let samples = m.samples();
+            pos.iter()
+                .flat_map(|q| {
+                    samples
+                        .iter()
+                        .map(move |s| ([q[0] + s.dx, q[1] + s.dy, q[2]], s.weight))
+                })
+                .collect()
+        }
+    }
+}
+
+/// Per-pixel sums of the per-ray weights laid out as [`Tables::weight`] says: `nb` light rows
+/// of `na` lights per pixel (grid, `(j, b, i, a)`), or `nb = 1` (points, `(p, l)`).
+fn brightest_of(w: &[f64], grid: bool, nx: usize, ny: usize, na: usize, nb: usize) -> Vec<f64> {
+    if !grid {
+        return w.par_chunks(na).map(|r| r.iter().sum()).collect();
+    }
+    let mut out = vec![0.0; nx * ny];
+    out.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
+        for b in 0..nb {
+            let base = (j * nb + b) * nx * na;
+            for (i, o) in row.iter_mut().enumerate() {
+                *o += w[base + i * na..base + (i + 1) * na].iter().sum::<f64>();
+            }
+        }
+    });
+    out
+}
+
+/// The per-ray weight table of a scene's light model (see [`Tables::weight`]).
+#[allow(clippy::too_many_arguments)]
+fn weights(
+    scene: &Scene,
+    m: &LightModel,
+    grid: bool,
+    px: &[f64],
+    py: &[f64],
+    ax: &[f64],
+    ay: &[f64],
+    lz: &[f64],
+) -> Arc<[f64]> {
+    let (nx, ny) = (px.len(), py.len());
+    if grid {
+        let n = m.per_axis();
+        let sw: Vec<f64> = m.samples().iter().map(|s| s.weight).collect();
+        let (na, nb) = (ax.len(), ay.len());
+        let z = lz[0];
+        let mut out = vec![0.0; ny * nb * nx * na];
+        out.par_chunks_mut(nx * na)
+            .enumerate()
+            .for_each(|(jb, chunk)| {
+                let (j, b) = (jb / nb, jb % nb);
+                let dy = py[j] - ay[b];
+                for (i, row) in chunk.chunks_exact_mut(na).enumerate() {
+                    for (a, w) in row.iter_mut().enumerate() {
+                        *w = sw[(b % n) * n + a % n] * m.ray_weight(px[i] - ax[a], dy, z);
+                    }
+                }
+            });
+        out.into()
+    } else {
+        let sw: Vec<f64> = sampled_positions(scene).iter().map(|q| q.1).collect();
+        let nl = ax.len();
+        let mut out = vec![0.0; nx * ny * nl];
+        out.par_chunks_mut(nl).enumerate().for_each(|(p, row)| {
+            let (i, j) = (p % nx, p / nx);
+            for (l, w) in row.iter_mut().enumerate() {
+                *w = sw[l] * m.ray_weight(px[i] - ax[l], py[j] - ay[l], lz[l]);
+            }
+        });
+        out.into()
+    }
 }
 
 impl Tables {
@@ -168,18 +261,35 @@ impl Tables {
 
     fn build(scene: &Scene, model: Model, grid: bool) -> Tables {
         let (px, py) = scene.pixel_centers();
+        let lm = scene.light_model;
         let (ax, ay, lz): (Vec<f64>, Vec<f64>, Vec<f64>) = match (&scene.lights, grid) {
             (Lights::Grid(g), true) => {
                 let (lx, ly) = grid_light_axes(g);
+                let (lx, ly) = match &lm {
+                    // Every emitter's samples: light column a·n + s at x_a + o_s, light row
+                    // b·n + s at y_b − o_s (rows run from +y), still one grid.
+                    Some(m) => {
+                        let o = m.axis_offsets();
+                        (
+                            lx.iter()
+                                .flat_map(|&x| o.iter().map(move |&d| x + d))
+                                .collect(),
+                            ly.iter()
+                                .flat_map(|&y| o.iter().map(move |&d| y - d))
+                                .collect(),
+                        )
+                    }
+                    None => (lx, ly),
+                };
                 let n = lx.len().max(ly.len());
                 (lx, ly, vec![g.z; n])
             }
             _ => {
-                let pos = scene.light_positions();
+                let pos = sampled_positions(scene);
                 (
-                    pos.iter().map(|q| q[0]).collect(),
-                    pos.iter().map(|q| q[1]).collect(),
-                    pos.iter().map(|q| q[2]).collect(),
+                    pos.iter().map(|q| q.0[0]).collect(),
+                    pos.iter().map(|q| q.0[1]).collect(),
+                    pos.iter().map(|q| q.0[2]).collect(),
                 )
             }
         };
@@ -211,6 +321,13 @@ impl Tables {
                 }
             })
             .collect();
+        let weight = lm.map(|m| weights(scene, &m, grid, &px, &py, &ax, &ay, &lz));
+        let scale = match &weight {
+            None => (na * if grid { nb } else { 1 }) as f64,
+            Some(w) => brightest_of(w, grid, px.len(), py.len(), na, nb)
+                .into_iter()
+                .fold(0.0, f64::max),
+        };
         Tables {
             model,
             nx: px.len(),
@@ -220,6 +337,17 @@ impl Tables {
             grid,
             outside_open: scene.outside == crate::scene::Outside::Open,
             layers,
+            weight,
+            scale,
+        }
+    }
+
+    /// The brightest image the set-up can make (no layers in the way), in the units of the
+    /// engine's `lit`: the light count everywhere for ideal lights.
+    pub fn brightest(&self) -> Vec<f64> {
+        match &self.weight {
+            None => vec![self.scale; self.nx * self.ny],
+            Some(w) => brightest_of(w, self.grid, self.nx, self.ny, self.na, self.nb),
         }
     }
 

@@ -5,10 +5,12 @@
 //! light, and the arrays the renderer and optimizer allocate fit in memory.
 
 mod build;
+mod light_model;
 mod presets;
 
 pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
+pub use light_model::{Emitter, LightModel, Profile, Sample, Shape};
 pub use presets::{PRESET_NAMES, preset};
 
 use serde::{Deserialize, Serialize};
@@ -165,6 +167,9 @@ pub struct Scene {
     /// How the layers are made; `None` is the ideal model (zero-thickness opaque planes).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub build: Option<Build>,
+    /// What the lights really are (emitter area, profile, falloff); `None` is ideal points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub light_model: Option<LightModel>,
 }
 
 /// Largest number of pixels, cells or lights in one scene; beyond it the optimizer's
@@ -202,6 +207,14 @@ impl Scene {
     pub fn ideal(&self) -> Scene {
         Scene {
             build: None,
+            ..self.clone()
+        }
+    }
+
+    /// The same scene with ideal point lights (no `light_model`): `--lights ideal`.
+    pub fn without_light_model(&self) -> Scene {
+        Scene {
+            light_model: None,
             ..self.clone()
         }
     }
@@ -362,6 +375,9 @@ impl Scene {
         }
         if let Some(build) = &self.build {
             self.validate_build(build, lowest_light)?;
+        }
+        if let Some(m) = &self.light_model {
+            m.check(self.pixel_count(), self.light_count())?;
         }
         let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
         if tests > MAX_RAY_TESTS {

@@ -1,6 +1,9 @@
 //! Built-in scenes printed by `softshadow scene --preset NAME`.
 
-use super::{Build, Film, Layer, LightGrid, Lights, Outside, Printed, Scene, Screen};
+use super::{
+    Build, Emitter, Film, Layer, LightGrid, LightModel, Lights, Outside, Printed, Profile, Scene,
+    Screen, Shape,
+};
 
 /// Every preset name, in the order `--help` lists them.
 pub const PRESET_NAMES: &[&str] = &[
@@ -28,6 +31,22 @@ pub const FILM: Film = Film {
     tone_curve: None,
 };
 
+/// The `lego-lamp` presets' LED: a WS2812B in its 5050 package (datasheet: 5.0 × 5.0 mm
+/// package, 120° viewing angle). The three dies are tiny but sit in a white reflector cup
+/// under a clear encapsulant that fills the package's top face, so the emitting area modelled
+/// is that whole 5.0 × 5.0 mm face (the upper bound of the blur; docs/lights.md). A 120° beam
+/// (half intensity at 60° off axis) is exactly `cos θ`, Lambertian. The screen receives
+/// irradiance, so falloff is on.
+pub const WS2812B: LightModel = LightModel {
+    emitter: Some(Emitter {
+        shape: Shape::Square,
+        size: 5.0,
+        samples: super::light_model::DEFAULT_SAMPLES,
+    }),
+    profile: Profile::Lambertian,
+    falloff: true,
+};
+
 fn layer(z: f64, size: f64, cells: usize) -> Layer {
     Layer {
         z,
@@ -48,7 +67,8 @@ pub fn preset(name: &str) -> Option<Scene> {
         // The same geometry, small enough for tests and quick runs; ideal layers, so the tests
         // that use it keep the zero-thickness model.
         "small" => paper_geometry(64, 32, 8, None),
-        // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch).
+        // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch), each
+        // LED modelled as it is ([`WS2812B`]: emitting area, Lambertian profile, falloff).
         // Heights are plate multiples (3.2 mm) above the table, layer sizes multiples of the
         // 8 mm stud pitch; docs/format.md, "Presets", for why this geometry gives a usable picture.
         // Sized for a desk and a 250 × 210 mm print bed: the body is 192 mm inside, so every
@@ -85,6 +105,7 @@ fn lego_lamp(build: Build) -> Scene {
         ],
         outside: Outside::Blocked,
         build: Some(build),
+        light_model: Some(WS2812B),
     }
 }
 
@@ -108,5 +129,6 @@ fn paper_geometry(pixels: usize, cells: usize, lights: usize, build: Option<Buil
         ],
         outside: Outside::Blocked,
         build,
+        light_model: None,
     }
 }

@@ -65,6 +65,7 @@ fn point_scene() -> Scene {
         ],
         outside: Outside::Open,
         build: None,
+        light_model: None,
     })
     .unwrap()
 }

@@ -3,4 +3,6 @@
 
 #![allow(dead_code, unused_imports)]
 
-pub use softshadow::testkit::{Bounds, random_build, random_layers, random_scene};
+pub use softshadow::testkit::{
+    Bounds, random_build, random_layers, random_light_model, random_scene,
+};

@@ -187,6 +187,7 @@ pub fn proof(
         layers,
         outside: Outside::Open,
         build,
+        light_model: scene.light_model,
     };
     let got = Renderer::new(&rebuilt).physical(&grids).brightness();
     let designed = Renderer::new(scene);

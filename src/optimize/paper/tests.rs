@@ -48,6 +48,7 @@ fn random_scene(rng: &mut Rng, points: bool) -> Scene {
             Outside::Blocked
         },
         build: None,
+        light_model: None,
     };
     if points {
         // Jitter heights so the point path sees a non-separable set of lights.
