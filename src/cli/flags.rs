@@ -11,7 +11,9 @@ use clap::Args;
 use softshadow::export::print::Bed;
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
-use softshadow::pipeline::{Effort, ExportSettings, Layers, Method, OptimizeOptions, time_limit};
+use softshadow::pipeline::{
+    Effort, ExportSettings, Layers, LightsChoice, Method, OptimizeOptions, time_limit,
+};
 
 use super::common::named;
 
@@ -46,6 +48,14 @@ pub struct SearchFlags {
     /// `run --lego` exports for the LEGO body too).
     #[arg(long)]
     pub lego: bool,
+    /// The lights: the scene's light_model (emitter area, profile, falloff; the lego-lamp
+    /// presets have one) or ideal points, for comparison.
+    #[arg(long, value_parser = named::<LightsChoice>(), default_value = "model")]
+    pub lights: LightsChoice,
+    /// Multiply the target by the light model's vignette map (the brightest image over its
+    /// maximum), so the corners the lights cannot reach are not fought.
+    #[arg(long)]
+    pub flatten: bool,
 }
 
 impl SearchFlags {

@@ -74,6 +74,8 @@ pub fn run(args: Args) -> Result<()> {
         edges: args.edges,
         fixed_layers: args.fixed_layer,
         init_layers: args.init_layer,
+        lights: args.search.lights,
+        flatten: args.search.flatten,
     };
     let options = OptimizeOptions {
         paper: PaperOptions {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::pipeline::{self, Model, RenderFiles, Work};
+use softshadow::pipeline::{self, LightsChoice, Model, RenderFiles, Work};
 
 use softshadow::input::{check_output_dir, check_output_file};
 
@@ -44,6 +44,10 @@ pub struct Args {
     /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).
     #[arg(long, value_name = "N", default_value_t = 1, requires = "halftone")]
     subpixels: usize,
+    /// The lights: the scene's light_model, or ideal points (to compare a design's shadow
+    /// under both).
+    #[arg(long, value_parser = named::<LightsChoice>(), default_value = "model")]
+    lights: LightsChoice,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -57,7 +61,10 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(dir) = &args.cumulative {
         check_output_dir("--cumulative", dir, &inputs)?;
     }
-    let d = files.read()?;
+    let mut d = files.read()?;
+    if args.lights == LightsChoice::Ideal {
+        d.scene = d.scene.without_light_model();
+    }
     check_work(&d.scene, Work::Render)?;
     let printed = args.halftone.map(|dpi| (dpi, args.subpixels));
     let wanted = args.cumulative.is_some();

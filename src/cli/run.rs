@@ -64,6 +64,8 @@ pub fn run(args: Args) -> Result<()> {
         lego: args.search.lego,
         target: args.target,
         gamma: args.search.gamma,
+        lights: args.search.lights,
+        flatten: args.search.flatten,
         ..ProblemFiles::default()
     };
     let control = args.search.control()?;

@@ -14,6 +14,8 @@ use crate::input::{InputError, check_output_dir, preset_scene, read_picture, rea
 use crate::optimize::Problem;
 use crate::scene::Scene;
 
+use super::method::LightsChoice;
+
 use super::estimate::{Work, estimate};
 use super::export::ExportSettings;
 use super::optimize::OptimizeOptions;
@@ -65,6 +67,11 @@ pub struct ProblemFiles {
     pub fixed_layers: Vec<String>,
     /// `K=PNG`: layer K starts from the image.
     pub init_layers: Vec<String>,
+    /// `--lights`: the scene's light model, or ideal points.
+    pub lights: LightsChoice,
+    /// `--flatten`: match the target times the vignette map (the brightest image over its
+    /// maximum), dividing the light model's vignetting out of the comparison.
+    pub flatten: bool,
 }
 
 impl Default for ProblemFiles {
@@ -80,6 +87,8 @@ impl Default for ProblemFiles {
             edges: false,
             fixed_layers: Vec::new(),
             init_layers: Vec::new(),
+            lights: LightsChoice::Model,
+            flatten: false,
         }
     }
 }
@@ -147,6 +156,10 @@ impl ProblemFiles {
             Some(path) => read_scene(path)?,
             None => preset_scene(&self.preset)?,
         };
+        let scene = match self.lights {
+            LightsChoice::Model => scene,
+            LightsChoice::Ideal => scene.without_light_model(),
+        };
         Ok(if self.lego {
             snap_scene(&scene)?.0
         } else {
@@ -212,7 +225,24 @@ impl ProblemFiles {
                 builder = builder.layer(k, fixed, &read_picture(path)?, &shown(path))?;
             }
         }
-        Ok(builder.build())
+        let mut problem = builder.build();
+        if self.flatten {
+            flatten(&mut problem);
+        }
+        Ok(problem)
+    }
+}
+
+/// `--flatten`: the target times the vignette map (the brightest image the set-up can make over
+/// its maximum), so the optimiser matches the picture as the lamp's vignetting shades it
+/// instead of fighting the corners. Ideal lights have no vignetting: nothing changes.
+fn flatten(problem: &mut Problem) {
+    if problem.scene.light_model.is_none() {
+        return;
+    }
+    let r = crate::render::Renderer::new(&problem.scene);
+    for (t, v) in problem.target.iter_mut().zip(r.brightest().brightness()) {
+        *t *= v;
     }
 }
 

@@ -28,6 +28,15 @@ pub enum Layers {
     Gray,
 }
 
+/// Which lights the physics uses: the scene's light model (emitter area, profile, falloff) or
+/// ideal points of equal strength, for comparison (`--lights`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LightsChoice {
+    #[default]
+    Model,
+    Ideal,
+}
+
 /// A choice spelled by a fixed table of names: `ALL` in order, each with its name and a
 /// one-line description (what a `--help` lists).
 pub trait Named: Copy + Sized + 'static {
@@ -99,6 +108,11 @@ named!(Effort {
     Fast => "fast", "The exact method's greedy descents as before annealing scaled (annealing only on small coarse levels): the quickest";
     Default => "default", "Every level annealed on a fixed schedule of sweeps, then swap moves: what a user waits for";
     Best => "best", "The default, then the finest level reheated from its best design until --time-limit";
+});
+
+named!(LightsChoice {
+    Model => "model", "The lights as the scene's light_model describes them (ideal points when it has none; the default)";
+    Ideal => "ideal", "Ideal point lights of equal strength to every pixel, the scene's light_model dropped";
 });
 
 named!(Layers {

@@ -45,7 +45,7 @@ pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
     RenderFiles, read_design_with_target, read_scene_layers, time_limit,
 };
-pub use method::{Effort, Layers, Method, Named, UnknownName, parse_named};
+pub use method::{Effort, Layers, LightsChoice, Method, Named, UnknownName, parse_named};
 pub use optimize::{OptimizeOptions, Optimized, optimize};
 pub use postprocess::{
     PostProcessed, postprocess, postprocess_within, summary as postprocess_summary,

@@ -50,6 +50,10 @@ impl ReportInput {
             target_png: images.target.clone(),
             shadow_png: Some(images.shadow.clone()),
             ideal_png: images.ideal.clone(),
+            brightest_png: scene.light_model.is_some().then(|| {
+                let b = crate::render::Renderer::new(scene).brightest();
+                crate::design::Png::gray(b.width, b.height, b.to_gray8())
+            }),
             cumulative,
             layers,
             metrics: images.metrics,
@@ -86,6 +90,32 @@ fn setup_rows(scene: &Scene) -> Vec<(String, String)> {
         ),
         ("Lights".to_string(), lights),
     ];
+    if let Some(m) = &scene.light_model {
+        let emitter = m.emitter.map_or("point emitters".to_string(), |e| {
+            format!(
+                "{:?} emitters of {} mm, {} × {} samples",
+                e.shape,
+                mm_short(e.size),
+                e.samples,
+                e.samples
+            )
+            .to_lowercase()
+        });
+        let profile = match m.profile {
+            crate::scene::Profile::Isotropic => "isotropic".to_string(),
+            crate::scene::Profile::Lambertian => "Lambertian".to_string(),
+            crate::scene::Profile::Beam(a) => format!("{a}° beam"),
+        };
+        let falloff = if m.falloff {
+            ", cos θ / r² falloff"
+        } else {
+            ""
+        };
+        setup.push((
+            "Light model".to_string(),
+            format!("{emitter}, {profile}{falloff}"),
+        ));
+    }
     for (k, l) in scene.layers.iter().enumerate() {
         setup.push((
             format!("Layer {k}"),

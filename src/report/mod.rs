@@ -38,6 +38,9 @@ pub struct ReportInput {
     pub shadow_png: Option<Png>,
     /// The same layers' ideal image (zero thickness), for a scene with a build section.
     pub ideal_png: Option<Png>,
+    /// The brightest image the lights can make (no layers), normalised by its maximum: the
+    /// light model's vignetting, which the shadow is matched against. `None` for ideal lights.
+    pub brightest_png: Option<Png>,
     /// The shadow with layers engaged one by one from the top (`cumulative/NN.png`), captioned.
     pub cumulative: Vec<Picture>,
     /// The layer images (`layers/NN.png`), captioned, e.g. "layer 0 · z 300 mm".

@@ -67,6 +67,12 @@ pub(super) fn comparison(input: &ReportInput) -> String {
     } else {
         shown.push((&input.shadow_png, "Physical shadow"));
     }
+    if input.brightest_png.is_some() {
+        shown.push((
+            &input.brightest_png,
+            "Brightest image the lights can make (no layers)",
+        ));
+    }
     for (png, caption) in shown {
         out.push_str("<figure>");
         match png {

@@ -18,6 +18,7 @@ fn full() -> ReportInput {
         target_png: Some(tiny_png()),
         shadow_png: Some(tiny_png()),
         ideal_png: None,
+        brightest_png: None,
         tolerance: vec![("layer 2 sideways ±0.50 mm".into(), "-0.93 dB".into())],
         cumulative: vec![pic("layer 0"), pic("layers 0–1")],
         layers: vec![pic("layer 0 · z 300 mm"), pic("layer 1 · z 200 mm")],
@@ -284,6 +285,12 @@ fn a_built_scene_shows_its_ideal_image_beside_the_built_one() {
     assert!(built.contains("Physical shadow as built"), "{built}");
     assert!(built.contains("Ideal layers (zero thickness)"));
     assert!(built.matches("<img").count() > plain.matches("<img").count());
+    assert!(!plain.contains("Brightest image"));
+    let modelled = html(&ReportInput {
+        brightest_png: Some(Png::gray(2, 1, vec![255, 128])),
+        ..full()
+    });
+    assert!(modelled.contains("Brightest image the lights can make (no layers)"));
 }
 
 #[test]

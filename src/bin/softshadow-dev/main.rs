@@ -7,9 +7,11 @@
 //! softshadow-dev design|sheets|glb|check|proof ...    sheet and glTF fixtures (sheet.rs)
 //! softshadow-dev bench PICTURE PRESET METHOD SECONDS  one optimiser run (bench.rs)
 //! softshadow-dev report-fixture OUT_DIR [ITERATIONS]  a complete report (report_fixture.rs)
+//! softshadow-dev lights samples|truth|compare ...      the light model's figures (lights.rs)
 //! ```
 
 mod bench;
+mod lights;
 mod report_fixture;
 mod sheet;
 
@@ -23,13 +25,17 @@ usage: softshadow-dev COMMAND ...
   check DESIGN SHEETS_DIR RASTER_DIR DPI               compare page rasters with the layers
   proof DESIGN SHEETS_DIR RASTER_DIR DPI [--min-db X]  the lamp rebuilt from the rasters, rendered
   bench PICTURE PRESET METHOD SECONDS [SHADOW.png]     one optimiser run, one TSV line
-  report-fixture OUT_DIR [ITERATIONS]                  a complete report from fixture data";
+  report-fixture OUT_DIR [ITERATIONS]                  a complete report from fixture data
+  lights samples PRESET                                emitter samples n vs 2n per axis, PSNR
+  lights truth PRESET [DENSE] [MIN_DB]                 engine vs brute-force reference, PSNR
+  lights compare PICTURE PRESET SECONDS                optimise ideal vs real lights, view real";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("design" | "sheets" | "glb" | "check" | "proof") => sheet::run(&args),
         Some("bench") => bench::run(&args[1..]),
+        Some("lights") => lights::run(&args[1..]),
         Some("report-fixture") => report_fixture::run(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");

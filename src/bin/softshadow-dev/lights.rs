@@ -1,0 +1,168 @@
+//! The light model's measurements for docs/lights.md (`scripts/lights`):
+//!
+//! - `lights samples PRESET`: the image with n × n emitter samples against 2n × 2n (N against
+//!   4N samples), n = 1..4, on random layers: the PSNR that chooses the default sample count.
+//! - `lights truth PRESET [DENSE] [MIN_DB]`: the engine's prediction under the preset's light
+//!   model against the brute-force reference (DENSE × DENSE samples per emitter, exact slab
+//!   segments, per-ray radiometry), on random layers; fails below MIN_DB (default 40).
+//! - `lights compare PICTURE PRESET SECONDS [flatten]`: optimise on the ideal lights and view
+//!   under the real ones, against optimising on the real ones; one TSV line (picture, PSNR
+//!   ideal→real, PSNR real, gain, seconds and iterations of each). With `flatten` both match
+//!   the target times the real lamp's vignette map. `scripts/lights` checks the gain.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use softshadow::LayerGrid;
+use softshadow::imageio::load_picture;
+use softshadow::metrics::psnr;
+use softshadow::optimize::{Control, Problem, exact};
+use softshadow::render::Renderer;
+use softshadow::render::reference::{self, Slab};
+use softshadow::rng::Rng;
+use softshadow::scene::{Scene, preset};
+
+pub fn run(args: &[String]) -> Result<(), String> {
+    match args.first().map(String::as_str) {
+        Some("samples") => samples(&args[1..]),
+        Some("truth") => truth(&args[1..]),
+        Some("compare") => compare(&args[1..]),
+        _ => Err("usage: softshadow-dev lights samples PRESET | truth PRESET [DENSE] [MIN_DB] | compare PICTURE PRESET SECONDS [flatten]".into()),
+    }
+}
+
+fn modelled(name: &str) -> Result<Scene, String> {
+    let scene = preset(name).ok_or(format!("no preset {name}"))?;
+    if scene.light_model.is_none() {
+        return Err(format!("preset {name} has ideal lights"));
+    }
+    Ok(scene)
+}
+
+fn random_layers(scene: &Scene, seed: u64, p: f64) -> Vec<LayerGrid> {
+    softshadow::testkit::random_layers_with(&mut Rng::new(seed), scene, p)
+}
+
+fn with_samples(scene: &Scene, n: usize) -> Scene {
+    let mut s = scene.clone();
+    if let Some(m) = &mut s.light_model
+        && let Some(e) = &mut m.emitter
+    {
+        e.samples = n;
+    }
+    Scene::new(s).expect("a sample count in range")
+}
+
+fn samples(args: &[String]) -> Result<(), String> {
+    let [name, ..] = args else {
+        return Err("usage: softshadow-dev lights samples PRESET".into());
+    };
+    let scene = modelled(name)?;
+    for n in 1..=4 {
+        let (a, b) = (
+            Renderer::new(&with_samples(&scene, n)),
+            Renderer::new(&with_samples(&scene, 2 * n)),
+        );
+        let mut worst = f64::INFINITY;
+        for (seed, p) in [(1, 0.2), (2, 0.5), (3, 0.8)] {
+            let layers = random_layers(&scene, seed, p);
+            let db = psnr(
+                &a.physical(&layers).brightness(),
+                &b.physical(&layers).brightness(),
+            );
+            worst = worst.min(db);
+        }
+        println!("{name}\t{n}x{n} vs {m}x{m}\t{worst:.2} dB", m = 2 * n);
+    }
+    Ok(())
+}
+
+fn truth(args: &[String]) -> Result<(), String> {
+    let Some(name) = args.first() else {
+        return Err("usage: softshadow-dev lights truth PRESET [DENSE] [MIN_DB]".into());
+    };
+    let dense: usize = args
+        .get(1)
+        .map_or(Ok(8), |s| s.parse())
+        .map_err(|_| "DENSE")?;
+    let min_db: f64 = args
+        .get(2)
+        .map_or(Ok(40.0), |s| s.parse())
+        .map_err(|_| "MIN_DB")?;
+    let scene = modelled(name)?;
+    let r = Renderer::new(&scene);
+    let scale = reference::scale_sampled(&scene, dense, 8);
+    let mut worst = f64::INFINITY;
+    for (seed, p) in [(1, 0.2), (2, 0.5)] {
+        let layers = random_layers(&scene, seed, p);
+        let got = r.physical(&layers).brightness();
+        let want: Vec<f64> = reference::built_sampled(&scene, &layers, Slab::Exact, dense, 8)
+            .iter()
+            .map(|v| v / scale)
+            .collect();
+        let db = psnr(&got, &want);
+        println!(
+            "{name}\tp={p}\tengine vs brute force ({dense}x{dense} samples, exact slabs)\t{db:.2} dB"
+        );
+        worst = worst.min(db);
+    }
+    if worst < min_db {
+        return Err(format!("{name}: {worst:.2} dB is below {min_db} dB"));
+    }
+    Ok(())
+}
+
+fn compare(args: &[String]) -> Result<(), String> {
+    let [picture, name, seconds, ..] = args else {
+        return Err("usage: softshadow-dev lights compare PICTURE PRESET SECONDS".into());
+    };
+    let seconds: f64 = seconds.parse().map_err(|_| "SECONDS is not a number")?;
+    let real = modelled(name)?;
+    let ideal = real.without_light_model();
+    let bytes = std::fs::read(picture).map_err(|e| format!("{picture}: {e}"))?;
+    let aspect = real.screen.size[0] / real.screen.size[1];
+    let mut target = load_picture(&bytes, real.screen.pixels, aspect, 1.0, picture)
+        .map_err(|e| e.to_string())?;
+    let viewer = Renderer::new(&real);
+    let flat = args.get(3).is_some_and(|a| a == "flatten");
+    if flat {
+        // `--flatten`: the target as the real lamp's vignetting shades it, for both designs.
+        for (t, v) in target.iter_mut().zip(viewer.brightest().brightness()) {
+            *t *= v;
+        }
+    }
+    let run = |scene: &Scene| {
+        let problem = Problem {
+            init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+            fixed: vec![false; scene.layers.len()],
+            scene: scene.clone(),
+            target: target.clone(),
+            user_importance: None,
+        };
+        let control = Control {
+            seed: 1,
+            time_limit: Some(Duration::from_secs_f64(seconds)),
+            stop: Arc::new(AtomicBool::new(false)),
+        };
+        let options = exact::ExactOptions::of(exact::Effort::default());
+        exact::optimize(&problem, &options, &control, &mut |_| {})
+    };
+    let a = run(&ideal);
+    let b = run(&real);
+    let db_a = psnr(&viewer.physical(&a.layers).brightness(), &target);
+    let db_b = psnr(&viewer.physical(&b.layers).brightness(), &target);
+    let stem = std::path::Path::new(picture)
+        .file_stem()
+        .map_or("?".into(), |s| s.to_string_lossy().into_owned());
+    println!(
+        "{stem}{}\t{name}\t{db_a:.2}\t{db_b:.2}\t{:.2}\t{:.2}\t{:.2}\t{}\t{}",
+        if flat { " (flattened)" } else { "" },
+        db_b - db_a,
+        a.seconds,
+        b.seconds,
+        a.iterations,
+        b.iterations
+    );
+    Ok(())
+}
