@@ -23,7 +23,7 @@ use crate::scene::{Build, Scene};
 
 /// Why a scene cannot hold gray layers (`None` is fine), in words for the user.
 pub fn check_scene(scene: &Scene) -> Result<(), String> {
-    if scene.light_model.is_some() {
+    if !matches!(scene.build, Some(Build::Printed(_))) && scene.light_model.is_some() {
         return Err(
             "gray layers are modelled under ideal point lights only; the scene has a \
              light_model (drop it, or pass --lights ideal)"

@@ -304,6 +304,82 @@ mod tests {
     }
 
     #[test]
+    fn bad_light_models_are_refused_with_one_line() {
+        use crate::scene::{Scene, preset};
+        let base = preset("small").unwrap().to_json();
+        let with = |model: &str| {
+            base.replacen(
+                "\"outside\"",
+                &format!("\"light_model\": {model}, \"outside\""),
+                1,
+            )
+        };
+        for (model, want) in [
+            (
+                r#"{"emitter": {"shape": "square", "size": 0}}"#,
+                "light_model.emitter.size",
+            ),
+            (
+                r#"{"emitter": {"shape": "disc", "size": 3, "samples": 17}}"#,
+                "light_model.emitter.samples",
+            ),
+            (
+                r#"{"profile": {"beam_angle": 180}}"#,
+                "light_model.profile.beam_angle",
+            ),
+            (r#"{"profile": "spot"}"#, "unknown profile"),
+            (
+                r#"{"emitter": {"shape": "hexagon", "size": 3}}"#,
+                "unknown variant",
+            ),
+            (r#"{"falloff": true, "colour": 1}"#, "unknown field"),
+        ] {
+            let e = Scene::from_json(&with(model)).unwrap_err().to_string();
+            assert!(e.contains(want) && !e.contains('\n'), "{model}: {e}");
+        }
+        let ok = Scene::from_json(&with(r#"{"emitter": {"shape": "disc", "size": 3}}"#)).unwrap();
+        let m = ok.light_model.unwrap();
+        assert_eq!(m.per_axis(), DEFAULT_SAMPLES);
+        assert_eq!(m.profile, Profile::Isotropic);
+        assert_eq!(Scene::from_json(&ok.to_json()).unwrap(), ok);
+        // The weight table's memory is capped: paper-fig10 with 2 × 2 samples needs 8 GiB.
+        let mut big = preset("paper-fig10").unwrap();
+        big.light_model = Some(LightModel {
+            emitter: Some(Emitter {
+                shape: Shape::Square,
+                size: 5.0,
+                samples: 2,
+            }),
+            ..LightModel::default()
+        });
+        let e = Scene::new(big).unwrap_err().to_string();
+        assert!(e.contains("GiB of ray weights"), "{e}");
+    }
+
+    #[test]
+    fn an_empty_light_model_renders_as_ideal_points_and_falloff_darkens_the_corners() {
+        use crate::render::Renderer;
+        use crate::scene::preset;
+        let plain = preset("lego-lamp").unwrap().without_light_model();
+        let layers = crate::testkit::random_layers_with(&mut crate::rng::Rng::new(5), &plain, 0.4);
+        let mut empty = plain.clone();
+        empty.light_model = Some(LightModel::default());
+        let (a, b) = (Renderer::new(&plain), Renderer::new(&empty));
+        assert_eq!(a.scale(), b.scale());
+        assert_eq!(a.physical(&layers).lit, b.physical(&layers).lit);
+        // The real panel: the corner pixel gets about 0.55 of the centre's light (Σ over the
+        // LEDs of cos⁴ θ, worked by hand).
+        let real = Renderer::new(&preset("lego-lamp").unwrap());
+        let v = real.brightest().brightness();
+        let [nx, ny] = plain.screen.pixels;
+        let (centre, corner) = (v[(ny / 2) * nx + nx / 2], v[0]);
+        assert!(
+            (centre - 1.0).abs() < 0.01 && (0.5..0.6).contains(&corner),
+            "{centre} {corner}"
+        );
+    }
+
+    #[test]
     fn profile_text_round_trips() {
         for p in [Profile::Isotropic, Profile::Lambertian, Profile::Beam(30.0)] {
             let t = serde_json::to_string(&p).unwrap();

@@ -11,7 +11,7 @@ mod presets;
 pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
 pub use light_model::{Emitter, LightModel, Profile, Sample, Shape};
-pub use presets::{PRESET_NAMES, preset};
+pub use presets::{PRESET_NAMES, WS2812B, preset};
 
 use serde::{Deserialize, Serialize};
 

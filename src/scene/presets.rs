@@ -73,15 +73,17 @@ pub fn preset(name: &str) -> Option<Scene> {
         // 8 mm stud pitch; docs/format.md, "Presets", for why this geometry gives a usable picture.
         // Sized for a desk and a 250 × 210 mm print bed: the body is 192 mm inside, so every
         // printed layer with its tabs is 208 × 208 mm (`softshadow run`'s default preset).
-        "lego-lamp" => lego_lamp(Build::Printed(PRINTED)),
+        "lego-lamp" => lego_lamp(Build::Printed(PRINTED), Some(WS2812B)),
         // The same lamp with layers printed on transparency film (the paper's own Lego lamp).
-        "lego-lamp-film" => lego_lamp(Build::Film(FILM)),
+        // Its lights stay ideal for now: gray film layers, which this preset is for, are
+        // modelled under ideal points only (docs/lights.md).
+        "lego-lamp-film" => lego_lamp(Build::Film(FILM), None),
         _ => return None,
     };
     Some(Scene::new(scene).expect("presets are valid"))
 }
 
-fn lego_lamp(build: Build) -> Scene {
+fn lego_lamp(build: Build, light_model: Option<LightModel>) -> Scene {
     Scene {
         screen: Screen {
             size: [192.0, 192.0],
@@ -105,7 +107,7 @@ fn lego_lamp(build: Build) -> Scene {
         ],
         outside: Outside::Blocked,
         build: Some(build),
-        light_model: Some(WS2812B),
+        light_model,
     }
 }
 

@@ -21,7 +21,7 @@ use softshadow::optimize::{Control, Problem, exact};
 use softshadow::render::Renderer;
 use softshadow::render::reference::{self, Slab};
 use softshadow::rng::Rng;
-use softshadow::scene::{Scene, preset};
+use softshadow::scene::{Scene, WS2812B, preset};
 
 pub fn run(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
@@ -32,10 +32,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
 }
 
+/// The preset with its light model; a `lego-lamp` preset without one gets the panel's
+/// ([`WS2812B`]), so `lego-lamp-film` is measured under the same LEDs.
 fn modelled(name: &str) -> Result<Scene, String> {
-    let scene = preset(name).ok_or(format!("no preset {name}"))?;
+    let mut scene = preset(name).ok_or(format!("no preset {name}"))?;
     if scene.light_model.is_none() {
-        return Err(format!("preset {name} has ideal lights"));
+        if !name.starts_with("lego-lamp") {
+            return Err(format!("preset {name} has ideal lights"));
+        }
+        scene.light_model = Some(WS2812B);
     }
     Ok(scene)
 }
