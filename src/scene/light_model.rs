@@ -191,7 +191,13 @@ impl LightModel {
             return 1.0;
         }
         let cos = z / (dx * dx + dy * dy + z * z).sqrt();
-        cos.powf(e)
+        // Whole exponents (Lambertian with falloff: 4) by multiplication: the weight table of a
+        // scene is millions of rays, built for every renderer and engine.
+        if e.fract() == 0.0 && e <= 16.0 {
+            cos.powi(e as i32)
+        } else {
+            cos.powf(e)
+        }
     }
 
     /// The rules of docs/format.md: sizes and counts in their ranges, and the engine's weight
