@@ -76,6 +76,8 @@ pub fn run(args: Args) -> Result<()> {
         edges: false,
         fixed_layers: Vec::new(),
         init_layers: Vec::new(),
+        lights: args.search.lights,
+        flatten: false,
     };
     let scene = scene_files.read_scene()?;
     if scene.has_groups() {
@@ -98,6 +100,8 @@ pub fn run(args: Args) -> Result<()> {
         edges: args.edges,
         fixed_layers: args.fixed_layer,
         init_layers: args.init_layer,
+        lights: args.search.lights,
+        flatten: args.search.flatten,
     };
     let options = OptimizeOptions {
         paper: PaperOptions {

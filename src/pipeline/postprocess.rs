@@ -79,12 +79,13 @@ pub(crate) fn postprocess_on(
     let (design, report, lit) = postprocess::postprocess_on(design, options, deadline, engine)?;
     let extras = budget.affords(images + later);
     let (images, shadow) = match lit {
-        Some(lit) if !extras => {
+        Some((lit, scale)) if !extras => {
             let [width, height] = design.scene.screen.pixels;
             let shadow = Shadow {
                 width,
                 height,
                 lights: design.scene.light_count(),
+                scale,
                 lit,
             };
             (design.images_of(&shadow, &[], None), shadow)

@@ -177,6 +177,7 @@ pub fn run(
             width,
             height,
             lights: scene.light_count(),
+            scale: engine.scale(),
             lit: engine.lit().to_vec(),
         };
         let images = d.images_of(&shadow, &[], None);

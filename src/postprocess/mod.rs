@@ -293,7 +293,7 @@ pub fn postprocess_until(
 
 /// [`postprocess_until`] on an engine already built for `design` (its layers against its
 /// target, weighted for the design's error space), so that a caller who has one does not pay for a second; also returns
-/// the engine's final image (`lit`, exact up to float rounding of its incremental updates:
+/// the engine's final image (`lit` with its divisor `scale`, exact up to float rounding of its incremental updates:
 /// the physical image of the returned layers without another render). `engine` is ignored for
 /// a design without a target or with gray layers.
 pub fn postprocess_on(
@@ -301,7 +301,7 @@ pub fn postprocess_on(
     options: &PostOptions,
     deadline: Option<Instant>,
     engine: Option<Engine>,
-) -> Result<(Design, PostReport, Option<Vec<f64>>), PostError> {
+) -> Result<(Design, PostReport, Option<(Vec<f64>, f64)>), PostError> {
     check(design, options)?;
     if design.has_gray() {
         let (d, r) = pass_gray(design, options);
@@ -378,7 +378,7 @@ pub fn postprocess_on(
         seconds,
         time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
     };
-    let lit = st.lit().to_vec();
+    let lit = (st.lit().to_vec(), st.scale());
     let mut out = design.clone();
     out.layers = st.into_layers();
     let entry = serde_json::json!({

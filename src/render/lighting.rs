@@ -63,10 +63,11 @@ impl Picture {
     }
 }
 
-/// The divisor of a group engine's raw `lit` (its light count today; the light model may
-/// give each light another weight, which this one function will then follow).
+/// The divisor of a group engine's raw `lit`: [`Engine::scale`], the brightest pixel of the
+/// group's lights with no layers (its light count for ideal lights). Under a light model the
+/// sum of the groups' maxima bounds the lighting's brightest pixel from above.
 pub fn group_scale(engine: &Engine) -> f64 {
-    engine.light_count() as f64
+    engine.scale()
 }
 
 #[derive(Debug, Clone)]

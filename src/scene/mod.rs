@@ -6,12 +6,14 @@
 
 mod build;
 mod groups;
+mod light_model;
 mod presets;
 
 pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
 pub use groups::{GridSelect, Group, LightGroup, MAX_GROUPS, MAX_LIGHTINGS, Select};
-pub use presets::{PRESET_NAMES, preset};
+pub use light_model::{Emitter, LightModel, Profile, Sample, Shape};
+pub use presets::{PRESET_NAMES, WS2812B, preset};
 
 use serde::{Deserialize, Serialize};
 
@@ -171,6 +173,9 @@ pub struct Scene {
     /// white group of every light in lighting 0 (and is not written).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub light_groups: Vec<LightGroup>,
+    /// What the lights really are (emitter area, profile, falloff); `None` is ideal points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub light_model: Option<LightModel>,
 }
 
 /// Largest number of pixels, cells or lights in one scene; beyond it the optimizer's
@@ -208,6 +213,14 @@ impl Scene {
     pub fn ideal(&self) -> Scene {
         Scene {
             build: None,
+            ..self.clone()
+        }
+    }
+
+    /// The same scene with ideal point lights (no `light_model`): `--lights ideal`.
+    pub fn without_light_model(&self) -> Scene {
+        Scene {
+            light_model: None,
             ..self.clone()
         }
     }
@@ -370,6 +383,9 @@ impl Scene {
             self.validate_build(build, lowest_light)?;
         }
         self.validate_groups()?;
+        if let Some(m) = &self.light_model {
+            m.check(self.pixel_count(), self.light_count())?;
+        }
         let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
         if tests > MAX_RAY_TESTS {
             return Err(invalid(

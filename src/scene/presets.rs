@@ -1,8 +1,8 @@
 //! Built-in scenes printed by `softshadow scene --preset NAME`.
 
 use super::{
-    Build, Film, GridSelect, Layer, LightGrid, LightGroup, Lights, Outside, Printed, Scene, Screen,
-    Select,
+    Build, Emitter, Film, GridSelect, Layer, LightGrid, LightGroup, LightModel, Lights, Outside,
+    Printed, Profile, Scene, Screen, Select, Shape,
 };
 
 /// Every preset name, in the order `--help` lists them.
@@ -34,6 +34,22 @@ pub const FILM: Film = Film {
     tone_curve: None,
 };
 
+/// The `lego-lamp` presets' LED: a WS2812B in its 5050 package (datasheet: 5.0 × 5.0 mm
+/// package, 120° viewing angle). The three dies are tiny but sit in a white reflector cup
+/// under a clear encapsulant that fills the package's top face, so the emitting area modelled
+/// is that whole 5.0 × 5.0 mm face (the upper bound of the blur; docs/lights.md). A 120° beam
+/// (half intensity at 60° off axis) is exactly `cos θ`, Lambertian. The screen receives
+/// irradiance, so falloff is on.
+pub const WS2812B: LightModel = LightModel {
+    emitter: Some(Emitter {
+        shape: Shape::Square,
+        size: 5.0,
+        samples: super::light_model::DEFAULT_SAMPLES,
+    }),
+    profile: Profile::Lambertian,
+    falloff: true,
+};
+
 fn layer(z: f64, size: f64, cells: usize) -> Layer {
     Layer {
         z,
@@ -54,19 +70,25 @@ pub fn preset(name: &str) -> Option<Scene> {
         // The same geometry, small enough for tests and quick runs; ideal layers, so the tests
         // that use it keep the zero-thickness model.
         "small" => paper_geometry(64, 32, 8, None),
-        // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch).
+        // A LEGO lamp lit by a 16×16 WS2812B LED matrix panel (160×160 mm, 10 mm pitch), each
+        // LED modelled as it is ([`WS2812B`]: emitting area, Lambertian profile, falloff).
         // Heights are plate multiples (3.2 mm) above the table, layer sizes multiples of the
         // 8 mm stud pitch; docs/format.md, "Presets", for why this geometry gives a usable picture.
         // Sized for a desk and a 250 × 210 mm print bed: the body is 192 mm inside, so every
         // printed layer with its tabs is 208 × 208 mm (`softshadow run`'s default preset).
-        "lego-lamp" => lego_lamp(Build::Printed(PRINTED)),
+        "lego-lamp" => lego_lamp(Build::Printed(PRINTED), Some(WS2812B)),
         // The same lamp with layers printed on transparency film (the paper's own Lego lamp).
-        "lego-lamp-film" => lego_lamp(Build::Film(FILM)),
+        // Its lights stay ideal for now: gray film layers, which this preset is for, are
+        // modelled under ideal points only (docs/lights.md).
+        "lego-lamp-film" => lego_lamp(Build::Film(FILM), None),
+        // The colour and switched presets keep ideal lights for now: their figures
+        // (docs/colour.md) were measured so, and each group engine would pay the light model's
+        // cost again.
         // The lamp's RGB panel lit as a Bayer mosaic: per 2×2 block of LEDs one red, two green
         // (one group each: the two are different strided sub-grids) and one blue, all in one
         // lighting; the open image is white (docs/colour.md).
         "lego-lamp-bayer" => with_groups(
-            lego_lamp(Build::Printed(PRINTED)),
+            lego_lamp(Build::Printed(PRINTED), None),
             vec![
                 group("red", [1.0, 0.0, 0.0], 0, strided([2, 2], [0, 0])),
                 group("green-a", [0.0, 1.0, 0.0], 0, strided([2, 2], [1, 0])),
@@ -78,7 +100,7 @@ pub fn preset(name: &str) -> Option<Scene> {
         // 5–10 green, 11–15 blue (each colour's shadow is cast from its own place, so the
         // layers can send each colour somewhere else).
         "lego-lamp-rgb3" => with_groups(
-            lego_lamp(Build::Printed(PRINTED)),
+            lego_lamp(Build::Printed(PRINTED), None),
             vec![
                 group("red", [1.0, 0.0, 0.0], 0, rect([0, 5], [0, 16])),
                 group("green", [0.0, 1.0, 0.0], 0, rect([5, 11], [0, 16])),
@@ -88,7 +110,7 @@ pub fn preset(name: &str) -> Option<Scene> {
         // Switched images: the panel's left half (lighting 0) and right half (lighting 1),
         // white, one picture each (`--target a.png --target b.png`).
         "lego-lamp-halves" => with_groups(
-            lego_lamp(Build::Printed(PRINTED)),
+            lego_lamp(Build::Printed(PRINTED), None),
             vec![
                 group("left", [1.0; 3], 0, rect([0, 8], [0, 16])),
                 group("right", [1.0; 3], 1, rect([8, 16], [0, 16])),
@@ -99,7 +121,7 @@ pub fn preset(name: &str) -> Option<Scene> {
     Some(Scene::new(scene).expect("presets are valid"))
 }
 
-fn lego_lamp(build: Build) -> Scene {
+fn lego_lamp(build: Build, light_model: Option<LightModel>) -> Scene {
     Scene {
         screen: Screen {
             size: [192.0, 192.0],
@@ -124,6 +146,7 @@ fn lego_lamp(build: Build) -> Scene {
         outside: Outside::Blocked,
         build: Some(build),
         light_groups: Vec::new(),
+        light_model,
     }
 }
 
@@ -148,6 +171,7 @@ fn paper_geometry(pixels: usize, cells: usize, lights: usize, build: Option<Buil
         outside: Outside::Blocked,
         build,
         light_groups: Vec::new(),
+        light_model: None,
     }
 }
 

@@ -67,6 +67,7 @@ fn point_scene() -> Scene {
         outside: Outside::Open,
         build: None,
         light_groups: Vec::new(),
+        light_model: None,
     })
     .unwrap()
 }

@@ -188,6 +188,7 @@ pub fn proof(
         outside: Outside::Open,
         build,
         light_groups: Vec::new(),
+        light_model: scene.light_model,
     };
     let got = Renderer::new(&rebuilt).physical(&grids).brightness();
     let designed = Renderer::new(scene);

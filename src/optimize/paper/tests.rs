@@ -49,6 +49,7 @@ fn random_scene(rng: &mut Rng, points: bool) -> Scene {
         },
         build: None,
         light_groups: Vec::new(),
+        light_model: None,
     };
     if points {
         // Jitter heights so the point path sees a non-separable set of lights.
