@@ -256,7 +256,7 @@ mod tests {
             let engine = Engine::new(&scene, layers.clone(), target, None);
             let shadow = Renderer::new(&scene).physical(&layers);
             assert_eq!(engine.lit(), &shadow.lit[..]);
-            assert_eq!(engine.light_count(), shadow.lights);
+            assert_eq!(engine.scale(), shadow.scale);
         }
     }
 }

@@ -369,7 +369,7 @@ fn optimised_design_of_the_lego_lamp_becomes_one_piece_cheaply() {
     // since every joining path also grows. Its bottom layer as it was then: 184 mm at z = 9.6,
     // whose outer cells lie behind the housing (the preset's is now 176 mm at z = 12.8, sized
     // for a 210 mm print bed, and every one of its cells is reached).
-    let mut lamp = preset("lego-lamp").unwrap().ideal();
+    let mut lamp = preset("lego-lamp").unwrap().ideal().without_light_model();
     lamp.layers[2] = crate::scene::Layer {
         z: 9.6,
         size: [184.0, 184.0],
