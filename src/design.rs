@@ -264,7 +264,7 @@ impl Design {
         let ideal = ideal.map(light);
         DesignImages {
             ideal,
-            shadow: light(&shadow),
+            shadow: light(shadow),
             cumulative,
             layers,
             target,

@@ -291,6 +291,9 @@ pub fn postprocess_until(
     postprocess_on(design, options, deadline, None).map(|(d, r, _)| (d, r))
 }
 
+/// The engine's final image: its raw `lit` and the divisor that makes it brightness.
+pub type FinalImage = (Vec<f64>, f64);
+
 /// [`postprocess_until`] on an engine already built for `design` (its layers against its
 /// target, weighted for the design's error space), so that a caller who has one does not pay for a second; also returns
 /// the engine's final image (`lit` with its divisor `scale`, exact up to float rounding of its incremental updates:
@@ -301,7 +304,7 @@ pub fn postprocess_on(
     options: &PostOptions,
     deadline: Option<Instant>,
     engine: Option<Engine>,
-) -> Result<(Design, PostReport, Option<(Vec<f64>, f64)>), PostError> {
+) -> Result<(Design, PostReport, Option<FinalImage>), PostError> {
     check(design, options)?;
     if design.has_gray() {
         let (d, r) = pass_gray(design, options);
