@@ -91,9 +91,10 @@ pub struct LedFlags {
     #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
     led_first: Corner,
     /// The most the LEDs may draw together, in A: the sketch dims every lighting alike so the
-    /// worst stays under it, and the bill of materials sizes the 5 V supply from it.
-    #[arg(long, value_name = "A", default_value_t = leds::DEFAULT_MAX_CURRENT_A, allow_negative_numbers = true)]
-    max_current: f64,
+    /// worst stays under it, and the bill of materials sizes the 5 V supply from it [default:
+    /// 4 A per started 256 LEDs]
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    max_current: Option<f64>,
     /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
     #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = parse_balance)]
     white_balance: [f64; 3],

@@ -39,6 +39,13 @@ pub const IDLE_MA_PER_LED: u32 = 1;
 pub const LED_VOLTS: f64 = 5.0;
 /// Default `--max-current`: 4 A, which a common 5 V 5 A supply delivers with 20 % headroom.
 pub const DEFAULT_MAX_CURRENT_A: f64 = 4.0;
+
+/// The cap when none is given: [`DEFAULT_MAX_CURRENT_A`] for every started 256 LEDs (a 16 × 16
+/// panel on a 5 V 5 A supply), so that a large panel is not refused for its idle draw alone;
+/// at most [`MAX_CURRENT_A`].
+pub fn default_max_current(leds: usize) -> f64 {
+    (DEFAULT_MAX_CURRENT_A * leds.div_ceil(256).max(1) as f64).min(MAX_CURRENT_A)
+}
 /// `--max-current` range in A: at most 200 A (a 5 V kilowatt; beyond it this is no lamp).
 pub const MAX_CURRENT_A: f64 = 200.0;
 /// Default seconds each lighting is shown before the next.
@@ -126,8 +133,9 @@ impl FromStr for Corner {
 pub struct LedOptions {
     pub wiring: Wiring,
     pub first: Corner,
-    /// The most the LEDs may draw together, in A (`--max-current`).
-    pub max_current_a: f64,
+    /// The most the LEDs may draw together, in A (`--max-current`); `None` is
+    /// [`default_max_current`] for the panel's LED count.
+    pub max_current_a: Option<f64>,
     /// Per-channel scale of the white balance, each in (0, 1] (`--white-balance R,G,B`).
     pub white_balance: [f64; 3],
     /// Seconds each lighting is shown (`--cycle-seconds`).
@@ -139,7 +147,7 @@ impl Default for LedOptions {
         LedOptions {
             wiring: Wiring::RowMajor,
             first: Corner::TopLeft,
-            max_current_a: DEFAULT_MAX_CURRENT_A,
+            max_current_a: None,
             white_balance: [1.0; 3],
             cycle_seconds: DEFAULT_CYCLE_SECONDS,
         }
@@ -215,7 +223,7 @@ pub fn check(scene: &Scene, options: &LedOptions) -> Result<(), ExportError> {
         ));
     }
     let idle_a = (n as u32 * IDLE_MA_PER_LED) as f64 / 1000.0;
-    let a = options.max_current_a;
+    let a = options.max_current_a.unwrap_or(default_max_current(n));
     if !(a.is_finite() && a > idle_a && a <= MAX_CURRENT_A) {
         return bad(format!(
             "--max-current {a} A must be more than the {n} LEDs' idle draw ({idle_a} A) and at most {MAX_CURRENT_A} A"
@@ -351,7 +359,8 @@ pub fn plan(
         })
         .max()
         .unwrap_or(0);
-    let max_ma = (options.max_current_a * 1000.0).floor() as u32;
+    let n_leds = scene.light_positions().len();
+    let max_ma = (options.max_current_a.unwrap_or(default_max_current(n_leds)) * 1000.0).floor() as u32;
     let brightness = brightness_for(worst, n as u64, max_ma as u64);
     let lightings = designs
         .into_iter()
@@ -674,7 +683,7 @@ mod tests {
         let bright = vec![[1.0, 0.5, 0.0], [1.0; 3], [0.0; 3], [1.0; 3]];
         let lightings = vec![("dim".to_string(), dim), ("bright".to_string(), bright)];
         let opts = LedOptions {
-            max_current_a: 0.1,
+            max_current_a: Some(0.1),
             white_balance: [1.0, 0.8, 0.5],
             ..LedOptions::default()
         };
@@ -694,7 +703,7 @@ mod tests {
             &scene,
             &lightings,
             &LedOptions {
-                max_current_a: 10.0,
+                max_current_a: Some(10.0),
                 ..LedOptions::default()
             },
         )
@@ -710,7 +719,7 @@ mod tests {
         let refused = |o: LedOptions| plan(&scene, &white, &o).unwrap_err().to_string();
         assert!(
             refused(LedOptions {
-                max_current_a: 0.2,
+                max_current_a: Some(0.2),
                 ..LedOptions::default()
             })
             .contains("--max-current")

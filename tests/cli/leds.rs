@@ -156,7 +156,7 @@ fn sketch_pushes_the_planned_colours_on_the_host() {
     let opts = LedOptions {
         wiring: Wiring::Serpentine,
         first: Corner::BottomLeft,
-        max_current_a: 3.0,
+        max_current_a: Some(3.0),
         white_balance: [0.9, 0.8, 1.0],
         cycle_seconds: 0.5,
     };
