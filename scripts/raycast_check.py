@@ -37,6 +37,7 @@ ideal | [render |] cast [| target] side by side.
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -51,6 +52,9 @@ def axes(n, size, center):
 
 
 def lights_of(scene, step):
+    """The light points and each one's weight: with the scene's `light_model`, every emitter
+    sampled n x n over its square (or the samples inside its disc), from docs/format.md's
+    definition, independently of the engine's tables."""
     lg = scene["lights"]
     if "grid" in lg:
         g = lg["grid"]
@@ -59,7 +63,55 @@ def lights_of(scene, step):
         pts = [(x, y, g["z"]) for y in ys[::step] for x in xs[::step]]
     else:
         pts = [tuple(p) for p in lg["points"][::step]]
-    return np.array(pts, dtype=np.float64)
+    emitter = (scene.get("light_model") or {}).get("emitter")
+    if not emitter:
+        return np.array(pts, dtype=np.float64), np.ones(len(pts))
+    k = emitter.get("samples", 2)
+    size = emitter["size"]
+    offs = [((i + 0.5) / k - 0.5) * size for i in range(k)]
+    sub = [(dx, dy) for dy in offs for dx in offs]
+    if emitter["shape"] == "disc":
+        sub = [(dx, dy) for dx, dy in sub if dx * dx + dy * dy <= (size / 2) ** 2] or [(0.0, 0.0)]
+    out = [(x + dx, y + dy, z) for (x, y, z) in pts for dx, dy in sub]
+    return np.array(out, dtype=np.float64), np.full(len(out), 1.0 / len(sub))
+
+
+def ray_weights(scene, pix, l):
+    """Each ray's radiometric weight from light point l to the pixels `pix` (N x 3): the
+    emission profile cos^n of the angle off straight down and, with falloff, the screen's
+    cos / r^2; 1 for ideal points."""
+    m = scene.get("light_model")
+    if not m:
+        return np.ones(len(pix))
+    d = l[None, :] - pix
+    r2 = np.sum(d * d, axis=1)
+    c = d[:, 2] / np.sqrt(r2)
+    prof = m.get("profile", "isotropic")
+    if prof == "isotropic":
+        n = 0.0
+    elif prof == "lambertian":
+        n = 1.0
+    else:
+        n = math.log(0.5) / math.log(math.cos(math.radians(prof["beam_angle"] / 2)))
+    w = c ** n
+    if m.get("falloff", False):
+        w = w * c / r2
+    return w
+
+
+def flat_pixels(scene):
+    xs, ys = pixel_centres(scene)
+    px, py = np.meshgrid(xs, ys)
+    return np.stack([px.ravel(), py.ravel(), np.zeros(px.size)], axis=1)
+
+
+def brightest(scene, lights, base):
+    """The brightest value any pixel can get (no layers): the divisor of brightness."""
+    pix = flat_pixels(scene)
+    total = np.zeros(len(pix))
+    for l, b in zip(lights, base):
+        total += b * ray_weights(scene, pix, l)
+    return float(total.max())
 
 
 def pixel_centres(scene):
@@ -71,12 +123,13 @@ def pixel_centres(scene):
     return xs, ys
 
 
-def ideal(scene, grids, lights):
-    """Lit counts of the plane model, separable in x and y for each light."""
+def ideal(scene, grids, lights, base):
+    """Lit sums of the plane model, separable in x and y for each light."""
     xs, ys = pixel_centres(scene)
-    lit = np.zeros((len(ys), len(xs)), dtype=np.int64)
+    lit = np.zeros((len(ys), len(xs)), dtype=np.float64)
+    pix = flat_pixels(scene)
     open_outside = scene.get("outside", "blocked") == "open"
-    for l in lights:
+    for l, b in zip(lights, base):
         ok = np.ones_like(lit, dtype=bool)
         for layer, grid in zip(scene["layers"], grids):
             z = layer["z"]
@@ -94,7 +147,7 @@ def ideal(scene, grids, lights):
             blk = grid[np.clip(rv, 0, nr - 1)[:, None], np.clip(cu, 0, nc - 1)[None, :]]
             inside = iny[:, None] & inx[None, :]
             ok &= np.where(inside, ~blk, open_outside)
-        lit += ok
+        lit += ok * (b * ray_weights(scene, pix, l)).reshape(lit.shape)
     return lit
 
 
@@ -104,7 +157,7 @@ def crossing(pix, l, z):
     return pix[:, 0] + (l[0] - pix[:, 0]) * s, pix[:, 1] + (l[1] - pix[:, 1]) * s
 
 
-def cast(scene, meshes, housing, lights):
+def cast(scene, meshes, housing, lights, base):
     """Lit counts with rays through the placed meshes and the chosen housing.
 
     housing: ("model", [frame rects], thickness) | ("lego", (x0, y0, x1, y1), wall_top) |
@@ -119,9 +172,9 @@ def cast(scene, meshes, housing, lights):
         placed.append(m)
     scene_mesh = trimesh.util.concatenate(placed)
     ray = scene_mesh.ray
-    lit = np.zeros(len(pix), dtype=np.int64)
+    lit = np.zeros(len(pix), dtype=np.float64)
     kind = housing[0]
-    for l in lights:
+    for l, b in zip(lights, base):
         d = pix - l
         ok = ~ray.intersects_any(np.repeat(l[None, :], len(pix), axis=0), d)
         if kind == "model":
@@ -135,7 +188,7 @@ def cast(scene, meshes, housing, lights):
             (x0, y0, x1, y1), top = housing[1], housing[2]
             for x, y in (crossing(pix, l, min(top, l[2])), (pix[:, 0], pix[:, 1])):
                 ok &= (x > x0) & (x < x1) & (y > y0) & (y < y1)
-        lit += ok
+        lit += ok * b * ray_weights(scene, pix, l)
     return lit.reshape(len(ys), len(xs))
 
 
@@ -209,12 +262,15 @@ def main():
     opts.setdefault("thickness_mm", printed.get("thickness"))
     opts.setdefault("growth_mm", printed.get("growth"))
     t0 = time.time()
-    lights = lights_of(scene, a.light_step)
+    lights, base = lights_of(scene, a.light_step)
     n = len(lights)
-    ideal_lit = ideal(scene, grids, lights)
+    # Brightness is lit / scale: the light count for ideal points, the brightest pixel with no
+    # layers under a light model (docs/lights.md).
+    scale = brightest(scene, lights, base) if scene.get("light_model") else float(n)
+    ideal_lit = ideal(scene, grids, lights, base)
     if a.light_step == 1 and "build" not in scene:
         ref = np.asarray(Image.open(os.path.join(a.export_dir, summary["shadow"])).convert("L"))
-        mine = to_gray8(ideal_lit / n)
+        mine = to_gray8(ideal_lit / scale)
         if not np.array_equal(mine, ref):
             print(f"FAIL ideal plane model differs from {summary['shadow']} "
                   f"at {(mine != ref).sum()} pixels")
@@ -235,8 +291,8 @@ def main():
                    plan["wall_top_mm"])
     else:
         housing = ("none",)
-    cast_lit = cast(scene, meshes, housing, lights)
-    cast_img, ideal_img = cast_lit / n, ideal_lit / n
+    cast_lit = cast(scene, meshes, housing, lights, base)
+    cast_img, ideal_img = cast_lit / scale, ideal_lit / scale
     engine = type(meshes[0].ray).__module__.split(".")[-1]
     fig = {
         "export_dir": a.export_dir,
