@@ -360,7 +360,8 @@ pub fn plan(
         .max()
         .unwrap_or(0);
     let n_leds = scene.light_positions().len();
-    let max_ma = (options.max_current_a.unwrap_or(default_max_current(n_leds)) * 1000.0).floor() as u32;
+    let max_ma =
+        (options.max_current_a.unwrap_or(default_max_current(n_leds)) * 1000.0).floor() as u32;
     let brightness = brightness_for(worst, n as u64, max_ma as u64);
     let lightings = designs
         .into_iter()
