@@ -135,7 +135,7 @@ pub fn run(args: Args) -> Result<()> {
 fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
     use softshadow::input::check_output_dir;
     use softshadow::optimize::lighting::LightingOptions;
-    use softshadow::pipeline::{Effort, Layers, Method, lighting};
+    use softshadow::pipeline::{Effort, ErrorSpace, Layers, Method, lighting};
     let unsupported = [
         (args.importance.is_some(), "--importance"),
         (args.edges, "--edges"),
@@ -144,6 +144,13 @@ fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
         (args.search.method != Method::Exact, "--method paper"),
         (args.search.layers != Layers::Binary, "--layers gray"),
         (args.search.effort != Effort::Default, "--effort"),
+        (
+            args.search
+                .error_space
+                .is_some_and(|e| e != ErrorSpace::Linear),
+            "--error-space (its optimiser measures linear error)",
+        ),
+        (args.search.flatten, "--flatten"),
     ];
     if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
         anyhow::bail!(

@@ -97,7 +97,11 @@ fn render_lightings(args: &Args, d: softshadow::design::Design) -> Result<()> {
     super::common::warn(warning.map_err(anyhow::Error::msg)?);
     let with_targets = d.is_lighting();
     let design = match (&args.design, with_targets) {
-        (Some(path), true) => read_lighting_design(path)?,
+        (Some(path), true) => {
+            let mut ld = read_lighting_design(path)?;
+            ld.design.scene = d.scene;
+            ld
+        }
         _ => {
             let n = d.scene.pixel_count();
             let targets = (0..d.scene.lighting_count())
@@ -117,13 +121,22 @@ fn render_lightings(args: &Args, d: softshadow::design::Design) -> Result<()> {
             LightingDesign { design: d, targets }
         }
     };
-    let images = design.images();
     let stem = args
         .output
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "shadow".into());
     let dir = args.output.parent().unwrap_or(std::path::Path::new(""));
+    let inputs = RenderFiles {
+        design: args.design.clone(),
+        scene: args.scene.clone(),
+        layers: args.layer.clone(),
+    }
+    .inputs();
+    for l in 0..design.design.scene.lighting_count() {
+        check_output_file("-o", &dir.join(format!("{stem}-{l:02}.png")), &inputs)?;
+    }
+    let images = design.images();
     for (l, png) in images.shadows.iter().enumerate() {
         let path = dir.join(format!("{stem}-{l:02}.png"));
         write_out(&path, &png.bytes)?;

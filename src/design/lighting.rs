@@ -86,7 +86,7 @@ pub struct LightingDesign {
 /// What [`LightingDesign::images`] renders.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightingImages {
-    /// Per lighting its physical shadow, encoded by its target's transfer.
+    /// Per lighting its physical shadow, sRGB-encoded as every shadow is.
     pub shadows: Vec<Png>,
     pub targets: Vec<Png>,
     pub layers: Vec<Png>,
@@ -112,7 +112,7 @@ fn encode(width: usize, height: usize, channels: &[Vec<f64>], t: Transfer) -> Pn
         imageio::encode_rgb_png(width, height, &px)
     } else {
         let px: Vec<u8> = channels[0].iter().map(|&v| q(v)).collect();
-        imageio::encode_gray_png(width, height, &px)
+        imageio::encode_gray_png_tagged(width, height, &px, imageio::PngTag::Light(t))
     };
     Png {
         width: width as u32,
@@ -162,7 +162,7 @@ impl LightingDesign {
         let mut metrics = Vec::new();
         for (l, t) in self.targets.iter().enumerate() {
             let image = state.image(l);
-            shadows.push(encode(w, h, &image, t.transfer));
+            shadows.push(encode(w, h, &image, Transfer::Srgb));
             targets.push(encode(w, h, &pictures[l].channels, t.transfer));
             metrics.push(LightingMetrics::compare(&image, &pictures[l]));
         }

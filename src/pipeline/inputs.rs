@@ -236,7 +236,7 @@ impl ProblemFiles {
         }
         let mut problem = builder.build();
         if self.flatten {
-            flatten(&mut problem);
+            flatten(&mut problem, self.gamma);
         }
         Ok(problem)
     }
@@ -244,14 +244,16 @@ impl ProblemFiles {
 
 /// `--flatten`: the target times the vignette map (the brightest image the set-up can make over
 /// its maximum), so the optimiser matches the picture as the lamp's vignetting shades it
-/// instead of fighting the corners. Ideal lights have no vignetting: nothing changes.
-fn flatten(problem: &mut Problem) {
+/// instead of fighting the corners. Ideal lights have no vignetting: nothing changes. The
+/// product is rounded to the 8-bit levels of `transfer`, so `target.png` stays exactly what
+/// was optimised for.
+fn flatten(problem: &mut Problem, transfer: Transfer) {
     if problem.scene.light_model.is_none() {
         return;
     }
     let r = crate::render::Renderer::new(&problem.scene);
     for (t, v) in problem.target.iter_mut().zip(r.brightest().brightness()) {
-        *t *= v;
+        *t = crate::imageio::quantise(transfer, *t * v);
     }
 }
 

@@ -25,8 +25,10 @@ pub const MAX_SAMPLES: usize = 16;
 /// Largest emitter size in mm (an LED panel's emitters are a few mm; a light bigger than this
 /// is not a point light at all).
 pub const MAX_EMITTER_MM: f64 = 100.0;
-/// Beam angles (full angle at half intensity) the profile accepts, in degrees.
-pub const BEAM_ANGLE_RANGE: (f64, f64) = (1.0, 179.0);
+/// Beam angles (full angle at half intensity) the profile accepts, in degrees. At 10° the
+/// exponent is about 182; narrower beams raise `cos θ` to powers that underflow to 0 for any
+/// oblique ray, and a set-up whose brightest pixel is 0 has no brightness at all.
+pub const BEAM_ANGLE_RANGE: (f64, f64) = (10.0, 179.0);
 /// Largest per-ray weight table the engine may hold (f64 per pixel and light sample).
 pub const MAX_WEIGHT_BYTES: f64 = 2.0 * (1u64 << 30) as f64;
 /// Sub-points per axis of each sample cell when a disc's coverage is measured.

@@ -157,6 +157,32 @@ fn refusals_are_one_line() {
         "optimize", "--scene", &scene, "--target", a, "--target", a, "--edges", "-o", "x",
     ];
     assert_user_error(&run_in(tmp.path(), &args), "--edges");
+    // The lightings optimiser measures linear error and takes no vignette map.
+    for (flag, value) in [("--error-space", Some("srgb")), ("--flatten", None)] {
+        let mut args = vec!["optimize", "--scene", &scene, "--target", a, "--target", a];
+        args.push(flag);
+        args.extend(value);
+        args.extend(["-o", "x"]);
+        assert_user_error(&run_in(tmp.path(), &args), flag);
+    }
+    // `render` never writes a lighting's STEM-NN.png over an input.
+    let layers: Vec<String> = (0..3).map(|k| format!("L-{k:02}.png")).collect();
+    for l in &layers {
+        let g = softshadow::LayerGrid::open_for(&preset("small").unwrap().layers[0]);
+        std::fs::write(tmp.path().join(l), softshadow::imageio::encode_layer(&g)).unwrap();
+    }
+    let mut args = vec!["render", "--scene", &scene];
+    for l in &layers {
+        args.extend(["--layer", l.as_str()]);
+    }
+    args.extend(["-o", "L.png"]);
+    assert_user_error(&run_in(tmp.path(), &args), "-o");
+    assert_eq!(
+        std::fs::read(tmp.path().join("L-00.png")).unwrap(),
+        softshadow::imageio::encode_layer(&softshadow::LayerGrid::open_for(
+            &preset("small").unwrap().layers[0]
+        ))
+    );
     let out = run_in(tmp.path(), &["run", a, "--scene", &scene, "-o", "x"]);
     assert_user_error(&out, "light groups");
     let args = [
