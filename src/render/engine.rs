@@ -1151,17 +1151,7 @@ impl Engine {
                 // cell's own row, whose words come from `without`).
                 kr.clear();
                 if blocker {
-                    for &row in
-                        &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize]
-                    {
-                        let row = row as usize;
-                        let s = if row % rows1 == r {
-                            row / rows1
-                        } else {
-                            usize::MAX
-                        };
-                        kr.push((row * nx * nw, s));
-                    }
+                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1309,17 +1299,7 @@ impl Engine {
                 let jb = j * nb + b as usize;
                 kr.clear();
                 if blocker && !single {
-                    for &row in
-                        &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize]
-                    {
-                        let row = row as usize;
-                        let s = if row % rows1 == r {
-                            row / rows1
-                        } else {
-                            usize::MAX
-                        };
-                        kr.push((row * nx * nw, s));
-                    }
+                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1440,6 +1420,30 @@ fn weighted_pixel(
         }
     }
     v
+}
+
+/// Layer k's word rows for light row `jb` of a ray bundle meeting cell row `r`: per row its word
+/// offset (`row · row_words`) and the sub-slab when it is the cell's own row (whose words come
+/// from the cell's `without` words), `usize::MAX` otherwise. Shared by the counted and the
+/// weighted single-flip ΔE.
+#[inline]
+fn own_rows(
+    lt: &GridLayer,
+    jb: usize,
+    rows1: usize,
+    r: usize,
+    row_words: usize,
+    kr: &mut Vec<(usize, usize)>,
+) {
+    for &row in &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize] {
+        let row = row as usize;
+        let s = if row % rows1 == r {
+            row / rows1
+        } else {
+            usize::MAX
+        };
+        kr.push((row * row_words, s));
+    }
 }
 
 /// Whether virtual or real cell (c, r) of a layer blocks, `exclude` counting as a portal.
