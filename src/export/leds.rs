@@ -314,8 +314,9 @@ pub fn current_ma(leds: &[[u8; 3]]) -> f64 {
 }
 
 /// The LED plan of `scene` for `lightings` (name, one linear RGB per light in the scene's light
-/// order; values are clamped to [0, 1]). Options are checked first ([`check`]); a lighting with
-/// the wrong number of colours is refused.
+/// order). A lighting whose strongest channel is above 1 (groups' colours are relative
+/// strengths) is scaled so that channel is full; then values are clamped to [0, 1]. Options
+/// are checked first ([`check`]); a lighting with the wrong number of colours is refused.
 pub fn plan(
     scene: &Scene,
     lightings: &[(String, Vec<[f64; 3]>)],
@@ -343,8 +344,17 @@ pub fn plan(
                 colours.len()
             )));
         }
+        let top = colours
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite())
+            .fold(1.0f64, |a, &v| a.max(v));
         let byte = |v: f64| {
-            let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+            let v = if v.is_nan() {
+                0.0
+            } else {
+                (v / top).clamp(0.0, 1.0)
+            };
             (v * 255.0).round() as u8
         };
         let design: Vec<[u8; 3]> = order.iter().map(|&l| colours[l].map(byte)).collect();
@@ -711,6 +721,19 @@ mod tests {
         .unwrap();
         assert_eq!(loose.brightness, 255);
         assert_eq!(loose.lightings[0].leds[0], [64, 64, 64]);
+    }
+
+    #[test]
+    fn relative_strengths_above_one_scale_to_full() {
+        let scene = points(2);
+        let lightings = vec![
+            ("strong".to_string(), vec![[2.0, 1.0, 0.0], [0.5, 0.0, 0.0]]),
+            ("unit".to_string(), vec![[1.0, 0.5, 0.0], [0.25, 0.0, 0.0]]),
+        ];
+        let p = plan(&scene, &lightings, &LedOptions::default()).unwrap();
+        // Each lighting on its own scale: the strongest channel is full, the rest in proportion.
+        assert_eq!(p.lightings[0].design, vec![[255, 128, 0], [64, 0, 0]]);
+        assert_eq!(p.lightings[1].design, p.lightings[0].design);
     }
 
     #[test]

@@ -258,22 +258,11 @@ pub(crate) fn export_with(
     }
     // The LEDs: today one lighting, every LED white. A design with light groups passes its
     // lightings here instead (one linear RGB per light, in `Scene::light_positions` order).
-    // A scene with light groups drives one pattern per lighting; colours above 1 (relative
-    // strengths) are scaled so each lighting's strongest channel is full.
+    // A scene with light groups drives one pattern per lighting.
     let lightings = if scene.light_groups.is_empty() {
         leds::white_lighting(&scene)
     } else {
-        scene
-            .lighting_colours()
-            .into_iter()
-            .map(|(name, mut colours)| {
-                let top = colours.iter().flatten().fold(0.0f64, |a, &v| a.max(v));
-                if top > 1.0 {
-                    colours.iter_mut().flatten().for_each(|v| *v /= top);
-                }
-                (name, colours)
-            })
-            .collect()
+        scene.lighting_colours()
     };
     let led_plan = leds::plan(&scene, &lightings, &settings.leds)?;
     for (path, bytes) in led_plan.files() {
