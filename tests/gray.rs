@@ -28,15 +28,21 @@ fn same(a: &[f64], b: &[f64], what: &str) {
     }
 }
 
-/// A random scene whose build is film or none (the builds that hold gray layers).
+/// A random scene whose build is film or none (the builds that hold gray layers), half of
+/// them with a random light model (emitter or point, any profile, falloff or not).
 fn film_scene(rng: &mut Rng) -> Scene {
     let points = rng.chance(0.4);
     let scene = common::random_scene(rng, points, &BOUNDS);
-    loop {
+    let s = loop {
         let s = common::random_build(rng, &scene);
         if !matches!(s.build, Some(Build::Printed(_))) {
-            return s;
+            break s;
         }
+    };
+    if rng.chance(0.5) {
+        common::random_light_model(rng, &s)
+    } else {
+        s
     }
 }
 
@@ -63,8 +69,9 @@ fn random_gray(rng: &mut Rng, layers: &[LayerGrid]) -> Vec<Option<GrayGrid>> {
 }
 
 /// Mixed stacks render through the grid path and the point path exactly as the ray-by-ray
-/// reference says, film and ideal, housing open or blocked; the ideal image of a film scene is
-/// the same layers at τ = 0; the cumulative images end with the physical one.
+/// reference says, film and ideal, housing open or blocked, ideal lights or a light model
+/// (weighted rays, the same divisor); the ideal image of a film scene is the same layers at
+/// τ = 0; the cumulative images end with the physical one.
 #[test]
 fn mixed_stacks_render_as_the_reference() {
     arbtest::arbtest(|u| {
@@ -80,6 +87,13 @@ fn mixed_stacks_render_as_the_reference() {
         let point = Renderer::new_point_path(&scene).physical_mixed(&layers, &gray);
         same(&fast.lit, &want, &format!("grid path, seed {seed}"));
         same(&point.lit, &want, &format!("point path, seed {seed}"));
+        let scale = reference::scale(&scene);
+        assert!(
+            (fast.scale - scale).abs() <= 1e-9 * scale,
+            "scale, seed {seed}: {} vs {scale}",
+            fast.scale
+        );
+        assert!((point.scale - scale).abs() <= 1e-9 * scale);
         let mut ideal_scene = scene.clone();
         ideal_scene.build = None;
         let ideal_want = reference::gray(&ideal_scene, &stack_transmittances(&layers, &gray, 0.0));
@@ -150,7 +164,7 @@ fn gradient_matches_finite_differences() {
             let refs: Vec<&[f64]> = trans.iter().map(Vec::as_slice).collect();
             model.image(&refs, &(0..scene.layers.len()).collect::<Vec<_>>())
         };
-        let l = model.lights() as f64;
+        let l = model.scale();
         let direct: f64 = lit
             .iter()
             .zip(&target)

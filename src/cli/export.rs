@@ -77,6 +77,11 @@ pub struct Args {
     /// with the design's build.film.blocker_transmittance.
     #[arg(long, value_name = "CURVE.csv")]
     film_curve: Option<PathBuf>,
+    /// Write STL slabs of a design's gray layers, each cell whose level (0 darkest, 255 clear)
+    /// is below LEVEL a blocker, the rest portals; without it a gray layer in an STL export is
+    /// refused (a printed cell is solid or empty). Film designs halftone their gray layers.
+    #[arg(long, value_name = "LEVEL")]
+    threshold_gray: Option<u8>,
 }
 
 /// The LED panel's flags (`export`, `run`): wiring, current cap, white balance, cycle.
@@ -167,6 +172,7 @@ pub fn run(args: Args) -> Result<()> {
         page: args.page,
         mirror: args.mirror,
         leds: args.leds.options(),
+        threshold_gray: args.threshold_gray,
         ..args.bed.settings(args.lego)
     };
     let exported = pipeline::export(&design, &settings)?;

@@ -49,6 +49,14 @@ pub struct Args {
     bed: BedFlag,
     #[command(flatten)]
     leds: super::export::LedFlags,
+    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
+    /// per inch; every cell needs at least 8 dots a side.
+    #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
+    dpi: u32,
+    /// Export gray layers as STL slabs thresholded at LEVEL (a cell below it is a blocker),
+    /// for builds that print solid cells; without it such an export is refused.
+    #[arg(long, value_name = "LEVEL")]
+    threshold_gray: Option<u8>,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -71,10 +79,12 @@ pub fn run(args: Args) -> Result<()> {
         ..ProblemFiles::default()
     };
     let control = args.search.control()?;
-    let export = pipeline::ExportSettings {
+    let mut export = pipeline::ExportSettings {
         leds: args.leds.options(),
+        threshold_gray: args.threshold_gray,
         ..args.bed.settings(args.search.lego)
     };
+    export.options.dpi = args.dpi;
     let limited = args.search.time_limit.is_some();
     let options = files.run_options(args.search.options(), export, limited);
     options.optimize.check().map_err(anyhow::Error::msg)?;

@@ -93,6 +93,12 @@ pub struct OptionsSummary {
     pub mirror: bool,
     /// The print bed (`250x210 mm`).
     pub bed: String,
+    /// The printer resolution of the film sheets' halftones and calibration page, in dots per
+    /// inch (`--dpi`; recorded for every export, used where a layer is gray).
+    pub dpi: u32,
+    /// `--threshold-gray`: the level below which a gray cell was printed as a blocker in the
+    /// STL, `null` when not asked.
+    pub threshold_gray: Option<u8>,
 }
 
 /// One printed layer: its STL file, mesh size, print size, open area and topology.

@@ -43,6 +43,10 @@ pub struct ExportSettings {
     pub bed: Option<Bed>,
     /// The LED panel's wiring, current cap, white balance and cycle (`leds/`).
     pub leds: LedOptions,
+    /// `--threshold-gray LEVEL`: a design with gray layers exported as STL slabs (a build that
+    /// prints solid cells) has every gray cell below `LEVEL` made a blocker and the rest
+    /// portals; without it such an export is refused (a printed cell is solid or empty).
+    pub threshold_gray: Option<u8>,
 }
 
 impl Default for ExportSettings {
@@ -55,6 +59,7 @@ impl Default for ExportSettings {
             mirror: false,
             bed: None,
             leds: LedOptions::default(),
+            threshold_gray: None,
         }
     }
 }
@@ -148,6 +153,60 @@ pub(crate) fn export_with(
     shadow: Option<&Shadow>,
 ) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
+    let thresholded;
+    let design = match settings.threshold_gray {
+        None => design,
+        Some(level) => {
+            thresholded = threshold_gray(design, &used_build, level)?;
+            // The shadow rendered earlier is the gray design's, not the slabs'.
+            return export_from(&thresholded, settings, &options, used_build, None);
+        }
+    };
+    export_from(design, settings, &options, used_build, shadow)
+}
+
+/// `--threshold-gray`: the design with every gray layer made binary at `level` (a cell of a
+/// lower level is a blocker), for an export that writes STL slabs; refused where it would do
+/// nothing (no gray layer, or film, whose gray layers are halftoned) or `level` is 0.
+fn threshold_gray(
+    design: &Design,
+    used: &build::UsedBuild,
+    level: u8,
+) -> Result<Design, ExportError> {
+    if level == 0 {
+        return Err(ExportError::Invalid(
+            "--threshold-gray 0 would make every cell a portal; give a level from 1 to 255 (a cell below it is a blocker)".into(),
+        ));
+    }
+    if !design.has_gray() {
+        return Err(ExportError::Invalid(
+            "--threshold-gray: the design has no gray layer to threshold".into(),
+        ));
+    }
+    if !used.stl {
+        return Err(ExportError::Invalid(format!(
+            "--threshold-gray: the design's {} build prints its gray layers as halftoned sheets, not STL; drop the flag",
+            used.kind
+        )));
+    }
+    let mut d = design.clone();
+    for (k, g) in design.gray.iter().enumerate() {
+        if let Some(g) = g {
+            d.layers[k].blocker = g.level.iter().map(|&l| l < level).collect();
+        }
+    }
+    d.gray = Vec::new();
+    Ok(d)
+}
+
+fn export_from(
+    design: &Design,
+    settings: &ExportSettings,
+    options: &crate::export::ExportOptions,
+    used_build: build::UsedBuild,
+    shadow: Option<&Shadow>,
+) -> Result<Exported, ExportError> {
+    let options = options.clone();
     build::check_stl_layers(design, &used_build)?;
     if design.has_gray() && used_build.kind == "film" {
         halftone::check_dpi(&design.scene, options.dpi)?;
@@ -329,6 +388,8 @@ pub(crate) fn export_with(
             page: settings.page.name(),
             mirror: settings.mirror,
             bed: settings.bed.unwrap_or_default().name(),
+            dpi: opts.dpi,
+            threshold_gray: settings.threshold_gray,
         },
         build: used_build,
         scene,

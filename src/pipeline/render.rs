@@ -116,12 +116,6 @@ pub fn render_printed(
                 .into(),
         ));
     }
-    if design.scene.light_model.is_some() {
-        return Err(ExportError::Invalid(
-            "--halftone: the printed render traces ideal point lights only; the design's scene has a light_model"
-                .into(),
-        ));
-    }
     if !(1..=8).contains(&subpixels) {
         return Err(ExportError::Invalid(format!(
             "--subpixels {subpixels} must be between 1 and 8"

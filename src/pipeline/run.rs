@@ -95,9 +95,21 @@ pub fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<()
         .optimize
         .check_scene(scene)
         .map_err(RunError::Unoptimisable)?;
-    super::export::check(scene, &options.export)
-        .map(|_| ())
-        .map_err(RunError::Unexportable)
+    let (_, used) = super::export::check(scene, &options.export).map_err(RunError::Unexportable)?;
+    // Gray layers: halftoned on film (the dpi must serve the cells), thresholded only when
+    // asked where the export writes STL.
+    if options.optimize.layers == super::Layers::Gray {
+        if used.kind == "film" {
+            crate::export::halftone::check_dpi(scene, options.export.options.dpi)
+                .map_err(RunError::Export)?;
+        } else if used.stl && options.export.threshold_gray.is_none() {
+            return Err(RunError::Unoptimisable(format!(
+                "--layers gray: the {} build is exported as STL slabs, whose cells are solid or open; give --threshold-gray LEVEL to print the gray layers thresholded, or use a film build",
+                used.kind
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// A finished run: each stage's typed result, and every file.

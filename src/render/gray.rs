@@ -4,16 +4,21 @@
 //! A gray cell passes a fraction `t ∈ [τ_min, 1]` of the light that reaches it
 //! ([`crate::grid::transmittance`]); a binary cell passes τ_min (blocker) or 1 (portal). On film
 //! (and on the ideal plane, τ_min = 0) every ray meets exactly one cell or the housing of each
-//! layer ([`Model::single_cell`]), so the light a pixel gets is `Σ_l Π_k t_k(cell_k(p, l))`, in
-//! units of one light, with the cell indices taken from the same ray tables ([`Tables`]) as
-//! every other render path. Printed slabs are binary by nature (a printed cell is plastic or
-//! air), so gray layers are refused there ([`check_scene`]).
+//! layer ([`Model::single_cell`]), so the light a pixel gets is `Σ_r w_r Π_k t_k(cell_k(p, r))`
+//! over its rays r, with the cell indices taken from the same ray tables ([`Tables`]) as every
+//! other render path. Under ideal lights every weight `w_r` is 1 and the sum is in units of one
+//! light; under a light model (docs/lights.md) the rays are the emitters' samples and `w_r` the
+//! engine's own per-ray weight (`Tables::weight`), and brightness is the sum over the tables'
+//! `scale`, exactly as the binary engine divides. Printed slabs are binary by nature (a
+//! printed cell is plastic or air), so gray layers are refused there ([`check_scene`]).
 //!
 //! Each layer's transmittances are kept in a table padded by one housing cell on every side
 //! (τ_min where the housing is blocked, 1 where it is open), so the inner loops do one lookup
 //! per ray and layer and no bounds test. Work is split over pixel rows; gradients are summed
 //! per fixed block of rows and the blocks added in order, so results do not depend on the
 //! number of threads.
+
+use std::sync::Arc;
 
 use rayon::prelude::*;
 
@@ -23,13 +28,6 @@ use crate::scene::{Build, Scene};
 
 /// Why a scene cannot hold gray layers (`None` is fine), in words for the user.
 pub fn check_scene(scene: &Scene) -> Result<(), String> {
-    if !matches!(scene.build, Some(Build::Printed(_))) && scene.light_model.is_some() {
-        return Err(
-            "gray layers are modelled under ideal point lights only; the scene has a \
-             light_model (drop it, or pass --lights ideal)"
-                .into(),
-        );
-    }
     match scene.build {
         Some(Build::Printed(_)) => Err(
             "gray layers need a film build (or none): a printed cell is solid or empty, so the \
@@ -70,7 +68,7 @@ pub fn stack_transmittances(
 /// The error of a transmittance image and its gradient ([`GrayModel::energy_gradient`]).
 #[derive(Debug, Clone)]
 pub struct ErrorGradient {
-    /// `Σ_p w_p (I_p − T_p)²`.
+    /// `Σ_p u_p (I_p − T_p)²` (u the pixel weights; I = lit / scale).
     pub energy: f64,
     /// `Σ_p (I_p − T_p)²`, unweighted (for PSNR).
     pub sse: f64,
@@ -90,6 +88,10 @@ pub struct GrayModel {
     nb: usize,
     grid: bool,
     lights: usize,
+    /// The engine's per-ray weights (laid out as [`Tables::weight`]), `None` for ideal lights.
+    weight: Option<Arc<[f64]>>,
+    /// The divisor of brightness ([`Tables::scale`]).
+    scale: f64,
     /// Transmittance of the housing beyond the grid.
     housing: f64,
     tau: f64,
@@ -142,10 +144,32 @@ impl GrayModel {
             } else {
                 tables.na
             },
+            weight: tables.weight.clone(),
+            scale: tables.scale,
             housing: if tables.outside_open { 1.0 } else { tau },
             tau,
             layers,
         }
+    }
+
+    /// The divisor of brightness: the light count for ideal lights, the brightest image's
+    /// maximum under a light model (the engine's [`Tables::scale`]).
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The weights of the rays of pixel row `j` and light row `b` (grid lights: `nx · na`
+    /// of them, pixel by pixel) or of pixel row `j` (point lights: `nx · L`); `None` for ideal
+    /// lights.
+    fn row_weights(&self, j: usize, b: usize) -> Option<&[f64]> {
+        let w = self.weight.as_deref()?;
+        let n = self.nx * self.na;
+        let base = if self.grid {
+            (j * self.nb + b) * n
+        } else {
+            j * n
+        };
+        Some(&w[base..base + n])
     }
 
     /// The medium's darkest transmittance.
@@ -153,7 +177,8 @@ impl GrayModel {
         self.tau
     }
 
-    /// Number of point lights.
+    /// Number of lights (rays per pixel: emitter samples count as lights under a light
+    /// model).
     pub fn lights(&self) -> usize {
         self.lights
     }
@@ -201,50 +226,15 @@ impl GrayModel {
     }
 
     fn row_image(&self, padded: &[Vec<f64>], active: &[usize], j: usize, out: &mut [f64]) {
-        let (nx, na, nb) = (self.nx, self.na, self.nb);
+        let (na, nb) = (self.na, self.nb);
         out.fill(0.0);
-        if self.grid {
-            for b in 0..nb {
-                let rows: Vec<&[f64]> = active
-                    .iter()
-                    .map(|&k| {
-                        let l = &self.layers[k];
-                        let r = l.row[j * nb + b] as usize;
-                        &padded[k][r * l.stride()..(r + 1) * l.stride()]
-                    })
-                    .collect();
-                let cols: Vec<&[u32]> = active.iter().map(|&k| &self.layers[k].col[..]).collect();
-                for (i, o) in out.iter_mut().enumerate() {
-                    let base = i * na;
-                    let mut s = 0.0;
-                    if let ([r0, r1, r2], [c0, c1, c2]) = (&rows[..], &cols[..]) {
-                        // Three layers (every preset): the same sum, unrolled.
-                        let (c0, c1, c2) = (
-                            &c0[base..base + na],
-                            &c1[base..base + na],
-                            &c2[base..base + na],
-                        );
-                        for a in 0..na {
-                            s += r0[c0[a] as usize] * r1[c1[a] as usize] * r2[c2[a] as usize];
-                        }
-                    } else {
-                        for a in 0..na {
-                            let mut t = 1.0;
-                            for (row, col) in rows.iter().zip(&cols) {
-                                t *= row[col[base + a] as usize];
-                            }
-                            s += t;
-                        }
-                    }
-                    *o += s;
-                }
-            }
-        } else {
+        if !self.grid {
             let nl = na;
-            for (i, o) in out.iter_mut().enumerate().take(nx) {
+            let w = self.row_weights(j, 0);
+            for (i, o) in out.iter_mut().enumerate() {
                 let mut s = 0.0;
                 for l in 0..nl {
-                    let mut t = 1.0;
+                    let mut t = w.map_or(1.0, |w| w[i * nl + l]);
                     for &k in active {
                         let m = &self.layers[k];
                         let c = m.col[i * nl + l] as usize;
@@ -255,12 +245,65 @@ impl GrayModel {
                 }
                 *o = s;
             }
+            return;
+        }
+        // One padded row of each active layer per light row (grid lights: a ray's row index
+        // depends only on the pixel row and the light row).
+        let row_of = |k: usize, b: usize| {
+            let l = &self.layers[k];
+            let r = l.row[j * nb + b] as usize;
+            &padded[k][r * l.stride()..(r + 1) * l.stride()]
+        };
+        if let [k0, k1, k2] = *active {
+            // Three layers (every preset): the same sum, unrolled, weighted or not.
+            let (m0, m1, m2) = (&self.layers[k0], &self.layers[k1], &self.layers[k2]);
+            for b in 0..nb {
+                let (r0, r1, r2) = (row_of(k0, b), row_of(k1, b), row_of(k2, b));
+                let w = self.row_weights(j, b);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let span = i * na..(i + 1) * na;
+                    let (c0, c1, c2) = (
+                        &m0.col[span.clone()],
+                        &m1.col[span.clone()],
+                        &m2.col[span.clone()],
+                    );
+                    let ray =
+                        |a: usize| r0[c0[a] as usize] * r1[c1[a] as usize] * r2[c2[a] as usize];
+                    *o += match w {
+                        None => (0..na).map(ray).sum::<f64>(),
+                        Some(w) => {
+                            let w = &w[span];
+                            (0..na).map(|a| w[a] * ray(a)).sum::<f64>()
+                        }
+                    };
+                }
+            }
+            return;
+        }
+        let mut rows: Vec<&[f64]> = Vec::with_capacity(active.len());
+        for b in 0..nb {
+            rows.clear();
+            rows.extend(active.iter().map(|&k| row_of(k, b)));
+            let w = self.row_weights(j, b);
+            for (i, o) in out.iter_mut().enumerate() {
+                let base = i * na;
+                let mut s = 0.0;
+                for a in 0..na {
+                    let mut t = w.map_or(1.0, |w| w[base + a]);
+                    for (row, &k) in rows.iter().zip(active) {
+                        t *= row[self.layers[k].col[base + a] as usize];
+                    }
+                    s += t;
+                }
+                *o += s;
+            }
         }
     }
 
-    /// The weighted squared error `E = Σ_p w_p (I_p − T_p)²` of the brightness `I = lit / L`
-    /// with every layer present, and its exact gradient with respect to every cell's
-    /// transmittance (`grad[k][cell]`). `weight` is empty for uniform weights.
+    /// The weighted squared error `E = Σ_p u_p (I_p − T_p)²` of the brightness
+    /// `I = lit / scale` with every layer present, and its exact gradient with respect to
+    /// every cell's transmittance (`grad[k][cell]`). `weight` (the pixel weights u) is empty
+    /// for uniform weights.
     pub fn energy_gradient(
         &self,
         trans: &[&[f64]],
@@ -269,7 +312,7 @@ impl GrayModel {
     ) -> ErrorGradient {
         let all: Vec<usize> = (0..self.layers.len()).collect();
         let padded = self.padded(trans, &all);
-        let l = self.lights as f64;
+        let l = self.scale;
         let blocks: Vec<(f64, f64, Vec<Vec<f64>>)> = (0..self.ny.div_ceil(BLOCK_ROWS))
             .into_par_iter()
             .map(|blk| {
@@ -332,60 +375,16 @@ impl GrayModel {
     }
 
     /// Add `g_i · ∂lit_i/∂t` of pixel row `j` into the padded gradients (the housing cells
-    /// collect some too; they are dropped).
+    /// collect some too; they are dropped). A ray's share carries its weight.
     fn row_scatter(&self, padded: &[Vec<f64>], j: usize, g: &[f64], grads: &mut [Vec<f64>]) {
         let n = self.layers.len();
         let (na, nb) = (self.na, self.nb);
         let mut val = vec![0.0; n];
         let mut idx = vec![0usize; n];
         let mut pre = vec![0.0; n + 1];
-        if self.grid {
-            for b in 0..nb {
-                let rbase: Vec<usize> = self
-                    .layers
-                    .iter()
-                    .map(|m| m.row[j * nb + b] as usize * m.stride())
-                    .collect();
-                if let ([m0, m1, m2], [p0, p1, p2], [g0, g1, g2]) =
-                    (&self.layers[..], padded, &mut grads[..])
-                {
-                    // Three layers (every preset): the same products, unrolled.
-                    for (i, &gi) in g.iter().enumerate() {
-                        if gi == 0.0 {
-                            continue;
-                        }
-                        let span = i * na..(i + 1) * na;
-                        let (c0, c1, c2) =
-                            (&m0.col[span.clone()], &m1.col[span.clone()], &m2.col[span]);
-                        for a in 0..na {
-                            let (x0, x1, x2) = (
-                                rbase[0] + c0[a] as usize,
-                                rbase[1] + c1[a] as usize,
-                                rbase[2] + c2[a] as usize,
-                            );
-                            let (t0, t1, t2) = (p0[x0], p1[x1], p2[x2]);
-                            g0[x0] += gi * t1 * t2;
-                            g1[x1] += gi * t0 * t2;
-                            g2[x2] += gi * t0 * t1;
-                        }
-                    }
-                    continue;
-                }
-                for (i, &gi) in g.iter().enumerate() {
-                    if gi == 0.0 {
-                        continue;
-                    }
-                    for a in 0..na {
-                        for (k, m) in self.layers.iter().enumerate() {
-                            idx[k] = rbase[k] + m.col[i * na + a] as usize;
-                            val[k] = padded[k][idx[k]];
-                        }
-                        scatter_ray(gi, &val, &idx, &mut pre, grads);
-                    }
-                }
-            }
-        } else {
+        if !self.grid {
             let nl = na;
+            let w = self.row_weights(j, 0);
             for (i, &gi) in g.iter().enumerate() {
                 if gi == 0.0 {
                     continue;
@@ -396,7 +395,84 @@ impl GrayModel {
                             m.row[j * nl + l] as usize * m.stride() + m.col[i * nl + l] as usize;
                         val[k] = padded[k][idx[k]];
                     }
-                    scatter_ray(gi, &val, &idx, &mut pre, grads);
+                    let gw = w.map_or(gi, |w| gi * w[i * nl + l]);
+                    scatter_ray(gw, &val, &idx, &mut pre, grads);
+                }
+            }
+            return;
+        }
+        for b in 0..nb {
+            let rbase: Vec<usize> = self
+                .layers
+                .iter()
+                .map(|m| m.row[j * nb + b] as usize * m.stride())
+                .collect();
+            let w = self.row_weights(j, b);
+            if let ([m0, m1, m2], [p0, p1, p2], [g0, g1, g2]) =
+                (&self.layers[..], padded, &mut grads[..])
+            {
+                // Three layers (every preset): the same products, unrolled.
+                let (p0, p1, p2) = (&p0[rbase[0]..], &p1[rbase[1]..], &p2[rbase[2]..]);
+                let (g0, g1, g2) = (
+                    &mut g0[rbase[0]..],
+                    &mut g1[rbase[1]..],
+                    &mut g2[rbase[2]..],
+                );
+                for (i, &gi) in g.iter().enumerate() {
+                    if gi == 0.0 {
+                        continue;
+                    }
+                    let span = i * na..(i + 1) * na;
+                    let (c0, c1, c2) = (
+                        &m0.col[span.clone()],
+                        &m1.col[span.clone()],
+                        &m2.col[span.clone()],
+                    );
+                    let wi = w.map(|w| &w[span]);
+                    // Neighbouring rays of one pixel and light row cross each layer at
+                    // neighbouring points, so they often meet the same cell: their shares are
+                    // summed in a register and added to the cell when the ray moves on (no
+                    // chain of read-modify-writes on one address).
+                    let mut at = [c0[0] as usize, c1[0] as usize, c2[0] as usize];
+                    let mut sum = [0.0f64; 3];
+                    for a in 0..na {
+                        let gw = wi.map_or(gi, |w| gi * w[a]);
+                        let x = [c0[a] as usize, c1[a] as usize, c2[a] as usize];
+                        let (t0, t1, t2) = (p0[x[0]], p1[x[1]], p2[x[2]]);
+                        let share = [gw * t1 * t2, gw * t0 * t2, gw * t0 * t1];
+                        if x[0] != at[0] {
+                            g0[at[0]] += sum[0];
+                            (at[0], sum[0]) = (x[0], 0.0);
+                        }
+                        if x[1] != at[1] {
+                            g1[at[1]] += sum[1];
+                            (at[1], sum[1]) = (x[1], 0.0);
+                        }
+                        if x[2] != at[2] {
+                            g2[at[2]] += sum[2];
+                            (at[2], sum[2]) = (x[2], 0.0);
+                        }
+                        sum[0] += share[0];
+                        sum[1] += share[1];
+                        sum[2] += share[2];
+                    }
+                    g0[at[0]] += sum[0];
+                    g1[at[1]] += sum[1];
+                    g2[at[2]] += sum[2];
+                }
+                continue;
+            }
+            for (i, &gi) in g.iter().enumerate() {
+                if gi == 0.0 {
+                    continue;
+                }
+                for a in 0..na {
+                    for (k, m) in self.layers.iter().enumerate() {
+                        idx[k] = rbase[k] + m.col[i * na + a] as usize;
+                        val[k] = padded[k][idx[k]];
+                    }
+                    let gw = w.map_or(gi, |w| gi * w[i * na + a]);
+                    scatter_ray(gw, &val, &idx, &mut pre, grads);
                 }
             }
         }

@@ -19,6 +19,10 @@
 //! `sub` grows the product of means converges to the mean of the product. `docs/halftone.md`
 //! gives the measured difference between `sub` = 1, 2 and 4.
 //!
+//! Under a light model (docs/lights.md) the lights are the emitters' samples, as the engine
+//! samples them, and each beam carries the engine's per-ray weight taken at its sub-pixel's
+//! centre; brightness is divided by the brightest pixel of the same beams with no layers.
+//!
 //! Cost: per pixel row, light row and layer one pass over the layer's field width (the
 //! strip's column sums) and one lookup per pixel column and light column; memory: one u16 per
 //! printer dot of every layer (the column prefix sums).
@@ -165,19 +169,55 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
         .map(|j| s.center[1] + s.size[1] / 2.0 - j as f64 * ph)
         .collect();
     // Lights as (columns, rows): a grid pairs every column with every row; points pair light
-    // l's column l with its row l only.
-    let (lx, ly, lz, grid): (Vec<f64>, Vec<f64>, Vec<f64>, bool) = match &scene.lights {
-        Lights::Grid(g) => {
-            let (ax, ay) = grid_light_axes(g);
-            let n = ax.len().max(ay.len());
-            (ax, ay, vec![g.z; n], true)
+    // l's column l with its row l only. Under a light model the lights are the emitters'
+    // samples, laid out as the engine lays them (`render::tables`): for a grid one tensor grid
+    // of sample columns `a·n + s` and rows `b·n + s`, for points each light's samples in turn.
+    let lm = scene.light_model;
+    let (lx, ly, lz, grid, sample_w): (Vec<f64>, Vec<f64>, Vec<f64>, bool, Vec<f64>) =
+        match &scene.lights {
+            Lights::Grid(g) => {
+                let (ax, ay) = grid_light_axes(g);
+                let (o, sw) = lm.map_or((vec![0.0], vec![1.0]), |m| {
+                    (
+                        m.axis_offsets(),
+                        m.samples().iter().map(|s| s.weight).collect(),
+                    )
+                });
+                let ax: Vec<f64> = ax
+                    .iter()
+                    .flat_map(|&x| o.iter().map(move |&d| x + d))
+                    .collect();
+                let ay: Vec<f64> = ay
+                    .iter()
+                    .flat_map(|&y| o.iter().map(move |&d| y - d))
+                    .collect();
+                let n = ax.len().max(ay.len());
+                (ax, ay, vec![g.z; n], true, sw)
+            }
+            Lights::Points(_) => {
+                let pos = super::tables::sampled_positions(scene);
+                (
+                    pos.iter().map(|q| q.0[0]).collect(),
+                    pos.iter().map(|q| q.0[1]).collect(),
+                    pos.iter().map(|q| q.0[2]).collect(),
+                    false,
+                    pos.iter().map(|q| q.1).collect(),
+                )
+            }
+        };
+    let per_axis = lm.map_or(1, |m| m.per_axis());
+    // The weight of the beam from light column a (or light a) and row b to sub-pixel (i, j),
+    // taken at the sub-pixel's centre: the engine's per-ray weight (sample weight × profile ×
+    // falloff); 1 for ideal lights.
+    let beam_weight = |i: usize, j: usize, a: usize, b: usize| -> f64 {
+        let Some(m) = lm else { return 1.0 };
+        let (cx, cy) = (x_lo[i] + pw / 2.0, y_hi[j] - ph / 2.0);
+        if grid {
+            let n = per_axis;
+            sample_w[(b % n) * n + a % n] * m.ray_weight(cx - lx[a], cy - ly[b], lz[0])
+        } else {
+            sample_w[a] * m.ray_weight(cx - lx[a], cy - ly[a], lz[a])
         }
-        Lights::Points(p) => (
-            p.iter().map(|q| q[0]).collect(),
-            p.iter().map(|q| q[1]).collect(),
-            p.iter().map(|q| q[2]).collect(),
-            false,
-        ),
     };
     let (na, nb) = (lx.len(), ly.len());
     let open = scene.outside == Outside::Open;
@@ -217,10 +257,13 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
         })
         .collect();
 
-    let rows: Vec<Vec<f64>> = (0..vy)
+    // Per sub-pixel row: the light it gets and, under a light model, its brightest value (no
+    // layers: the weights' sum), whose pixel maximum is the divisor of brightness.
+    let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..vy)
         .into_par_iter()
         .map(|j| {
             let mut lit = vec![0.0; vx];
+            let mut bright = vec![0.0; if lm.is_some() { vx } else { 0 }];
             let cols = if grid { na } else { 1 };
             let mut acc = vec![1.0; vx * cols];
             let mut strip: Vec<f64> = Vec::new();
@@ -277,25 +320,45 @@ pub fn beam_shadow(scene: &Scene, fields: &[Field], sub: usize) -> Shadow {
                     }
                 }
                 for i in 0..vx {
-                    lit[i] += acc[i * cols..(i + 1) * cols].iter().sum::<f64>();
+                    let beams = &acc[i * cols..(i + 1) * cols];
+                    if lm.is_none() {
+                        lit[i] += beams.iter().sum::<f64>();
+                        continue;
+                    }
+                    for (a, v) in beams.iter().enumerate() {
+                        let la = if grid { a } else { b };
+                        let w = beam_weight(i, j, la, b);
+                        lit[i] += w * v;
+                        bright[i] += w;
+                    }
                 }
             }
-            lit
+            (lit, bright)
         })
         .collect();
     // Average the sub-pixels of each pixel.
     let mut lit = vec![0.0; nx * ny];
+    let mut bright = vec![0.0; nx * ny];
     let n = (sub * sub) as f64;
-    for (vj, row) in rows.iter().enumerate() {
+    for (vj, (row, brow)) in rows.iter().enumerate() {
         for (vi, v) in row.iter().enumerate() {
             lit[(vj / sub) * nx + vi / sub] += v / n;
         }
+        for (vi, v) in brow.iter().enumerate() {
+            bright[(vj / sub) * nx + vi / sub] += v / n;
+        }
     }
+    // Ideal lights: the light count exactly (as the engine); a light model: the brightest
+    // pixel of the same beams with no layers, so a clear stack's brightest pixel is 1.
+    let scale = match lm {
+        None => scene.light_count() as f64,
+        Some(_) => bright.into_iter().fold(0.0, f64::max),
+    };
     Shadow {
         width: nx,
         height: ny,
         lights: scene.light_count(),
-        scale: scene.light_count() as f64,
+        scale,
         lit,
     }
 }
@@ -353,8 +416,7 @@ mod tests {
     use crate::export::halftone::screen;
     use crate::grid::LayerGrid;
     use crate::render::Renderer;
-    use crate::scene::Layer;
-    use crate::scene::preset;
+    use crate::scene::{Layer, Scene, preset};
 
     fn psnr(a: &[f64], b: &[f64]) -> f64 {
         let mse = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64;
@@ -431,6 +493,41 @@ mod tests {
     }
 
     #[test]
+    fn under_a_light_model_uniform_layers_scale_the_clear_image() {
+        // Weighted beams: with every cell passing t_k, each inner pixel gets Π t_k of what it
+        // gets through clear layers, and the clear stack's brightest pixel is 1.
+        let mut s = preset("lego-lamp-film").unwrap();
+        s.light_model = Some(crate::scene::WS2812B);
+        let ts = [0.9, 0.5, 0.3];
+        let uniform = |t: [f64; 3]| -> Vec<Field> {
+            s.layers
+                .iter()
+                .zip(t)
+                .map(|(l, t)| Field::cells(l, &vec![t; l.len()]))
+                .collect()
+        };
+        let clear = beam_shadow(&s, &uniform([1.0; 3]), 2);
+        let gray = beam_shadow(&s, &uniform(ts), 2);
+        assert_eq!(clear.scale, gray.scale);
+        let b = clear.brightness();
+        assert!((b.iter().fold(0.0f64, |m, &v| m.max(v)) - 1.0).abs() < 1e-12);
+        let want = ts.iter().product::<f64>();
+        for j in 40..56 {
+            for i in 40..56 {
+                let n = j * 96 + i;
+                assert!((gray.lit[n] - want * clear.lit[n]).abs() < 1e-9 * clear.lit[n]);
+            }
+        }
+        // The vignetting: a corner gets less than the centre.
+        assert!(
+            b[0] < 0.9 * b[48 * 96 + 48],
+            "{} vs {}",
+            b[0],
+            b[48 * 96 + 48]
+        );
+    }
+
+    #[test]
     fn with_one_varying_layer_the_product_of_means_is_exact() {
         // Only layer 1 varies (a halftone), the others are uniform: the mean of the product
         // over a pixel is the product of the means, so splitting pixels changes nothing (the
@@ -466,7 +563,18 @@ mod tests {
         // A binary design: with sub-pixels the beam render is a box-filtered version of the
         // engine's point-sampled image; both agree closely, and the halftone of a binary design
         // (cells fully covered or clear) renders as its cells do.
-        let s = preset("lego-lamp-film").unwrap();
+        // The same under the lego-lamp panel's light model (emitter samples, weights, the
+        // brightest pixel as divisor).
+        let film = preset("lego-lamp-film").unwrap();
+        let mut lit = film.clone();
+        lit.light_model = Some(crate::scene::WS2812B);
+        for s in [film, lit] {
+            point_and_beam_agree(&s);
+        }
+    }
+
+    fn point_and_beam_agree(s: &Scene) {
+        let s = s.clone();
         let layers = crate::testkit::random_layers_with(&mut crate::rng::Rng::new(7), &s, 0.3);
         let tau = s.build.unwrap().blocker_transmittance();
         let engine = Renderer::new(&s).physical(&layers).brightness();

@@ -326,11 +326,13 @@ fn ray_open(scene: &Scene, layers: &[LayerGrid], k: usize, px: f64, py: f64, l: 
 /// Light per pixel of per-cell transmittances `trans[k][r·cols + c]` on a film scene (or one
 /// without a build), in units of one light: `Σ_l Π_k t_k`, each ray traced alone through every
 /// layer at the cell [`crate::scene::Layer::cell_at`] gives; the housing passes the film's τ
-/// where `outside` is blocked (0 without a build) and 1 where open. The reference for
-/// `render::gray`.
+/// where `outside` is blocked (0 without a build) and 1 where open. Under a light model the
+/// rays are the emitters' samples, each weighted as in [`built`] (sample weight × radiometry
+/// from the ray's own vectors). The reference for `render::gray`.
 pub fn gray(scene: &Scene, trans: &[Vec<f64>]) -> Vec<f64> {
     let (xs, ys) = scene.pixel_centers();
-    let lights = scene.light_positions();
+    let n = scene.light_model.map_or(1, |m| m.per_axis());
+    let lights = ray_lights(scene, n, COVERAGE);
     let tau = match scene.build {
         None => 0.0,
         Some(Build::Film(f)) => f.blocker_transmittance,
@@ -346,8 +348,8 @@ pub fn gray(scene: &Scene, trans: &[Vec<f64>]) -> Vec<f64> {
             let lights = &lights;
             xs.iter().map(move |&px| {
                 let mut v = 0.0;
-                for l in lights {
-                    let mut t = 1.0;
+                for (l, sw) in lights {
+                    let mut t = radiometry(scene, [px, py], l) * sw;
                     for (k, layer) in scene.layers.iter().enumerate() {
                         let x = crossing(px, l[0], layer.z, l[2]);
                         let y = crossing(py, l[1], layer.z, l[2]);

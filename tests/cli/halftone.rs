@@ -109,6 +109,15 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     };
     let (a, b) = (width(&pdf), width(&big));
     assert!(b == 2 * a || b == 2 * a - 1 || b == 2 * a + 1, "{a} vs {b}");
+    // export.json records the resolution each export used.
+    for (dir, dpi) in [("x", 600), ("y", 1200)] {
+        let s: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(tmp.path().join(dir).join("export.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(s["options"]["dpi"], dpi, "{dir}");
+        assert_eq!(s["options"]["threshold_gray"], serde_json::Value::Null);
+    }
 
     // The render of what is printed: close to the continuous cells.
     let out = ok(&run_in(
@@ -163,6 +172,55 @@ fn a_measured_film_curve_is_written_into_the_exported_scene() {
     );
 }
 
+/// `--threshold-gray LEVEL` writes the STL of a gray layer's cells below LEVEL as blockers:
+/// the same bytes as the binary design of that threshold, and export.json says so.
+#[test]
+fn a_gray_layer_exports_as_stl_only_thresholded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = tmp.path();
+    gray_film_design(&t.join("g"), None);
+    let d = softshadow::design::read_design(&t.join("g")).unwrap();
+    let g = d.gray_layer(1).unwrap().clone();
+    for level in [128u8, 40] {
+        let mut b = d.clone();
+        b.layers[1].blocker = g.level.iter().map(|&l| l < level).collect();
+        b.gray = Vec::new();
+        let bin = format!("b{level}");
+        b.to_files(&Renderer::new(&b.scene))
+            .commit(&t.join(&bin))
+            .unwrap();
+        let out = format!("t{level}");
+        let lv = level.to_string();
+        ok(&run_in(
+            t,
+            &[
+                "export",
+                "--design",
+                "g",
+                "-o",
+                &out,
+                "--threshold-gray",
+                &lv,
+            ],
+        ));
+        ok(&run_in(
+            t,
+            &["export", "--design", &bin, "-o", &format!("{bin}x")],
+        ));
+        let stl = |dir: &str| std::fs::read(t.join(dir).join("stl/layer-01.stl")).unwrap();
+        assert_eq!(stl(&out), stl(&format!("{bin}x")), "level {level}");
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(t.join(&out).join("export.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["options"]["threshold_gray"], level);
+    }
+    assert_ne!(
+        std::fs::read(t.join("t128/stl/layer-01.stl")).unwrap(),
+        std::fs::read(t.join("t40/stl/layer-01.stl")).unwrap(),
+        "the level matters"
+    );
+}
+
 /// Each bad input: one line on stderr naming it, and no output folder.
 fn refused(dir: &Path, args: &[&str], needle: &str) {
     let out = run_in(dir, args);
@@ -206,6 +264,57 @@ fn bad_halftone_input_is_refused_with_one_line() {
         t,
         &["export", "--design", "g", "-o", "x"],
         "layer 1 is gray",
+    );
+
+    // --threshold-gray where it does nothing or means nothing.
+    refused(
+        t,
+        &[
+            "export",
+            "--design",
+            "g",
+            "-o",
+            "x",
+            "--threshold-gray",
+            "0",
+        ],
+        "--threshold-gray 0",
+    );
+    run(&["--threshold-gray", "128"], "halftoned sheets");
+    refused(
+        t,
+        &[
+            "export",
+            "--design",
+            "g",
+            "-o",
+            "x",
+            "--threshold-gray",
+            "300",
+        ],
+        "300",
+    );
+    // `run --dpi` is checked before any work: lego-lamp-film's 2 mm cells need 102 dpi.
+    refused(
+        t,
+        &[
+            "run",
+            "--preset",
+            "lego-lamp-film",
+            "--layers",
+            "gray",
+            "--dpi",
+            "40",
+            "-o",
+            "x",
+        ],
+        "--dpi 102",
+    );
+    // `run --layers gray` on a scene whose export writes STL needs --threshold-gray.
+    refused(
+        t,
+        &["run", "--preset", "small", "--layers", "gray", "-o", "x"],
+        "--threshold-gray",
     );
 
     // The tolerance study moves binary cells: a design with a gray layer is refused.

@@ -8,9 +8,11 @@
 //! softshadow-dev bench PICTURE PRESET METHOD SECONDS  one optimiser run (bench.rs)
 //! softshadow-dev report-fixture OUT_DIR [ITERATIONS]  a complete report (report_fixture.rs)
 //! softshadow-dev lights samples|truth|compare ...      the light model's figures (lights.rs)
+//! softshadow-dev gray grad|run|ref64 ...               the gray optimiser's figures (gray.rs)
 //! ```
 
 mod bench;
+mod gray;
 mod lights;
 mod report_fixture;
 mod sheet;
@@ -28,7 +30,10 @@ usage: softshadow-dev COMMAND ...
   report-fixture OUT_DIR [ITERATIONS]                  a complete report from fixture data
   lights samples PRESET                                emitter samples n vs 2n per axis, PSNR
   lights truth PRESET [DENSE] [MIN_DB]                 engine vs brute-force reference, PSNR
-  lights compare PICTURE PRESET SECONDS                optimise ideal vs real lights, view real";
+  lights compare PICTURE PRESET SECONDS                optimise ideal vs real lights, view real
+  gray grad PRESET [REPS]                              one gray image and gradient, seconds
+  gray run PICTURE PRESET SECONDS [flat|binary] [SEED] one gray run, time to 95 % of the gain
+  gray ref64 PICTURE SECONDS [SEEDS]                   binary vs continuous on the 64² scene";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -36,6 +41,7 @@ fn main() -> ExitCode {
         Some("design" | "sheets" | "glb" | "check" | "proof") => sheet::run(&args),
         Some("bench") => bench::run(&args[1..]),
         Some("lights") => lights::run(&args[1..]),
+        Some("gray") => gray::run(&args[1..]),
         Some("report-fixture") => report_fixture::run(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
