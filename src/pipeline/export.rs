@@ -153,15 +153,11 @@ pub(crate) fn export_with(
     shadow: Option<&Shadow>,
 ) -> Result<Exported, ExportError> {
     let (options, used_build) = check(&design.scene, settings)?;
-    let thresholded;
-    let design = match settings.threshold_gray {
-        None => design,
-        Some(level) => {
-            thresholded = threshold_gray(design, &used_build, level)?;
-            // The shadow rendered earlier is the gray design's, not the slabs'.
-            return export_from(&thresholded, settings, &options, used_build, None);
-        }
-    };
+    if let Some(level) = settings.threshold_gray {
+        let thresholded = threshold_gray(design, &used_build, level)?;
+        // The shadow rendered earlier is the gray design's, not the slabs'.
+        return export_from(&thresholded, settings, &options, used_build, None);
+    }
     export_from(design, settings, &options, used_build, shadow)
 }
 
@@ -199,6 +195,7 @@ fn threshold_gray(
     Ok(d)
 }
 
+/// [`export_with`] once `--threshold-gray` is resolved.
 fn export_from(
     design: &Design,
     settings: &ExportSettings,

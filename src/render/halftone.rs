@@ -532,7 +532,9 @@ mod tests {
         // Only layer 1 varies (a halftone), the others are uniform: the mean of the product
         // over a pixel is the product of the means, so splitting pixels changes nothing (the
         // sub-pixels' box integrals add up to the pixel's: the integrals are exact).
-        let s = preset("lego-lamp-film").unwrap();
+        // Ideal lights: a light model weighs each sub-pixel's beams at its own centre, so
+        // splitting pixels changes the weights too.
+        let s = preset("lego-lamp-film").unwrap().without_light_model();
         let mut rng = crate::rng::Rng::new(9);
         let fields: Vec<Field> = s
             .layers
@@ -565,10 +567,9 @@ mod tests {
         // (cells fully covered or clear) renders as its cells do.
         // The same under the lego-lamp panel's light model (emitter samples, weights, the
         // brightest pixel as divisor).
-        let film = preset("lego-lamp-film").unwrap();
-        let mut lit = film.clone();
-        lit.light_model = Some(crate::scene::WS2812B);
-        for s in [film, lit] {
+        let lit = preset("lego-lamp-film").unwrap();
+        assert!(lit.light_model.is_some(), "the preset models its panel");
+        for s in [lit.without_light_model(), lit] {
             point_and_beam_agree(&s);
         }
     }

@@ -77,10 +77,10 @@ pub fn preset(name: &str) -> Option<Scene> {
         // Sized for a desk and a 250 × 210 mm print bed: the body is 192 mm inside, so every
         // printed layer with its tabs is 208 × 208 mm (`softshadow run`'s default preset).
         "lego-lamp" => lego_lamp(Build::Printed(PRINTED), Some(WS2812B)),
-        // The same lamp with layers printed on transparency film (the paper's own Lego lamp).
-        // Its lights stay ideal for now: gray film layers, which this preset is for, are
-        // modelled under ideal points only (docs/lights.md).
-        "lego-lamp-film" => lego_lamp(Build::Film(FILM), None),
+        // The same lamp with layers printed on transparency film (the paper's own Lego lamp),
+        // under the same LEDs as they are (gray layers and the halftone render weigh their
+        // rays as the engine does; docs/halftone.md, "Under a light model", for the figures).
+        "lego-lamp-film" => lego_lamp(Build::Film(FILM), Some(WS2812B)),
         // The colour and switched presets keep ideal lights for now: their figures
         // (docs/colour.md) were measured so, and each group engine would pay the light model's
         // cost again.
