@@ -1,27 +1,42 @@
 //! Helpers shared by the commands: clap parsers for library enums, the progress display,
 //! the commit and writes with the path in every message, and warnings on stderr.
 
+use std::ffi::OsStr;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::builder::{PossibleValue, TypedValueParser};
+use clap::{Arg, Command};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
 use softshadow::Scene;
 use softshadow::atomic::FileSet;
 use softshadow::optimize::Step;
-use softshadow::pipeline::Named;
-use softshadow::pipeline::{Work, estimate};
+use softshadow::pipeline::{Named, UnknownName, parse_named};
+use softshadow::pipeline::{Work, estimate_scene};
 
-/// A clap parser for a library enum: its names, each with its one-line help.
-pub fn named<T: Named + Send + Sync + Clone>() -> impl TypedValueParser<Value = T> {
-    let values = T::ALL
-        .iter()
-        .map(|v| PossibleValue::new(v.name()).help(v.about()));
-    PossibleValuesParser::new(values).map(|s| {
-        let found = T::ALL.iter().find(|v| v.name() == s);
-        *found.expect("clap accepts only listed names")
-    })
+/// A clap parser for a library enum: its names, each with its one-line help in `--help`, and a
+/// wrong one refused with the library's own message (`"x" is not one of a, b`).
+pub fn named<T: Named + Send + Sync + Clone>() -> NamedParser<T> {
+    NamedParser(std::marker::PhantomData)
+}
+
+#[derive(Clone)]
+pub struct NamedParser<T>(std::marker::PhantomData<T>);
+
+impl<T: Named + Send + Sync + Clone> TypedValueParser for NamedParser<T> {
+    type Value = T;
+
+    fn parse_ref(&self, cmd: &Command, arg: Option<&Arg>, value: &OsStr) -> clap::error::Result<T> {
+        // clap's parser of a `FromStr`-like function words the error as every other flag's.
+        let parse: fn(&str) -> Result<T, UnknownName> = parse_named::<T>;
+        parse.parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        let values = T::ALL.iter().map(|v| PossibleValue::new(v.name()).help(v.about()));
+        Some(Box::new(values))
+    }
 }
 
 /// A progress bar on stderr that draws only when stderr is a terminal, and clears itself
@@ -48,10 +63,10 @@ pub fn commit(files: &FileSet, dir: &Path) -> Result<()> {
         .with_context(|| format!("{}: cannot write", dir.display()))
 }
 
-/// The up-front estimate of `work` on `scene`: refused over the memory cap, a warning with the
-/// figures on stderr above the warning levels (`pipeline::estimate`).
+/// The up-front estimate of `work` on `scene` (light groups included): refused over the memory
+/// cap, a warning with the figures on stderr above the warning levels (`pipeline::estimate`).
 pub fn check_work(scene: &Scene, work: Work) -> Result<()> {
-    let warning = estimate(scene, work).checked();
+    let warning = estimate_scene(scene, work).checked();
     warn(warning.map_err(anyhow::Error::msg)?);
     Ok(())
 }

@@ -11,14 +11,13 @@ use clap::Args as ClapArgs;
 use softshadow::design::{input_files, read_design};
 use softshadow::export::ExportOptions;
 use softshadow::export::build::BuildFlags;
-use softshadow::export::leds::{self, Corner, LedOptions, Wiring};
 use softshadow::export::sheets::Page;
 use softshadow::format::wrote;
 use softshadow::input::{check_output_dir, read_film_curve};
 use softshadow::pipeline::{self, ExportSettings, Exported};
 
 use super::common::{check_work, commit, say, warn};
-use super::flags::BedFlag;
+use super::flags::{BedFlag, LedFlags};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -77,57 +76,6 @@ pub struct Args {
     /// with the design's build.film.blocker_transmittance.
     #[arg(long, value_name = "CURVE.csv")]
     film_curve: Option<PathBuf>,
-}
-
-/// The LED panel's flags (`export`, `run`): wiring, current cap, white balance, cycle.
-#[derive(ClapArgs, Debug)]
-pub struct LedFlags {
-    /// The panel is wired serpentine (every other row backwards), as most WS2812B matrix
-    /// panels are; without it, row-major (every row from the same side). Grid lights only.
-    #[arg(long)]
-    serpentine: bool,
-    /// The corner of LED 0 (the data input), seen from above the lamp with +y at the top:
-    /// top-left, top-right, bottom-left or bottom-right; rows run along x. Grid lights only.
-    #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
-    led_first: Corner,
-    /// The most the LEDs may draw together, in A: the sketch dims every lighting alike so the
-    /// worst stays under it, and the bill of materials sizes the 5 V supply from it [default:
-    /// 4 A per started 256 LEDs]
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
-    max_current: Option<f64>,
-    /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
-    #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = parse_balance)]
-    white_balance: [f64; 3],
-    /// Seconds the sketch shows each lighting before the next.
-    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
-    cycle_seconds: f64,
-}
-
-fn parse_balance(s: &str) -> std::result::Result<[f64; 3], String> {
-    let bad = || format!("{s:?} is not three numbers R,G,B (e.g. 1,0.9,0.8)");
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| bad())?;
-    <[f64; 3]>::try_from(v).map_err(|_| bad())
-}
-
-impl LedFlags {
-    /// The library's LED options.
-    pub fn options(&self) -> LedOptions {
-        LedOptions {
-            wiring: if self.serpentine {
-                Wiring::Serpentine
-            } else {
-                Wiring::RowMajor
-            },
-            first: self.led_first,
-            max_current_a: self.max_current,
-            white_balance: self.white_balance,
-            cycle_seconds: self.cycle_seconds,
-        }
-    }
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.

@@ -1,7 +1,9 @@
 //! The flag groups that more than one command takes, each flattened into its commands so a
 //! flag has one name, default and help everywhere: the optimiser's ([`SearchFlags`]: `optimize`,
-//! `run`) and the printer bed ([`BedFlag`]: `export`, `run`). Each builds its library options.
+//! `run`), the printer bed ([`BedFlag`]) and the LED panel ([`LedFlags`]: both `export`, `run`).
+//! Each builds its library options.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -9,29 +11,27 @@ use anyhow::Result;
 use clap::Args;
 
 use softshadow::colour::Transfer;
+use softshadow::export::leds::{self, Corner, LedOptions, Wiring};
 use softshadow::export::print::Bed;
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
-    Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method, OptimizeOptions, time_limit,
+    Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method, OptimizeOptions,
+    ProblemFiles, default_error_space, time_limit,
 };
 
 use super::common::named;
 
-/// The optimiser's flags, with `optimize`'s help; `run` keeps its own short help, value names
-/// and parsers for four of them (`mut_arg` there).
+/// The optimiser's flags (`run` words `--time-limit` its own way: `mut_arg` there).
 #[derive(Args, Debug)]
 pub struct SearchFlags {
     /// Optimiser.
     #[arg(long, value_name = "METHOD", value_parser = named::<Method>(), default_value = "exact")]
     pub method: Method,
-    /// How long the exact method searches past its first local minimum: fast (the greedy
-    /// descents), default (annealing and swap moves on every level), best (then reheats until
-    /// --time-limit).
+    /// How long the exact method searches past its first local minimum.
     #[arg(long, value_parser = named::<Effort>(), default_value = "default")]
     pub effort: Effort,
-    /// Layer kind: binary cells, or gray film cells (film builds or none; fixed layers stay
-    /// binary).
+    /// Layer kind (fixed layers stay binary).
     #[arg(long, value_parser = named::<Layers>(), default_value = "binary")]
     pub layers: Layers,
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
@@ -75,11 +75,22 @@ impl SearchFlags {
             layers: self.layers,
             exact: ExactOptions::of(self.effort),
             gamma: self.gamma,
-            error_space: self.error_space.unwrap_or(match self.method {
-                Method::Paper => ErrorSpace::Linear,
-                Method::Exact => ErrorSpace::Srgb,
-            }),
+            error_space: self.error_space.unwrap_or(default_error_space(self.method)),
             ..OptimizeOptions::default()
+        }
+    }
+
+    /// The inputs of the scene `scene` (else the preset `preset`) under these flags; the
+    /// target, mask and given layers are the command's.
+    pub fn files(&self, scene: Option<PathBuf>, preset: String) -> ProblemFiles {
+        ProblemFiles {
+            scene,
+            preset,
+            lego: self.lego,
+            gamma: self.gamma,
+            lights: self.lights,
+            flatten: self.flatten,
+            ..ProblemFiles::default()
         }
     }
 
@@ -117,6 +128,47 @@ impl BedFlag {
             lego,
             bed: self.bed,
             ..ExportSettings::default()
+        }
+    }
+}
+
+/// The LED panel's flags (`export`, `run`): wiring, current cap, white balance, cycle.
+#[derive(Args, Debug)]
+pub struct LedFlags {
+    /// The panel is wired serpentine (every other row backwards), as most WS2812B matrix
+    /// panels are; without it, row-major (every row from the same side). Grid lights only.
+    #[arg(long)]
+    serpentine: bool,
+    /// The corner of LED 0 (the data input), seen from above the lamp with +y at the top:
+    /// top-left, top-right, bottom-left or bottom-right; rows run along x. Grid lights only.
+    #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
+    led_first: Corner,
+    /// The most the LEDs may draw together, in A: the sketch dims every lighting alike so the
+    /// worst stays under it, and the bill of materials sizes the 5 V supply from it [default:
+    /// 4 A per started 256 LEDs]
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    max_current: Option<f64>,
+    /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
+    #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = leds::parse_white_balance)]
+    white_balance: [f64; 3],
+    /// Seconds the sketch shows each lighting before the next.
+    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
+    cycle_seconds: f64,
+}
+
+impl LedFlags {
+    /// The library's LED options.
+    pub fn options(&self) -> LedOptions {
+        LedOptions {
+            wiring: if self.serpentine {
+                Wiring::Serpentine
+            } else {
+                Wiring::RowMajor
+            },
+            first: self.led_first,
+            max_current_a: self.max_current,
+            white_balance: self.white_balance,
+            cycle_seconds: self.cycle_seconds,
         }
     }
 }

@@ -1,13 +1,15 @@
-//! `softshadow optimize`: flags and files → [`pipeline::optimize`] with a progress bar, Ctrl-C
-//! and a time limit → the design folder with its convergence log.
+//! `softshadow optimize`: flags → an [`OptimizeRequest`] → [`pipeline::optimize`] (or, for a
+//! scene with light groups, [`lighting::optimize`]) with a progress bar, Ctrl-C and a time
+//! limit → the design folder with its convergence log.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
+use softshadow::optimize::lighting::LightingOptions;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, OptimizeOptions, ProblemFiles, Work};
+use softshadow::pipeline::{self, OptimizeOptions, OptimizeRequest, Prepared, ProblemFiles, lighting};
 
 use super::common::{commit, named, progress, show_step, warn};
 use super::flags::SearchFlags;
@@ -65,119 +67,52 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let scene_files = ProblemFiles {
-        scene: args.scene.clone(),
-        preset: args.preset.clone().unwrap_or_default(),
-        lego: args.search.lego,
-        target: None,
-        gamma: args.search.gamma,
-        importance: None,
-        importance_max: args.importance_max,
-        edges: false,
-        fixed_layers: Vec::new(),
-        init_layers: Vec::new(),
-        lights: args.search.lights,
-        flatten: false,
-    };
-    let scene = scene_files.read_scene()?;
-    if scene.has_groups() {
-        return run_lightings(args, scene);
-    }
-    if args.target.len() != 1 {
-        anyhow::bail!(
-            "--target: the scene has one lighting, so give one --target picture, not {} (a scene with light_groups takes one per lighting)",
-            args.target.len()
-        );
-    }
-    let files = ProblemFiles {
-        scene: args.scene,
-        preset: args.preset.unwrap_or_default(),
-        lego: args.search.lego,
-        target: args.target.into_iter().next(),
-        gamma: args.search.gamma,
-        importance: args.importance,
-        importance_max: args.importance_max,
-        edges: args.edges,
-        fixed_layers: args.fixed_layer,
-        init_layers: args.init_layer,
-        lights: args.search.lights,
-        flatten: args.search.flatten,
-    };
-    let options = OptimizeOptions {
-        paper: PaperOptions {
-            accept: args.accept,
-            weighting: args.weighting,
-            sigma: args.sigma,
-            bottom_up: !args.top_down_only,
-            patience: args.patience,
-            ..PaperOptions::default()
+    let request = OptimizeRequest {
+        files: ProblemFiles {
+            importance: args.importance,
+            importance_max: args.importance_max,
+            edges: args.edges,
+            fixed_layers: args.fixed_layer,
+            init_layers: args.init_layer,
+            ..args.search.files(args.scene, args.preset.unwrap_or_default())
         },
-        ..args.search.options()
+        targets: args.target,
+        output: args.output,
+        options: OptimizeOptions {
+            paper: PaperOptions {
+                accept: args.accept,
+                weighting: args.weighting,
+                sigma: args.sigma,
+                bottom_up: !args.top_down_only,
+                patience: args.patience,
+                ..PaperOptions::default()
+            },
+            ..args.search.options()
+        },
+        error_space: args.search.error_space,
     };
-    options.check().map_err(anyhow::Error::msg)?;
+    let prepared = request.prepare()?;
     let control = args.search.control()?;
-    let (problem, warning) = files.prepare(&args.output, Work::Optimize, &options)?;
-    warn(warning);
-
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
-    let optimized = pipeline::optimize(&problem, &options, &control, &mut |s| show_step(&bar, s));
+    let mut on_step = |s: &_| show_step(&bar, s);
+    let (files, summary) = match prepared {
+        Prepared::Single(problem, warning) => {
+            warn(warning);
+            let o = pipeline::optimize(&problem, &request.options, &control, &mut on_step);
+            (o.files(), o.summary().unwrap_or_default())
+        }
+        Prepared::Lightings(scene, targets, warning) => {
+            warn(warning);
+            let options = LightingOptions::default();
+            let o = lighting::optimize(&scene, targets, &options, &control, &mut on_step);
+            (o.files(), o.summary())
+        }
+    };
     bar.finish_and_clear();
-    commit(&optimized.files(), &args.output)?;
-    if let Some(line) = optimized.summary() {
-        eprintln!("{}: {line}", args.output.display());
-    }
-    Ok(())
-}
-
-/// `optimize` on a scene with light groups: one target per lighting, the lightings optimiser,
-/// a version-4 design. Flags of the single-image optimiser that it does not take are refused.
-fn run_lightings(args: Args, scene: softshadow::scene::Scene) -> Result<()> {
-    use softshadow::input::check_output_dir;
-    use softshadow::optimize::lighting::LightingOptions;
-    use softshadow::pipeline::{Effort, ErrorSpace, Layers, Method, lighting};
-    let unsupported = [
-        (args.importance.is_some(), "--importance"),
-        (args.edges, "--edges"),
-        (!args.fixed_layer.is_empty(), "--fixed-layer"),
-        (!args.init_layer.is_empty(), "--init-layer"),
-        (args.search.method != Method::Exact, "--method paper"),
-        (args.search.layers != Layers::Binary, "--layers gray"),
-        (args.search.effort != Effort::Default, "--effort"),
-        (
-            args.search
-                .error_space
-                .is_some_and(|e| e != ErrorSpace::Linear),
-            "--error-space (its optimiser measures linear error)",
-        ),
-        (args.search.flatten, "--flatten"),
-    ];
-    if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
-        anyhow::bail!(
-            "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
-        );
-    }
-    let mut inputs = args.target.clone();
-    inputs.extend(args.scene.clone());
-    check_output_dir("-o", &args.output, &inputs)?;
-    lighting::estimate(&scene, Work::Optimize)
-        .checked()
-        .map_err(anyhow::Error::msg)
-        .map(warn)?;
-    let targets = lighting::read_targets(&scene, &args.target, args.search.gamma)?;
-    let control = args.search.control()?;
-    let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
-    let optimized = lighting::optimize(
-        &scene,
-        targets,
-        &LightingOptions::default(),
-        &control,
-        &mut |s| show_step(&bar, s),
-    );
-    bar.finish_and_clear();
-    commit(&optimized.files(), &args.output)?;
-    for line in optimized.summary().lines() {
-        eprintln!("{}: {line}", args.output.display());
+    commit(&files, &request.output)?;
+    for line in summary.lines() {
+        eprintln!("{}: {line}", request.output.display());
     }
     Ok(())
 }

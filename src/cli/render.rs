@@ -1,14 +1,12 @@
-//! `softshadow render`: the physical (built or ideal) or fractional shadow of a design or of layer images,
-//! made by [`pipeline::render`].
+//! `softshadow render`: the physical (built or ideal) or fractional shadow of a design or of
+//! layer images, or every lighting's of a scene with light groups, made by [`RenderRequest`].
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::pipeline::{self, LightsChoice, Model, RenderFiles, Work};
-
-use softshadow::input::{check_output_dir, check_output_file};
+use softshadow::pipeline::{LightsChoice, Model, RenderFiles, RenderRequest, Work};
 
 use super::common::{check_work, commit, named, write_out};
 
@@ -51,104 +49,28 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let files = RenderFiles {
-        design: args.design.clone(),
-        scene: args.scene.clone(),
-        layers: args.layer.clone(),
+    let request = RenderRequest {
+        files: RenderFiles {
+            design: args.design,
+            scene: args.scene,
+            layers: args.layer,
+        },
+        output: args.output,
+        model: args.model,
+        cumulative: args.cumulative,
+        halftone: args.halftone.map(|dpi| (dpi, args.subpixels)),
+        lights: args.lights,
     };
-    let inputs = files.inputs();
-    check_output_file("-o", &args.output, &inputs)?;
-    if let Some(dir) = &args.cumulative {
-        check_output_dir("--cumulative", dir, &inputs)?;
+    let input = request.read()?;
+    check_work(input.scene(), Work::Render)?;
+    let out = request.render(&input)?;
+    // The folder first: when it cannot be written the images are left as they were.
+    if let Some((dir, files)) = &out.cumulative {
+        commit(files, dir)?;
     }
-    let mut d = files.read()?;
-    if args.lights == LightsChoice::Ideal {
-        d.scene = d.scene.without_light_model();
-    }
-    check_work(&d.scene, Work::Render)?;
-    if d.scene.has_groups() {
-        return render_lightings(&args, d);
-    }
-    let printed = args.halftone.map(|dpi| (dpi, args.subpixels));
-    let wanted = args.cumulative.is_some();
-    let out = pipeline::render_design(&d, args.model, wanted, printed)?;
-    // The folder first: when it cannot be written the image is left as it was.
-    if let Some(dir) = &args.cumulative {
-        commit(&out.cumulative, dir)?;
-    }
-    write_out(&args.output, &out.image.bytes)?;
-    print!("{}", out.lines);
-    Ok(())
-}
-
-/// `render` of a scene with light groups: the physical image of every lighting, written as
-/// `STEM-NN.png` beside `-o` (colour lightings as sRGB-encoded RGB), with each lighting's
-/// metrics when the design has targets.
-fn render_lightings(args: &Args, d: softshadow::design::Design) -> Result<()> {
-    use softshadow::colour::Transfer;
-    use softshadow::design::{LightingDesign, LightingTarget, read_lighting_design};
-    use softshadow::pipeline::lighting::is_colour_lighting;
-    if args.model != Model::Physical || args.cumulative.is_some() || args.halftone.is_some() {
-        anyhow::bail!(
-            "a scene with light groups renders only its physical image per lighting (no --model, --cumulative or --halftone)"
-        );
-    }
-    let warning = softshadow::pipeline::lighting::estimate(&d.scene, Work::Render).checked();
-    super::common::warn(warning.map_err(anyhow::Error::msg)?);
-    let with_targets = d.is_lighting();
-    let design = match (&args.design, with_targets) {
-        (Some(path), true) => {
-            let mut ld = read_lighting_design(path)?;
-            ld.design.scene = d.scene;
-            ld
-        }
-        _ => {
-            let n = d.scene.pixel_count();
-            let targets = (0..d.scene.lighting_count())
-                .map(|l| {
-                    let colour = is_colour_lighting(&d.scene, l);
-                    LightingTarget {
-                        colour,
-                        encoded: vec![[0; 3]; n],
-                        transfer: if colour {
-                            Transfer::Srgb
-                        } else {
-                            Transfer::Gamma(1.0)
-                        },
-                    }
-                })
-                .collect();
-            LightingDesign { design: d, targets }
-        }
-    };
-    let stem = args
-        .output
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "shadow".into());
-    let dir = args.output.parent().unwrap_or(std::path::Path::new(""));
-    let inputs = RenderFiles {
-        design: args.design.clone(),
-        scene: args.scene.clone(),
-        layers: args.layer.clone(),
-    }
-    .inputs();
-    for l in 0..design.design.scene.lighting_count() {
-        check_output_file("-o", &dir.join(format!("{stem}-{l:02}.png")), &inputs)?;
-    }
-    let images = design.images();
-    for (l, png) in images.shadows.iter().enumerate() {
-        let path = dir.join(format!("{stem}-{l:02}.png"));
-        write_out(&path, &png.bytes)?;
-        let mut line = format!("lighting {l}: {}", path.display());
-        if with_targets {
-            let m = &images.metrics[l];
-            line.push_str(&format!(
-                ", physical PSNR R {:.2} G {:.2} B {:.2} dB (mean {:.2}), CIEDE2000 mean {:.2}",
-                m.psnr_db[0], m.psnr_db[1], m.psnr_db[2], m.mean_psnr_db, m.ciede2000
-            ));
-        }
-        println!("{line}");
+    for image in &out.images {
+        write_out(&image.path, &image.bytes)?;
+        print!("{}", image.text);
     }
     Ok(())
 }

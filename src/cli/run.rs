@@ -12,22 +12,13 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{
-    self, DEFAULT_PRESET, Effort, Layers, Method, ProblemFiles, Progress, Work,
-};
+use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
 
 use super::common::{commit, progress, say, show_step, warn};
-use super::flags::{BedFlag, SearchFlags};
+use super::flags::{BedFlag, LedFlags, SearchFlags};
 
-// Where `run` differs from `optimize` in the shared flags: its limit covers every stage, and its
-// optimiser flags keep their short help, value names and `FromStr` messages.
+// Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
 #[derive(ClapArgs, Debug)]
-#[command(mut_arg("method", |a| a.value_parser(str::parse::<Method>)
-    .help("Optimiser: exact (default) or paper")))]
-#[command(mut_arg("effort", |a| a.value_name("LEVEL").value_parser(str::parse::<Effort>)
-    .help("Search effort of the exact method: fast, default or best (best runs to --time-limit)")))]
-#[command(mut_arg("layers", |a| a.value_name("KIND").value_parser(str::parse::<Layers>)
-    .help("Layer kind: binary (default) or gray film cells (film builds or none)")))]
 #[command(mut_arg("time_limit", |a| a.help("Seconds the whole run may take, post-processing \
     included (without it: none, but 40 s for the optimiser with the default lego-lamp preset)")))]
 pub struct Args {
@@ -48,7 +39,7 @@ pub struct Args {
     #[command(flatten)]
     bed: BedFlag,
     #[command(flatten)]
-    leds: super::export::LedFlags,
+    leds: LedFlags,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -60,15 +51,10 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
+    let preset = args.preset.unwrap_or(DEFAULT_PRESET.into());
     let files = ProblemFiles {
-        scene: args.scene,
-        preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
-        lego: args.search.lego,
         target: args.target,
-        gamma: args.search.gamma,
-        lights: args.search.lights,
-        flatten: args.search.flatten,
-        ..ProblemFiles::default()
+        ..args.search.files(args.scene, preset)
     };
     let control = args.search.control()?;
     let export = pipeline::ExportSettings {

@@ -128,6 +128,18 @@ impl FromStr for Corner {
     }
 }
 
+/// `--white-balance R,G,B`: three numbers (each then checked to be in (0, 1] with the other
+/// options).
+pub fn parse_white_balance(s: &str) -> Result<[f64; 3], String> {
+    let bad = || format!("{s:?} is not three numbers R,G,B (e.g. 1,0.9,0.8)");
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    <[f64; 3]>::try_from(v).map_err(|_| bad())
+}
+
 /// How the LEDs are wired and driven.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LedOptions {
@@ -602,6 +614,15 @@ mod tests {
         let mut s = preset("small").unwrap();
         s.lights = Lights::Points((0..n).map(|i| [i as f64, 0.0, 1000.0]).collect());
         Scene::new(s).unwrap()
+    }
+
+    #[test]
+    fn white_balance_is_three_numbers() {
+        assert_eq!(parse_white_balance("1, 0.9,0.8"), Ok([1.0, 0.9, 0.8]));
+        for bad in ["1,1", "1,1,1,1", "1,x,1", ""] {
+            let e = parse_white_balance(bad).unwrap_err();
+            assert!(e.contains("is not three numbers R,G,B"), "{bad}: {e}");
+        }
     }
 
     #[test]

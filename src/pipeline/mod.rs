@@ -17,7 +17,10 @@
 //! [`Method`], [`Accept`](crate::optimize::paper::Accept) and
 //! [`Weighting`](crate::optimize::paper::Weighting) parse and print their names ([`Named`]).
 //! - [`ProblemFiles`], [`read_scene_layers`], [`read_design_with_target`]: the inputs named by path, checked, listed and
-//!   read (through [`crate::input`]); the only functions here that read files.
+//!   read (through [`crate::input`]); the only functions here that read files, with the
+//!   requests built on them.
+//! - [`OptimizeRequest`], [`RenderRequest`]: what `optimize` and `render` are asked, with the
+//!   decisions between flags and stage (light groups, refused flags, output names).
 //!
 //! No other function here reads or writes a file, or a clock other than the optimiser's time
 //! limit.
@@ -35,6 +38,7 @@ mod problem;
 mod provenance;
 mod render;
 mod report;
+mod requests;
 mod run;
 #[cfg(test)]
 mod tests;
@@ -59,4 +63,8 @@ pub use render::{
     DesignRender, Model, Printed, Rendered, render, render_design, render_mixed, render_printed,
 };
 pub use report::{report, report_input};
+pub use requests::{
+    OptimizeRequest, Prepared, RenderInput, RenderOutput, RenderRequest, RenderedFile,
+    default_error_space, estimate_scene, lighting_output,
+};
 pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};

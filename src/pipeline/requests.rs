@@ -1,0 +1,378 @@
+//! What `optimize` and `render` are asked, as typed requests: the decisions a command makes
+//! between its flags and a stage — which optimiser or render a scene with light groups takes,
+//! which flags it refuses, how many targets it needs, where each output goes — so that the
+//! command line is flag parsing and these calls, and the decisions have unit tests.
+//!
+//! [`OptimizeRequest::prepare`] and [`RenderRequest::read`] check the outputs and read the
+//! inputs (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]); nothing else here
+//! reads a file, and nothing writes one.
+
+use std::path::{Path, PathBuf};
+
+use crate::colour::Transfer;
+use crate::design::{Design, LightingDesign, LightingTarget, read_lighting_design};
+use crate::input::{InputError, check_output_dir, check_output_file};
+use crate::optimize::Problem;
+use crate::scene::Scene;
+
+use super::estimate::{Estimate, Work, estimate};
+use super::inputs::{ProblemFiles, RenderFiles};
+use super::lighting::{self, is_colour_lighting};
+use super::method::{Effort, ErrorSpace, Layers, LightsChoice, Method};
+use super::optimize::OptimizeOptions;
+use super::render::{Model, render_design};
+
+/// The error space of `method` when none is asked for: sRGB for the exact method, linear (the
+/// only one it takes) for the paper method.
+pub fn default_error_space(method: Method) -> ErrorSpace {
+    match method {
+        Method::Paper => ErrorSpace::Linear,
+        Method::Exact => ErrorSpace::Srgb,
+    }
+}
+
+/// The work of `work` on `scene`, with or without light groups (one engine per group).
+pub fn estimate_scene(scene: &Scene, work: Work) -> Estimate {
+    if scene.has_groups() {
+        lighting::estimate(scene, work)
+    } else {
+        estimate(scene, work)
+    }
+}
+
+/// What `optimize` is asked: the inputs by path (`files.target` unset: the pictures are
+/// `targets`), the output folder, the options, and the error space as given (`None`: the
+/// method's [`default_error_space`]), which a scene with light groups needs to tell apart.
+#[derive(Debug, Clone)]
+pub struct OptimizeRequest {
+    pub files: ProblemFiles,
+    /// Every `--target`, in lighting order.
+    pub targets: Vec<PathBuf>,
+    pub output: PathBuf,
+    pub options: OptimizeOptions,
+    pub error_space: Option<ErrorSpace>,
+}
+
+/// An [`OptimizeRequest`] checked and read, ready for its optimiser, with the estimate's
+/// warning, if any.
+#[derive(Debug)]
+pub enum Prepared {
+    /// One target: [`optimize`](super::optimize).
+    Single(Problem, Option<String>),
+    /// A scene with light groups and one target per lighting:
+    /// [`lighting::optimize`](super::lighting::optimize).
+    Lightings(Scene, Vec<LightingTarget>, Option<String>),
+}
+
+impl OptimizeRequest {
+    /// Read the scene; then, for a scene with light groups, refuse the flags its optimiser does
+    /// not take, check the output and the work and read one target per lighting; else check
+    /// the options and read the one target's problem ([`ProblemFiles::prepare`]).
+    pub fn prepare(&self) -> Result<Prepared, InputError> {
+        let scene = self.files.read_scene()?;
+        if scene.has_groups() {
+            if let Some(flag) = self.refused_with_groups() {
+                return Err(InputError::Refused(format!(
+                    "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
+                )));
+            }
+            let mut inputs = self.targets.clone();
+            inputs.extend(self.files.scene.clone());
+            check_output_dir("-o", &self.output, &inputs)?;
+            let warning = lighting::estimate(&scene, Work::Optimize)
+                .checked()
+                .map_err(InputError::Refused)?;
+            let targets = lighting::read_targets(&scene, &self.targets, self.files.gamma)?;
+            return Ok(Prepared::Lightings(scene, targets, warning));
+        }
+        let [target] = self.targets.as_slice() else {
+            return Err(InputError::Refused(format!(
+                "--target: the scene has one lighting, so give one --target picture, not {} (a scene with light_groups takes one per lighting)",
+                self.targets.len()
+            )));
+        };
+        self.options.check().map_err(InputError::Refused)?;
+        let files = ProblemFiles {
+            target: Some(target.clone()),
+            ..self.files.clone()
+        };
+        let (problem, warning) = files.prepare(&self.output, Work::Optimize, &self.options)?;
+        Ok(Prepared::Single(problem, warning))
+    }
+
+    /// The first flag given that the optimiser of a scene with light groups does not take: it
+    /// is the exact method on binary layers at the default effort, measuring linear error,
+    /// with no importance, given layers or flattening.
+    pub fn refused_with_groups(&self) -> Option<&'static str> {
+        let (f, o) = (&self.files, &self.options);
+        let refused = [
+            (f.importance.is_some(), "--importance"),
+            (f.edges, "--edges"),
+            (!f.fixed_layers.is_empty(), "--fixed-layer"),
+            (!f.init_layers.is_empty(), "--init-layer"),
+            (o.method != Method::Exact, "--method paper"),
+            (o.layers != Layers::Binary, "--layers gray"),
+            (o.exact.effort != Effort::Default, "--effort"),
+            (
+                self.error_space.is_some_and(|e| e != ErrorSpace::Linear),
+                "--error-space (its optimiser measures linear error)",
+            ),
+            (f.flatten, "--flatten"),
+        ];
+        refused.iter().find(|(given, _)| *given).map(|(_, flag)| *flag)
+    }
+}
+
+/// What `render` is asked: the inputs, the output image, which image, the cumulative folder,
+/// the printed (halftone) render and the lights.
+#[derive(Debug, Clone)]
+pub struct RenderRequest {
+    pub files: RenderFiles,
+    /// `-o`; a scene with light groups writes `STEM-NN.png` beside it instead
+    /// ([`lighting_output`]).
+    pub output: PathBuf,
+    pub model: Model,
+    /// `--cumulative DIR`.
+    pub cumulative: Option<PathBuf>,
+    /// `--halftone DPI` with `--subpixels`.
+    pub halftone: Option<(u32, usize)>,
+    pub lights: LightsChoice,
+}
+
+/// What [`RenderRequest::read`] read: a design, or a design of a scene with light groups with
+/// its targets (blank ones when it has none, `with_targets` false).
+#[derive(Debug, Clone)]
+pub enum RenderInput {
+    Design(Design),
+    Lightings {
+        design: LightingDesign,
+        with_targets: bool,
+    },
+}
+
+impl RenderInput {
+    /// The scene rendered.
+    pub fn scene(&self) -> &Scene {
+        match self {
+            RenderInput::Design(d) => &d.scene,
+            RenderInput::Lightings { design, .. } => &design.design.scene,
+        }
+    }
+}
+
+/// One image `render` writes, and the text it prints after writing it.
+#[derive(Debug, Clone)]
+pub struct RenderedFile {
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    pub text: String,
+}
+
+/// Everything `render` writes: the cumulative folder (when asked for), then the images.
+#[derive(Debug, Clone)]
+pub struct RenderOutput {
+    pub cumulative: Option<(PathBuf, crate::atomic::FileSet)>,
+    pub images: Vec<RenderedFile>,
+}
+
+/// Lighting `l`'s image for the output `-o STEM.png`: `STEM-NN.png` beside it.
+pub fn lighting_output(output: &Path, l: usize) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "shadow".into());
+    let dir = output.parent().unwrap_or(Path::new(""));
+    dir.join(format!("{stem}-{l:02}.png"))
+}
+
+impl RenderRequest {
+    /// Check the outputs against the inputs, read the design (the scene without its light
+    /// model for `--lights ideal`); for a scene with light groups, refuse what it does not
+    /// render, read the design's targets and check every lighting's output.
+    pub fn read(&self) -> Result<RenderInput, InputError> {
+        let inputs = self.files.inputs();
+        check_output_file("-o", &self.output, &inputs)?;
+        if let Some(dir) = &self.cumulative {
+            check_output_dir("--cumulative", dir, &inputs)?;
+        }
+        let mut d = self.files.read()?;
+        if self.lights == LightsChoice::Ideal {
+            d.scene = d.scene.without_light_model();
+        }
+        if !d.scene.has_groups() {
+            return Ok(RenderInput::Design(d));
+        }
+        if self.model != Model::Physical || self.cumulative.is_some() || self.halftone.is_some() {
+            return Err(InputError::Refused(
+                "a scene with light groups renders only its physical image per lighting (no --model, --cumulative or --halftone)".into(),
+            ));
+        }
+        let with_targets = d.is_lighting();
+        let design = match (&self.files.design, with_targets) {
+            (Some(path), true) => {
+                let mut ld = read_lighting_design(path)?;
+                ld.design.scene = d.scene;
+                ld
+            }
+            _ => blank_targets(d),
+        };
+        for l in 0..design.design.scene.lighting_count() {
+            check_output_file("-o", &lighting_output(&self.output, l), &inputs)?;
+        }
+        Ok(RenderInput::Lightings {
+            design,
+            with_targets,
+        })
+    }
+
+    /// Render what [`read`](Self::read) read: the image of the chosen model (or the printed
+    /// one) with its figures as lines, or every lighting's physical image with its metrics
+    /// when the design has targets.
+    pub fn render(&self, input: &RenderInput) -> Result<RenderOutput, InputError> {
+        let (design, with_targets) = match input {
+            RenderInput::Design(d) => {
+                let wanted = self.cumulative.is_some();
+                let out = render_design(d, self.model, wanted, self.halftone)?;
+                return Ok(RenderOutput {
+                    cumulative: self.cumulative.clone().map(|dir| (dir, out.cumulative)),
+                    images: vec![RenderedFile {
+                        path: self.output.clone(),
+                        bytes: out.image.bytes,
+                        text: out.lines,
+                    }],
+                });
+            }
+            RenderInput::Lightings {
+                design,
+                with_targets,
+            } => (design, *with_targets),
+        };
+        let images = design.images();
+        let files = images.shadows.iter().enumerate().map(|(l, png)| {
+            let path = lighting_output(&self.output, l);
+            let mut text = format!("lighting {l}: {}", path.display());
+            if with_targets {
+                let m = &images.metrics[l];
+                text.push_str(&format!(
+                    ", physical PSNR R {:.2} G {:.2} B {:.2} dB (mean {:.2}), CIEDE2000 mean {:.2}",
+                    m.psnr_db[0], m.psnr_db[1], m.psnr_db[2], m.mean_psnr_db, m.ciede2000
+                ));
+            }
+            text.push('\n');
+            RenderedFile {
+                path,
+                bytes: png.bytes.clone(),
+                text,
+            }
+        });
+        Ok(RenderOutput {
+            cumulative: None,
+            images: files.collect(),
+        })
+    }
+}
+
+/// A design of a scene with light groups but no targets: black ones, each coloured lighting's
+/// sRGB, each gray one's linear, so that its images can be made (their metrics mean nothing).
+fn blank_targets(design: Design) -> LightingDesign {
+    let n = design.scene.pixel_count();
+    let targets = (0..design.scene.lighting_count())
+        .map(|l| {
+            let colour = is_colour_lighting(&design.scene, l);
+            LightingTarget {
+                colour,
+                encoded: vec![[0; 3]; n],
+                transfer: if colour {
+                    Transfer::Srgb
+                } else {
+                    Transfer::Gamma(1.0)
+                },
+            }
+        })
+        .collect();
+    LightingDesign { design, targets }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request() -> OptimizeRequest {
+        OptimizeRequest {
+            files: ProblemFiles {
+                preset: "lego-lamp-halves".into(),
+                ..ProblemFiles::default()
+            },
+            targets: Vec::new(),
+            output: PathBuf::from("out"),
+            options: OptimizeOptions::default(),
+            error_space: None,
+        }
+    }
+
+    #[test]
+    fn error_space_follows_the_method() {
+        assert_eq!(default_error_space(Method::Exact), ErrorSpace::Srgb);
+        assert_eq!(default_error_space(Method::Paper), ErrorSpace::Linear);
+    }
+
+    #[test]
+    fn groups_refuse_the_single_image_flags_in_order() {
+        let r = request();
+        assert_eq!(r.refused_with_groups(), None);
+        let mut r2 = r.clone();
+        r2.error_space = Some(ErrorSpace::Linear);
+        assert_eq!(r2.refused_with_groups(), None, "linear is what it measures");
+        r2.error_space = Some(ErrorSpace::Srgb);
+        assert_eq!(
+            r2.refused_with_groups(),
+            Some("--error-space (its optimiser measures linear error)")
+        );
+        r2.files.edges = true;
+        assert_eq!(r2.refused_with_groups(), Some("--edges"), "the first given");
+        let mut r3 = r.clone();
+        r3.options.exact.effort = Effort::Best;
+        assert_eq!(r3.refused_with_groups(), Some("--effort"));
+        let mut r4 = r;
+        r4.options.method = Method::Paper;
+        r4.files.flatten = true;
+        assert_eq!(r4.refused_with_groups(), Some("--method paper"));
+    }
+
+    #[test]
+    fn a_single_lighting_scene_takes_exactly_one_target() {
+        let mut r = request();
+        r.files.preset = "small".into();
+        r.targets = vec!["a.png".into(), "b.png".into()];
+        let e = r.prepare().unwrap_err().to_string();
+        assert!(e.starts_with("--target: the scene has one lighting"), "{e}");
+        assert!(e.contains("not 2"), "{e}");
+    }
+
+    #[test]
+    fn a_groups_scene_refuses_before_reading_anything() {
+        let mut r = request();
+        r.files.edges = true;
+        r.targets = vec!["missing.png".into()];
+        let e = r.prepare().unwrap_err().to_string();
+        assert!(e.starts_with("--edges: not available"), "{e}");
+    }
+
+    #[test]
+    fn lightings_are_written_beside_the_output() {
+        let p = lighting_output(Path::new("dir/shadow.png"), 3);
+        assert_eq!(p, PathBuf::from("dir/shadow-03.png"));
+        assert_eq!(lighting_output(Path::new("x.png"), 0), PathBuf::from("x-00.png"));
+    }
+
+    #[test]
+    fn blank_targets_are_one_per_lighting_coloured_where_the_lighting_is() {
+        let scene = crate::scene::preset("lego-lamp-rgb3").unwrap();
+        let d = blank_targets(Design::binary(scene.clone(), Vec::new(), None));
+        assert_eq!(d.targets.len(), scene.lighting_count());
+        for (l, t) in d.targets.iter().enumerate() {
+            assert_eq!(t.colour, is_colour_lighting(&scene, l));
+            assert_eq!(t.encoded.len(), scene.pixel_count());
+        }
+    }
+}
