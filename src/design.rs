@@ -565,14 +565,7 @@ mod tests {
         let mut layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
         layers[1].set(3, 4, true);
         let target = Some(vec![0.5; scene.pixel_count()]);
-        let d = Design {
-            scene: scene.clone(),
-            layers,
-            gray: Vec::new(),
-            target,
-            provenance: Map::new(),
-            extra: Map::new(),
-        };
+        let d = Design::binary(scene.clone(), layers, target);
         let r = Renderer::new(&scene);
         let tmp = tempfile::tempdir().unwrap();
         d.to_files(&r).commit(tmp.path()).unwrap();
@@ -640,14 +633,8 @@ mod tests {
     fn version_2_carries_the_build_and_version_1_still_reads() {
         let scene = preset("lego-lamp").unwrap();
         assert!(scene.build.is_some());
-        let d = Design {
-            scene: scene.clone(),
-            layers: scene.layers.iter().map(LayerGrid::open_for).collect(),
-            gray: Vec::new(),
-            target: None,
-            provenance: Map::new(),
-            extra: Map::new(),
-        };
+        let layers = scene.layers.iter().map(LayerGrid::open_for).collect();
+        let d = Design::binary(scene.clone(), layers, None);
         let tmp = tempfile::tempdir().unwrap();
         d.to_files(&Renderer::new(&scene))
             .commit(tmp.path())

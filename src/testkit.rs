@@ -9,7 +9,6 @@
 //! reporting one opaque seed.
 
 use arbtest::arbitrary::{Result, Unstructured};
-use serde_json::Map;
 
 use crate::design::Design;
 use crate::grid::LayerGrid;
@@ -253,14 +252,7 @@ pub fn picture(g: &LayerGrid) -> String {
 
 /// A design of `scene` with these layers, no target and empty provenance.
 pub fn design(scene: Scene, layers: Vec<LayerGrid>) -> Design {
-    Design {
-        gray: Vec::new(),
-        scene,
-        layers,
-        target: None,
-        provenance: Map::new(),
-        extra: Map::new(),
-    }
+    Design::binary(scene, layers, None)
 }
 
 /// A design of `scene` whose cells are blockers with probability ½ (seeded).

@@ -34,7 +34,9 @@ impl<T: Named + Send + Sync + Clone> TypedValueParser for NamedParser<T> {
     }
 
     fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
-        let values = T::ALL.iter().map(|v| PossibleValue::new(v.name()).help(v.about()));
+        let values = T::ALL
+            .iter()
+            .map(|v| PossibleValue::new(v.name()).help(v.about()));
         Some(Box::new(values))
     }
 }

@@ -1,7 +1,7 @@
 //! The flag groups that more than one command takes, each flattened into its commands so a
 //! flag has one name, default and help everywhere: the optimiser's ([`SearchFlags`]: `optimize`,
-//! `run`), the printer bed ([`BedFlag`]) and the LED panel ([`LedFlags`]: both `export`, `run`).
-//! Each builds its library options.
+//! `run`) and the export's ([`ExportFlags`] with [`LedFlags`]: `export`, `run`). Each builds its
+//! library options.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -11,14 +11,18 @@ use anyhow::Result;
 use clap::Args;
 
 use softshadow::colour::Transfer;
+use softshadow::export::build::BuildFlags;
 use softshadow::export::leds::{self, Corner, LedOptions, Wiring};
 use softshadow::export::print::Bed;
+use softshadow::export::sheets::Page;
+use softshadow::export::{ExportOptions, halftone};
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
     Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method, OptimizeOptions,
     ProblemFiles, default_error_space, time_limit,
 };
+use softshadow::scene::ToneCurve;
 
 use super::common::named;
 
@@ -41,20 +45,17 @@ pub struct SearchFlags {
     /// made within the limit too.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
-    /// How the target's values decode to linear light: srgb (pictures as cameras and editors
-    /// write them), or a number G (value^G; 1 takes the values as linear light, the behaviour
-    /// before colour management).
+    /// How the target's values decode to linear light: srgb, or a number G (value^G; 1: as
+    /// linear light) (docs/colour-management.md).
     #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb",
         allow_negative_numbers = true)]
     pub gamma: Transfer,
-    /// The space the error is minimised in: linear irradiance, sRGB-encoded values or CIE L*
-    /// (both linearised at the target, per-pixel weights; docs/colour-management.md). Default
-    /// srgb; linear with --method paper, which takes no other.
+    /// The space the error is minimised in. Default srgb; linear with --method paper, which
+    /// takes no other (docs/colour-management.md#error-spaces).
     #[arg(long, value_parser = named::<ErrorSpace>())]
     pub error_space: Option<ErrorSpace>,
-    /// Snap the scene's layer heights to LEGO plate multiples (3.2 mm) before optimising, so
-    /// the design is made at the heights the LEGO body holds it at (`export --lego` needs it;
-    /// `run --lego` exports for the LEGO body too).
+    /// Snap the scene's layer heights to LEGO plates (3.2 mm) before optimising, as the LEGO
+    /// body holds them (`export --lego` needs it; `run --lego` exports for the body too).
     #[arg(long)]
     pub lego: bool,
     /// The lights: the scene's light_model (emitter area, profile, falloff; the lego-lamp
@@ -111,23 +112,68 @@ impl SearchFlags {
     }
 }
 
-/// The printer bed of the export.
+/// The export's flags (`export`, `run`): build, frame and tabs, sheets, bed, LEDs, halftone.
 #[derive(Args, Debug)]
-pub struct BedFlag {
+pub struct ExportFlags {
+    /// Printed thickness of each layer in mm: the design's build fixes it (another value is
+    /// refused); 1.2 for a design without one (docs/fabrication.md#the-export-command).
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    thickness: Option<f64>,
+    /// Growth of every blocker square per side in mm (0 < g < half a cell), so diagonal
+    /// neighbours overlap; follows the build like --thickness, 0.2 without one.
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    growth: Option<f64>,
+    /// Least width in mm of the solid frame around the largest layer's cells (more than
+    /// --growth); every frame is solid out to the LEGO body's wall.
+    #[arg(long, value_name = "MM", default_value_t = 6.0)]
+    frame_width: f64,
+    /// Width of each of the four tabs that hold a layer in the LEGO body, in studs (8 mm each).
+    #[arg(long, value_name = "STUDS", default_value_t = 2)]
+    tab_size: usize,
+    /// Play per side between printed parts and LEGO in mm (tab width, stud holes), below 0.8.
+    #[arg(long, value_name = "MM", default_value_t = 0.15)]
+    clearance: f64,
+    /// Paper of the transparency sheets: a4, a3, letter, or WIDTHxHEIGHT in mm (e.g. 300x400).
+    #[arg(long, value_name = "PAGE", default_value = "a4", value_parser = str::parse::<Page>)]
+    page: Page,
+    /// Mirror the sheets left-right (for film printed with the ink facing the screen).
+    #[arg(long)]
+    mirror: bool,
     /// The printer's bed, WIDTHxDEPTH in mm (default 250x210): print/layers.3mf lays the
     /// layers and the coupon out on it, a plate per bed (print/plate-N.3mf); a layer larger
     /// than it is reported and left out; a bed given that no layer fits is refused.
     #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
-    pub bed: Option<Bed>,
+    bed: Option<Bed>,
+    #[command(flatten)]
+    leds: LedFlags,
+    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
+    /// per inch; every cell needs at least 8 dots a side.
+    #[arg(long, value_name = "DPI", default_value_t = halftone::DEFAULT_DPI)]
+    dpi: u32,
 }
 
-impl BedFlag {
-    /// Export settings with this bed, `lego` as given and every other setting its default.
-    pub fn settings(&self, lego: bool) -> ExportSettings {
+impl ExportFlags {
+    /// The export's settings: `lego` (`export --lego`, `run --lego`) and the film's tone curve
+    /// as read (`export --film-curve`).
+    pub fn settings(&self, lego: bool, film_curve: Option<ToneCurve>) -> ExportSettings {
         ExportSettings {
+            options: ExportOptions {
+                frame_width: self.frame_width,
+                tab_studs: self.tab_size,
+                clearance: self.clearance,
+                dpi: self.dpi,
+                film_curve,
+                ..ExportOptions::default()
+            },
+            build_flags: BuildFlags {
+                thickness: self.thickness,
+                growth: self.growth,
+            },
+            page: self.page,
+            mirror: self.mirror,
+            leds: self.leds.options(),
             lego,
             bed: self.bed,
-            ..ExportSettings::default()
         }
     }
 }

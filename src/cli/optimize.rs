@@ -1,15 +1,14 @@
-//! `softshadow optimize`: flags → an [`OptimizeRequest`] → [`pipeline::optimize`] (or, for a
-//! scene with light groups, [`lighting::optimize`]) with a progress bar, Ctrl-C and a time
-//! limit → the design folder with its convergence log.
+//! `softshadow optimize`: flags → an [`OptimizeRequest`] → its optimiser (the lightings' one for
+//! a scene with light groups) with a progress bar, Ctrl-C and a time limit → the design folder
+//! with its convergence log.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::optimize::lighting::LightingOptions;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{self, OptimizeOptions, OptimizeRequest, Prepared, ProblemFiles, lighting};
+use softshadow::pipeline::{OptimizeOptions, OptimizeRequest, ProblemFiles};
 
 use super::common::{commit, named, progress, show_step, warn};
 use super::flags::SearchFlags;
@@ -74,7 +73,9 @@ pub fn run(args: Args) -> Result<()> {
             edges: args.edges,
             fixed_layers: args.fixed_layer,
             init_layers: args.init_layer,
-            ..args.search.files(args.scene, args.preset.unwrap_or_default())
+            ..args
+                .search
+                .files(args.scene, args.preset.unwrap_or_default())
         },
         targets: args.target,
         output: args.output,
@@ -91,24 +92,12 @@ pub fn run(args: Args) -> Result<()> {
         },
         error_space: args.search.error_space,
     };
-    let prepared = request.prepare()?;
     let control = args.search.control()?;
+    let (prepared, warning) = request.prepare()?;
+    warn(warning);
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
-    let mut on_step = |s: &_| show_step(&bar, s);
-    let (files, summary) = match prepared {
-        Prepared::Single(problem, warning) => {
-            warn(warning);
-            let o = pipeline::optimize(&problem, &request.options, &control, &mut on_step);
-            (o.files(), o.summary().unwrap_or_default())
-        }
-        Prepared::Lightings(scene, targets, warning) => {
-            warn(warning);
-            let options = LightingOptions::default();
-            let o = lighting::optimize(&scene, targets, &options, &control, &mut on_step);
-            (o.files(), o.summary())
-        }
-    };
+    let (files, summary) = request.optimize(prepared, &control, &mut |s| show_step(&bar, s));
     bar.finish_and_clear();
     commit(&files, &request.output)?;
     for line in summary.lines() {

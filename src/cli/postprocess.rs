@@ -6,11 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 
-use softshadow::design::{input_files, read_design};
-use softshadow::pipeline::{self, Work, postprocess_summary, time_limit};
+use softshadow::pipeline::{self, Work, postprocess_summary, read_design_into, time_limit};
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
-
-use softshadow::input::check_output_dir;
 
 use super::common::{check_work, commit, say};
 
@@ -46,8 +43,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     options.check()?;
     let limit = time_limit(args.time_limit)?;
-    check_output_dir("-o", &args.output, &input_files(&args.design))?;
-    let design = read_design(&args.design)?;
+    let design = read_design_into(&args.design, &[], &args.output)?;
     if design.scene.has_groups() {
         anyhow::bail!(
             "{}: a design with light groups is not post-processed yet (its costs are one image's, not every lighting's); export its layers as they are",

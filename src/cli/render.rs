@@ -32,11 +32,8 @@ pub struct Args {
     /// lights down (Fig. 12 of the paper).
     #[arg(long, value_name = "DIR")]
     cumulative: Option<PathBuf>,
-    /// Render what the exported sheets print (a design on film): every gray layer as its
-    /// halftone at DPI, dot by dot, each light-to-pixel beam averaged over the pixel's area
-    /// (docs/halftone.md). With a target it prints the PSNR and SSIM of that (`psnr_db`), of
-    /// the continuous cells with the same beams (`cells_`) and of the optimiser's
-    /// point-sampled prediction (`continuous_`).
+    /// Render what the exported sheets print (a design on film), gray layers halftoned at DPI,
+    /// with its figures (docs/halftone.md#the-render-of-what-is-printed).
     #[arg(long, value_name = "DPI", requires = "design", conflicts_with_all = ["model", "cumulative"])]
     halftone: Option<u32>,
     /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).

@@ -15,7 +15,7 @@ use indicatif::ProgressBar;
 use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
 
 use super::common::{commit, progress, say, show_step, warn};
-use super::flags::{BedFlag, LedFlags, SearchFlags};
+use super::flags::{ExportFlags, SearchFlags};
 
 // Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
 #[derive(ClapArgs, Debug)]
@@ -37,9 +37,7 @@ pub struct Args {
     #[command(flatten)]
     search: SearchFlags,
     #[command(flatten)]
-    bed: BedFlag,
-    #[command(flatten)]
-    leds: LedFlags,
+    export: ExportFlags,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -57,10 +55,7 @@ pub fn run(args: Args) -> Result<()> {
         ..args.search.files(args.scene, preset)
     };
     let control = args.search.control()?;
-    let export = pipeline::ExportSettings {
-        leds: args.leds.options(),
-        ..args.bed.settings(args.search.lego)
-    };
+    let export = args.export.settings(args.search.lego, None);
     let limited = args.search.time_limit.is_some();
     let options = files.run_options(args.search.options(), export, limited);
     options.optimize.check().map_err(anyhow::Error::msg)?;

@@ -632,30 +632,16 @@ mod tests {
             rows: 2,
         };
         // Scene order: row 0 (top) = 0 1 2, row 1 = 3 4 5.
-        assert_eq!(
-            light_of_led(m, Wiring::RowMajor, Corner::TopLeft),
-            [0, 1, 2, 3, 4, 5]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::TopLeft),
-            [0, 1, 2, 5, 4, 3]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::TopRight),
-            [2, 1, 0, 3, 4, 5]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::BottomLeft),
-            [3, 4, 5, 2, 1, 0]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::RowMajor, Corner::BottomRight),
-            [5, 4, 3, 2, 1, 0]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::BottomRight),
-            [5, 4, 3, 0, 1, 2]
-        );
+        for (wiring, first, order) in [
+            (Wiring::RowMajor, Corner::TopLeft, [0, 1, 2, 3, 4, 5]),
+            (Wiring::Serpentine, Corner::TopLeft, [0, 1, 2, 5, 4, 3]),
+            (Wiring::Serpentine, Corner::TopRight, [2, 1, 0, 3, 4, 5]),
+            (Wiring::Serpentine, Corner::BottomLeft, [3, 4, 5, 2, 1, 0]),
+            (Wiring::RowMajor, Corner::BottomRight, [5, 4, 3, 2, 1, 0]),
+            (Wiring::Serpentine, Corner::BottomRight, [5, 4, 3, 0, 1, 2]),
+        ] {
+            assert_eq!(light_of_led(m, wiring, first), order, "{wiring} {first:?}");
+        }
     }
 
     #[test]

@@ -90,6 +90,16 @@ impl Body {
             (2 * self.half_um[1] / STUD_UM + 2) as usize,
         ]
     }
+
+    /// The centre in mm.
+    pub fn center_mm(&self) -> [f64; 2] {
+        self.center_um.map(|v| v as f64 / 1000.0)
+    }
+
+    /// Half the inner size in mm.
+    pub fn half_mm(&self) -> [f64; 2] {
+        self.half_um.map(|v| v as f64 / 1000.0)
+    }
 }
 
 /// How far one layer moved when its height was snapped to a plate multiple.
@@ -331,10 +341,7 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
         ));
     }
     let wall_top = p as f64 * PLATE;
-    let inner = [
-        2.0 * body.half_um[0] as f64 / 1000.0,
-        2.0 * body.half_um[1] as f64 / 1000.0,
-    ];
+    let inner = body.half_mm().map(|h| 2.0 * h);
     if let Some(s) = led_panel
         && (s[0] > inner[0] + 2.0 * STUD || s[1] > inner[1] + 2.0 * STUD)
     {
@@ -361,10 +368,7 @@ pub fn plan(scene: &Scene, body: &Body, opts: &ExportOptions) -> Plan {
     Plan {
         body_inner_mm: inner,
         body_outer_mm: [inner[0] + 2.0 * STUD, inner[1] + 2.0 * STUD],
-        body_center_mm: [
-            body.center_um[0] as f64 / 1000.0,
-            body.center_um[1] as f64 / 1000.0,
-        ],
+        body_center_mm: body.center_mm(),
         courses,
         led_z_mm: led_z,
         wall_top_mm: wall_top,

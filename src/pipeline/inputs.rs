@@ -301,14 +301,7 @@ impl RenderFiles {
             (Some(d), _) => Ok(read_design(d)?),
             (None, Some(scene)) => {
                 let (scene, layers) = read_scene_layers(scene, &self.layers)?;
-                Ok(Design {
-                    gray: Vec::new(),
-                    scene,
-                    layers,
-                    target: None,
-                    provenance: Default::default(),
-                    extra: Default::default(),
-                })
+                Ok(Design::binary(scene, layers, None))
             }
             (None, None) => Err(InputError::Refused(
                 "give a design (--design) or a scene (--scene)".into(),

@@ -3,16 +3,20 @@
 //! which flags it refuses, how many targets it needs, where each output goes — so that the
 //! command line is flag parsing and these calls, and the decisions have unit tests.
 //!
-//! [`OptimizeRequest::prepare`] and [`RenderRequest::read`] check the outputs and read the
-//! inputs (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]); nothing else here
+//! [`OptimizeRequest::prepare`], [`RenderRequest::read`] and [`read_design_into`] check the
+//! outputs and read the inputs (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]); nothing else here
 //! reads a file, and nothing writes one.
 
 use std::path::{Path, PathBuf};
 
+use crate::atomic::FileSet;
 use crate::colour::Transfer;
-use crate::design::{Design, LightingDesign, LightingTarget, read_lighting_design};
+use crate::design::{
+    Design, LightingDesign, LightingTarget, input_files, read_design, read_lighting_design,
+};
 use crate::input::{InputError, check_output_dir, check_output_file};
-use crate::optimize::Problem;
+use crate::optimize::lighting::LightingOptions;
+use crate::optimize::{Control, Problem, Step};
 use crate::scene::Scene;
 
 use super::estimate::{Estimate, Work, estimate};
@@ -40,6 +44,16 @@ pub fn estimate_scene(scene: &Scene, work: Work) -> Estimate {
     }
 }
 
+/// What `export` and `postprocess` do before any work: check the output folder `out` (`-o`)
+/// against the design at `path` and the `others` files read with it (`export --film-curve`),
+/// then read the design, so that a refused output reads nothing.
+pub fn read_design_into(path: &Path, others: &[PathBuf], out: &Path) -> Result<Design, InputError> {
+    let mut inputs = input_files(path);
+    inputs.extend_from_slice(others);
+    check_output_dir("-o", out, &inputs)?;
+    Ok(read_design(path)?)
+}
+
 /// What `optimize` is asked: the inputs by path (`files.target` unset: the pictures are
 /// `targets`), the output folder, the options, and the error space as given (`None`: the
 /// method's [`default_error_space`]), which a scene with light groups needs to tell apart.
@@ -53,22 +67,22 @@ pub struct OptimizeRequest {
     pub error_space: Option<ErrorSpace>,
 }
 
-/// An [`OptimizeRequest`] checked and read, ready for its optimiser, with the estimate's
-/// warning, if any.
+/// An [`OptimizeRequest`] checked and read, ready for its optimiser.
 #[derive(Debug)]
 pub enum Prepared {
     /// One target: [`optimize`](super::optimize).
-    Single(Problem, Option<String>),
+    Single(Problem),
     /// A scene with light groups and one target per lighting:
     /// [`lighting::optimize`](super::lighting::optimize).
-    Lightings(Scene, Vec<LightingTarget>, Option<String>),
+    Lightings(Scene, Vec<LightingTarget>),
 }
 
 impl OptimizeRequest {
     /// Read the scene; then, for a scene with light groups, refuse the flags its optimiser does
     /// not take, check the output and the work and read one target per lighting; else check
     /// the options and read the one target's problem ([`ProblemFiles::prepare`]).
-    pub fn prepare(&self) -> Result<Prepared, InputError> {
+    /// Returns it with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(Prepared, Option<String>), InputError> {
         let scene = self.files.read_scene()?;
         if scene.has_groups() {
             if let Some(flag) = self.refused_with_groups() {
@@ -83,7 +97,7 @@ impl OptimizeRequest {
                 .checked()
                 .map_err(InputError::Refused)?;
             let targets = lighting::read_targets(&scene, &self.targets, self.files.gamma)?;
-            return Ok(Prepared::Lightings(scene, targets, warning));
+            return Ok((Prepared::Lightings(scene, targets), warning));
         }
         let [target] = self.targets.as_slice() else {
             return Err(InputError::Refused(format!(
@@ -97,7 +111,28 @@ impl OptimizeRequest {
             ..self.files.clone()
         };
         let (problem, warning) = files.prepare(&self.output, Work::Optimize, &self.options)?;
-        Ok(Prepared::Single(problem, warning))
+        Ok((Prepared::Single(problem), warning))
+    }
+
+    /// Run the optimiser that `prepared` needs, reporting each step to `on_step`: the design
+    /// folder's files (with the convergence log) and the summary, a line per lighting.
+    pub fn optimize(
+        &self,
+        prepared: Prepared,
+        control: &Control,
+        on_step: &mut dyn FnMut(&Step),
+    ) -> (FileSet, String) {
+        match prepared {
+            Prepared::Single(problem) => {
+                let o = super::optimize(&problem, &self.options, control, on_step);
+                (o.files(), o.summary().unwrap_or_default())
+            }
+            Prepared::Lightings(scene, targets) => {
+                let options = LightingOptions::default();
+                let o = lighting::optimize(&scene, targets, &options, control, on_step);
+                (o.files(), o.summary())
+            }
+        }
     }
 
     /// The first flag given that the optimiser of a scene with light groups does not take: it
@@ -119,7 +154,10 @@ impl OptimizeRequest {
             ),
             (f.flatten, "--flatten"),
         ];
-        refused.iter().find(|(given, _)| *given).map(|(_, flag)| *flag)
+        refused
+            .iter()
+            .find(|(given, _)| *given)
+            .map(|(_, flag)| *flag)
     }
 }
 
@@ -171,7 +209,7 @@ pub struct RenderedFile {
 /// Everything `render` writes: the cumulative folder (when asked for), then the images.
 #[derive(Debug, Clone)]
 pub struct RenderOutput {
-    pub cumulative: Option<(PathBuf, crate::atomic::FileSet)>,
+    pub cumulative: Option<(PathBuf, FileSet)>,
     pub images: Vec<RenderedFile>,
 }
 
@@ -362,7 +400,10 @@ mod tests {
     fn lightings_are_written_beside_the_output() {
         let p = lighting_output(Path::new("dir/shadow.png"), 3);
         assert_eq!(p, PathBuf::from("dir/shadow-03.png"));
-        assert_eq!(lighting_output(Path::new("x.png"), 0), PathBuf::from("x-00.png"));
+        assert_eq!(
+            lighting_output(Path::new("x.png"), 0),
+            PathBuf::from("x-00.png")
+        );
     }
 
     #[test]

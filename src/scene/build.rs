@@ -373,51 +373,55 @@ mod tests {
     #[test]
     fn each_rule_is_refused_naming_its_field() {
         // small: cells of 9.375 mm (half 4.6875), layers at 100, 200, 300 mm, lights at 1200.
-        refused(
-            r#"{"printed": {"thickness": 1.2, "growth": -0.1}}"#,
-            "build.printed.growth",
-            "at least 0",
-        );
-        refused(
-            r#"{"printed": {"thickness": 1.2, "growth": 4.6875}}"#,
-            "build.printed.growth",
-            "half the smallest cell",
-        );
-        refused(
-            r#"{"printed": {"thickness": 0, "growth": 0.2}}"#,
-            "build.printed.thickness",
-            "positive",
-        );
-        refused(
-            r#"{"printed": {"thickness": -1, "growth": 0.2}}"#,
-            "build.printed.thickness",
-            "positive",
-        );
-        refused(
-            r#"{"printed": {"thickness": 100, "growth": 0.2}}"#,
-            "build.printed.thickness",
-            "thicker than the gap",
-        );
-        refused(
-            r#"{"film": {"thickness": 0, "blocker_transmittance": 0.05}}"#,
-            "build.film.thickness",
-            "positive",
-        );
-        refused(
-            r#"{"film": {"thickness": 100, "blocker_transmittance": 0.05}}"#,
-            "build.film.thickness",
-            "thicker than the gap",
-        );
-        refused(
-            r#"{"film": {"thickness": 0.1, "blocker_transmittance": 1}}"#,
-            "build.film.blocker_transmittance",
-            "less than 1",
-        );
-        refused(
-            r#"{"film": {"thickness": 0.1, "blocker_transmittance": -0.01}}"#,
-            "build.film.blocker_transmittance",
-            "at least 0",
-        );
+        for (build, field, rule) in [
+            (
+                r#"{"printed": {"thickness": 1.2, "growth": -0.1}}"#,
+                "build.printed.growth",
+                "at least 0",
+            ),
+            (
+                r#"{"printed": {"thickness": 1.2, "growth": 4.6875}}"#,
+                "build.printed.growth",
+                "half the smallest cell",
+            ),
+            (
+                r#"{"printed": {"thickness": 0, "growth": 0.2}}"#,
+                "build.printed.thickness",
+                "positive",
+            ),
+            (
+                r#"{"printed": {"thickness": -1, "growth": 0.2}}"#,
+                "build.printed.thickness",
+                "positive",
+            ),
+            (
+                r#"{"printed": {"thickness": 100, "growth": 0.2}}"#,
+                "build.printed.thickness",
+                "thicker than the gap",
+            ),
+            (
+                r#"{"film": {"thickness": 0, "blocker_transmittance": 0.05}}"#,
+                "build.film.thickness",
+                "positive",
+            ),
+            (
+                r#"{"film": {"thickness": 100, "blocker_transmittance": 0.05}}"#,
+                "build.film.thickness",
+                "thicker than the gap",
+            ),
+            (
+                r#"{"film": {"thickness": 0.1, "blocker_transmittance": 1}}"#,
+                "build.film.blocker_transmittance",
+                "less than 1",
+            ),
+            (
+                r#"{"film": {"thickness": 0.1, "blocker_transmittance": -0.01}}"#,
+                "build.film.blocker_transmittance",
+                "at least 0",
+            ),
+        ] {
+            refused(build, field, rule);
+        }
     }
 
     #[test]

@@ -1069,9 +1069,13 @@ fn run_holds_its_time_limit_post_processing_included() {
     );
     ok(&out);
     let render = render_seconds(tmp.path(), "r/postprocess");
-    // A run that is out of time still renders about four times for a valid design: the
-    // optimised design's shadow, post-processing's engine, the final shadow and the export's;
-    // the report's tolerance section (23 renders here) is left out. Before, 111 s here.
+    // Out of time, a run still builds post-processing's engine (which also gives the
+    // optimised design's shadow) and runs its indecisive test, about two renders; the final
+    // shadow comes from that engine, the export reuses it, and the report leaves out its
+    // tolerance section (23 renders here). The bound allows three times those two renders,
+    // plus 3 s for the export's meshes, sheets and glTF and the process: slack for a loaded
+    // 2-core machine, so this catches a run that ignores its limit, not a slow one (the
+    // measured overruns: docs/reliability.md). Before the limit covered every stage, 111 s.
     assert!(
         wall <= 1.1 + 6.0 * render + 3.0,
         "run --time-limit 1 took {wall:.1} s, one render {render:.1} s"

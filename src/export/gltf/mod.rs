@@ -78,7 +78,6 @@ mod tests {
     use crate::render::Renderer;
     use crate::render::Shadow;
     use crate::scene::preset;
-    use serde_json::Map;
 
     /// A closed box [x0, x1] × [y0, y1] × [0, t], outward counter-clockwise faces.
     pub(crate) fn box_mesh(x0: f64, x1: f64, y0: f64, y1: f64, t: f64) -> TriMesh {
@@ -127,14 +126,7 @@ mod tests {
             })
             .collect();
         let shadow = Renderer::new(&scene).physical(&layers);
-        let d = Design {
-            gray: Vec::new(),
-            scene,
-            layers,
-            target: None,
-            provenance: Map::new(),
-            extra: Map::new(),
-        };
+        let d = Design::binary(scene, layers, None);
         (d, meshes, shadow)
     }
 

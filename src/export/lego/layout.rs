@@ -148,14 +148,7 @@ struct Side {
 /// the ±x sides between them; odd courses the other way, so corners interlock.
 fn sides(body: &Body, even: bool) -> [Side; 4] {
     let [sx, sy] = body.outer_studs();
-    let (cx, cy) = (
-        body.center_um[0] as f64 / 1000.0,
-        body.center_um[1] as f64 / 1000.0,
-    );
-    let (hx, hy) = (
-        body.half_um[0] as f64 / 1000.0,
-        body.half_um[1] as f64 / 1000.0,
-    );
+    let ([cx, cy], [hx, hy]) = (body.center_mm(), body.half_mm());
     let h = STUD / 2.0;
     let along_x = |y: f64, full: bool| Side {
         along_x: true,
@@ -479,14 +472,7 @@ fn ledge_span(lo: f64, n: usize, reach: f64) -> Option<[f64; 2]> {
 
 /// Place the ledge's parts on the four sides (the ledge course's plates are the wall's).
 fn ledge_parts(body: &Body, l: &Ledge, number: usize, out: &mut Vec<Brick>) {
-    let c = [
-        body.center_um[0] as f64 / 1000.0,
-        body.center_um[1] as f64 / 1000.0,
-    ];
-    let h = [
-        body.half_um[0] as f64 / 1000.0,
-        body.half_um[1] as f64 / 1000.0,
-    ];
+    let (c, h) = (body.center_mm(), body.half_mm());
     let snot = parts::find("snot", 1, 4).expect("the side-stud brick is standard");
     let plate = parts::find("plate", 2, 4).expect("2×4 plates are standard");
     let tile = parts::find("tile", 1, 4).expect("1×4 tiles are standard");
@@ -545,14 +531,7 @@ fn ledge_parts(body: &Body, l: &Ledge, number: usize, out: &mut Vec<Brick>) {
 /// lowest plate the ledge course may take (above every layer's course and bridge), `top` the
 /// wall's top in plates.
 pub fn choose_ledge(body: &Body, panel: &Panel, lowest: usize, top: usize) -> Option<Ledge> {
-    let c = [
-        body.center_um[0] as f64 / 1000.0,
-        body.center_um[1] as f64 / 1000.0,
-    ];
-    let h = [
-        body.half_um[0] as f64 / 1000.0,
-        body.half_um[1] as f64 / 1000.0,
-    ];
+    let (c, h) = (body.center_mm(), body.half_mm());
     let rest = panel.rest_z() / PLATE;
     let frac = rest - rest.floor();
     // On a plate multiple (tile on the side-stud row) or half one above (upper row).
@@ -724,10 +703,7 @@ pub fn beams(
     out: &mut Vec<Brick>,
 ) -> Mount {
     let [sx, _] = body.outer_studs();
-    let cx = body.center_um[0] as f64 / 1000.0;
-    let cy = body.center_um[1] as f64 / 1000.0;
-    let hx = body.half_um[0] as f64 / 1000.0;
-    let hy = body.half_um[1] as f64 / 1000.0;
+    let ([cx, cy], [hx, hy]) = (body.center_mm(), body.half_mm());
     // 2-wide beam centres lie on a stud boundary of the ±x walls (cy − hy + 8j).
     let want = panel_mm[1] / 4.0;
     let j = ((want + hy) / STUD).round();

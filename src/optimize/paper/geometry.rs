@@ -333,59 +333,23 @@ impl Geometry {
     /// For layer k: `G[cell] = Σ_p n_p(cell)·R_p`, the correlation of the residual `R` (per
     /// pixel) with every cell's footprint.
     pub fn correlate(&self, k: usize, residual: &[f64]) -> Vec<f64> {
-        let (nx, ny) = (self.nx, self.ny);
-        let [cols, rows] = self.cells[k];
-        match &self.kind {
-            Kind::Grid { axes, .. } => {
-                let (ax, ay) = &axes[k];
-                // M = R · NX (pixel rows × cell columns), then G = NYᵀ · M.
-                let mut m = vec![0.0f64; ny * cols];
-                m.par_chunks_mut(cols).enumerate().for_each(|(j, out)| {
-                    let rrow = &residual[j * nx..(j + 1) * nx];
-                    for (c, o) in out.iter_mut().enumerate() {
-                        *o = ax
-                            .inc
-                            .of_cell(c)
-                            .iter()
-                            .map(|&(i, n)| n as f64 * rrow[i as usize])
-                            .sum();
-                    }
-                });
-                let mut g = vec![0.0f64; rows * cols];
-                g.par_chunks_mut(cols).enumerate().for_each(|(r, out)| {
-                    for &(j, n) in ay.inc.of_cell(r) {
-                        let src = &m[j as usize * cols..(j as usize + 1) * cols];
-                        let n = n as f64;
-                        for (o, s) in out.iter_mut().zip(src) {
-                            *o += n * s;
-                        }
-                    }
-                });
-                g
-            }
-            Kind::Points(incs) => {
-                let inc = &incs[k];
-                (0..rows * cols)
-                    .into_par_iter()
-                    .map(|c| {
-                        inc.of_cell(c)
-                            .iter()
-                            .map(|&(p, n)| n as f64 * residual[p as usize])
-                            .sum()
-                    })
-                    .collect()
-            }
-        }
+        self.correlate_by(k, residual, |n| n as f64)
     }
 
     /// For layer k: `Σ_p n_p(cell)²·v_p` per cell (the quadratic term of a pixel-weighted ΔE).
     pub fn correlate_squared(&self, k: usize, values: &[f64]) -> Vec<f64> {
+        self.correlate_by(k, values, |n| (n as f64) * (n as f64))
+    }
+
+    /// For layer k: `Σ_p w(n_p(cell))·v_p` per cell. A grid's incidence is the product of its
+    /// axes' (`n = n_x·n_y`), and so is `w` of it for the two weights above (`n`, `n²`).
+    fn correlate_by(&self, k: usize, values: &[f64], w: impl Fn(u32) -> f64 + Sync) -> Vec<f64> {
         let (nx, ny) = (self.nx, self.ny);
         let [cols, rows] = self.cells[k];
-        let sq = |n: u32| (n as f64) * (n as f64);
         match &self.kind {
             Kind::Grid { axes, .. } => {
                 let (ax, ay) = &axes[k];
+                // M = V · W(NX) (pixel rows × cell columns), then G = W(NY)ᵀ · M.
                 let mut m = vec![0.0f64; ny * cols];
                 m.par_chunks_mut(cols).enumerate().for_each(|(j, out)| {
                     let vrow = &values[j * nx..(j + 1) * nx];
@@ -394,7 +358,7 @@ impl Geometry {
                             .inc
                             .of_cell(c)
                             .iter()
-                            .map(|&(i, n)| sq(n) * vrow[i as usize])
+                            .map(|&(i, n)| w(n) * vrow[i as usize])
                             .sum();
                     }
                 });
@@ -402,7 +366,7 @@ impl Geometry {
                 g.par_chunks_mut(cols).enumerate().for_each(|(r, out)| {
                     for &(j, n) in ay.inc.of_cell(r) {
                         let src = &m[j as usize * cols..(j as usize + 1) * cols];
-                        let n = sq(n);
+                        let n = w(n);
                         for (o, s) in out.iter_mut().zip(src) {
                             *o += n * s;
                         }
@@ -417,7 +381,7 @@ impl Geometry {
                     .map(|c| {
                         inc.of_cell(c)
                             .iter()
-                            .map(|&(p, n)| sq(n) * values[p as usize])
+                            .map(|&(p, n)| w(n) * values[p as usize])
                             .sum()
                     })
                     .collect()
