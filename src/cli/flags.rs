@@ -139,9 +139,8 @@ pub struct ExportFlags {
     /// Mirror the sheets left-right (for film printed with the ink facing the screen).
     #[arg(long)]
     mirror: bool,
-    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210): print/layers.3mf lays the
-    /// layers and the coupon out on it, a plate per bed (print/plate-N.3mf); a layer larger
-    /// than it is reported and left out; a bed given that no layer fits is refused.
+    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210), a plate of print/ per bed
+    /// (docs/fabrication.md#the-3mf-print-project).
     #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
     bed: Option<Bed>,
     #[command(flatten)]
@@ -189,9 +188,8 @@ pub struct LedFlags {
     /// top-left, top-right, bottom-left or bottom-right; rows run along x. Grid lights only.
     #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
     led_first: Corner,
-    /// The most the LEDs may draw together, in A: the sketch dims every lighting alike so the
-    /// worst stays under it, and the bill of materials sizes the 5 V supply from it [default:
-    /// 4 A per started 256 LEDs]
+    /// The most the LEDs may draw together, in A; the supply is sized from it (docs/leds.md)
+    /// [default: 4 A per started 256 LEDs]
     #[arg(long, value_name = "A", allow_negative_numbers = true)]
     max_current: Option<f64>,
     /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
