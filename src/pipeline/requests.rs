@@ -407,6 +407,50 @@ mod tests {
     }
 
     #[test]
+    fn a_groups_design_renders_every_lighting_beside_the_output_and_refuses_other_models() {
+        let scene = crate::scene::preset("lego-lamp-halves").unwrap();
+        let layers = crate::testkit::layers_from(&scene, crate::testkit::comb);
+        let design = crate::testkit::design(scene.clone(), layers);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("d");
+        let renderer = crate::render::Renderer::new(&scene);
+        design.to_files(&renderer).commit(&dir).unwrap();
+        let mut request = RenderRequest {
+            files: RenderFiles {
+                design: Some(dir),
+                ..RenderFiles::default()
+            },
+            output: tmp.path().join("s.png"),
+            model: Model::Ideal,
+            cumulative: None,
+            halftone: None,
+            lights: LightsChoice::Model,
+        };
+        let e = request.read().unwrap_err().to_string();
+        assert!(e.contains("only its physical image per lighting"), "{e}");
+        request.model = Model::Physical;
+        let input = request.read().unwrap();
+        assert!(matches!(
+            input,
+            RenderInput::Lightings {
+                with_targets: false,
+                ..
+            }
+        ));
+        let out = request.render(&input).unwrap();
+        assert!(out.cumulative.is_none());
+        let n = scene.lighting_count();
+        assert_eq!(out.images.len(), n);
+        for (l, image) in out.images.iter().enumerate() {
+            assert_eq!(image.path, tmp.path().join(format!("s-{l:02}.png")));
+            assert_eq!(
+                image.text,
+                format!("lighting {l}: {}\n", image.path.display())
+            );
+        }
+    }
+
+    #[test]
     fn blank_targets_are_one_per_lighting_coloured_where_the_lighting_is() {
         let scene = crate::scene::preset("lego-lamp-rgb3").unwrap();
         let d = blank_targets(Design::binary(scene.clone(), Vec::new(), None));
