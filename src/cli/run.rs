@@ -12,22 +12,13 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{
-    self, DEFAULT_PRESET, Effort, Layers, Method, ProblemFiles, Progress, Work,
-};
+use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
 
 use super::common::{commit, progress, say, show_step, warn};
-use super::flags::{BedFlag, SearchFlags};
+use super::flags::{ExportFlags, SearchFlags};
 
-// Where `run` differs from `optimize` in the shared flags: its limit covers every stage, and its
-// optimiser flags keep their short help, value names and `FromStr` messages.
+// Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
 #[derive(ClapArgs, Debug)]
-#[command(mut_arg("method", |a| a.value_parser(str::parse::<Method>)
-    .help("Optimiser: exact (default) or paper")))]
-#[command(mut_arg("effort", |a| a.value_name("LEVEL").value_parser(str::parse::<Effort>)
-    .help("Search effort of the exact method: fast, default or best (best runs to --time-limit)")))]
-#[command(mut_arg("layers", |a| a.value_name("KIND").value_parser(str::parse::<Layers>)
-    .help("Layer kind: binary (default) or gray film cells (film builds or none)")))]
 #[command(mut_arg("time_limit", |a| a.help("Seconds the whole run may take, post-processing \
     included (without it: none, but 40 s for the optimiser with the default lego-lamp preset)")))]
 pub struct Args {
@@ -46,17 +37,7 @@ pub struct Args {
     #[command(flatten)]
     search: SearchFlags,
     #[command(flatten)]
-    bed: BedFlag,
-    #[command(flatten)]
-    leds: super::export::LedFlags,
-    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
-    /// per inch; every cell needs at least 8 dots a side.
-    #[arg(long, value_name = "DPI", default_value_t = softshadow::export::halftone::DEFAULT_DPI)]
-    dpi: u32,
-    /// Export gray layers as STL slabs thresholded at LEVEL (a cell below it is a blocker),
-    /// for builds that print solid cells; without it such an export is refused.
-    #[arg(long, value_name = "LEVEL")]
-    threshold_gray: Option<u8>,
+    export: ExportFlags,
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -68,23 +49,13 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
+    let preset = args.preset.unwrap_or(DEFAULT_PRESET.into());
     let files = ProblemFiles {
-        scene: args.scene,
-        preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
-        lego: args.search.lego,
         target: args.target,
-        gamma: args.search.gamma,
-        lights: args.search.lights,
-        flatten: args.search.flatten,
-        ..ProblemFiles::default()
+        ..args.search.files(args.scene, preset)
     };
     let control = args.search.control()?;
-    let mut export = pipeline::ExportSettings {
-        leds: args.leds.options(),
-        threshold_gray: args.threshold_gray,
-        ..args.bed.settings(args.search.lego)
-    };
-    export.options.dpi = args.dpi;
+    let export = args.export.settings(args.search.lego, None);
     let limited = args.search.time_limit.is_some();
     let options = files.run_options(args.search.options(), export, limited);
     options.optimize.check().map_err(anyhow::Error::msg)?;

@@ -128,6 +128,18 @@ impl FromStr for Corner {
     }
 }
 
+/// `--white-balance R,G,B`: three numbers (each then checked to be in (0, 1] with the other
+/// options).
+pub fn parse_white_balance(s: &str) -> Result<[f64; 3], String> {
+    let bad = || format!("{s:?} is not three numbers R,G,B (e.g. 1,0.9,0.8)");
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| bad())?;
+    <[f64; 3]>::try_from(v).map_err(|_| bad())
+}
+
 /// How the LEDs are wired and driven.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LedOptions {
@@ -605,36 +617,31 @@ mod tests {
     }
 
     #[test]
+    fn white_balance_is_three_numbers() {
+        assert_eq!(parse_white_balance("1, 0.9,0.8"), Ok([1.0, 0.9, 0.8]));
+        for bad in ["1,1", "1,1,1,1", "1,x,1", ""] {
+            let e = parse_white_balance(bad).unwrap_err();
+            assert!(e.contains("is not three numbers R,G,B"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn serpentine_order_on_a_3_by_2_panel() {
         let m = Layout::Matrix {
             columns: 3,
             rows: 2,
         };
         // Scene order: row 0 (top) = 0 1 2, row 1 = 3 4 5.
-        assert_eq!(
-            light_of_led(m, Wiring::RowMajor, Corner::TopLeft),
-            [0, 1, 2, 3, 4, 5]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::TopLeft),
-            [0, 1, 2, 5, 4, 3]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::TopRight),
-            [2, 1, 0, 3, 4, 5]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::BottomLeft),
-            [3, 4, 5, 2, 1, 0]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::RowMajor, Corner::BottomRight),
-            [5, 4, 3, 2, 1, 0]
-        );
-        assert_eq!(
-            light_of_led(m, Wiring::Serpentine, Corner::BottomRight),
-            [5, 4, 3, 0, 1, 2]
-        );
+        for (wiring, first, order) in [
+            (Wiring::RowMajor, Corner::TopLeft, [0, 1, 2, 3, 4, 5]),
+            (Wiring::Serpentine, Corner::TopLeft, [0, 1, 2, 5, 4, 3]),
+            (Wiring::Serpentine, Corner::TopRight, [2, 1, 0, 3, 4, 5]),
+            (Wiring::Serpentine, Corner::BottomLeft, [3, 4, 5, 2, 1, 0]),
+            (Wiring::RowMajor, Corner::BottomRight, [5, 4, 3, 2, 1, 0]),
+            (Wiring::Serpentine, Corner::BottomRight, [5, 4, 3, 0, 1, 2]),
+        ] {
+            assert_eq!(light_of_led(m, wiring, first), order, "{wiring} {first:?}");
+        }
     }
 
     #[test]
