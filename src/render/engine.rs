@@ -39,7 +39,7 @@
 
 use rayon::prelude::*;
 
-use super::tables::{Model, Span, Tables};
+use super::tables::{Model, Span, Tables, Weights};
 use crate::grid::LayerGrid;
 use crate::scene::Scene;
 
@@ -771,8 +771,8 @@ impl Engine {
 
     /// Value of pixel (i, j) on the current state.
     fn pixel_value(&self, i: usize, j: usize) -> f64 {
-        if let Some(wt) = &self.t.weight {
-            return self.pixel_value_weighted(wt, i, j);
+        if self.t.weights.is_some() {
+            return self.pixel_value_weighted(i, j);
         }
         match &self.grid {
             Some(g) => {
@@ -888,7 +888,7 @@ impl Engine {
         let cols = self.layers[k].cols;
         let (c, r) = (cell % cols, cell / cols);
         let blocker = self.layers[k].blocker[cell];
-        if let (Some(wt), Some(g)) = (&self.t.weight, &self.grid) {
+        if let (Some(wt), Some(g)) = (GridW::of(&self.t), &self.grid) {
             return self.grid_cell_rays_weighted(g, wt, k, c, r, blocker, out);
         }
         let n = self.layers.len();
@@ -917,7 +917,7 @@ impl Engine {
                 let (i0, i1) = self.foot_i[k][c];
                 let (j0, j1) = self.foot_j[k][r];
                 // Ray weights of the light model (1 for ideal lights, summed as exact integers).
-                let wt = self.t.weight.as_deref();
+                let wt = point_weights(&self.t);
                 let nl = self.lights;
                 let mut acc = vec![0.0f64; slots];
                 for j in j0 as usize..j1 as usize {
@@ -1215,13 +1215,14 @@ impl Engine {
 
 impl Engine {
     /// [`Engine::pixel_value`] under a light model: the weighted sum of the pixel's rays.
-    fn pixel_value_weighted(&self, wt: &[f64], i: usize, j: usize) -> f64 {
+    fn pixel_value_weighted(&self, i: usize, j: usize) -> f64 {
         let n = self.layers.len();
-        match &self.grid {
-            Some(g) => weighted_pixel(&self.t, wt, &self.pow, n, i, j, |h, jb, w| {
+        match (&self.grid, GridW::of(&self.t)) {
+            (Some(g), Some(wt)) => weighted_pixel(&self.t, wt, &self.pow, n, i, j, |h, jb, w| {
                 own_word(&self.t, g, h, jb, i, w)
             }),
-            None => {
+            _ => {
+                let wt = point_weights(&self.t).expect("a light model's ray weights");
                 let p = j * self.nx + i;
                 let nl = self.lights;
                 (0..nl)
@@ -1243,7 +1244,7 @@ impl Engine {
     fn grid_cell_rays_weighted(
         &self,
         g: &Grid,
-        wt: &[f64],
+        wt: GridW,
         k: usize,
         c: usize,
         r: usize,
@@ -1251,7 +1252,7 @@ impl Engine {
         out: &mut Vec<(u32, f64)>,
     ) {
         let t = &self.t;
-        let (nx, na, nb, nw, slabs) = (t.nx, t.na, t.nb, t.words(), t.slabs());
+        let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
         let single = t.model.single_cell();
         let lt = &g.layers[k];
         let ents = lt.ct_start[c]..lt.ct_start[c + 1];
@@ -1327,13 +1328,13 @@ impl Engine {
                         if base_v == 0 {
                             continue;
                         }
-                        let ws = &wt[(jb * nx + i) * na + w * 64..];
+                        let (vr, cls) = wt.at(jb, i, w);
                         if slots == 1 {
                             let mut v = base_v;
                             for &o in &others {
                                 v &= own_word(t, g, o, jb, i, w);
                             }
-                            acc[x] += weigh(v, ws);
+                            acc[x] += weigh(v, vr, cls);
                         } else {
                             cnt.fill(0);
                             cnt[0] = base_v;
@@ -1345,7 +1346,7 @@ impl Engine {
                                 cnt[0] &= ow;
                             }
                             for m in 0..slots {
-                                acc[x * slots + m] += weigh(cnt[m], ws);
+                                acc[x * slots + m] += weigh(cnt[m], vr, cls);
                             }
                         }
                     }
@@ -1366,12 +1367,55 @@ impl Engine {
     }
 }
 
-/// Σ of the weights of the set bits of `word`; `ws[a]` is the weight of bit a.
+/// The grid path's per-ray weights ([`Weights::Grid`]) as slices.
+#[derive(Clone, Copy)]
+struct GridW<'a> {
+    row: &'a [u32],
+    col: &'a [u32],
+    value: &'a [f64],
+    na: usize,
+}
+
+impl<'a> GridW<'a> {
+    /// The grid weights of a light model, `None` for ideal lights or the point path.
+    fn of(t: &'a Tables) -> Option<GridW<'a>> {
+        match t.weights.as_deref() {
+            Some(Weights::Grid { row, col, value }) => Some(GridW {
+                row,
+                col,
+                value,
+                na: t.na,
+            }),
+            _ => None,
+        }
+    }
+
+    /// For light row `jb = j·nb + b`: its row of class weights, and the column classes of the
+    /// light columns of word w at pixel column i.
+    #[inline(always)]
+    fn at(&self, jb: usize, i: usize, w: usize) -> (&'a [f64], &'a [u32]) {
+        (
+            &self.value[self.row[jb] as usize..],
+            &self.col[i * self.na + w * 64..(i + 1) * self.na],
+        )
+    }
+}
+
+/// The point path's per-ray weights (`p·L + l`), `None` for ideal lights or the grid path.
+fn point_weights(t: &Tables) -> Option<&[f64]> {
+    match t.weights.as_deref() {
+        Some(Weights::Point(w)) => Some(w),
+        _ => None,
+    }
+}
+
+/// Σ of the weights of the set bits of `word`, in ascending bit order: bit a weighs
+/// `vr[cls[a]]` (one light row's class weights, one word's column classes).
 #[inline]
-fn weigh(mut word: u64, ws: &[f64]) -> f64 {
+fn weigh(mut word: u64, vr: &[f64], cls: &[u32]) -> f64 {
     let mut s = 0.0;
     while word != 0 {
-        s += ws[word.trailing_zeros() as usize];
+        s += vr[cls[word.trailing_zeros() as usize] as usize];
         word &= word - 1;
     }
     s
@@ -1382,27 +1426,27 @@ fn weigh(mut word: u64, ws: &[f64]) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn weighted_pixel(
     t: &Tables,
-    wt: &[f64],
+    wt: GridW,
     pow: &[f64],
     n: usize,
     i: usize,
     j: usize,
     word: impl Fn(usize, usize, usize) -> u64,
 ) -> f64 {
-    let (nx, na, nb, nw) = (t.nx, t.na, t.nb, t.words());
+    let (na, nb, nw) = (t.na, t.nb, t.words());
     let tau = t.model.tau;
     let mut v = 0.0;
     let mut cnt = vec![0u64; n + 1];
     for b in 0..nb {
         let jb = j * nb + b;
         for w in 0..nw {
-            let ws = &wt[(jb * nx + i) * na + w * 64..];
+            let (vr, cls) = wt.at(jb, i, w);
             if tau == 0.0 {
                 let mut acc = valid_bits(na, w);
                 for h in 0..n {
                     acc &= word(h, jb, w);
                 }
-                v += weigh(acc, ws);
+                v += weigh(acc, vr, cls);
             } else {
                 cnt.fill(0);
                 cnt[0] = valid_bits(na, w);
@@ -1414,7 +1458,7 @@ fn weighted_pixel(
                     cnt[0] &= o;
                 }
                 for (m, &c) in cnt.iter().enumerate() {
-                    v += pow[m] * weigh(c, ws);
+                    v += pow[m] * weigh(c, vr, cls);
                 }
             }
         }
@@ -1775,7 +1819,7 @@ pub fn grid_image(
     let (nx, ny, nb, nw) = (t.nx, t.ny, t.nb, t.words());
     let lights = (t.na * t.nb) as f64;
     let tau = t.model.tau;
-    if let Some(wt) = &t.weight {
+    if let Some(wt) = GridW::of(t) {
         if active.is_empty() {
             return t.brightest();
         }
@@ -1902,7 +1946,7 @@ pub fn point_image(t: &Tables, layers: &[LayerGrid], active: &[usize]) -> Vec<f6
     let tau = t.model.tau;
     let n = active.len();
     let pow: Vec<f64> = (0..=n as i32).map(|m| tau.powi(m)).collect();
-    let wt = t.weight.as_deref();
+    let wt = point_weights(t);
     let mut lit = vec![0.0; nx * ny];
     lit.par_chunks_mut(nx).enumerate().for_each(|(j, out)| {
         let mut counts = vec![0u32; n + 1];

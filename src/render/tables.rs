@@ -158,9 +158,8 @@ pub struct Tables {
     pub outside_open: bool,
     pub layers: Vec<LayerTable>,
     /// Per-ray weights of the scene's light model (emitter sample × profile × falloff), `None`
-    /// for ideal lights (every ray 1). Grid lights: at `((j·nb + b)·nx + i)·na + a`, the
-    /// layout of the engine's per-ray words; point lights: at `p·L + l`.
-    pub weight: Option<Arc<[f64]>>,
+    /// for ideal lights (every ray 1); read one with [`Tables::weight`].
+    pub weights: Option<Arc<Weights>>,
     /// The divisor of brightness: the global maximum of [`Tables::brightest`] (the light
     /// count for ideal lights, so a plain scene is unchanged).
     pub scale: f64,
@@ -185,25 +184,72 @@ pub fn sampled_positions(scene: &Scene) -> Vec<([f64; 3], f64)> {
     }
 }
 
-/// Per-pixel sums of the per-ray weights laid out as [`Tables::weight`] says: `nb` light rows
-/// of `na` lights per pixel (grid, `(j, b, i, a)`), or `nb = 1` (points, `(p, l)`).
-fn brightest_of(w: &[f64], grid: bool, nx: usize, ny: usize, na: usize, nb: usize) -> Vec<f64> {
-    if !grid {
-        return w.par_chunks(na).map(|r| r.iter().sum()).collect();
-    }
+/// Per-ray weights of a light model.
+///
+/// Grid lights: a ray's weight is `sample weight × (cos θ)^e`, a function of the sample
+/// (its column and row within the emitter), `|dx|` (pixel column × light column) and `|dy|`
+/// (pixel row × light row) alone. So the weights are stored by value class: every
+/// (pixel column, light column) pair gets the class of its (sample column, `|dx|`), every
+/// (pixel row, light row) pair that of its (sample row, `|dy|`), and one table holds the
+/// weight of each class pair, computed from exactly the operands the dense table would use,
+/// so every weight is bit for bit the same. Why: the dense table is `pixels × rays × 8` bytes
+/// (75 MB on lego-lamp at 2 × 2 samples, read ray by ray out of cache by every ΔE), the class
+/// table a few MB whose row for one light row stays in L1 while a cell's pixels are summed.
+/// Point lights (each with its own height) keep one weight per ray at `p·L + l`.
+#[derive(Debug, Clone)]
+pub enum Weights {
+    Grid {
+        /// Per `j·nb + b`: the offset `row class × cols` into `value`.
+        row: Vec<u32>,
+        /// Per `i·na + a`: the column class.
+        col: Vec<u32>,
+        /// Weight per (row class, column class).
+        value: Vec<f64>,
+    },
+    Point(Vec<f64>),
+}
+
+/// Class index of each key in `keys`, classes numbered in order of first appearance, and the
+/// first position of each class.
+fn classes(keys: &[(usize, u64)]) -> (Vec<u32>, Vec<usize>) {
+    let mut seen = std::collections::HashMap::new();
+    let mut first = Vec::new();
+    let ids = keys
+        .iter()
+        .enumerate()
+        .map(|(x, k)| {
+            *seen.entry(*k).or_insert_with(|| {
+                first.push(x);
+                first.len() as u32 - 1
+            })
+        })
+        .collect();
+    (ids, first)
+}
+
+/// Per-pixel sums of the per-ray weights: `nb` light rows of `na` lights per pixel (grid,
+/// `(j, b, i, a)`), or one row of `na` lights (points, `(p, l)`), summed in that order.
+fn brightest_of(w: &Weights, nx: usize, ny: usize, na: usize, nb: usize) -> Vec<f64> {
+    let (row, col, value) = match w {
+        Weights::Point(w) => return w.par_chunks(na).map(|r| r.iter().sum()).collect(),
+        Weights::Grid { row, col, value } => (row, col, value),
+    };
     let mut out = vec![0.0; nx * ny];
-    out.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
+    out.par_chunks_mut(nx).enumerate().for_each(|(j, out_row)| {
         for b in 0..nb {
-            let base = (j * nb + b) * nx * na;
-            for (i, o) in row.iter_mut().enumerate() {
-                *o += w[base + i * na..base + (i + 1) * na].iter().sum::<f64>();
+            let vr = &value[row[j * nb + b] as usize..];
+            for (i, o) in out_row.iter_mut().enumerate() {
+                *o += col[i * na..(i + 1) * na]
+                    .iter()
+                    .map(|&c| vr[c as usize])
+                    .sum::<f64>();
             }
         }
     });
     out
 }
 
-/// The per-ray weight table of a scene's light model (see [`Tables::weight`]).
+/// The per-ray weights of a scene's light model (see [`Weights`]).
 #[allow(clippy::too_many_arguments)]
 fn weights(
     scene: &Scene,
@@ -214,26 +260,40 @@ fn weights(
     ax: &[f64],
     ay: &[f64],
     lz: &[f64],
-) -> Arc<[f64]> {
+) -> Weights {
     let (nx, ny) = (px.len(), py.len());
     if grid {
         let n = m.per_axis();
         let sw: Vec<f64> = m.samples().iter().map(|s| s.weight).collect();
         let (na, nb) = (ax.len(), ay.len());
         let z = lz[0];
-        let mut out = vec![0.0; ny * nb * nx * na];
-        out.par_chunks_mut(nx * na)
-            .enumerate()
-            .for_each(|(jb, chunk)| {
-                let (j, b) = (jb / nb, jb % nb);
-                let dy = py[j] - ay[b];
-                for (i, row) in chunk.chunks_exact_mut(na).enumerate() {
-                    for (a, w) in row.iter_mut().enumerate() {
-                        *w = sw[(b % n) * n + a % n] * m.ray_weight(px[i] - ax[a], dy, z);
-                    }
+        // dx and dy enter the weight only squared, so |dx| (exact) names the same weight.
+        let dx: Vec<f64> = (0..nx * na).map(|x| px[x / na] - ax[x % na]).collect();
+        let dy: Vec<f64> = (0..ny * nb).map(|x| py[x / nb] - ay[x % nb]).collect();
+        let (col, col_first) = classes(
+            &(0..nx * na)
+                .map(|x| (x % na % n, dx[x].abs().to_bits()))
+                .collect::<Vec<_>>(),
+        );
+        let (row, row_first) = classes(
+            &(0..ny * nb)
+                .map(|x| (x % nb % n, dy[x].abs().to_bits()))
+                .collect::<Vec<_>>(),
+        );
+        let cols = col_first.len();
+        let mut value = vec![0.0; row_first.len() * cols];
+        value
+            .par_chunks_mut(cols)
+            .zip(&row_first)
+            .for_each(|(out, &yb)| {
+                let b = yb % nb;
+                for (w, &xa) in out.iter_mut().zip(&col_first) {
+                    let a = xa % na;
+                    *w = sw[(b % n) * n + a % n] * m.ray_weight(dx[xa], dy[yb], z);
                 }
             });
-        out.into()
+        let row = row.into_iter().map(|r| r * cols as u32).collect();
+        Weights::Grid { row, col, value }
     } else {
         let sw: Vec<f64> = sampled_positions(scene).iter().map(|q| q.1).collect();
         let nl = ax.len();
@@ -244,7 +304,7 @@ fn weights(
                 *w = sw[l] * m.ray_weight(px[i] - ax[l], py[j] - ay[l], lz[l]);
             }
         });
-        out.into()
+        Weights::Point(out)
     }
 }
 
@@ -321,10 +381,10 @@ impl Tables {
                 }
             })
             .collect();
-        let weight = lm.map(|m| weights(scene, &m, grid, &px, &py, &ax, &ay, &lz));
-        let scale = match &weight {
+        let weights = lm.map(|m| Arc::new(weights(scene, &m, grid, &px, &py, &ax, &ay, &lz)));
+        let scale = match &weights {
             None => (na * if grid { nb } else { 1 }) as f64,
-            Some(w) => brightest_of(w, grid, px.len(), py.len(), na, nb)
+            Some(w) => brightest_of(w, px.len(), py.len(), na, nb)
                 .into_iter()
                 .fold(0.0, f64::max),
         };
@@ -337,7 +397,7 @@ impl Tables {
             grid,
             outside_open: scene.outside == crate::scene::Outside::Open,
             layers,
-            weight,
+            weights,
             scale,
         }
     }
@@ -345,9 +405,23 @@ impl Tables {
     /// The brightest image the set-up can make (no layers in the way), in the units of the
     /// engine's `lit`: the light count everywhere for ideal lights.
     pub fn brightest(&self) -> Vec<f64> {
-        match &self.weight {
+        match &self.weights {
             None => vec![self.scale; self.nx * self.ny],
-            Some(w) => brightest_of(w, self.grid, self.nx, self.ny, self.na, self.nb),
+            Some(w) => brightest_of(w, self.nx, self.ny, self.na, self.nb),
+        }
+    }
+
+    /// The weight of ray `x` (1 for ideal lights). Grid lights: `x = ((j·nb + b)·nx + i)·na
+    /// + a`, the layout of the engine's per-ray words; point lights: `x = p·L + l`.
+    pub fn weight(&self, x: usize) -> f64 {
+        match self.weights.as_deref() {
+            None => 1.0,
+            Some(Weights::Point(w)) => w[x],
+            Some(Weights::Grid { row, col, value }) => {
+                let (jb, ia) = (x / (self.nx * self.na), x % (self.nx * self.na));
+                let (j, b) = (jb / self.nb, jb % self.nb);
+                value[row[j * self.nb + b] as usize + col[ia] as usize]
+            }
         }
     }
 
