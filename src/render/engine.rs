@@ -1111,7 +1111,6 @@ impl Engine {
         let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
         // Only slab models come here: every layer has its per-ray verdict table.
         debug_assert!(!t.model.single_cell());
-        let own_k = g.own[k].as_slice();
         let own_o: Vec<&[u64]> = others.iter().map(|&q| g.own[q].as_slice()).collect();
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
@@ -1138,6 +1137,7 @@ impl Engine {
         let mut acc = vec![0u32; n_e * slots];
         let mut cnt = vec![0u64; slots + 1];
         let mut kr: Vec<(usize, usize)> = Vec::new();
+        let mut orows: Vec<&[u64]> = Vec::new();
         let words_k = g.words[k].as_slice();
         let mut q = 0;
         while q < rts.len() {
@@ -1148,10 +1148,18 @@ impl Engine {
                 q += 1;
                 let jb = j * nb + b as usize;
                 // Layer k's word rows for this light row: (word offset, sub-slab when it is the
-                // cell's own row, whose words come from `without`).
+                // cell's own row of a blocker, whose words come from `without`).
                 kr.clear();
-                if blocker {
-                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
+                own_rows(
+                    lt,
+                    jb,
+                    rows1,
+                    if blocker { r } else { usize::MAX },
+                    nx * nw,
+                    &mut kr,
+                );
+                if slots == 1 {
+                    other_rows(t, g, &others, jb, &mut orows);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1163,27 +1171,22 @@ impl Engine {
                         // Layer k's own verdict for the rays meeting the cell, the cell itself
                         // counting as a portal (only another blocker can stop them).
                         let at = (jb * nx + i) * nw + w;
-                        let kc = if !blocker {
-                            own_k[at]
-                        } else {
-                            let mut v = !0u64;
-                            for &(off, s) in &kr {
-                                v &= if s != usize::MAX {
-                                    without[(s * n_e + x) * nw + w]
-                                } else {
-                                    words_k[off + i * nw + w]
-                                };
-                            }
-                            v
-                        };
+                        let mut kc = !0u64;
+                        for &(off, s) in &kr {
+                            kc &= if s != usize::MAX {
+                                without[(s * n_e + x) * nw + w]
+                            } else {
+                                words_k[off + i * nw + w]
+                            };
+                        }
                         let base_v = tmask & kc;
                         if base_v == 0 {
                             continue;
                         }
                         if slots == 1 {
                             let mut v = base_v;
-                            for o in &own_o {
-                                v &= o[at];
+                            for o in &orows {
+                                v &= o[i * nw + w];
                             }
                             acc[x] += v.count_ones();
                         } else {
@@ -1289,6 +1292,7 @@ impl Engine {
         let mut acc = vec![0.0f64; n_e * slots];
         let mut cnt = vec![0u64; slots + 1];
         let mut kr: Vec<(usize, usize)> = Vec::new();
+        let mut orows: Vec<&[u64]> = Vec::new();
         let words_k = g.words[k].as_slice();
         let mut q = 0;
         while q < rts.len() {
@@ -1299,8 +1303,18 @@ impl Engine {
                 q += 1;
                 let jb = j * nb + b as usize;
                 kr.clear();
-                if blocker && !single {
-                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
+                if !single {
+                    own_rows(
+                        lt,
+                        jb,
+                        rows1,
+                        if blocker { r } else { usize::MAX },
+                        nx * nw,
+                        &mut kr,
+                    );
+                }
+                if slots == 1 {
+                    other_rows(t, g, &others, jb, &mut orows);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1309,21 +1323,14 @@ impl Engine {
                         if tmask == 0 {
                             continue;
                         }
-                        let kc = if single {
-                            !0u64
-                        } else if !blocker {
-                            own_word(t, g, k, jb, i, w)
-                        } else {
-                            let mut v = !0u64;
-                            for &(off, s) in &kr {
-                                v &= if s != usize::MAX {
-                                    without[(s * n_e + x) * nw + w]
-                                } else {
-                                    words_k[off + i * nw + w]
-                                };
-                            }
-                            v
-                        };
+                        let mut kc = !0u64;
+                        for &(off, s) in &kr {
+                            kc &= if s != usize::MAX {
+                                without[(s * n_e + x) * nw + w]
+                            } else {
+                                words_k[off + i * nw + w]
+                            };
+                        }
                         let base_v = tmask & kc;
                         if base_v == 0 {
                             continue;
@@ -1331,8 +1338,8 @@ impl Engine {
                         let (vr, cls) = wt.at(jb, i, w);
                         if slots == 1 {
                             let mut v = base_v;
-                            for &o in &others {
-                                v &= own_word(t, g, o, jb, i, w);
+                            for o in &orows {
+                                v &= o[i * nw + w];
                             }
                             acc[x] += weigh(v, vr, cls);
                         } else {
@@ -1487,6 +1494,24 @@ fn own_rows(
             usize::MAX
         };
         kr.push((row * row_words, s));
+    }
+}
+
+/// The word rows (each `nx · words` long) of the layers in `others` for light row `jb`, all in
+/// one list: a ray is open in every one of those layers iff it is open in all of these rows.
+/// The single-flip ΔE ANDs these rather than reading [`Grid::own`]: the words of every layer
+/// fit in L2 (about 150 KB a layer on lego-lamp), the per-ray verdicts do not (2.4 MB a layer),
+/// and the ΔE reads them for a cell's every light row.
+#[inline]
+fn other_rows<'a>(t: &Tables, g: &'a Grid, others: &[usize], jb: usize, out: &mut Vec<&'a [u64]>) {
+    let len = t.nx * t.words();
+    out.clear();
+    for &o in others {
+        let ol = &g.layers[o];
+        for &row in &ol.row_list[ol.row_start[jb] as usize..ol.row_start[jb + 1] as usize] {
+            let off = row as usize * len;
+            out.push(&g.words[o][off..off + len]);
+        }
     }
 }
 
