@@ -254,3 +254,54 @@ fn printed_boxes_are_close_to_the_exact_slab() {
         }
     }
 }
+
+/// The light model's class-stored weights of grid lights (`tables::Weights::Grid`) are, ray by
+/// ray, bit for bit the dense formula `sample weight × ray_weight(dx, dy, z)` on the ray's own
+/// sample position: the classes only share storage, they never change a weight.
+#[test]
+fn class_weights_equal_the_dense_formula_bit_for_bit() {
+    use softshadow::render::{Model, Tables};
+    use softshadow::scene::{Lights, grid_light_axes};
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let scene = random_scene(&mut rng, false);
+        let scene = common::random_light_model(&mut rng, &scene);
+        let (Some(m), Lights::Grid(g)) = (scene.light_model, &scene.lights) else {
+            return Ok(());
+        };
+        let t = Tables::new(&scene, Model::of(&scene));
+        let (px, py) = scene.pixel_centers();
+        let (lx, ly) = grid_light_axes(g);
+        let o = m.axis_offsets();
+        let n = o.len();
+        let ax: Vec<f64> = lx
+            .iter()
+            .flat_map(|&x| o.iter().map(move |&d| x + d))
+            .collect();
+        let ay: Vec<f64> = ly
+            .iter()
+            .flat_map(|&y| o.iter().map(move |&d| y - d))
+            .collect();
+        let sw: Vec<f64> = m.samples().iter().map(|s| s.weight).collect();
+        let (nx, na, nb) = (px.len(), ax.len(), ay.len());
+        assert_eq!((t.nx, t.na, t.nb), (nx, na, nb), "seed {seed}");
+        for j in 0..py.len() {
+            for b in 0..nb {
+                for i in 0..nx {
+                    for a in 0..na {
+                        let x = ((j * nb + b) * nx + i) * na + a;
+                        let want = sw[(b % n) * n + a % n]
+                            * m.ray_weight(px[i] - ax[a], py[j] - ay[b], g.z);
+                        assert_eq!(
+                            t.weight(x).to_bits(),
+                            want.to_bits(),
+                            "ray ({j}, {b}, {i}, {a}), seed {seed}"
+                        );
+                    }
+                }
+            }
+        }
+        Ok(())
+    });
+}

@@ -1477,7 +1477,7 @@ fn weighted_pixel(
 /// offset (`row · row_words`) and the sub-slab when it is the cell's own row (whose words come
 /// from the cell's `without` words), `usize::MAX` otherwise. Shared by the counted and the
 /// weighted single-flip ΔE.
-#[inline]
+#[inline(always)]
 fn own_rows(
     lt: &GridLayer,
     jb: usize,
@@ -1502,7 +1502,7 @@ fn own_rows(
 /// The single-flip ΔE ANDs these rather than reading [`Grid::own`]: the words of every layer
 /// fit in L2 (about 150 KB a layer on lego-lamp), the per-ray verdicts do not (2.4 MB a layer),
 /// and the ΔE reads them for a cell's every light row.
-#[inline]
+#[inline(always)]
 fn other_rows<'a>(t: &Tables, g: &'a Grid, others: &[usize], jb: usize, out: &mut Vec<&'a [u64]>) {
     let len = t.nx * t.words();
     out.clear();
@@ -1914,18 +1914,20 @@ pub fn grid_image(
             }
             return;
         }
-        // Film: count the blocking layers of every ray bit-sliced, cnt[x·(n + 1) + m] holding
-        // the rays of word x blocked by exactly m layers so far.
+        // Film: count the blocking layers of every ray bit-sliced, cnt[m·X + x] (X = nx·words)
+        // holding the rays of word x blocked by exactly m layers so far. One plane per count
+        // (not the counts of one word side by side) so that each update is a straight loop
+        // over the row's words, which the compiler vectorises.
         let slots = n + 1;
-        let mut own = vec![0u64; nx * nw];
-        let mut cnt = vec![0u64; nx * nw * slots];
+        let len = nx * nw;
+        let mut own = vec![0u64; len];
+        let mut cnt = vec![0u64; len * slots];
         let mut counts = vec![0u32; nx * slots];
+        let valid: Vec<u64> = (0..len).map(|x| valid_bits(t.na, x % nw)).collect();
         for b in 0..nb {
             let jb = j * nb + b;
-            for (x, c) in cnt.chunks_exact_mut(slots).enumerate() {
-                c.fill(0);
-                c[0] = valid_bits(t.na, x % nw);
-            }
+            cnt[..len].copy_from_slice(&valid);
+            cnt[len..].fill(0);
             for (h, &k) in active.iter().enumerate() {
                 let (start, list) = lists[k];
                 let rows = &list[start[jb] as usize..start[jb + 1] as usize];
@@ -1940,25 +1942,35 @@ pub fn grid_image(
                     }
                     &own
                 };
-                for (c, &o) in cnt.chunks_exact_mut(slots).zip(layer_words) {
-                    for m in (1..=h + 1).rev() {
-                        c[m] = (c[m] & o) | (c[m - 1] & !o);
+                for m in (1..=h + 1).rev() {
+                    let (lo, hi) = cnt.split_at_mut(m * len);
+                    let prev = &lo[(m - 1) * len..];
+                    for ((c, &p), &o) in hi[..len].iter_mut().zip(prev).zip(layer_words) {
+                        *c = (*c & o) | (p & !o);
                     }
-                    c[0] &= o;
+                }
+                for (c, &o) in cnt[..len].iter_mut().zip(layer_words) {
+                    *c &= o;
                 }
             }
-            for (x, c) in cnt.chunks_exact(slots).enumerate() {
-                let i = x / nw;
-                for (m, w) in c.iter().enumerate() {
-                    counts[i * slots + m] += w.count_ones();
+            for (m, plane) in cnt.chunks_exact(len).enumerate() {
+                let out = &mut counts[m * nx..(m + 1) * nx];
+                if nw == 1 {
+                    for (o, w) in out.iter_mut().zip(plane) {
+                        *o += w.count_ones();
+                    }
+                } else {
+                    for (o, ws) in out.iter_mut().zip(plane.chunks_exact(nw)) {
+                        *o += ws.iter().map(|w| w.count_ones()).sum::<u32>();
+                    }
                 }
             }
         }
         for (i, o) in out.iter_mut().enumerate() {
-            *o = counts[i * slots..(i + 1) * slots]
-                .iter()
+            *o = (0..slots)
+                .map(|m| counts[m * nx + i])
                 .zip(&pow)
-                .map(|(&c, &p)| c as f64 * p)
+                .map(|(c, &p)| c as f64 * p)
                 .sum();
         }
     });
