@@ -39,7 +39,7 @@
 
 use rayon::prelude::*;
 
-use super::tables::{Model, Span, Tables};
+use super::tables::{Model, Span, Tables, Weights};
 use crate::grid::LayerGrid;
 use crate::scene::Scene;
 
@@ -771,8 +771,8 @@ impl Engine {
 
     /// Value of pixel (i, j) on the current state.
     fn pixel_value(&self, i: usize, j: usize) -> f64 {
-        if let Some(wt) = &self.t.weight {
-            return self.pixel_value_weighted(wt, i, j);
+        if self.t.weights.is_some() {
+            return self.pixel_value_weighted(i, j);
         }
         match &self.grid {
             Some(g) => {
@@ -888,7 +888,7 @@ impl Engine {
         let cols = self.layers[k].cols;
         let (c, r) = (cell % cols, cell / cols);
         let blocker = self.layers[k].blocker[cell];
-        if let (Some(wt), Some(g)) = (&self.t.weight, &self.grid) {
+        if let (Some(wt), Some(g)) = (GridW::of(&self.t), &self.grid) {
             return self.grid_cell_rays_weighted(g, wt, k, c, r, blocker, out);
         }
         let n = self.layers.len();
@@ -917,7 +917,7 @@ impl Engine {
                 let (i0, i1) = self.foot_i[k][c];
                 let (j0, j1) = self.foot_j[k][r];
                 // Ray weights of the light model (1 for ideal lights, summed as exact integers).
-                let wt = self.t.weight.as_deref();
+                let wt = point_weights(&self.t);
                 let nl = self.lights;
                 let mut acc = vec![0.0f64; slots];
                 for j in j0 as usize..j1 as usize {
@@ -1111,7 +1111,6 @@ impl Engine {
         let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
         // Only slab models come here: every layer has its per-ray verdict table.
         debug_assert!(!t.model.single_cell());
-        let own_k = g.own[k].as_slice();
         let own_o: Vec<&[u64]> = others.iter().map(|&q| g.own[q].as_slice()).collect();
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
@@ -1138,6 +1137,7 @@ impl Engine {
         let mut acc = vec![0u32; n_e * slots];
         let mut cnt = vec![0u64; slots + 1];
         let mut kr: Vec<(usize, usize)> = Vec::new();
+        let mut orows: Vec<&[u64]> = Vec::new();
         let words_k = g.words[k].as_slice();
         let mut q = 0;
         while q < rts.len() {
@@ -1148,10 +1148,18 @@ impl Engine {
                 q += 1;
                 let jb = j * nb + b as usize;
                 // Layer k's word rows for this light row: (word offset, sub-slab when it is the
-                // cell's own row, whose words come from `without`).
+                // cell's own row of a blocker, whose words come from `without`).
                 kr.clear();
-                if blocker {
-                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
+                own_rows(
+                    lt,
+                    jb,
+                    rows1,
+                    if blocker { r } else { usize::MAX },
+                    nx * nw,
+                    &mut kr,
+                );
+                if slots == 1 {
+                    other_rows(t, g, &others, jb, &mut orows);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1163,27 +1171,22 @@ impl Engine {
                         // Layer k's own verdict for the rays meeting the cell, the cell itself
                         // counting as a portal (only another blocker can stop them).
                         let at = (jb * nx + i) * nw + w;
-                        let kc = if !blocker {
-                            own_k[at]
-                        } else {
-                            let mut v = !0u64;
-                            for &(off, s) in &kr {
-                                v &= if s != usize::MAX {
-                                    without[(s * n_e + x) * nw + w]
-                                } else {
-                                    words_k[off + i * nw + w]
-                                };
-                            }
-                            v
-                        };
+                        let mut kc = !0u64;
+                        for &(off, s) in &kr {
+                            kc &= if s != usize::MAX {
+                                without[(s * n_e + x) * nw + w]
+                            } else {
+                                words_k[off + i * nw + w]
+                            };
+                        }
                         let base_v = tmask & kc;
                         if base_v == 0 {
                             continue;
                         }
                         if slots == 1 {
                             let mut v = base_v;
-                            for o in &own_o {
-                                v &= o[at];
+                            for o in &orows {
+                                v &= o[i * nw + w];
                             }
                             acc[x] += v.count_ones();
                         } else {
@@ -1215,13 +1218,14 @@ impl Engine {
 
 impl Engine {
     /// [`Engine::pixel_value`] under a light model: the weighted sum of the pixel's rays.
-    fn pixel_value_weighted(&self, wt: &[f64], i: usize, j: usize) -> f64 {
+    fn pixel_value_weighted(&self, i: usize, j: usize) -> f64 {
         let n = self.layers.len();
-        match &self.grid {
-            Some(g) => weighted_pixel(&self.t, wt, &self.pow, n, i, j, |h, jb, w| {
+        match (&self.grid, GridW::of(&self.t)) {
+            (Some(g), Some(wt)) => weighted_pixel(&self.t, wt, &self.pow, n, i, j, |h, jb, w| {
                 own_word(&self.t, g, h, jb, i, w)
             }),
-            None => {
+            _ => {
+                let wt = point_weights(&self.t).expect("a light model's ray weights");
                 let p = j * self.nx + i;
                 let nl = self.lights;
                 (0..nl)
@@ -1243,7 +1247,7 @@ impl Engine {
     fn grid_cell_rays_weighted(
         &self,
         g: &Grid,
-        wt: &[f64],
+        wt: GridW,
         k: usize,
         c: usize,
         r: usize,
@@ -1251,7 +1255,7 @@ impl Engine {
         out: &mut Vec<(u32, f64)>,
     ) {
         let t = &self.t;
-        let (nx, na, nb, nw, slabs) = (t.nx, t.na, t.nb, t.words(), t.slabs());
+        let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
         let single = t.model.single_cell();
         let lt = &g.layers[k];
         let ents = lt.ct_start[c]..lt.ct_start[c + 1];
@@ -1288,6 +1292,7 @@ impl Engine {
         let mut acc = vec![0.0f64; n_e * slots];
         let mut cnt = vec![0u64; slots + 1];
         let mut kr: Vec<(usize, usize)> = Vec::new();
+        let mut orows: Vec<&[u64]> = Vec::new();
         let words_k = g.words[k].as_slice();
         let mut q = 0;
         while q < rts.len() {
@@ -1298,8 +1303,18 @@ impl Engine {
                 q += 1;
                 let jb = j * nb + b as usize;
                 kr.clear();
-                if blocker && !single {
-                    own_rows(lt, jb, rows1, r, nx * nw, &mut kr);
+                if !single {
+                    own_rows(
+                        lt,
+                        jb,
+                        rows1,
+                        if blocker { r } else { usize::MAX },
+                        nx * nw,
+                        &mut kr,
+                    );
+                }
+                if slots == 1 {
+                    other_rows(t, g, &others, jb, &mut orows);
                 }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
@@ -1308,32 +1323,25 @@ impl Engine {
                         if tmask == 0 {
                             continue;
                         }
-                        let kc = if single {
-                            !0u64
-                        } else if !blocker {
-                            own_word(t, g, k, jb, i, w)
-                        } else {
-                            let mut v = !0u64;
-                            for &(off, s) in &kr {
-                                v &= if s != usize::MAX {
-                                    without[(s * n_e + x) * nw + w]
-                                } else {
-                                    words_k[off + i * nw + w]
-                                };
-                            }
-                            v
-                        };
+                        let mut kc = !0u64;
+                        for &(off, s) in &kr {
+                            kc &= if s != usize::MAX {
+                                without[(s * n_e + x) * nw + w]
+                            } else {
+                                words_k[off + i * nw + w]
+                            };
+                        }
                         let base_v = tmask & kc;
                         if base_v == 0 {
                             continue;
                         }
-                        let ws = &wt[(jb * nx + i) * na + w * 64..];
+                        let (vr, cls) = wt.at(jb, i, w);
                         if slots == 1 {
                             let mut v = base_v;
-                            for &o in &others {
-                                v &= own_word(t, g, o, jb, i, w);
+                            for o in &orows {
+                                v &= o[i * nw + w];
                             }
-                            acc[x] += weigh(v, ws);
+                            acc[x] += weigh(v, vr, cls);
                         } else {
                             cnt.fill(0);
                             cnt[0] = base_v;
@@ -1345,7 +1353,7 @@ impl Engine {
                                 cnt[0] &= ow;
                             }
                             for m in 0..slots {
-                                acc[x * slots + m] += weigh(cnt[m], ws);
+                                acc[x * slots + m] += weigh(cnt[m], vr, cls);
                             }
                         }
                     }
@@ -1366,12 +1374,55 @@ impl Engine {
     }
 }
 
-/// Σ of the weights of the set bits of `word`; `ws[a]` is the weight of bit a.
+/// The grid path's per-ray weights ([`Weights::Grid`]) as slices.
+#[derive(Clone, Copy)]
+struct GridW<'a> {
+    row: &'a [u32],
+    col: &'a [u32],
+    value: &'a [f64],
+    na: usize,
+}
+
+impl<'a> GridW<'a> {
+    /// The grid weights of a light model, `None` for ideal lights or the point path.
+    fn of(t: &'a Tables) -> Option<GridW<'a>> {
+        match t.weights.as_deref() {
+            Some(Weights::Grid { row, col, value }) => Some(GridW {
+                row,
+                col,
+                value,
+                na: t.na,
+            }),
+            _ => None,
+        }
+    }
+
+    /// For light row `jb = j·nb + b`: its row of class weights, and the column classes of the
+    /// light columns of word w at pixel column i.
+    #[inline(always)]
+    fn at(&self, jb: usize, i: usize, w: usize) -> (&'a [f64], &'a [u32]) {
+        (
+            &self.value[self.row[jb] as usize..],
+            &self.col[i * self.na + w * 64..(i + 1) * self.na],
+        )
+    }
+}
+
+/// The point path's per-ray weights (`p·L + l`), `None` for ideal lights or the grid path.
+fn point_weights(t: &Tables) -> Option<&[f64]> {
+    match t.weights.as_deref() {
+        Some(Weights::Point(w)) => Some(w),
+        _ => None,
+    }
+}
+
+/// Σ of the weights of the set bits of `word`, in ascending bit order: bit a weighs
+/// `vr[cls[a]]` (one light row's class weights, one word's column classes).
 #[inline]
-fn weigh(mut word: u64, ws: &[f64]) -> f64 {
+fn weigh(mut word: u64, vr: &[f64], cls: &[u32]) -> f64 {
     let mut s = 0.0;
     while word != 0 {
-        s += ws[word.trailing_zeros() as usize];
+        s += vr[cls[word.trailing_zeros() as usize] as usize];
         word &= word - 1;
     }
     s
@@ -1382,27 +1433,27 @@ fn weigh(mut word: u64, ws: &[f64]) -> f64 {
 #[allow(clippy::too_many_arguments)]
 fn weighted_pixel(
     t: &Tables,
-    wt: &[f64],
+    wt: GridW,
     pow: &[f64],
     n: usize,
     i: usize,
     j: usize,
     word: impl Fn(usize, usize, usize) -> u64,
 ) -> f64 {
-    let (nx, na, nb, nw) = (t.nx, t.na, t.nb, t.words());
+    let (na, nb, nw) = (t.na, t.nb, t.words());
     let tau = t.model.tau;
     let mut v = 0.0;
     let mut cnt = vec![0u64; n + 1];
     for b in 0..nb {
         let jb = j * nb + b;
         for w in 0..nw {
-            let ws = &wt[(jb * nx + i) * na + w * 64..];
+            let (vr, cls) = wt.at(jb, i, w);
             if tau == 0.0 {
                 let mut acc = valid_bits(na, w);
                 for h in 0..n {
                     acc &= word(h, jb, w);
                 }
-                v += weigh(acc, ws);
+                v += weigh(acc, vr, cls);
             } else {
                 cnt.fill(0);
                 cnt[0] = valid_bits(na, w);
@@ -1414,7 +1465,7 @@ fn weighted_pixel(
                     cnt[0] &= o;
                 }
                 for (m, &c) in cnt.iter().enumerate() {
-                    v += pow[m] * weigh(c, ws);
+                    v += pow[m] * weigh(c, vr, cls);
                 }
             }
         }
@@ -1426,7 +1477,7 @@ fn weighted_pixel(
 /// offset (`row · row_words`) and the sub-slab when it is the cell's own row (whose words come
 /// from the cell's `without` words), `usize::MAX` otherwise. Shared by the counted and the
 /// weighted single-flip ΔE.
-#[inline]
+#[inline(always)]
 fn own_rows(
     lt: &GridLayer,
     jb: usize,
@@ -1443,6 +1494,24 @@ fn own_rows(
             usize::MAX
         };
         kr.push((row * row_words, s));
+    }
+}
+
+/// The word rows (each `nx · words` long) of the layers in `others` for light row `jb`, all in
+/// one list: a ray is open in every one of those layers iff it is open in all of these rows.
+/// The single-flip ΔE ANDs these rather than reading [`Grid::own`]: the words of every layer
+/// fit in L2 (about 150 KB a layer on lego-lamp), the per-ray verdicts do not (2.4 MB a layer),
+/// and the ΔE reads them for a cell's every light row.
+#[inline(always)]
+fn other_rows<'a>(t: &Tables, g: &'a Grid, others: &[usize], jb: usize, out: &mut Vec<&'a [u64]>) {
+    let len = t.nx * t.words();
+    out.clear();
+    for &o in others {
+        let ol = &g.layers[o];
+        for &row in &ol.row_list[ol.row_start[jb] as usize..ol.row_start[jb + 1] as usize] {
+            let off = row as usize * len;
+            out.push(&g.words[o][off..off + len]);
+        }
     }
 }
 
@@ -1775,7 +1844,7 @@ pub fn grid_image(
     let (nx, ny, nb, nw) = (t.nx, t.ny, t.nb, t.words());
     let lights = (t.na * t.nb) as f64;
     let tau = t.model.tau;
-    if let Some(wt) = &t.weight {
+    if let Some(wt) = GridW::of(t) {
         if active.is_empty() {
             return t.brightest();
         }
@@ -1845,18 +1914,20 @@ pub fn grid_image(
             }
             return;
         }
-        // Film: count the blocking layers of every ray bit-sliced, cnt[x·(n + 1) + m] holding
-        // the rays of word x blocked by exactly m layers so far.
+        // Film: count the blocking layers of every ray bit-sliced, cnt[m·X + x] (X = nx·words)
+        // holding the rays of word x blocked by exactly m layers so far. One plane per count
+        // (not the counts of one word side by side) so that each update is a straight loop
+        // over the row's words, which the compiler vectorises.
         let slots = n + 1;
-        let mut own = vec![0u64; nx * nw];
-        let mut cnt = vec![0u64; nx * nw * slots];
+        let len = nx * nw;
+        let mut own = vec![0u64; len];
+        let mut cnt = vec![0u64; len * slots];
         let mut counts = vec![0u32; nx * slots];
+        let valid: Vec<u64> = (0..len).map(|x| valid_bits(t.na, x % nw)).collect();
         for b in 0..nb {
             let jb = j * nb + b;
-            for (x, c) in cnt.chunks_exact_mut(slots).enumerate() {
-                c.fill(0);
-                c[0] = valid_bits(t.na, x % nw);
-            }
+            cnt[..len].copy_from_slice(&valid);
+            cnt[len..].fill(0);
             for (h, &k) in active.iter().enumerate() {
                 let (start, list) = lists[k];
                 let rows = &list[start[jb] as usize..start[jb + 1] as usize];
@@ -1871,25 +1942,35 @@ pub fn grid_image(
                     }
                     &own
                 };
-                for (c, &o) in cnt.chunks_exact_mut(slots).zip(layer_words) {
-                    for m in (1..=h + 1).rev() {
-                        c[m] = (c[m] & o) | (c[m - 1] & !o);
+                for m in (1..=h + 1).rev() {
+                    let (lo, hi) = cnt.split_at_mut(m * len);
+                    let prev = &lo[(m - 1) * len..];
+                    for ((c, &p), &o) in hi[..len].iter_mut().zip(prev).zip(layer_words) {
+                        *c = (*c & o) | (p & !o);
                     }
-                    c[0] &= o;
+                }
+                for (c, &o) in cnt[..len].iter_mut().zip(layer_words) {
+                    *c &= o;
                 }
             }
-            for (x, c) in cnt.chunks_exact(slots).enumerate() {
-                let i = x / nw;
-                for (m, w) in c.iter().enumerate() {
-                    counts[i * slots + m] += w.count_ones();
+            for (m, plane) in cnt.chunks_exact(len).enumerate() {
+                let out = &mut counts[m * nx..(m + 1) * nx];
+                if nw == 1 {
+                    for (o, w) in out.iter_mut().zip(plane) {
+                        *o += w.count_ones();
+                    }
+                } else {
+                    for (o, ws) in out.iter_mut().zip(plane.chunks_exact(nw)) {
+                        *o += ws.iter().map(|w| w.count_ones()).sum::<u32>();
+                    }
                 }
             }
         }
         for (i, o) in out.iter_mut().enumerate() {
-            *o = counts[i * slots..(i + 1) * slots]
-                .iter()
+            *o = (0..slots)
+                .map(|m| counts[m * nx + i])
                 .zip(&pow)
-                .map(|(&c, &p)| c as f64 * p)
+                .map(|(c, &p)| c as f64 * p)
                 .sum();
         }
     });
@@ -1902,7 +1983,7 @@ pub fn point_image(t: &Tables, layers: &[LayerGrid], active: &[usize]) -> Vec<f6
     let tau = t.model.tau;
     let n = active.len();
     let pow: Vec<f64> = (0..=n as i32).map(|m| tau.powi(m)).collect();
-    let wt = t.weight.as_deref();
+    let wt = point_weights(t);
     let mut lit = vec![0.0; nx * ny];
     lit.par_chunks_mut(nx).enumerate().for_each(|(j, out)| {
         let mut counts = vec![0u32; n + 1];

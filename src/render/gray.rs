@@ -18,11 +18,12 @@
 //! per fixed block of rows and the blocks added in order, so results do not depend on the
 //! number of threads.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::tables::{Model, Tables};
+use super::tables::{Model, Tables, Weights};
 use crate::grid::{GrayGrid, LayerGrid};
 use crate::scene::{Build, Scene};
 
@@ -88,8 +89,8 @@ pub struct GrayModel {
     nb: usize,
     grid: bool,
     lights: usize,
-    /// The engine's per-ray weights (laid out as [`Tables::weight`]), `None` for ideal lights.
-    weight: Option<Arc<[f64]>>,
+    /// The engine's per-ray weights ([`Tables::weight`]), `None` for ideal lights.
+    weights: Option<Arc<Weights>>,
     /// The divisor of brightness ([`Tables::scale`]).
     scale: f64,
     /// Transmittance of the housing beyond the grid.
@@ -144,7 +145,7 @@ impl GrayModel {
             } else {
                 tables.na
             },
-            weight: tables.weight.clone(),
+            weights: tables.weights.clone(),
             scale: tables.scale,
             housing: if tables.outside_open { 1.0 } else { tau },
             tau,
@@ -161,15 +162,17 @@ impl GrayModel {
     /// The weights of the rays of pixel row `j` and light row `b` (grid lights: `nx · na`
     /// of them, pixel by pixel) or of pixel row `j` (point lights: `nx · L`); `None` for ideal
     /// lights.
-    fn row_weights(&self, j: usize, b: usize) -> Option<&[f64]> {
-        let w = self.weight.as_deref()?;
+    fn row_weights(&self, j: usize, b: usize) -> Option<Cow<'_, [f64]>> {
         let n = self.nx * self.na;
-        let base = if self.grid {
-            (j * self.nb + b) * n
-        } else {
-            j * n
-        };
-        Some(&w[base..base + n])
+        match self.weights.as_deref()? {
+            Weights::Point(w) => Some(Cow::Borrowed(&w[j * n..(j + 1) * n])),
+            Weights::Grid { row, col, value } => {
+                let v = &value[row[j * self.nb + b] as usize..];
+                Some(Cow::Owned(
+                    col[..n].iter().map(|&c| v[c as usize]).collect(),
+                ))
+            }
+        }
     }
 
     /// The medium's darkest transmittance.
@@ -230,7 +233,8 @@ impl GrayModel {
         out.fill(0.0);
         if !self.grid {
             let nl = na;
-            let w = self.row_weights(j, 0);
+            let w_row = self.row_weights(j, 0);
+            let w = w_row.as_deref();
             for (i, o) in out.iter_mut().enumerate() {
                 let mut s = 0.0;
                 for l in 0..nl {
@@ -259,7 +263,8 @@ impl GrayModel {
             let (m0, m1, m2) = (&self.layers[k0], &self.layers[k1], &self.layers[k2]);
             for b in 0..nb {
                 let (r0, r1, r2) = (row_of(k0, b), row_of(k1, b), row_of(k2, b));
-                let w = self.row_weights(j, b);
+                let w_row = self.row_weights(j, b);
+                let w = w_row.as_deref();
                 for (i, o) in out.iter_mut().enumerate() {
                     let span = i * na..(i + 1) * na;
                     let (c0, c1, c2) = (
@@ -284,7 +289,8 @@ impl GrayModel {
         for b in 0..nb {
             rows.clear();
             rows.extend(active.iter().map(|&k| row_of(k, b)));
-            let w = self.row_weights(j, b);
+            let w_row = self.row_weights(j, b);
+            let w = w_row.as_deref();
             for (i, o) in out.iter_mut().enumerate() {
                 let base = i * na;
                 let mut s = 0.0;
@@ -384,7 +390,8 @@ impl GrayModel {
         let mut pre = vec![0.0; n + 1];
         if !self.grid {
             let nl = na;
-            let w = self.row_weights(j, 0);
+            let w_row = self.row_weights(j, 0);
+            let w = w_row.as_deref();
             for (i, &gi) in g.iter().enumerate() {
                 if gi == 0.0 {
                     continue;
@@ -407,7 +414,8 @@ impl GrayModel {
                 .iter()
                 .map(|m| m.row[j * nb + b] as usize * m.stride())
                 .collect();
-            let w = self.row_weights(j, b);
+            let w_row = self.row_weights(j, b);
+            let w = w_row.as_deref();
             if let ([m0, m1, m2], [p0, p1, p2], [g0, g1, g2]) =
                 (&self.layers[..], padded, &mut grads[..])
             {
