@@ -49,10 +49,7 @@ pub fn run(args: Args) -> Result<()> {
     check_output_dir("-o", &args.output, &input_files(&args.design))?;
     let design = read_design(&args.design)?;
     if design.scene.has_groups() {
-        anyhow::bail!(
-            "{}: a design with light groups is not post-processed yet (its costs are one image's, not every lighting's); export its layers as they are",
-            args.design.display()
-        );
+        return run_lightings(&args, &design, &options, limit);
     }
     check_work(&design.scene, Work::Postprocess)?;
     let done = pipeline::postprocess_within(&design, &options, limit)
@@ -61,6 +58,38 @@ pub fn run(args: Args) -> Result<()> {
     say(&format!(
         "{}wrote {}",
         postprocess_summary(&done.report),
+        args.output.display()
+    ));
+    Ok(())
+}
+
+/// `postprocess` of a design with light groups: costs from the error over every lighting and
+/// channel, a version-4 design out.
+fn run_lightings(
+    args: &Args,
+    design: &softshadow::design::Design,
+    options: &PostOptions,
+    limit: Option<std::time::Duration>,
+) -> Result<()> {
+    if !design.is_lighting() {
+        anyhow::bail!(
+            "{}: a scene with light groups but no target per lighting (not a {} design): optimise it with `softshadow optimize`, one --target per lighting",
+            args.design.display(),
+            softshadow::design::FORMAT_V4
+        );
+    }
+    pipeline::lighting::estimate(&design.scene, Work::Postprocess)
+        .checked()
+        .map_err(anyhow::Error::msg)
+        .map(super::common::warn)?;
+    let ld = softshadow::design::read_lighting_design(&args.design)?;
+    let before = ld.images();
+    let done = pipeline::lighting::postprocess(&ld, options, limit)
+        .with_context(|| args.design.display().to_string())?;
+    commit(&done.files(), &args.output)?;
+    say(&format!(
+        "{}wrote {}",
+        done.summary(Some(&before)),
         args.output.display()
     ));
     Ok(())

@@ -34,6 +34,11 @@ pub struct Args {
     /// Target picture (any common format). Without one, an embedded portrait is used.
     #[arg(value_name = "TARGET")]
     target: Option<PathBuf>,
+    /// A target picture per lighting of a scene with light groups, in lighting order (repeat
+    /// the flag; a coloured lighting takes a colour picture). For a plain scene, the same as
+    /// TARGET.
+    #[arg(long = "target", value_name = "T.png")]
+    targets: Vec<PathBuf>,
     /// Preset scene (paper-fig10, small, lego-lamp, paper-fig10-film, lego-lamp-film).
     #[arg(long, value_name = "NAME", conflicts_with = "scene")]
     preset: Option<String>,
@@ -58,13 +63,35 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
     bar.tick();
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(mut args: Args) -> Result<()> {
     let start = Instant::now();
+    // TARGET and --target name the targets alike, in order.
+    let mut targets: Vec<PathBuf> = args.target.take().into_iter().collect();
+    targets.append(&mut args.targets);
+    let files = ProblemFiles {
+        scene: args.scene.clone(),
+        preset: args.preset.clone().unwrap_or(DEFAULT_PRESET.into()),
+        lego: args.search.lego,
+        target: None,
+        gamma: args.search.gamma,
+        lights: args.search.lights,
+        ..ProblemFiles::default()
+    };
+    let scene = files.read_scene()?;
+    if scene.has_groups() {
+        return run_lightings(args, files, scene, targets, start);
+    }
+    if targets.len() > 1 {
+        anyhow::bail!(
+            "--target: the scene has one lighting, so give one target picture, not {} (a scene with light_groups takes one per lighting)",
+            targets.len()
+        );
+    }
     let files = ProblemFiles {
         scene: args.scene,
         preset: args.preset.unwrap_or(DEFAULT_PRESET.into()),
         lego: args.search.lego,
-        target: args.target,
+        target: targets.pop(),
         gamma: args.search.gamma,
         lights: args.search.lights,
         flatten: args.search.flatten,
@@ -97,6 +124,74 @@ pub fn run(args: Args) -> Result<()> {
     let seconds = start.elapsed().as_secs_f64();
     say(&done
         .summary(&files.target_name(), &args.output, seconds)
+        .join("\n"));
+    Ok(())
+}
+
+/// `run` on a scene with light groups: one target per lighting, the lightings optimiser, the
+/// post-processing on the combined error, the export (one LED pattern per lighting) and a
+/// report of every lighting. Flags of the single-image optimiser it does not take are refused.
+fn run_lightings(
+    args: Args,
+    files: ProblemFiles,
+    scene: softshadow::scene::Scene,
+    targets: Vec<PathBuf>,
+    start: Instant,
+) -> Result<()> {
+    use softshadow::input::check_output_dir;
+    use softshadow::pipeline::{ErrorSpace, lighting};
+    let s = &args.search;
+    let unsupported = [
+        (s.method != Method::Exact, "--method paper"),
+        (s.layers != Layers::Binary, "--layers gray"),
+        (s.effort != Effort::Default, "--effort"),
+        (
+            s.error_space.is_some_and(|e| e != ErrorSpace::Linear),
+            "--error-space (its optimiser measures linear error)",
+        ),
+        (s.flatten, "--flatten"),
+    ];
+    if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
+        anyhow::bail!(
+            "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
+        );
+    }
+    if targets.is_empty() {
+        anyhow::bail!(
+            "--target: the scene has {} lightings (light_groups): give one --target picture per lighting, in lighting order",
+            scene.lighting_count()
+        );
+    }
+    let mut inputs = targets.clone();
+    inputs.extend(args.scene.clone());
+    check_output_dir("-o", &args.output, &inputs)?;
+    let control = s.control()?;
+    let export = pipeline::ExportSettings {
+        leds: args.leds.options(),
+        ..args.bed.settings(s.lego)
+    };
+    let limited = s.time_limit.is_some();
+    let mut options = files.run_options(s.options(), export, limited);
+    let names: Vec<String> = targets.iter().map(|t| t.display().to_string()).collect();
+    options.title = format!("softshadow: {}", names.join(" + "));
+    pipeline::check_export(&scene, &options.export)?;
+    warn(lighting::estimate(&scene, Work::Run)
+        .checked()
+        .map_err(anyhow::Error::msg)?);
+    let pictures = lighting::read_targets(&scene, &targets, s.gamma)?;
+    let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let done = lighting::run(&scene, pictures, &options, &control, &mut |p| match p {
+        Progress::Stage { number, name } => stage(&bar, number, name),
+        Progress::Step(s) => show_step(&bar, s),
+    })?;
+    super::export::print(&done.exported);
+    stage(&bar, 4, "writing");
+    let committed = commit(&done.files, &args.output);
+    bar.finish_and_clear();
+    committed?;
+    say(&done
+        .summary(&names.join(", "), &args.output, start.elapsed().as_secs_f64())
         .join("\n"));
     Ok(())
 }

@@ -50,14 +50,25 @@ pub struct LightingMetrics {
     pub mean_psnr_db: f64,
     /// Mean CIEDE2000 colour difference (a gray image is compared as its gray colour).
     pub ciede2000: f64,
+    /// SSIM of the linear image, the mean over its channels (absent in designs written
+    /// before it was recorded).
+    #[serde(default)]
+    pub ssim: f64,
 }
 
 impl LightingMetrics {
     /// Compare an image (one vector per channel, linear) with a target of as many channels.
-    pub fn compare(image: &[Vec<f64>], target: &Picture) -> LightingMetrics {
+    pub fn compare(
+        image: &[Vec<f64>],
+        target: &Picture,
+        width: usize,
+        height: usize,
+    ) -> LightingMetrics {
         let mut psnr_db = [0.0; 3];
+        let mut ssim = 0.0;
         for (c, (i, t)) in image.iter().zip(&target.channels).enumerate() {
             psnr_db[c] = crate::metrics::psnr(i, t);
+            ssim += crate::metrics::ssim(i, t, width, height);
         }
         let n = image.len().max(1);
         if n == 1 {
@@ -71,6 +82,7 @@ impl LightingMetrics {
             psnr_db,
             mean_psnr_db,
             ciede2000: mean_ciede2000(&img.rgb(), &target.rgb()),
+            ssim: ssim / n as f64,
         }
     }
 }
@@ -109,7 +121,7 @@ fn encode(width: usize, height: usize, channels: &[Vec<f64>], t: Transfer) -> Pn
         let px: Vec<[u8; 3]> = (0..width * height)
             .map(|p| [q(channels[0][p]), q(channels[1][p]), q(channels[2][p])])
             .collect();
-        imageio::encode_rgb_png(width, height, &px)
+        encode_rgb_tagged(width, height, &px, t)
     } else {
         let px: Vec<u8> = channels[0].iter().map(|&v| q(v)).collect();
         imageio::encode_gray_png_tagged(width, height, &px, imageio::PngTag::Light(t))
@@ -119,6 +131,35 @@ fn encode(width: usize, height: usize, channels: &[Vec<f64>], t: Transfer) -> Pn
         height: height as u32,
         bytes,
     }
+}
+
+/// An 8-bit RGB PNG tagged as the gray ones are ([`imageio::PngTag::Light`]): `sRGB` with its
+/// `gAMA` for sRGB-encoded values, `gAMA` = 1/γ for a gamma curve, so that a viewer that
+/// manages colour shows the colours meant.
+fn encode_rgb_tagged(width: usize, height: usize, px: &[[u8; 3]], t: Transfer) -> Vec<u8> {
+    assert_eq!(px.len(), width * height);
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width as u32, height as u32);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    match t {
+        Transfer::Srgb => {
+            encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+            // The gAMA a reader that knows no sRGB chunk should use (PNG spec, 11.3.3.5).
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(45_455));
+        }
+        Transfer::Gamma(g) => {
+            let scaled = (100_000.0 / g).round().clamp(1.0, u32::MAX as f64) as u32;
+            encoder.set_source_gamma(png::ScaledFloat::from_scaled(scaled));
+        }
+    }
+    let raw: Vec<u8> = px.iter().flatten().copied().collect();
+    let mut writer = encoder.write_header().expect("valid PNG header");
+    writer
+        .write_image_data(&raw)
+        .expect("encoding into memory cannot fail");
+    writer.finish().expect("encoding into memory cannot fail");
+    out
 }
 
 fn transfer_json(t: Transfer) -> Value {
@@ -164,7 +205,7 @@ impl LightingDesign {
             let image = state.image(l);
             shadows.push(encode(w, h, &image, Transfer::Srgb));
             targets.push(encode(w, h, &pictures[l].channels, t.transfer));
-            metrics.push(LightingMetrics::compare(&image, &pictures[l]));
+            metrics.push(LightingMetrics::compare(&image, &pictures[l], w, h));
         }
         let layers = self
             .design
@@ -354,6 +395,19 @@ mod tests {
             ],
         };
         let images = d.images();
+        // Every shadow and the colour target are tagged sRGB (colour ones as RGB), the gray
+        // linear target by its gAMA alone.
+        let tags = |png: &Png| {
+            let dec = png::Decoder::new(std::io::Cursor::new(png.bytes.clone()));
+            let r = dec.read_info().unwrap();
+            let i = r.info();
+            (i.color_type, i.srgb.is_some(), i.source_gamma.map(|g| g.into_scaled()))
+        };
+        assert_eq!(tags(&images.shadows[0]), (png::ColorType::Rgb, true, Some(45_455)));
+        assert_eq!(tags(&images.targets[0]), (png::ColorType::Rgb, true, Some(45_455)));
+        assert!(tags(&images.shadows[1]).1);
+        assert_eq!(tags(&images.targets[1]), (png::ColorType::Grayscale, false, Some(100_000)));
+        assert!(images.metrics.iter().all(|m| m.ssim > -1.0 && m.ssim <= 1.0));
         let tmp = tempfile::tempdir().unwrap();
         d.files_with(&images).commit(tmp.path()).unwrap();
         let back = read_lighting_design(tmp.path()).unwrap();

@@ -7,7 +7,12 @@
 //! (sub-slab, pixel row, light row) of every layer — for point lights every light is its own
 //! column and row, so they grow with pixels × lights —; the grid path adds one 64-light word
 //! per (sub-slab, cell row, pixel column, 64 light columns); per pixel and per cell a few
-//! numbers; post-processing's search graph 8 edges per cell of the largest layer. It is an
+//! numbers; post-processing's search graph 8 edges per cell of the largest layer. Under a light
+//! model every emitter sample is a ray light: `n × n` samples per light make `n` times the
+//! light columns and rows, `n²` times the rays, and add the per-ray weight table (8 bytes per
+//! pixel and ray light, in the tables of each renderer and engine). A scene with light groups
+//! holds one engine per group (each on its own lights) and per lighting and channel an image,
+//! target and residual. It is an
 //! estimate (within a factor of about 2 of the measured peak in `docs/reliability.md`), not a
 //! bound.
 
@@ -47,13 +52,39 @@ pub struct Estimate {
 
 /// The estimate of `work` on `scene`.
 pub fn estimate(scene: &Scene, work: Work) -> Estimate {
+    if !scene.has_groups() {
+        return single(scene, work);
+    }
+    // One engine per group, each on its own lights: the sum of the group scenes' estimates
+    // (each counts the screen's own arrays again: a little over, never under), plus the
+    // combined state's image, target and residual per lighting and channel.
+    let groups = scene.groups();
+    let sum = groups
+        .iter()
+        .map(|g| single(&g.scene, work))
+        .fold(Estimate { ray_tests: 0.0, bytes: 0.0 }, |a, b| Estimate {
+            ray_tests: a.ray_tests + b.ray_tests,
+            bytes: a.bytes + b.bytes,
+        });
+    let channels = 3.0 * scene.lighting_count() as f64;
+    Estimate {
+        ray_tests: sum.ray_tests,
+        bytes: sum.bytes + scene.pixel_count() as f64 * channels * 3.0 * 8.0,
+    }
+}
+
+/// The estimate of one scene's engine and renderer (no groups).
+fn single(scene: &Scene, work: Work) -> Estimate {
     let model = Model::of(scene);
     let slabs = model.slabs as f64;
     let [nx, ny] = scene.screen.pixels.map(|v| v as f64);
+    // Emitter samples per axis of each light (1 for ideal points).
+    let n = scene.light_model.map_or(1, |m| m.per_axis()) as f64;
     let (la, lb) = match &scene.lights {
-        Lights::Grid(g) => (g.count[0] as f64, g.count[1] as f64),
-        Lights::Points(p) => (p.len() as f64, p.len() as f64),
+        Lights::Grid(g) => (g.count[0] as f64 * n, g.count[1] as f64 * n),
+        Lights::Points(p) => (p.len() as f64 * n * n, p.len() as f64 * n * n),
     };
+    let rays = scene.light_count() as f64 * n * n;
     let grid = matches!(scene.lights, Lights::Grid(_));
     let layers = scene.layers.len() as f64;
     let cells: f64 = scene
@@ -66,7 +97,13 @@ pub fn estimate(scene: &Scene, work: Work) -> Estimate {
         .iter()
         .map(|l| (l.cells[0] * l.cells[1]) as f64)
         .fold(0.0, f64::max);
-    let tables = layers * slabs * (nx * la + ny * lb) * 8.0;
+    // The per-ray weights of a light model: one per pixel and ray light, in every table set.
+    let weights = if scene.light_model.is_some() {
+        nx * ny * rays * 8.0
+    } else {
+        0.0
+    };
+    let tables = layers * slabs * (nx * la + ny * lb) * 8.0 + weights;
     let words: f64 = if grid {
         let w = (la / 64.0).ceil();
         let per_layer = scene.layers.iter().map(|l| (l.cells[1] + 1) as f64);
@@ -88,9 +125,8 @@ pub fn estimate(scene: &Scene, work: Work) -> Estimate {
             Work::Postprocess => engine + graph,
             Work::Run => (engine + graph).max(renderer),
         };
-    let lights = scene.light_count() as f64;
     Estimate {
-        ray_tests: nx * ny * lights * layers * slabs,
+        ray_tests: nx * ny * rays * layers * slabs,
         bytes,
     }
 }
@@ -168,5 +204,34 @@ mod tests {
         s.screen.pixels = [8000, 8000];
         let e = estimate(&s, Work::Optimize);
         assert!(e.check().unwrap_err().contains("GiB"), "{e:?}");
+    }
+
+    #[test]
+    fn emitter_samples_multiply_the_rays_and_groups_add_their_engines() {
+        let real = preset("lego-lamp").unwrap();
+        let ideal = real.without_light_model();
+        let n = real.light_model.unwrap().per_axis() as f64;
+        assert!(n > 1.0, "the preset samples its emitters");
+        let (r, i) = (estimate(&real, Work::Run), estimate(&ideal, Work::Run));
+        assert!((r.ray_tests - n * n * i.ray_tests).abs() < 1e-6 * r.ray_tests);
+        // n times the table columns and rows, plus the weight table.
+        assert!(r.bytes > i.bytes + (96.0 * 96.0 * 256.0 * n * n * 8.0), "{r:?} {i:?}");
+        for name in ["lego-lamp-halves", "lego-lamp-rgb3", "lego-lamp-bayer"] {
+            let g = preset(name).unwrap();
+            let e = estimate(&g, Work::Run);
+            let parts: Vec<Estimate> =
+                g.groups().iter().map(|x| estimate(&x.scene, Work::Run)).collect();
+            let rays: f64 = parts.iter().map(|p| p.ray_tests).sum();
+            assert!((e.ray_tests - rays).abs() < 1e-6 * rays, "{name}");
+            assert!(e.bytes > parts.iter().map(|p| p.bytes).sum::<f64>(), "{name}");
+            // Where the groups hold every light once, as many rays as the whole panel.
+            let held: usize = g.groups().iter().map(|x| x.lights.len()).sum();
+            if held == g.light_count() {
+                let mut all = g.clone();
+                all.light_groups.clear();
+                let whole = estimate(&all, Work::Run).ray_tests;
+                assert!((e.ray_tests - whole).abs() < 1e-6 * rays, "{name}");
+            }
+        }
     }
 }

@@ -192,7 +192,7 @@ impl ProblemFiles {
         let scene = self.read_scene()?;
         if scene.has_groups() {
             return Err(InputError::Refused(
-                "the scene has light groups: optimise it with `softshadow optimize` (one --target per lighting); `run` does not take one yet".into(),
+                "the scene has light groups: one target per lighting, through `pipeline::lighting` (`softshadow optimize` or `run` with one --target per lighting), not a one-image problem".into(),
             ));
         }
         options.check_scene(&scene).map_err(InputError::Refused)?;

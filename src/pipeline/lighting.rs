@@ -7,37 +7,28 @@
 //! `colour::Transfer::Srgb`) and its shadow is written sRGB-encoded.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use serde_json::{Map, Value};
 
 use super::ConvergenceLog;
+use super::Exported;
+use super::budget::Budget;
 use crate::colour::Transfer;
 use crate::design::{Design, LightingDesign, LightingImages, LightingTarget};
 use crate::imageio::{self, ImageIoError};
 use crate::input::{InputError, read_picture};
 use crate::optimize::lighting::{self, LightingOptions, LightingProblem};
 use crate::optimize::{Control, Step};
+use crate::postprocess::lighting::postprocess_lightings;
+use crate::postprocess::{PostError, PostOptions, PostReport};
 use crate::render::lighting::Picture;
 use crate::scene::Scene;
 
-/// The work of `work` on a scene with light groups: one engine per group, so the sum of each
-/// group scene's estimate (each counts the screen's own arrays again: a little over, never
-/// under).
+/// The work of `work` on a scene with light groups: one engine per group
+/// ([`super::estimate`] counts them).
 pub fn estimate(scene: &Scene, work: super::Work) -> super::Estimate {
-    scene
-        .groups()
-        .iter()
-        .map(|g| super::estimate(&g.scene, work))
-        .fold(
-            super::Estimate {
-                ray_tests: 0.0,
-                bytes: 0.0,
-            },
-            |a, b| super::Estimate {
-                ray_tests: a.ray_tests + b.ray_tests,
-                bytes: a.bytes + b.bytes,
-            },
-        )
+    super::estimate(scene, work)
 }
 
 /// Whether lighting `l` of `scene` is coloured (some group of it emits unequal R, G, B).
@@ -203,4 +194,197 @@ pub fn optimize(
         iterations: outcome.iterations,
         stopped_early: outcome.stopped_early,
     }
+}
+
+/// A post-processed design with light groups.
+#[derive(Debug, Clone)]
+pub struct LightingPostProcessed {
+    pub design: LightingDesign,
+    pub report: PostReport,
+    /// Every lighting's shadow, target and metrics (one combined render).
+    pub images: LightingImages,
+}
+
+impl LightingPostProcessed {
+    /// The design folder (version 4) plus `postprocess.json`.
+    pub fn files(&self) -> crate::atomic::FileSet {
+        let mut files = self.design.files_with(&self.images);
+        files.add("postprocess.json", self.report.to_json().into_bytes());
+        files
+    }
+
+    /// The stage's summary for people, then one line per lighting of its figures after.
+    pub fn summary(&self, before: Option<&LightingImages>) -> String {
+        let mut s = super::postprocess_summary(&self.report);
+        s.push_str(&lighting_lines(&self.design, &self.images, before));
+        s
+    }
+}
+
+/// One line per lighting: its PSNR (per channel for colour), CIEDE2000 mean and SSIM, with the
+/// mean PSNR before when `before` is given.
+fn lighting_lines(
+    design: &LightingDesign,
+    images: &LightingImages,
+    before: Option<&LightingImages>,
+) -> String {
+    let mut s = String::new();
+    for (l, m) in images.metrics.iter().enumerate() {
+        let was = before
+            .and_then(|b| b.metrics.get(l))
+            .map(|b| format!(" (before {:.2} dB)", b.mean_psnr_db))
+            .unwrap_or_default();
+        if design.targets[l].colour {
+            s.push_str(&format!(
+                "lighting {l}: physical PSNR R {:.2} G {:.2} B {:.2} dB, mean {:.2} dB{was}, CIEDE2000 mean {:.2}, SSIM {:.3}\n",
+                m.psnr_db[0], m.psnr_db[1], m.psnr_db[2], m.mean_psnr_db, m.ciede2000, m.ssim
+            ));
+        } else {
+            s.push_str(&format!(
+                "lighting {l}: physical PSNR {:.2} dB{was}, SSIM {:.3}\n",
+                m.psnr_db[0], m.ssim
+            ));
+        }
+    }
+    s
+}
+
+/// Renders' worth of work of a design with light groups' images: one combined state (each
+/// group engine renders its own lights, all of them one render of the panel).
+const LIGHTING_IMAGE_RENDERS: f64 = 1.0;
+
+/// Post-process a design with light groups (see [`crate::postprocess::lighting`]) within
+/// `time_limit` for the whole stage: the search stops in time for the images, removing the
+/// floating pieces it has not reached.
+pub fn postprocess(
+    design: &LightingDesign,
+    options: &PostOptions,
+    time_limit: Option<Duration>,
+) -> Result<LightingPostProcessed, PostError> {
+    options.check()?;
+    let budget = Budget::new(&design.design.scene, time_limit);
+    postprocess_with(design, options, &budget, 0.0)
+}
+
+fn postprocess_with(
+    design: &LightingDesign,
+    options: &PostOptions,
+    budget: &Budget,
+    later: f64,
+) -> Result<LightingPostProcessed, PostError> {
+    let deadline = budget
+        .left_after(LIGHTING_IMAGE_RENDERS + later)
+        .map(|d| Instant::now() + d);
+    let (design, report) = postprocess_lightings(design, options, deadline, None)?;
+    let images = design.images();
+    Ok(LightingPostProcessed {
+        design,
+        report,
+        images,
+    })
+}
+
+/// A finished run of a scene with light groups.
+#[derive(Debug, Clone)]
+pub struct LightingRun {
+    pub optimized: LightingOptimized,
+    pub postprocessed: LightingPostProcessed,
+    pub exported: Exported,
+    /// `optimize/`, `postprocess/`, `export/` and `report.html`.
+    pub files: crate::atomic::FileSet,
+}
+
+impl LightingRun {
+    /// The lines a finished run prints: per lighting its figures after post-processing, and
+    /// where each part of the folder `out` is.
+    pub fn summary(&self, targets: &str, out: &std::path::Path, seconds: f64) -> Vec<String> {
+        let mut lines = vec![format!("softshadow run: {targets} in {seconds:.1} s")];
+        let post = &self.postprocessed;
+        for line in lighting_lines(&post.design, &post.images, None).lines() {
+            lines.push(format!("  {line} (after post-processing)"));
+        }
+        for (path, what) in super::run_outputs(self.exported.summary.build.stl) {
+            lines.push(format!("  {}/{path} {what}", out.display()));
+        }
+        lines
+    }
+}
+
+/// Run every stage on a scene with light groups: optimise for one target per lighting,
+/// post-process on the combined error, export (the LED plan drives one pattern per lighting)
+/// and the report with every lighting. `control.time_limit` covers the whole run: the
+/// optimiser keeps the later stages' renders (its images, post-processing's state and images,
+/// the export's render); `options.optimiser_limit` caps its loop on top. `options.optimize`
+/// is not used: a scene with light groups has its own optimiser (the CLI refuses the flags it
+/// does not take).
+pub fn run(
+    scene: &Scene,
+    targets: Vec<LightingTarget>,
+    options: &super::RunOptions,
+    control: &Control,
+    progress: &mut dyn FnMut(super::Progress),
+) -> Result<LightingRun, super::RunError> {
+    use super::Progress;
+    super::export::check(scene, &options.export).map_err(super::RunError::Unexportable)?;
+    let budget = Budget::new(scene, control.time_limit);
+    // Images of the optimised design, post-processing's state, its images, the export's render.
+    let after_post = 1.0;
+    let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
+    let limit = match (budget.left_after(later), options.optimiser_limit) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    let opt_control = Control {
+        time_limit: limit,
+        ..control.clone()
+    };
+    progress(Progress::Stage {
+        number: 1,
+        name: "optimize",
+    });
+    let optimized = optimize(
+        scene,
+        targets,
+        &LightingOptions::default(),
+        &opt_control,
+        &mut |s| progress(Progress::Step(s)),
+    );
+    let mut files = crate::atomic::FileSet::new();
+    files.merge("optimize", optimized.files());
+    progress(Progress::Stage {
+        number: 2,
+        name: "post-process",
+    });
+    let postprocessed = postprocess_with(
+        &optimized.design,
+        &options.postprocess,
+        &budget,
+        after_post,
+    )
+    .map_err(super::RunError::Postprocess)?;
+    files.merge("postprocess", postprocessed.files());
+    progress(Progress::Stage {
+        number: 3,
+        name: "export",
+    });
+    let exported = super::export::export(&postprocessed.design.design, &options.export)?;
+    files.merge("export", exported.files.clone());
+    progress(Progress::Stage {
+        number: 4,
+        name: "report",
+    });
+    let input = super::report::lighting_report_input(
+        &options.title,
+        &optimized,
+        &postprocessed,
+        &exported,
+        crate::report::file_links(&files),
+    );
+    files.add("report.html", crate::report::html(&input).into_bytes());
+    Ok(LightingRun {
+        optimized,
+        postprocessed,
+        exported,
+        files,
+    })
 }

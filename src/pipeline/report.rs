@@ -109,6 +109,15 @@ pub(crate) fn report_input_with(
             ),
         ));
     }
+    fabrication(&mut input, &post.design, exported);
+    input.lamp = Some(lamp(&input, exported));
+    input.files = files;
+    input
+}
+
+/// The fabrication rows, the LEGO parts, the film sheet and the "Build it" section, from the
+/// export of `design`.
+fn fabrication(input: &mut ReportInput, design: &crate::design::Design, exported: &Exported) {
     for l in &exported.summary.layers {
         let item = format!("layer {}", l.layer);
         input.stl.push(StlRow {
@@ -132,19 +141,27 @@ pub(crate) fn report_input_with(
         .iter()
         .map(|(name, n)| (name.clone(), *n as u64))
         .collect();
-    input.sheet = sheet_as_cut(post, exported);
+    input.sheet = sheet_as_cut(design, exported);
     let mut build = report::build_it::from_export(&exported.summary, &exported.plan);
     build.picture_svg =
         crate::export::lego::picture::body_svg(&exported.plan, &exported.summary.scene, 480.0);
     input.build_it = Some(build);
-    input.lamp = Some(lamp(&input, exported));
-    input.files = files;
-    input
 }
 
-/// The "Lamp" section: each lighting's LED pattern beside its shadow. Today one lighting (every
-/// LED white), whose shadow is the design's physical shadow.
+/// The "Lamp" section: each lighting's LED pattern beside its shadow. A plain design has one
+/// lighting (every LED white), whose shadow is the design's physical shadow.
 fn lamp(input: &ReportInput, exported: &Exported) -> report::lamp::Lamp {
+    lamp_with(exported, |_, n| {
+        // One shadow per plain design: it is this lighting's only when there is one.
+        (n == 1).then(|| input.shadow_png.clone()).flatten()
+    })
+}
+
+/// The "Lamp" section with `shadow(k, lightings)` as lighting k's predicted shadow.
+fn lamp_with(
+    exported: &Exported,
+    shadow: impl Fn(usize, usize) -> Option<crate::design::Png>,
+) -> report::lamp::Lamp {
     let plan = &exported.leds;
     let wiring = match plan.layout {
         crate::export::leds::Layout::Matrix { columns, rows } => format!(
@@ -171,11 +188,7 @@ fn lamp(input: &ReportInput, exported: &Exported) -> report::lamp::Lamp {
                 label: format!("LED pattern: {}", l.name),
                 png: plan.pattern_png(k),
             },
-            // One shadow per design today: it is this lighting's only when there is one.
-            shadow: (plan.lightings.len() == 1)
-                .then(|| input.shadow_png.clone())
-                .flatten()
-                .map(|png| report::Picture {
+            shadow: shadow(k, plan.lightings.len()).map(|png| report::Picture {
                     label: format!("predicted shadow under {}", l.name),
                     png,
                 }),
@@ -186,7 +199,7 @@ fn lamp(input: &ReportInput, exported: &Exported) -> report::lamp::Lamp {
 }
 
 /// Layer 0's film sheet as it will be cut, for a film build (its sheets are the lamp).
-fn sheet_as_cut(post: &PostProcessed, exported: &Exported) -> Option<report::Picture> {
+fn sheet_as_cut(design: &crate::design::Design, exported: &Exported) -> Option<report::Picture> {
     let s = &exported.summary;
     if s.build.kind != "film" {
         return None;
@@ -203,11 +216,11 @@ fn sheet_as_cut(post: &PostProcessed, exported: &Exported) -> Option<report::Pic
         }),
         ..Default::default()
     };
-    let png = crate::export::sheets::cut_preview(&post.design, &opts, 0).ok()?;
+    let png = crate::export::sheets::cut_preview(design, &opts, 0).ok()?;
     Some(report::Picture {
         label: format!(
             "layer 0 (z {} mm) as cut from its sheet",
-            post.design.scene.layers[0].z
+            design.scene.layers[0].z
         ),
         png,
     })
@@ -222,4 +235,112 @@ pub fn report(
     files: Vec<FileLink>,
 ) -> String {
     report::html(&report_input(title, optimized, post, exported, files))
+}
+
+/// The report's content for a run on a scene with light groups: per lighting its target,
+/// predicted shadow (colour where coloured), LED pattern and figures (PSNR per channel for
+/// colour, SSIM, CIEDE2000 mean); the optimiser's log; post-processing's figures before and
+/// after per lighting; the fabrication rows and the lamp with every lighting's shadow. The
+/// tolerance study is left out: it compares one image with one target.
+pub(crate) fn lighting_report_input(
+    title: &str,
+    optimized: &super::lighting::LightingOptimized,
+    post: &super::lighting::LightingPostProcessed,
+    exported: &Exported,
+    files: Vec<FileLink>,
+) -> ReportInput {
+    let design = &post.design;
+    let scene = &design.design.scene;
+    let mut input = ReportInput::for_layers(scene, &post.images.layers);
+    input.title = title.to_string();
+    let prov = &optimized.design.design.provenance;
+    input.method = prov.get("method").and_then(|m| m.as_str()).map(String::from);
+    input.seed = prov.get("seed").and_then(|v| v.as_u64());
+    input.iterations = Some(optimized.iterations as u64);
+    input.seconds = Some(round3(optimized.seconds));
+    input.convergence = optimized
+        .log
+        .steps
+        .iter()
+        .map(ConvergencePoint::from)
+        .collect();
+    let groups = scene.groups();
+    let plan = &exported.leds;
+    for (l, m) in post.images.metrics.iter().enumerate() {
+        let names: Vec<&str> = groups
+            .iter()
+            .filter(|g| g.lighting == l)
+            .map(|g| g.name.as_str())
+            .collect();
+        let name = format!("Lighting {l} ({})", names.join(" + "));
+        let colour = design.targets[l].colour;
+        let mut rows = Vec::new();
+        if colour {
+            for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+                rows.push((format!("PSNR {ch}, linear"), format!("{:.2} dB", m.psnr_db[c])));
+            }
+            rows.push(("PSNR, mean of R, G, B".into(), format!("{:.2} dB", m.mean_psnr_db)));
+        } else {
+            rows.push(("PSNR, linear".into(), format!("{:.2} dB", m.psnr_db[0])));
+        }
+        rows.push((
+            if colour { "SSIM, linear (mean of R, G, B)" } else { "SSIM, linear" }.into(),
+            format!("{:.4}", m.ssim),
+        ));
+        rows.push((
+            if colour { "Mean CIEDE2000" } else { "Mean CIEDE2000 (as grays)" }.into(),
+            format!("{:.2}", m.ciede2000),
+        ));
+        if let Some(b) = optimized.images.metrics.get(l) {
+            rows.push((
+                "PSNR before → after post-processing".into(),
+                format!("{:.2} → {:.2} dB", b.mean_psnr_db, m.mean_psnr_db),
+            ));
+        }
+        let kind = if colour { "colour" } else { "gray" };
+        input.lightings.push(report::LightingView {
+            name,
+            target: report::Picture {
+                label: format!("target {l} ({kind})"),
+                png: post.images.targets[l].clone(),
+            },
+            shadow: report::Picture {
+                label: format!("predicted physical shadow under lighting {l}"),
+                png: post.images.shadows[l].clone(),
+            },
+            pattern: (l < plan.lightings.len()).then(|| report::Picture {
+                label: format!("LEDs lit for lighting {l}, as they lie seen from above"),
+                png: plan.pattern_png(l),
+            }),
+            psnr_db: m.mean_psnr_db,
+            rows,
+        });
+    }
+    let r = &post.report;
+    input.postprocess.push((
+        "PSNR over every lighting and channel before → after".into(),
+        format!("{:.2} → {:.2} dB", r.before.psnr_db, r.after.psnr_db),
+    ));
+    input.postprocess.push((
+        "joins and removals weighed by".into(),
+        "the exact change of the error summed over every lighting and channel".into(),
+    ));
+    for l in &r.layers {
+        input.postprocess.push((
+            format!("layer {} (z {} mm)", l.layer, l.z),
+            format!(
+                "{} indecisive cells filled, {} pieces joined ({} path cells), {} removed",
+                l.indecisive_filled,
+                l.joined.len(),
+                l.joined.iter().map(|j| j.path_cells).sum::<usize>(),
+                l.removed.len() + l.removed_unsearched
+            ),
+        ));
+    }
+    input.tolerance.clear();
+    fabrication(&mut input, &design.design, exported);
+    let shadows = &post.images.shadows;
+    input.lamp = Some(lamp_with(exported, |k, _| shadows.get(k).cloned()));
+    input.files = files;
+    input
 }

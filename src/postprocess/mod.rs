@@ -20,6 +20,8 @@
 //! (A little over 600 lines: the stage, the report types it fills and its search loop read
 //! together; the piece tests are in `pieces.rs` and the unit tests in `tests.rs`.)
 
+pub mod costs;
+pub mod lighting;
 pub mod pieces;
 
 use std::time::Instant;
@@ -34,6 +36,7 @@ use crate::grid::LayerGrid;
 use crate::metrics::Metrics;
 use crate::render::Engine;
 
+pub use costs::Costs;
 pub use pieces::{Component, components, floating_pieces, is_one_piece};
 
 /// Tolerances of post-processing.
@@ -236,24 +239,24 @@ fn check(design: &Design, options: &PostOptions) -> Result<(), PostError> {
     Ok(())
 }
 
-fn quality(st: &Engine, w: usize, h: usize, step: &str, layer: Option<usize>) -> StepQuality {
-    let m = Metrics::compare(&st.brightness(), st.target(), w, h);
+fn quality<C: Costs>(st: &C, step: &str, layer: Option<usize>) -> StepQuality {
+    let (psnr_db, ssim, energy) = st.quality();
     StepQuality {
         step: step.into(),
         layer,
-        psnr_db: m.psnr_db,
-        ssim: m.ssim,
-        energy: m.energy,
+        psnr_db,
+        ssim,
+        energy,
     }
 }
 
 /// The quality after a step: the last step's figures when the step flipped no cell (the same
 /// image, so the same figures bit for bit, without the SSIM's passes over the screen — at a
 /// large screen they cost about a render each), else measured.
-fn requality(
+fn requality<C: Costs>(
     steps: &[StepQuality],
     unchanged: bool,
-    st: &Engine,
+    st: &C,
     step: &str,
     layer: Option<usize>,
 ) -> StepQuality {
@@ -263,10 +266,7 @@ fn requality(
             layer,
             ..last.clone()
         },
-        _ => {
-            let [w, h] = st.pixels();
-            quality(st, w, h, step, layer)
-        }
+        _ => quality(st, step, layer),
     }
 }
 
@@ -313,7 +313,6 @@ pub fn postprocess_on(
     let late = || deadline.is_some_and(|d| Instant::now() >= d);
     let started = Instant::now();
     let scene = &design.scene;
-    let [w, h] = scene.screen.pixels;
     // The error of the space the design was optimised in (docs/colour-management.md), so the
     // joins and the polish do not undo what the optimiser weighed.
     let weighed = |t: &[f64]| crate::pipeline::error_space_weights(t, design.error_space());
@@ -344,46 +343,30 @@ pub fn postprocess_on(
         "the engine is the design's"
     );
     let order = scene.layers_top_down();
-    let mut steps = vec![quality(&st, w, h, "input", None)];
-    let mut reports = Vec::new();
-    for (n, &k) in order.iter().enumerate() {
-        let blockers_before = st.layers()[k].blocker_count();
-        // Filling only helps the search (more blockers, fewer pieces): past the deadline the
-        // pieces are removed anyway, so it is skipped.
-        let filled = fill_indecisive_until(&mut st, k, &order[..n], &late);
-        steps.push(requality(&steps, filled == 0, &st, "indecisive", Some(k)));
-        let mut rep = connect_layer(&mut st, k, options.epsilon, &late);
-        let same = rep.joined.is_empty() && rep.removed.is_empty() && rep.removed_unsearched == 0;
-        steps.push(requality(&steps, same, &st, "connect", Some(k)));
-        rep.indecisive_filled = filled;
-        rep.blockers_before = blockers_before;
-        rep.blockers_after = st.layers()[k].blocker_count();
-        rep.z = scene.layers[k].z;
-        reports.push(rep);
-    }
-    let changed = st.take_flips();
-    let polish = polish(&mut st, &order, options.polish_passes, changed, &late);
-    if options.polish_passes > 0 {
-        let same = polish.cleared + polish.filled == 0;
-        steps.push(requality(&steps, same, &st, "polish", None));
-    }
-    let seconds = started.elapsed().as_secs_f64();
+    let (steps, reports, polish) = stages(&mut st, scene, options, &late);
     let report = PostReport {
         frame_width: options.frame_width,
         epsilon: options.epsilon,
         target: target_name.into(),
-        order: order.clone(),
+        order,
         before: steps[0].clone(),
         after: steps.last().expect("input step").clone(),
         steps,
         layers: reports,
         polish,
-        seconds,
+        seconds: started.elapsed().as_secs_f64(),
         time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
     };
     let lit = (st.lit().to_vec(), st.scale());
     let mut out = design.clone();
     out.layers = st.into_layers();
+    record(&mut out, options, &report);
+    Ok((out, report, Some(lit)))
+}
+
+/// Record a post-processing run in the design: its provenance's `postprocess` entry and the
+/// `frame` key.
+pub(crate) fn record(out: &mut Design, options: &PostOptions, report: &PostReport) {
     let entry = serde_json::json!({
         "frame_width": options.frame_width,
         "epsilon": options.epsilon,
@@ -394,14 +377,48 @@ pub fn postprocess_on(
         "removed": report.layers.iter().map(|l| l.removed.len()).sum::<usize>(),
         "psnr_db_before": report.before.psnr_db,
         "psnr_db_after": report.after.psnr_db,
-        "seconds": seconds,
+        "seconds": report.seconds,
     });
     out.provenance.insert("postprocess".into(), entry);
     out.extra.insert(
         "frame".into(),
         serde_json::json!({ "width_cells": options.frame_width }),
     );
-    Ok((out, report, Some(lit)))
+}
+
+/// The stages on any physical state ([`Costs`]): per layer from the lights down the indecisive
+/// fill and the joins or removals, then the polish; the quality after each step.
+pub(crate) fn stages<C: Costs>(
+    st: &mut C,
+    scene: &crate::scene::Scene,
+    options: &PostOptions,
+    late: &dyn Fn() -> bool,
+) -> (Vec<StepQuality>, Vec<LayerReport>, PolishReport) {
+    let order = scene.layers_top_down();
+    let mut steps = vec![quality(st, "input", None)];
+    let mut reports = Vec::new();
+    for (n, &k) in order.iter().enumerate() {
+        let blockers_before = st.layers()[k].blocker_count();
+        // Filling only helps the search (more blockers, fewer pieces): past the deadline the
+        // pieces are removed anyway, so it is skipped.
+        let filled = fill_indecisive_until(st, k, &order[..n], late);
+        steps.push(requality(&steps, filled == 0, st, "indecisive", Some(k)));
+        let mut rep = connect_layer(st, k, options.epsilon, late);
+        let same = rep.joined.is_empty() && rep.removed.is_empty() && rep.removed_unsearched == 0;
+        steps.push(requality(&steps, same, st, "connect", Some(k)));
+        rep.indecisive_filled = filled;
+        rep.blockers_before = blockers_before;
+        rep.blockers_after = st.layers()[k].blocker_count();
+        rep.z = scene.layers[k].z;
+        reports.push(rep);
+    }
+    let changed = st.take_flips();
+    let polish = polish(st, &order, options.polish_passes, changed, late);
+    if options.polish_passes > 0 {
+        let same = polish.cleared + polish.filled == 0;
+        steps.push(requality(&steps, same, st, "polish", None));
+    }
+    (steps, reports, polish)
 }
 
 /// A design with gray layers is film: each layer is printed on one transparent sheet, so it is
@@ -463,7 +480,7 @@ fn pass_gray(design: &Design, options: &PostOptions) -> (Design, PostReport) {
 /// nearer the lights) into a blocker; returns how many. Cells no ray reaches at all count too.
 /// The image is unchanged: each such cell only ever meets rays that are already stopped, and
 /// the decision for one cell of layer k does not depend on the other cells of layer k.
-pub fn fill_indecisive(st: &mut Engine, k: usize, upper: &[usize]) -> usize {
+pub fn fill_indecisive<C: Costs>(st: &mut C, k: usize, upper: &[usize]) -> usize {
     fill_indecisive_until(st, k, upper, &|| false)
 }
 
@@ -475,8 +492,8 @@ const CHUNK_CELLS: usize = 4096;
 /// [`fill_indecisive`] that stops at the first chunk of [`CHUNK_CELLS`] cells that starts once
 /// `late()` says the time limit is reached: the cells found so far are filled (each one alone
 /// leaves the image unchanged, so any subset does too).
-fn fill_indecisive_until(
-    st: &mut Engine,
+fn fill_indecisive_until<C: Costs>(
+    st: &mut C,
     k: usize,
     upper: &[usize],
     late: &dyn Fn() -> bool,
@@ -526,7 +543,12 @@ fn grid_graph(cols: usize, rows: usize) -> DiGraph<(), ()> {
 
 /// Make layer k one piece with the frame (see the module doc). The report's counters other than
 /// the component lists are filled in by the caller.
-fn connect_layer(st: &mut Engine, k: usize, epsilon: f64, late: &dyn Fn() -> bool) -> LayerReport {
+fn connect_layer<C: Costs>(
+    st: &mut C,
+    k: usize,
+    epsilon: f64,
+    late: &dyn Fn() -> bool,
+) -> LayerReport {
     let (cols, rows) = (st.layers()[k].cols, st.layers()[k].rows);
     let n = cols * rows;
     let comps = components(&st.layers()[k]);
@@ -578,7 +600,7 @@ fn connect_layer(st: &mut Engine, k: usize, epsilon: f64, late: &dyn Fn() -> boo
         };
         let remove_de = st.delta_set(k, &comp.cells, false);
         let found = {
-            let stref: &Engine = st;
+            let stref: &C = st;
             let blocker = &stref.layers()[k].blocker;
             astar(
                 graph,
@@ -647,8 +669,8 @@ fn connect_layer(st: &mut Engine, k: usize, epsilon: f64, late: &dyn Fn() -> boo
 /// Each pass finds the candidates of a layer in parallel, then re-checks each one exactly
 /// against the current state before flipping it, so every flip is an exact improvement. No pass
 /// starts once `late()` says the time limit is reached.
-pub fn polish(
-    st: &mut Engine,
+pub fn polish<C: Costs>(
+    st: &mut C,
     order: &[usize],
     passes: usize,
     changed: Vec<(usize, usize)>,
@@ -680,7 +702,7 @@ pub fn polish(
             }
         }
         for &k in order {
-            let stref: &Engine = st;
+            let stref: &C = st;
             let g = &stref.layers()[k];
             // In chunks, so that a pass over a large layer stops at the clock; the candidates
             // found so far are still checked and flipped one by one below.
@@ -734,7 +756,7 @@ struct DirtyPixels {
 }
 
 impl DirtyPixels {
-    fn new(st: &Engine, flips: &[(usize, usize)]) -> DirtyPixels {
+    fn new<C: Costs>(st: &C, flips: &[(usize, usize)]) -> DirtyPixels {
         let [nx, ny] = st.pixels();
         let mut mark = vec![0u32; nx * ny];
         for &(k, i) in flips {

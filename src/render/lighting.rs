@@ -95,6 +95,10 @@ pub struct Lightings {
     energy: f64,
     updates: usize,
     pixels: usize,
+    /// Screen pixels `[nx, ny]`.
+    size: [usize; 2],
+    /// Cells flipped by [`Lightings::set_cells`] since the log was last taken.
+    flips: Vec<(usize, usize)>,
 }
 
 thread_local! {
@@ -166,6 +170,8 @@ impl Lightings {
             energy: 0.0,
             updates: 0,
             pixels: n,
+            size: scene.screen.pixels,
+            flips: Vec::new(),
         };
         s.recompute();
         s
@@ -331,6 +337,146 @@ impl Lightings {
         let (d, rays) = self.count(k, cell);
         self.flip_counted(k, cell, d, rays);
         d
+    }
+
+    /// Screen pixels `[nx, ny]`.
+    pub fn pixels(&self) -> [usize; 2] {
+        self.size
+    }
+
+    /// Every channel's image and target (lighting by lighting, channel by channel).
+    pub fn channel_images(&self) -> impl Iterator<Item = (&[f64], &[f64])> {
+        self.channels
+            .iter()
+            .map(|ch| (ch.image.as_slice(), ch.target.as_slice()))
+    }
+
+    /// The unweighted squared error summed over every lighting and channel.
+    pub fn plain_energy(&self) -> f64 {
+        self.channels
+            .iter()
+            .map(|ch| ch.resid.iter().map(|r| r * r).sum::<f64>())
+            .sum()
+    }
+
+    /// The exact ΔE of flipping one cell alone.
+    pub fn delta(&self, k: usize, cell: usize) -> f64 {
+        self.count(k, cell).0
+    }
+
+    /// The exact ΔE if cell `cell` of layer k became a blocker (`to_blocker`) or a portal; 0
+    /// when it already is one.
+    pub fn delta_to(&self, k: usize, cell: usize, to_blocker: bool) -> f64 {
+        if self.layers()[k].blocker[cell] == to_blocker {
+            0.0
+        } else {
+            self.delta(k, cell)
+        }
+    }
+
+    /// Cell columns and rows of layer k (half-open) whose footprint in some group overlaps
+    /// that of cell (c, r): the union over the group engines, the cells whose ΔE can change
+    /// when (c, r) flips.
+    pub fn neighbourhood(&self, k: usize, c: usize, r: usize) -> ((usize, usize), (usize, usize)) {
+        self.engines
+            .iter()
+            .map(|e| e.neighbourhood(k, c, r))
+            .reduce(|a, b| {
+                (
+                    (a.0.0.min(b.0.0), a.0.1.max(b.0.1)),
+                    (a.1.0.min(b.1.0), a.1.1.max(b.1.1)),
+                )
+            })
+            .expect("at least one group")
+    }
+
+    /// Whether some ray of some group through cell `cell` of layer k carries light past every
+    /// layer in `sel`: a cell no group's ray reaches is indecisive under every lighting.
+    pub fn reached_past(&self, k: usize, cell: usize, sel: &[usize]) -> bool {
+        self.engines.iter().any(|e| e.reached_past(k, cell, sel))
+    }
+
+    /// The cells of `cells` not yet in the state `to_blocker`, each once, in order.
+    fn pending(&self, k: usize, cells: &[usize], to_blocker: bool) -> Vec<usize> {
+        let g = &self.layers()[k];
+        let mut todo: Vec<usize> = cells
+            .iter()
+            .copied()
+            .filter(|&c| g.blocker[c] != to_blocker)
+            .collect();
+        todo.sort_unstable();
+        todo.dedup();
+        todo
+    }
+
+    /// Set the cells of layer k listed in `cells` to blockers (`to_blocker`) or portals, one
+    /// exact flip after another (each counted on the state the ones before it left, so cells
+    /// whose rays meet are counted right under every build model); returns the exact change
+    /// of the energy. The flips are logged for [`Lightings::take_flips`].
+    pub fn set_cells(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
+        let todo = self.pending(k, cells, to_blocker);
+        let mut de = 0.0;
+        for &c in &todo {
+            de += self.flip(k, c);
+            self.flips.push((k, c));
+        }
+        de
+    }
+
+    /// The exact change of the energy if the cells of layer k listed in `cells` became
+    /// blockers (`to_blocker`) or portals, all at once, leaving the state as it was: the cells
+    /// are set, then set back in reverse order, and the pixels they touched are re-summed from
+    /// the group engines so that the channel images are what a fresh sum gives.
+    pub fn delta_set(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
+        let todo = self.pending(k, cells, to_blocker);
+        if todo.is_empty() {
+            return 0.0;
+        }
+        let energy = self.energy;
+        let mut de = 0.0;
+        let mut touched: Vec<u32> = Vec::new();
+        for &c in &todo {
+            let (d, rays) = self.count(k, c);
+            touched.extend(rays.iter().flat_map(|(_, r)| r.iter().map(|&(p, _)| p)));
+            de += d;
+            self.flip_counted(k, c, d, rays);
+        }
+        for &c in todo.iter().rev() {
+            self.flip(k, c);
+        }
+        for e in &mut self.engines {
+            // The trial flips are not flips of the design.
+            e.take_flips();
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        self.resum(&touched);
+        self.energy = energy;
+        de
+    }
+
+    /// Re-sum the channel images at `pixels` from the group engines (as [`Lightings::recompute`]
+    /// does), keeping the energy.
+    fn resum(&mut self, pixels: &[u32]) {
+        for ch in &mut self.channels {
+            for &p in pixels {
+                let p = p as usize;
+                let mut v = 0.0;
+                for &(g, a) in &ch.terms {
+                    v += a * self.engines[g].lit()[p];
+                }
+                ch.image[p] = v / ch.d;
+                ch.resid[p] = ch.image[p] - ch.target[p];
+            }
+        }
+    }
+
+    /// The cells set by [`Lightings::set_cells`] since the last call, as (layer, cell), in order.
+    pub fn take_flips(&mut self) -> Vec<(usize, usize)> {
+        for e in &mut self.engines {
+            e.take_flips();
+        }
+        std::mem::take(&mut self.flips)
     }
 
     /// [`Lightings::count`] of many cells in parallel against the same state.

@@ -31,21 +31,7 @@ impl ReportInput {
                 }
             })
             .collect();
-        let layers = scene
-            .layers
-            .iter()
-            .zip(&images.layers)
-            .enumerate()
-            .map(|(k, (l, png))| Picture {
-                label: format!(
-                    "layer {k} · z {} mm · {}×{}",
-                    mm_short(l.z),
-                    l.cells[0],
-                    l.cells[1]
-                ),
-                png: png.clone(),
-            })
-            .collect();
+        let layers = layer_pictures(scene, &images.layers);
         ReportInput {
             target_png: images.target_view.clone(),
             shadow_png: Some(images.shadow.clone()),
@@ -61,6 +47,50 @@ impl ReportInput {
             ..ReportInput::default()
         }
     }
+}
+
+impl ReportInput {
+    /// The parts every design provides, for a design with light groups (whose pictures are
+    /// per lighting, [`ReportInput::lightings`]): the layer images with captions and the set-up
+    /// rows of `scene`, with the light groups.
+    pub fn for_layers(scene: &Scene, layers: &[crate::design::Png]) -> ReportInput {
+        let mut rows = setup_rows(scene);
+        for g in scene.groups() {
+            rows.push((
+                format!("group {} (lighting {})", g.name, g.lighting),
+                format!(
+                    "{} lights, colour {:.2} {:.2} {:.2} (linear RGB)",
+                    g.lights.len(),
+                    g.colour[0],
+                    g.colour[1],
+                    g.colour[2]
+                ),
+            ));
+        }
+        ReportInput {
+            layers: layer_pictures(scene, layers),
+            scene: rows,
+            ..ReportInput::default()
+        }
+    }
+}
+
+fn layer_pictures(scene: &Scene, pngs: &[crate::design::Png]) -> Vec<Picture> {
+    scene
+        .layers
+        .iter()
+        .zip(pngs)
+        .enumerate()
+        .map(|(k, (l, png))| Picture {
+            label: format!(
+                "layer {k} · z {} mm · {}×{}",
+                mm_short(l.z),
+                l.cells[0],
+                l.cells[1]
+            ),
+            png: png.clone(),
+        })
+        .collect()
 }
 
 /// Screen, lights and one row per layer.

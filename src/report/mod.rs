@@ -77,6 +77,9 @@ pub struct ReportInput {
     pub build_it: Option<build_it::BuildIt>,
     /// The "Lamp" section: each lighting's LED pattern beside its predicted shadow.
     pub lamp: Option<lamp::Lamp>,
+    /// A design with light groups: per lighting its target, predicted shadow, LED pattern and
+    /// figures, shown instead of the one target and shadow (empty for a plain design).
+    pub lightings: Vec<LightingView>,
     /// Every output file, by path relative to the report's folder.
     pub files: Vec<FileLink>,
 }
@@ -93,6 +96,22 @@ pub fn file_links(files: &FileSet) -> Vec<FileLink> {
         .collect();
     links.sort_by(|a, b| a.path.cmp(&b.path));
     links
+}
+
+/// One lighting of a design with light groups, as the report shows it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LightingView {
+    /// e.g. "lighting 0 (left)".
+    pub name: String,
+    pub target: Picture,
+    /// The physical shadow under this lighting (colour where the lighting is coloured).
+    pub shadow: Picture,
+    /// The LEDs lit for it, as they lie ([`crate::export::leds::LedPlan::pattern_png`]).
+    pub pattern: Option<Picture>,
+    /// The headline figure: PSNR (dB) of the linear image, the mean over its channels.
+    pub psnr_db: f64,
+    /// Figure rows: PSNR (per channel for colour), SSIM, CIEDE2000 mean.
+    pub rows: Vec<(String, String)>,
 }
 
 /// A captioned PNG.

@@ -13,6 +13,8 @@ use crate::format;
 /// scaled up by a whole factor so their cells stay square and crisp.
 const MAIN_PX: u32 = 512;
 const STRIP_PX: u32 = 256;
+/// Largest edge of a lighting's pictures (three side by side).
+const LIGHTING_PX: u32 = 320;
 /// More points than this in the convergence log are thinned out (evenly, keeping both ends).
 const MAX_PLOT_POINTS: usize = 400;
 
@@ -53,6 +55,9 @@ pub(super) fn chips(input: &ReportInput) -> String {
         chip(format!("{:.2} dB", m.psnr_srgb_db), "PSNR (sRGB-encoded)");
         chip(format!("{:.3}", m.ssim_srgb), "SSIM (sRGB-encoded)");
     }
+    for (l, v) in input.lightings.iter().enumerate() {
+        chip(format!("{:.2} dB", v.psnr_db), &format!("PSNR lighting {l}"));
+    }
     if let Some(s) = input.seconds {
         chip(format::duration(s), "time");
     }
@@ -60,6 +65,9 @@ pub(super) fn chips(input: &ReportInput) -> String {
 }
 
 pub(super) fn comparison(input: &ReportInput) -> String {
+    if !input.lightings.is_empty() {
+        return lightings(input);
+    }
     let mut out = String::from("<div class=\"pair\">");
     let mut shown = vec![(&input.target_png, "Target")];
     if input.ideal_png.is_some() {
@@ -86,6 +94,32 @@ pub(super) fn comparison(input: &ReportInput) -> String {
         let _ = write!(out, "<figcaption>{}</figcaption></figure>", escape(caption));
     }
     out.push_str("</div>");
+    out
+}
+
+/// A design with light groups: per lighting its target, its predicted shadow and the LEDs
+/// that cast it, side by side, with its figures below.
+fn lightings(input: &ReportInput) -> String {
+    let mut out = String::new();
+    for v in &input.lightings {
+        let _ = write!(
+            out,
+            "<h3>{}</h3><div class=\"pair\">",
+            escape(&v.name)
+        );
+        let mut shown = vec![&v.target, &v.shadow];
+        shown.extend(v.pattern.as_ref());
+        for p in shown {
+            let _ = write!(
+                out,
+                "<figure>{}<figcaption>{}</figcaption></figure>",
+                img(&p.png, &p.label, "", LIGHTING_PX),
+                escape(&p.label)
+            );
+        }
+        out.push_str("</div>");
+        out.push_str(&rows_table("Figures", &v.rows));
+    }
     out
 }
 

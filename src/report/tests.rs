@@ -78,6 +78,7 @@ fn full() -> ReportInput {
             }],
             note: "a 16 × 16 WS2812B panel".into(),
         }),
+        lightings: Vec::new(),
     }
 }
 
@@ -343,4 +344,36 @@ fn the_film_sheet_as_cut_is_shown_with_its_caption_escaped() {
         ..full()
     });
     assert!(!none.contains("class=\"sheet\""));
+}
+
+#[test]
+fn a_light_group_design_shows_every_lighting_with_its_figures() {
+    let pic = |label: &str| Picture {
+        label: label.into(),
+        png: tiny_png(),
+    };
+    let view = |l: usize, name: &str| LightingView {
+        name: format!("lighting {l} ({name})"),
+        target: pic(&format!("target {l}")),
+        shadow: pic(&format!("shadow {l}")),
+        pattern: Some(pic(&format!("LEDs {l}"))),
+        psnr_db: 20.0 + l as f64,
+        rows: vec![("PSNR R".into(), format!("{l}1.00 dB"))],
+    };
+    let page = html(&ReportInput {
+        lightings: vec![view(0, "left <a>"), view(1, "right")],
+        ..full()
+    });
+    assert!(page.contains("<h3>lighting 0 (left &lt;a&gt;)</h3>"));
+    assert!(page.contains("<h3>lighting 1 (right)</h3>"));
+    for l in 0..2 {
+        for what in ["target", "shadow", "LEDs"] {
+            assert!(page.contains(&format!("<figcaption>{what} {l}</figcaption>")), "{what} {l}");
+        }
+        assert!(page.contains(&format!("{l}1.00 dB")));
+        assert!(page.contains(&format!("PSNR lighting {l}")));
+    }
+    // The one target and shadow pair gives way to the lightings.
+    assert!(!page.contains("<figcaption>Target</figcaption>"));
+    assert!(html(&full()).contains("<figcaption>Target</figcaption>"));
 }

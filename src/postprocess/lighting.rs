@@ -1,0 +1,187 @@
+//! Post-processing of a design with light groups (`softshadow-design/4`): the same stages as
+//! a plain design — indecisive cells filled, every layer one 8-connected piece with its frame,
+//! the polish — on the [`Lightings`] state, so every join, removal and polish flip is chosen by
+//! the exact change of the error summed over every lighting and channel (gray lightings one
+//! channel, colour lightings R, G and B), through the group engines the optimiser used and no
+//! other. A cell is indecisive when no ray of any group reaches it past the layers above: it
+//! changes no lighting's image, so filling it leaves every lighting bit for bit unchanged.
+//!
+//! No I/O. The report's quality figures are the pooled ones ([`super::Costs::quality`]: PSNR
+//! of the squared error over every lighting and channel, mean SSIM); each lighting's own
+//! metrics come with the design's images ([`LightingDesign::images`]).
+
+use std::time::Instant;
+
+use super::{PostError, PostOptions, PostReport, check, record, stages};
+use crate::design::LightingDesign;
+use crate::render::lighting::Lightings;
+
+/// [`super::postprocess_until`] for a design with one target per lighting: the new design
+/// (scene and targets unchanged; provenance gains a `postprocess` entry and the design a
+/// `frame` key) and the report. `state` may hand over the design's [`Lightings`] already built
+/// (its layers against its targets); `None` builds it.
+pub fn postprocess_lightings(
+    design: &LightingDesign,
+    options: &PostOptions,
+    deadline: Option<Instant>,
+    state: Option<Lightings>,
+) -> Result<(LightingDesign, PostReport), PostError> {
+    check(&design.design, options)?;
+    if design.design.has_gray() {
+        return Err(PostError::Inconsistent(
+            "a design with light groups has binary layers only".into(),
+        ));
+    }
+    if design.targets.len() != design.design.scene.lighting_count() {
+        return Err(PostError::Inconsistent(format!(
+            "{} targets for a scene of {} lightings",
+            design.targets.len(),
+            design.design.scene.lighting_count()
+        )));
+    }
+    let n = design.design.scene.pixel_count();
+    if let Some(t) = design.targets.iter().find(|t| t.encoded.len() != n) {
+        return Err(PostError::Inconsistent(format!(
+            "a lighting's target has {} values for {n} screen pixels",
+            t.encoded.len()
+        )));
+    }
+    let late = || deadline.is_some_and(|d| Instant::now() >= d);
+    let started = Instant::now();
+    let scene = &design.design.scene;
+    let mut st = state.unwrap_or_else(|| design.state());
+    debug_assert_eq!(st.layers(), &design.design.layers[..]);
+    let order = scene.layers_top_down();
+    let (steps, reports, polish) = stages(&mut st, scene, options, &late);
+    let report = PostReport {
+        frame_width: options.frame_width,
+        epsilon: options.epsilon,
+        target: "every lighting's target, every channel".into(),
+        order,
+        before: steps[0].clone(),
+        after: steps.last().expect("input step").clone(),
+        steps,
+        layers: reports,
+        polish,
+        seconds: started.elapsed().as_secs_f64(),
+        time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
+    };
+    let mut out = design.clone();
+    out.design.layers = st.into_layers();
+    record(&mut out.design, options, &report);
+    Ok((out, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::colour::Transfer;
+    use crate::design::{Design, LightingTarget};
+    use crate::postprocess::{floating_pieces, is_one_piece};
+    use crate::rng::Rng;
+    use crate::scene::preset;
+
+    /// A random design on a light-group preset with random gray or colour targets.
+    fn random(name: &str, seed: u64) -> LightingDesign {
+        let scene = preset(name).unwrap();
+        let mut rng = Rng::new(seed);
+        let layers = crate::testkit::random_layers(&mut rng, &scene);
+        let n = scene.pixel_count();
+        let targets = (0..scene.lighting_count())
+            .map(|l| {
+                let colour = crate::pipeline::lighting::is_colour_lighting(&scene, l);
+                LightingTarget {
+                    colour,
+                    encoded: (0..n)
+                        .map(|p| {
+                            let v = ((p * 7 + l * 50) % 256) as u8;
+                            if colour { [v, 255 - v, (p % 256) as u8] } else { [v; 3] }
+                        })
+                        .collect(),
+                    transfer: Transfer::Srgb,
+                }
+            })
+            .collect();
+        LightingDesign {
+            design: Design::binary(scene, layers, None),
+            targets,
+        }
+    }
+
+    #[test]
+    fn every_layer_ends_one_piece_and_the_reported_error_is_the_combined_one() {
+        for (name, seed) in [("lego-lamp-halves", 3), ("lego-lamp-rgb3", 5)] {
+            let d = random(name, seed);
+            assert!(
+                d.design.layers.iter().any(|g| floating_pieces(g) > 0),
+                "{name}: the random design has floating pieces to work on"
+            );
+            let (out, rep) = postprocess_lightings(&d, &PostOptions::default(), None, None)
+                .unwrap();
+            assert!(out.design.layers.iter().all(is_one_piece), "{name}");
+            assert_eq!(out.targets, d.targets);
+            // The figures are those of a fresh combined state of the layers before and after.
+            let before = d.state();
+            let after = out.state();
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+            assert!(close(rep.before.energy, before.plain_energy()), "{name}");
+            assert!(close(rep.after.energy, after.plain_energy()), "{name}");
+            assert!(close(rep.after.psnr_db, after.psnr()), "{name}");
+            // The indecisive fill changes no lighting's image.
+            for (l, q) in rep.steps.windows(2).enumerate() {
+                if q[1].step == "indecisive" {
+                    assert!(close(q[1].energy, q[0].energy), "{name}: step {l}");
+                }
+            }
+            // Each join was no dearer than the removal it was weighed against, and both are
+            // combined ΔE (the sum of every lighting and channel).
+            for l in &rep.layers {
+                for j in &l.joined {
+                    assert!(j.delta_e <= j.remove_delta_e);
+                }
+                for r in &l.removed {
+                    assert!(r.delta_e < r.join_delta_e);
+                }
+            }
+            assert!(out.design.provenance.contains_key("postprocess"));
+            assert!(out.design.extra.contains_key("frame"));
+        }
+    }
+
+    #[test]
+    fn deterministic_and_a_spent_deadline_still_gives_one_piece() {
+        let d = random("lego-lamp-halves", 8);
+        let a = postprocess_lightings(&d, &PostOptions::default(), None, None).unwrap();
+        let b = postprocess_lightings(&d, &PostOptions::default(), None, Some(d.state())).unwrap();
+        assert_eq!(a.0.design.layers, b.0.design.layers);
+        assert_eq!(a.1.steps, b.1.steps);
+        let late = postprocess_lightings(&d, &PostOptions::default(), Some(Instant::now()), None)
+            .unwrap();
+        assert!(late.1.time_limit_reached);
+        assert!(late.0.design.layers.iter().all(is_one_piece));
+    }
+
+    #[test]
+    fn the_set_delta_leaves_the_state_as_it_was_and_equals_the_change() {
+        let d = random("lego-lamp-rgb3", 2);
+        let mut st = d.state();
+        let cells: Vec<usize> = (0..st.cells(0)).filter(|c| c % 5 == 0).collect();
+        let e0 = st.energy();
+        let de = st.delta_set(0, &cells, true);
+        assert_eq!(st.layers(), &d.design.layers[..]);
+        assert!((st.energy() - e0).abs() < 1e-12 * (1.0 + e0));
+        let fresh = d.state();
+        for (a, b) in st.channel_images().zip(fresh.channel_images()) {
+            assert_eq!(a.0, b.0, "images re-summed as a fresh state");
+        }
+        let got = st.set_cells(0, &cells, true);
+        assert!((got - de).abs() < 1e-9 * (1.0 + de.abs()));
+        let mut layers = d.design.layers.clone();
+        for &c in &cells {
+            layers[0].blocker[c] = true;
+        }
+        let set = Lightings::new(&d.design.scene, layers, &d.pictures(), None);
+        assert!((set.energy() - (e0 + de)).abs() < 1e-9 * (1.0 + set.energy()));
+        assert_eq!(st.take_flips().len(), cells.iter().filter(|&&c| !d.design.layers[0].blocker[c]).count());
+    }
+}
