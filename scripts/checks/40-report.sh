@@ -61,6 +61,16 @@ if [ -n "${SOFTSHADOW:-}" ] && "$SOFTSHADOW" run --help >/dev/null 2>&1; then
   # A real run's pictures may be brighter than the fixture's: ask for less dark area.
   check_page "$work/run/report.html" "$work/run.png" 0.05
   cp "$work/run.png" "$REPO/target/checks/report-run.png"
+  # A scene with light groups: the page shows every lighting (target, shadow, LED pattern).
+  echo "report: softshadow run --preset lego-lamp-halves (two lightings)"
+  timeout 300 "$SOFTSHADOW" run --preset lego-lamp-halves --target fixtures/horse.png \
+    --target fixtures/astronaut.png --time-limit 20 -o "$work/groups" >/dev/null
+  check_page "$work/groups/report.html" "$work/groups.png" 0.05
+  for l in 0 1; do
+    grep -q "predicted physical shadow under lighting $l" "$work/groups/report.html" ||
+      { echo "report: lighting $l's shadow is not on the page"; exit 1; }
+  done
+  cp "$work/groups.png" "$REPO/target/checks/report-groups.png"
 else
   skip "report: no 'softshadow run' command in this binary yet; checked the fixture only"
 fi

@@ -35,7 +35,11 @@ pub fn html(input: &ReportInput) -> String {
                 Slot::Html(&strip(
                     &input.cumulative,
                     "",
-                    "No cumulative shadows in this run.",
+                    if input.lightings.is_empty() {
+                        "No cumulative shadows in this run."
+                    } else {
+                        "No cumulative shadows: a design with light groups shows each lighting's shadow above."
+                    },
                 )),
             ),
             (

@@ -183,14 +183,9 @@ fn refusals_are_one_line() {
             &preset("small").unwrap().layers[0]
         ))
     );
+    // `run` takes one target per lighting too (tests/cli/groups_run.rs runs it).
     let out = run_in(tmp.path(), &["run", a, "--scene", &scene, "-o", "x"]);
-    assert_user_error(&out, "light groups");
-    let args = [
-        "optimize", "--scene", &scene, "--target", a, "--target", a, "-o", "d",
-    ];
-    ok(&run_in(tmp.path(), &args));
-    let out = run_in(tmp.path(), &["postprocess", "--design", "d", "-o", "p"]);
-    assert_user_error(&out, "light groups");
+    assert_user_error(&out, "2 lightings");
     // A bad group is refused by the scene reader, naming the field.
     let text = std::fs::read_to_string(tmp.path().join(&scene))
         .unwrap()

@@ -5,6 +5,7 @@ mod colour;
 mod colour_management;
 mod export;
 mod foundation;
+mod groups_run;
 mod halftone;
 mod kit;
 mod leds;
