@@ -77,6 +77,7 @@ pub fn run(mut args: Args) -> Result<()> {
         lights: args.search.lights,
         ..ProblemFiles::default()
     };
+    files.check()?;
     let scene = files.read_scene()?;
     if scene.has_groups() {
         return run_lightings(args, files, scene, targets, start);
@@ -175,9 +176,11 @@ fn run_lightings(
     let names: Vec<String> = targets.iter().map(|t| t.display().to_string()).collect();
     options.title = format!("softshadow: {}", names.join(" + "));
     pipeline::check_export(&scene, &options.export)?;
-    warn(lighting::estimate(&scene, Work::Run)
-        .checked()
-        .map_err(anyhow::Error::msg)?);
+    warn(
+        lighting::estimate(&scene, Work::Run)
+            .checked()
+            .map_err(anyhow::Error::msg)?,
+    );
     let pictures = lighting::read_targets(&scene, &targets, s.gamma)?;
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
@@ -191,7 +194,11 @@ fn run_lightings(
     bar.finish_and_clear();
     committed?;
     say(&done
-        .summary(&names.join(", "), &args.output, start.elapsed().as_secs_f64())
+        .summary(
+            &names.join(", "),
+            &args.output,
+            start.elapsed().as_secs_f64(),
+        )
         .join("\n"));
     Ok(())
 }

@@ -3,9 +3,10 @@
 //!
 //! In `design.json` the `lightings` list holds per lighting `target` and `shadow` (paths in the
 //! folder, `targets/NN.png`, `shadows/NN.png`), `colour` (three channels or one), `transfer`
-//! (how the 8-bit target values map to linear light: `"srgb"` or `{"gamma": g}`; the shadow PNG
-//! is encoded by the same curve, so the two compare on screen) and `metrics`. The layers,
-//! scene and provenance are read by [`super::read_design`] like every other version.
+//! (how the 8-bit target values map to linear light: `"srgb"` or `{"gamma": g}`) and `metrics`.
+//! Every shadow PNG is sRGB-encoded and tagged `sRGB` (RGB for a colour lighting), what an eye
+//! or a camera sees; a target PNG is tagged by its transfer (`sRGB`, or the `gAMA` of a gamma).
+//! The layers, scene and provenance are read by [`super::read_design`] like every other version.
 
 use std::path::Path;
 
@@ -401,13 +402,31 @@ mod tests {
             let dec = png::Decoder::new(std::io::Cursor::new(png.bytes.clone()));
             let r = dec.read_info().unwrap();
             let i = r.info();
-            (i.color_type, i.srgb.is_some(), i.source_gamma.map(|g| g.into_scaled()))
+            (
+                i.color_type,
+                i.srgb.is_some(),
+                i.source_gamma.map(|g| g.into_scaled()),
+            )
         };
-        assert_eq!(tags(&images.shadows[0]), (png::ColorType::Rgb, true, Some(45_455)));
-        assert_eq!(tags(&images.targets[0]), (png::ColorType::Rgb, true, Some(45_455)));
+        assert_eq!(
+            tags(&images.shadows[0]),
+            (png::ColorType::Rgb, true, Some(45_455))
+        );
+        assert_eq!(
+            tags(&images.targets[0]),
+            (png::ColorType::Rgb, true, Some(45_455))
+        );
         assert!(tags(&images.shadows[1]).1);
-        assert_eq!(tags(&images.targets[1]), (png::ColorType::Grayscale, false, Some(100_000)));
-        assert!(images.metrics.iter().all(|m| m.ssim > -1.0 && m.ssim <= 1.0));
+        assert_eq!(
+            tags(&images.targets[1]),
+            (png::ColorType::Grayscale, false, Some(100_000))
+        );
+        assert!(
+            images
+                .metrics
+                .iter()
+                .all(|m| m.ssim > -1.0 && m.ssim <= 1.0)
+        );
         let tmp = tempfile::tempdir().unwrap();
         d.files_with(&images).commit(tmp.path()).unwrap();
         let back = read_lighting_design(tmp.path()).unwrap();

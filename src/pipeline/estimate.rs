@@ -59,13 +59,16 @@ pub fn estimate(scene: &Scene, work: Work) -> Estimate {
     // (each counts the screen's own arrays again: a little over, never under), plus the
     // combined state's image, target and residual per lighting and channel.
     let groups = scene.groups();
-    let sum = groups
-        .iter()
-        .map(|g| single(&g.scene, work))
-        .fold(Estimate { ray_tests: 0.0, bytes: 0.0 }, |a, b| Estimate {
+    let sum = groups.iter().map(|g| single(&g.scene, work)).fold(
+        Estimate {
+            ray_tests: 0.0,
+            bytes: 0.0,
+        },
+        |a, b| Estimate {
             ray_tests: a.ray_tests + b.ray_tests,
             bytes: a.bytes + b.bytes,
-        });
+        },
+    );
     let channels = 3.0 * scene.lighting_count() as f64;
     Estimate {
         ray_tests: sum.ray_tests,
@@ -215,15 +218,24 @@ mod tests {
         let (r, i) = (estimate(&real, Work::Run), estimate(&ideal, Work::Run));
         assert!((r.ray_tests - n * n * i.ray_tests).abs() < 1e-6 * r.ray_tests);
         // n times the table columns and rows, plus the weight table.
-        assert!(r.bytes > i.bytes + (96.0 * 96.0 * 256.0 * n * n * 8.0), "{r:?} {i:?}");
+        assert!(
+            r.bytes > i.bytes + (96.0 * 96.0 * 256.0 * n * n * 8.0),
+            "{r:?} {i:?}"
+        );
         for name in ["lego-lamp-halves", "lego-lamp-rgb3", "lego-lamp-bayer"] {
             let g = preset(name).unwrap();
             let e = estimate(&g, Work::Run);
-            let parts: Vec<Estimate> =
-                g.groups().iter().map(|x| estimate(&x.scene, Work::Run)).collect();
+            let parts: Vec<Estimate> = g
+                .groups()
+                .iter()
+                .map(|x| estimate(&x.scene, Work::Run))
+                .collect();
             let rays: f64 = parts.iter().map(|p| p.ray_tests).sum();
             assert!((e.ray_tests - rays).abs() < 1e-6 * rays, "{name}");
-            assert!(e.bytes > parts.iter().map(|p| p.bytes).sum::<f64>(), "{name}");
+            assert!(
+                e.bytes > parts.iter().map(|p| p.bytes).sum::<f64>(),
+                "{name}"
+            );
             // Where the groups hold every light once, as many rays as the whole panel.
             let held: usize = g.groups().iter().map(|x| x.lights.len()).sum();
             if held == g.light_count() {

@@ -262,6 +262,13 @@ fn flatten(problem: &mut Problem, transfer: Transfer) {
 /// naming it.
 pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
     let mut design = read_design(path)?;
+    if design.is_lighting() {
+        let e = format!(
+            "{}: a design with light groups has one target per lighting; the tolerance study compares one image with one target and does not take it yet",
+            path.display()
+        );
+        return Err(InputError::Refused(e));
+    }
     let Some(target) = design.target.take() else {
         let shown = path.display();
         let e = format!("{shown}: the design has no target picture to compare with");

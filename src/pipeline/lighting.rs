@@ -355,13 +355,9 @@ pub fn run(
         number: 2,
         name: "post-process",
     });
-    let postprocessed = postprocess_with(
-        &optimized.design,
-        &options.postprocess,
-        &budget,
-        after_post,
-    )
-    .map_err(super::RunError::Postprocess)?;
+    let postprocessed =
+        postprocess_with(&optimized.design, &options.postprocess, &budget, after_post)
+            .map_err(super::RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
     progress(Progress::Stage {
         number: 3,

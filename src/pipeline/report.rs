@@ -189,9 +189,9 @@ fn lamp_with(
                 png: plan.pattern_png(k),
             },
             shadow: shadow(k, plan.lightings.len()).map(|png| report::Picture {
-                    label: format!("predicted shadow under {}", l.name),
-                    png,
-                }),
+                label: format!("predicted shadow under {}", l.name),
+                png,
+            }),
             current_a: l.current_a,
         })
         .collect();
@@ -254,7 +254,10 @@ pub(crate) fn lighting_report_input(
     let mut input = ReportInput::for_layers(scene, &post.images.layers);
     input.title = title.to_string();
     let prov = &optimized.design.design.provenance;
-    input.method = prov.get("method").and_then(|m| m.as_str()).map(String::from);
+    input.method = prov
+        .get("method")
+        .and_then(|m| m.as_str())
+        .map(String::from);
     input.seed = prov.get("seed").and_then(|v| v.as_u64());
     input.iterations = Some(optimized.iterations as u64);
     input.seconds = Some(round3(optimized.seconds));
@@ -277,18 +280,34 @@ pub(crate) fn lighting_report_input(
         let mut rows = Vec::new();
         if colour {
             for (c, ch) in ["R", "G", "B"].iter().enumerate() {
-                rows.push((format!("PSNR {ch}, linear"), format!("{:.2} dB", m.psnr_db[c])));
+                rows.push((
+                    format!("PSNR {ch}, linear"),
+                    format!("{:.2} dB", m.psnr_db[c]),
+                ));
             }
-            rows.push(("PSNR, mean of R, G, B".into(), format!("{:.2} dB", m.mean_psnr_db)));
+            rows.push((
+                "PSNR, mean of R, G, B".into(),
+                format!("{:.2} dB", m.mean_psnr_db),
+            ));
         } else {
             rows.push(("PSNR, linear".into(), format!("{:.2} dB", m.psnr_db[0])));
         }
         rows.push((
-            if colour { "SSIM, linear (mean of R, G, B)" } else { "SSIM, linear" }.into(),
+            if colour {
+                "SSIM, linear (mean of R, G, B)"
+            } else {
+                "SSIM, linear"
+            }
+            .into(),
             format!("{:.4}", m.ssim),
         ));
         rows.push((
-            if colour { "Mean CIEDE2000" } else { "Mean CIEDE2000 (as grays)" }.into(),
+            if colour {
+                "Mean CIEDE2000"
+            } else {
+                "Mean CIEDE2000 (as grays)"
+            }
+            .into(),
             format!("{:.2}", m.ciede2000),
         ));
         if let Some(b) = optimized.images.metrics.get(l) {

@@ -95,7 +95,11 @@ mod tests {
                     encoded: (0..n)
                         .map(|p| {
                             let v = ((p * 7 + l * 50) % 256) as u8;
-                            if colour { [v, 255 - v, (p % 256) as u8] } else { [v; 3] }
+                            if colour {
+                                [v, 255 - v, (p % 256) as u8]
+                            } else {
+                                [v; 3]
+                            }
                         })
                         .collect(),
                     transfer: Transfer::Srgb,
@@ -116,8 +120,8 @@ mod tests {
                 d.design.layers.iter().any(|g| floating_pieces(g) > 0),
                 "{name}: the random design has floating pieces to work on"
             );
-            let (out, rep) = postprocess_lightings(&d, &PostOptions::default(), None, None)
-                .unwrap();
+            let (out, rep) =
+                postprocess_lightings(&d, &PostOptions::default(), None, None).unwrap();
             assert!(out.design.layers.iter().all(is_one_piece), "{name}");
             assert_eq!(out.targets, d.targets);
             // The figures are those of a fresh combined state of the layers before and after.
@@ -155,8 +159,8 @@ mod tests {
         let b = postprocess_lightings(&d, &PostOptions::default(), None, Some(d.state())).unwrap();
         assert_eq!(a.0.design.layers, b.0.design.layers);
         assert_eq!(a.1.steps, b.1.steps);
-        let late = postprocess_lightings(&d, &PostOptions::default(), Some(Instant::now()), None)
-            .unwrap();
+        let late =
+            postprocess_lightings(&d, &PostOptions::default(), Some(Instant::now()), None).unwrap();
         assert!(late.1.time_limit_reached);
         assert!(late.0.design.layers.iter().all(is_one_piece));
     }
@@ -182,6 +186,12 @@ mod tests {
         }
         let set = Lightings::new(&d.design.scene, layers, &d.pictures(), None);
         assert!((set.energy() - (e0 + de)).abs() < 1e-9 * (1.0 + set.energy()));
-        assert_eq!(st.take_flips().len(), cells.iter().filter(|&&c| !d.design.layers[0].blocker[c]).count());
+        assert_eq!(
+            st.take_flips().len(),
+            cells
+                .iter()
+                .filter(|&&c| !d.design.layers[0].blocker[c])
+                .count()
+        );
     }
 }

@@ -56,7 +56,10 @@ pub(super) fn chips(input: &ReportInput) -> String {
         chip(format!("{:.3}", m.ssim_srgb), "SSIM (sRGB-encoded)");
     }
     for (l, v) in input.lightings.iter().enumerate() {
-        chip(format!("{:.2} dB", v.psnr_db), &format!("PSNR lighting {l}"));
+        chip(
+            format!("{:.2} dB", v.psnr_db),
+            &format!("PSNR lighting {l}"),
+        );
     }
     if let Some(s) = input.seconds {
         chip(format::duration(s), "time");
@@ -102,11 +105,7 @@ pub(super) fn comparison(input: &ReportInput) -> String {
 fn lightings(input: &ReportInput) -> String {
     let mut out = String::new();
     for v in &input.lightings {
-        let _ = write!(
-            out,
-            "<h3>{}</h3><div class=\"pair\">",
-            escape(&v.name)
-        );
+        let _ = write!(out, "<h3>{}</h3><div class=\"pair\">", escape(&v.name));
         let mut shown = vec![&v.target, &v.shadow];
         shown.extend(v.pattern.as_ref());
         for p in shown {

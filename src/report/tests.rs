@@ -368,7 +368,10 @@ fn a_light_group_design_shows_every_lighting_with_its_figures() {
     assert!(page.contains("<h3>lighting 1 (right)</h3>"));
     for l in 0..2 {
         for what in ["target", "shadow", "LEDs"] {
-            assert!(page.contains(&format!("<figcaption>{what} {l}</figcaption>")), "{what} {l}");
+            assert!(
+                page.contains(&format!("<figcaption>{what} {l}</figcaption>")),
+                "{what} {l}"
+            );
         }
         assert!(page.contains(&format!("{l}1.00 dB")));
         assert!(page.contains(&format!("PSNR lighting {l}")));

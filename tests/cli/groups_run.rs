@@ -95,7 +95,8 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
         ));
         assert!(said.contains("every layer is one piece"), "{said}");
         assert!(
-            said.contains("lighting 0: physical PSNR") && said.contains("lighting 1: physical PSNR"),
+            said.contains("lighting 0: physical PSNR")
+                && said.contains("lighting 1: physical PSNR"),
             "{said}"
         );
         assert!(said.contains("(before "), "{said}");
@@ -115,15 +116,26 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
     let r = json(&tmp.path().join("p/postprocess.json"));
     assert_eq!(r["target"], "every lighting's target, every channel");
     // Deterministic: the same design twice gives the same bytes.
-    for f in ["layers/00.png", "layers/01.png", "shadows/00.png", "shadows/01.png"] {
+    for f in [
+        "layers/00.png",
+        "layers/01.png",
+        "shadows/00.png",
+        "shadows/01.png",
+    ] {
         assert_eq!(
             std::fs::read(tmp.path().join("p").join(f)).unwrap(),
             std::fs::read(tmp.path().join("q").join(f)).unwrap(),
             "{f}"
         );
     }
+    // The tolerance study compares one image with one target: refused in one line.
+    let out = run_in(tmp.path(), &["tolerance", "--design", "p"]);
+    assert_user_error(&out, "light groups");
     // The post-processed design renders as its own shadows say.
-    ok(&run_in(tmp.path(), &["render", "--design", "p", "-o", "r.png"]));
+    ok(&run_in(
+        tmp.path(),
+        &["render", "--design", "p", "-o", "r.png"],
+    ));
     for l in 0..2 {
         assert_eq!(
             std::fs::read(tmp.path().join(format!("r-{l:02}.png"))).unwrap(),
@@ -170,7 +182,10 @@ fn run_on_a_colour_scene_reports_every_channel_and_the_leds() {
     // The figures on the page are the post-processed design's.
     let d = json(&tmp.path().join("r/postprocess/design.json"));
     let g = d["lightings"][0]["metrics"]["psnr_db"][1].as_f64().unwrap();
-    assert!(page.contains(&format!("{g:.2} dB")), "PSNR G {g:.2} on the page");
+    assert!(
+        page.contains(&format!("{g:.2} dB")),
+        "PSNR G {g:.2} on the page"
+    );
     let p = read_lighting_design(&tmp.path().join("r/postprocess")).unwrap();
     assert!(p.design.layers.iter().all(is_one_piece));
 }
@@ -189,7 +204,10 @@ fn run_with_two_targets_shows_both_lightings_and_refuses_what_it_does_not_take()
     assert!(page.contains("Lighting 0 (left)") && page.contains("Lighting 1 (right)"));
     assert!(page.contains("predicted physical shadow under lighting 1"));
     // The lamp section pairs each lighting's pattern with its own shadow.
-    assert!(page.contains("predicted shadow under left") && page.contains("predicted shadow under right"));
+    assert!(
+        page.contains("predicted shadow under left")
+            && page.contains("predicted shadow under right")
+    );
     let patterns = json(&tmp.path().join("r/export/leds/patterns.json"));
     assert_eq!(patterns["lightings"].as_array().unwrap().len(), 2);
     for (args, needle) in [
@@ -204,7 +222,9 @@ fn run_with_two_targets_shows_both_lightings_and_refuses_what_it_does_not_take()
     }
     let out = run_in(
         tmp.path(),
-        &["run", "--preset", "small", "--target", &a, "--target", &b, "-o", "x"],
+        &[
+            "run", "--preset", "small", "--target", &a, "--target", &b, "-o", "x",
+        ],
     );
     assert_user_error(&out, "one lighting");
     assert!(!tmp.path().join("x").exists());
