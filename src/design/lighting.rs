@@ -396,27 +396,28 @@ mod tests {
             ],
         };
         let images = d.images();
-        // Every shadow and the colour target are tagged sRGB (colour ones as RGB), the gray
-        // linear target by its gAMA alone. (A decoder that knows sRGB takes it over gAMA.)
+        // Every shadow and the colour target are tagged sRGB with its fallback gAMA (1/2.2,
+        // PNG spec 11.3.3.5), colour ones as RGB; the gray linear target by a gAMA of 1 alone.
+        // (colour type, sRGB chunk, gAMA value) read from the chunks themselves.
         let tags = |png: &Png| {
-            let dec = png::Decoder::new(std::io::Cursor::new(png.bytes.clone()));
-            let r = dec.read_info().unwrap();
-            let i = r.info();
-            let gamma = i.source_gamma.map(|g| g.into_scaled());
-            (i.color_type, i.srgb.is_some(), gamma)
+            let b = &png.bytes;
+            let (mut at, mut srgb, mut gama) = (8, false, None);
+            while at + 8 <= b.len() {
+                let len = u32::from_be_bytes(b[at..at + 4].try_into().unwrap()) as usize;
+                let data = &b[at + 8..at + 8 + len];
+                match &b[at + 4..at + 8] {
+                    b"sRGB" => srgb = true,
+                    b"gAMA" => gama = Some(u32::from_be_bytes(data[..4].try_into().unwrap())),
+                    _ => {}
+                }
+                at += 12 + len;
+            }
+            (b[25], srgb, gama)
         };
-        assert_eq!(tags(&images.shadows[0]).0, png::ColorType::Rgb);
-        assert!(tags(&images.shadows[0]).1, "a colour shadow is tagged sRGB");
-        assert_eq!(tags(&images.targets[0]).0, png::ColorType::Rgb);
-        assert!(tags(&images.targets[0]).1, "a colour target is tagged sRGB");
-        assert!(tags(&images.shadows[1]).1);
-        assert_eq!(
-            tags(&images.targets[1]),
-            (png::ColorType::Grayscale, false, Some(100_000))
-        );
-        // The bytes hold the sRGB chunk with its fallback gAMA (1/2.2, PNG spec 11.3.3.5).
-        let b = &images.shadows[0].bytes;
-        assert!(b.windows(4).any(|w| w == b"sRGB") && b.windows(4).any(|w| w == b"gAMA"));
+        assert_eq!(tags(&images.shadows[0]), (2, true, Some(45_455)));
+        assert_eq!(tags(&images.targets[0]), (2, true, Some(45_455)));
+        assert_eq!(tags(&images.shadows[1]), (0, true, Some(45_455)));
+        assert_eq!(tags(&images.targets[1]), (0, false, Some(100_000)));
         assert!(
             images
                 .metrics
