@@ -192,7 +192,7 @@ impl ProblemFiles {
         let scene = self.read_scene()?;
         if scene.has_groups() {
             return Err(InputError::Refused(
-                "the scene has light groups: optimise it with `softshadow optimize` (one --target per lighting); `run` does not take one yet".into(),
+                "the scene has light groups: one target per lighting, through `pipeline::lighting` (`softshadow optimize` or `run` with one --target per lighting), not a one-image problem".into(),
             ));
         }
         options.check_scene(&scene).map_err(InputError::Refused)?;
@@ -262,6 +262,13 @@ fn flatten(problem: &mut Problem, transfer: Transfer) {
 /// naming it.
 pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
     let mut design = read_design(path)?;
+    if design.is_lighting() {
+        let e = format!(
+            "{}: a design with light groups has one target per lighting; the tolerance study compares one image with one target and does not take it yet",
+            path.display()
+        );
+        return Err(InputError::Refused(e));
+    }
     let Some(target) = design.target.take() else {
         let shown = path.display();
         let e = format!("{shown}: the design has no target picture to compare with");
