@@ -148,8 +148,14 @@ pub fn summary(r: &PostReport) -> String {
         s += &line(
             q,
             &format!(
-                "polish ({} passes): {} blockers cleared, {} filled",
-                p.passes, p.cleared, p.filled
+                "polish ({} passes): {} blockers cleared, {} filled{}",
+                p.passes,
+                p.cleared,
+                p.filled,
+                match p.anneal_sweeps {
+                    0 => String::new(),
+                    n => format!(", then {n} annealing sweeps in one piece"),
+                }
             ),
         );
     }

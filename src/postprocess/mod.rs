@@ -20,6 +20,7 @@
 //! (A little over 600 lines: the stage, the report types it fills and its search loop read
 //! together; the piece tests are in `pieces.rs` and the unit tests in `tests.rs`.)
 
+pub mod anneal;
 pub mod pieces;
 
 use std::time::Instant;
@@ -147,8 +148,19 @@ pub struct PolishReport {
     /// Blockers turned into portals and portals turned into blockers.
     pub cleared: usize,
     pub filled: usize,
-    /// Exact change of the squared error, in all.
+    /// Exact change of the squared error, in all (the annealing's included).
     pub delta_e: f64,
+    /// Sweeps of the constrained annealing after the greedy passes ([`anneal`]; 0: skipped,
+    /// the design being too large for its work budget).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub anneal_sweeps: usize,
+    /// Exact change of the squared error by the annealing and its descent (≤ 0).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub anneal_delta_e: f64,
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The record of a post-processing run (`postprocess.json`).
@@ -362,9 +374,14 @@ pub fn postprocess_on(
         reports.push(rep);
     }
     let changed = st.take_flips();
-    let polish = polish(&mut st, &order, options.polish_passes, changed, &late);
+    let mut polish = polish(&mut st, &order, options.polish_passes, changed, &late);
     if options.polish_passes > 0 {
-        let same = polish.cleared + polish.filled == 0;
+        // The greedy passes stop at the first constrained local minimum; anneal past it.
+        let a = anneal::anneal(&mut st, &order, &late);
+        polish.anneal_sweeps = a.sweeps;
+        polish.anneal_delta_e = a.delta_e;
+        polish.delta_e += a.delta_e;
+        let same = polish.cleared + polish.filled == 0 && polish.anneal_delta_e == 0.0;
         steps.push(requality(&steps, same, &st, "polish", None));
     }
     let seconds = started.elapsed().as_secs_f64();

@@ -396,3 +396,27 @@ fn optimised_design_of_the_lego_lamp_becomes_one_piece_cheaply() {
             .any(|l| l.layer == bottom && l.indecisive_filled > 0)
     );
 }
+
+#[test]
+fn the_constrained_annealing_keeps_one_piece_and_only_lowers_the_error() {
+    let scene = preset("small").unwrap();
+    let t = target(&scene);
+    let d = design(&scene, greedy(&scene, &t, 3, 7), Some(t.clone()));
+    let paper_only = PostOptions {
+        polish_passes: 0,
+        ..PostOptions::default()
+    };
+    let (repaired, _) = postprocess(&d, &paper_only).unwrap();
+    let mut st = Engine::new(&scene, repaired.layers.clone(), t.clone(), None);
+    let before = st.energy();
+    let rep = anneal::anneal(&mut st, &scene.layers_top_down(), &|| false);
+    assert!(rep.sweeps >= anneal::MIN_SWEEPS, "{rep:?}");
+    assert!(rep.delta_e < 0.0, "{rep:?}");
+    assert!(st.layers().iter().all(is_one_piece));
+    let fresh = Engine::new(&scene, st.layers().to_vec(), t, None);
+    assert!((fresh.energy() - st.energy()).abs() < 1e-9 * (1.0 + before));
+    assert!((st.energy() - before - rep.delta_e).abs() < 1e-9 * (1.0 + before));
+    // The default post-processing runs it after the greedy polish.
+    let (_, full) = postprocess(&d, &PostOptions::default()).unwrap();
+    assert_eq!(full.polish.anneal_sweeps, rep.sweeps);
+}

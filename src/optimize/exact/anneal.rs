@@ -109,7 +109,7 @@ fn keep_best(state: &Engine, best: &mut (f64, Vec<LayerGrid>)) {
 
 /// The temperature at which the mean Metropolis acceptance `exp(−d/τ)` over the uphill ΔE
 /// `pos` (all > 0) is `a0` (0 when there are none). The mean grows with τ, so bisect on log τ.
-pub(super) fn start_temperature(pos: &[f64], a0: f64) -> f64 {
+pub(crate) fn start_temperature(pos: &[f64], a0: f64) -> f64 {
     if pos.is_empty() || a0 <= 0.0 {
         return 0.0;
     }

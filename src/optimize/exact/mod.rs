@@ -22,6 +22,8 @@ mod cache;
 mod colour;
 
 pub use crate::render::{CellRef, Engine};
+/// The annealing's start temperature, shared with post-processing's constrained annealing.
+pub(crate) use anneal::start_temperature;
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
