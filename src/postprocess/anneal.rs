@@ -40,7 +40,7 @@ pub const START_ACCEPTANCE: f64 = 0.3;
 /// Last sweep's temperature as a fraction of the first.
 pub const COOL_TO: f64 = 0.02;
 /// The seed of the moves' order and acceptance draws.
-const SEED: u64 = 0x5eed_0f_1ece;
+const SEED: u64 = 0x005e_ed0f_1ece;
 
 /// What the constrained annealing did.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

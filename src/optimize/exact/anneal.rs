@@ -39,9 +39,18 @@ pub(super) fn level(
     best: &mut (f64, Vec<LayerGrid>),
     sweeps: usize,
     reheat: bool,
+    coarse: bool,
 ) -> bool {
     let partners = Partners::new(&problem.scene, &problem.fixed, state);
-    if !anneal(run, state, order, rng, best, sweeps) || !settle(run, state, order, rng, &partners) {
+    // With a time limit a coarse level's annealing ends at its share of the limit, so that the
+    // finer levels, where the picture is made, are reached in time (issue 12: on `lego-lamp`
+    // under its panel model a 20 s run spent all of it annealing the 48² level).
+    let until = (coarse.then_some(run.log.control.time_limit))
+        .flatten()
+        .map(|t| t.mul_f64(run.log.options.coarse_share));
+    if !anneal(run, state, order, rng, best, sweeps, until)
+        || !settle(run, state, order, rng, &partners)
+    {
         return false;
     }
     keep_best(state, best);
@@ -56,7 +65,7 @@ pub(super) fn level(
             }
         }
         let sweeps = sweeps.max(options.reheat_sweeps);
-        if !anneal(run, state, order, rng, best, sweeps)
+        if !anneal(run, state, order, rng, best, sweeps, None)
             || !settle(run, state, order, rng, &partners)
         {
             return false;
@@ -130,7 +139,8 @@ pub(crate) fn start_temperature(pos: &[f64], a0: f64) -> f64 {
 }
 
 /// `sweeps` Metropolis sweeps from the start temperature of the current state, cooling
-/// geometrically to `cool_to` of it. False when stopped first.
+/// geometrically to `cool_to` of it; no sweep starts once the run's clock reaches `until`.
+/// False when stopped first.
 fn anneal(
     run: &mut Run,
     state: &mut Engine,
@@ -138,6 +148,7 @@ fn anneal(
     rng: &mut Rng,
     best: &mut (f64, Vec<LayerGrid>),
     sweeps: usize,
+    until: Option<std::time::Duration>,
 ) -> bool {
     let options = run.log.options;
     let pos: Vec<f64> = order
@@ -150,6 +161,9 @@ fn anneal(
         return true;
     }
     for s in 0..sweeps {
+        if until.is_some_and(|u| run.log.start.elapsed() >= u) {
+            break;
+        }
         let tau = tau0 * options.cool_to.powf(s as f64 / (sweeps.max(2) - 1) as f64);
         run.arrange(order, rng);
         if let Sweep::Stopped = run.sweep(state, order, Some(tau), rng) {

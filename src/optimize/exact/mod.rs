@@ -106,6 +106,9 @@ pub struct ExactOptions {
     pub swaps: bool,
     /// `Best` without a time limit: reheats of the finest level.
     pub reheats: usize,
+    /// `Default`/`Best` with a time limit: a coarse level's annealing starts no sweep past
+    /// this share of the limit (without a limit the schedule is the sweeps alone).
+    pub coarse_share: f64,
 }
 
 impl Default for ExactOptions {
@@ -131,6 +134,7 @@ impl Default for ExactOptions {
             swaps: false,
             colour: true,
             reheats: 4,
+            coarse_share: 0.1,
         }
     }
 }
@@ -236,7 +240,15 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
                 };
                 let reheat = options.effort == Effort::Best && depth == 0;
                 !anneal::level(
-                    &mut run, problem, &mut state, &mut order, rng, &mut best, sweeps, reheat,
+                    &mut run,
+                    problem,
+                    &mut state,
+                    &mut order,
+                    rng,
+                    &mut best,
+                    sweeps,
+                    reheat,
+                    depth > 0,
                 )
             }
         };
