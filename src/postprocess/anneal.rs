@@ -15,8 +15,9 @@
 //! The work is bounded like the optimiser's levels: [`WORK`] / (cells × pixels) sweeps, at most
 //! [`MAX_SWEEPS`], none under [`MIN_SWEEPS`], so it runs on `small`-sized designs and costs
 //! nothing on large ones, whose repairs lose little anyway. The generator is seeded with a
-//! constant, so the same design gives the same result. No sweep starts once `late()` says the
-//! time limit is reached.
+//! constant, so the same design gives the same result. The sweeps look at the clock every
+//! [`CLOCK_CELLS`] cells and stop once `late()` says the time limit is reached, keeping the best
+//! design seen.
 
 use super::{MIN_GAIN, pieces};
 use crate::grid::LayerGrid;
@@ -39,6 +40,8 @@ pub const MAX_SWEEPS: usize = 200;
 pub const START_ACCEPTANCE: f64 = 0.3;
 /// Last sweep's temperature as a fraction of the first.
 pub const COOL_TO: f64 = 0.02;
+/// Cells between two looks at the clock within a sweep.
+pub const CLOCK_CELLS: usize = 256;
 /// The seed of the moves' order and acceptance draws.
 const SEED: u64 = 0x005e_ed0f_1ece;
 
@@ -92,7 +95,11 @@ pub fn anneal(st: &mut Engine, order: &[usize], late: &dyn Fn() -> bool) -> Anne
         }
         let tau = tau0 * COOL_TO.powf(s as f64 / (sweeps.max(2) - 1) as f64);
         shuffle(&mut cells, &mut rng);
-        for &(k, i) in &cells {
+        for (n, &(k, i)) in cells.iter().enumerate() {
+            // A sweep of a large design is long next to a time limit: look at the clock.
+            if n % CLOCK_CELLS == 0 && late() {
+                break;
+            }
             if !allowed(&st.layers()[k], i) {
                 continue;
             }
@@ -116,7 +123,10 @@ pub fn anneal(st: &mut Engine, order: &[usize], late: &dyn Fn() -> bool) -> Anne
         }
         shuffle(&mut cells, &mut rng);
         let mut flips = 0;
-        for &(k, i) in &cells {
+        for (n, &(k, i)) in cells.iter().enumerate() {
+            if n % CLOCK_CELLS == 0 && late() {
+                break;
+            }
             if allowed(&st.layers()[k], i) && st.try_flip(k, i, |d| d < -MIN_GAIN).1 {
                 flips += 1;
             }
