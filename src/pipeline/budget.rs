@@ -6,7 +6,15 @@
 //! What one render costs is measured, not guessed: a probe renders the scene at a quarter of
 //! its pixels per axis and scales the time up (after an untimed warm-up at an eighth). The
 //! probe is counted: the clock starts before it, and it costs about a twelfth of a render.
+//!
+//! Work that traces no rays (a run's export, report and commit) is estimated in seconds from
+//! the scene's sizes ([`super::estimate::finish_seconds`]) and reserved as renders' worth of
+//! the probe ([`Budget::renders_of`]), so every stage speaks one unit. A stop flag (Ctrl-C)
+//! spends the budget at once: from then on nothing more is afforded and the stages that follow
+//! take their out-of-time paths, as if the limit had passed.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::grid::LayerGrid;
@@ -17,12 +25,14 @@ use crate::scene::Scene;
 const PROBE_DIVISOR: usize = 4;
 
 /// The time limit of one command, its start and the measured cost of one full render.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Budget {
     start: Instant,
     limit: Option<Duration>,
     /// Estimated seconds of one full render of the scene (tables included); 0 without a limit.
     render: f64,
+    /// Set from outside (Ctrl-C): the budget is spent.
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl Budget {
@@ -34,22 +44,67 @@ impl Budget {
             start,
             limit,
             render,
+            stop: None,
         }
     }
 
+    /// The same budget, spent as soon as `stop` is set (the command's Ctrl-C flag).
+    pub(crate) fn with_stop(self, stop: Arc<AtomicBool>) -> Budget {
+        Budget {
+            stop: Some(stop),
+            ..self
+        }
+    }
+
+    /// The stop flag, if any (for a stage that looks at it while it works).
+    pub(crate) fn stop_flag(&self) -> Option<&AtomicBool> {
+        self.stop.as_deref()
+    }
+
+    /// Whether the stop flag is set.
+    pub(crate) fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
     /// The time left after keeping `renders` full renders' worth for later work, at least a
-    /// millisecond (so the stage stops at its first check); none without a limit.
+    /// millisecond (so the stage stops at its first check); none without a limit (unless
+    /// stopped: then the millisecond).
     pub(crate) fn left_after(&self, renders: f64) -> Option<Duration> {
+        let floor = Duration::from_millis(1);
+        if self.stopped() {
+            return Some(floor);
+        }
         let limit = self.limit?.as_secs_f64();
         let left = limit - self.start.elapsed().as_secs_f64() - renders * self.render;
         Some(Duration::from_secs_f64(left.max(1e-3)))
     }
 
-    /// Whether `renders` more full renders fit in the time left (always, without a limit).
+    /// Whether `renders` more full renders fit in the time left (always, without a limit,
+    /// unless stopped).
     pub(crate) fn affords(&self, renders: f64) -> bool {
-        self.limit.is_none_or(|l| {
-            self.start.elapsed().as_secs_f64() + renders * self.render <= l.as_secs_f64()
-        })
+        !self.stopped()
+            && self.limit.is_none_or(|l| {
+                self.start.elapsed().as_secs_f64() + renders * self.render <= l.as_secs_f64()
+            })
+    }
+
+    /// Whether `renders` full renders take at most `share` of the limit (always without a
+    /// limit, never when stopped): whether optional work is worth planning for at all.
+    pub(crate) fn within_share(&self, renders: f64, share: f64) -> bool {
+        !self.stopped()
+            && self
+                .limit
+                .is_none_or(|l| renders * self.render <= share * l.as_secs_f64())
+    }
+
+    /// `seconds` of work that traces no rays as renders' worth of this budget (0 without a
+    /// limit: nothing is reserved then).
+    pub(crate) fn renders_of(&self, seconds: f64) -> f64 {
+        if self.render > 0.0 {
+            seconds / self.render
+        } else {
+            0.0
+        }
     }
 }
 
@@ -63,17 +118,33 @@ impl Budget {
 fn probe(scene: &Scene) -> f64 {
     let layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
     let [nx, ny] = scene.screen.pixels;
+    // Seconds of one probe at `divisor`, and the pixel ratio that scales it to the render.
     let at = |divisor: usize| {
         let mut small = scene.clone();
         small.screen.pixels = [nx, ny].map(|v| (v / divisor).clamp(v.min(8), v));
         let [sx, sy] = small.screen.pixels;
         let t = Instant::now();
         let _ = Renderer::new(&small).physical(&layers);
-        t.elapsed().as_secs_f64() * (nx * ny) as f64 / (sx * sy) as f64
+        (
+            t.elapsed().as_secs_f64(),
+            (nx * ny) as f64 / (sx * sy) as f64,
+        )
     };
     let _ = at(2 * PROBE_DIVISOR);
-    at(PROBE_DIVISOR)
+    let (mut seconds, ratio) = at(PROBE_DIVISOR);
+    // A probe of a few ms is at the mercy of one time slice of a loaded machine (a 10 ms
+    // slice would make it reserve many times too much): such a cheap one is taken twice more
+    // and the fastest kept.
+    if seconds < CHEAP_PROBE {
+        for _ in 0..2 {
+            seconds = seconds.min(at(PROBE_DIVISOR).0);
+        }
+    }
+    seconds * ratio
 }
+
+/// Seconds under which a probe is repeated ([`probe`]).
+const CHEAP_PROBE: f64 = 0.01;
 
 #[cfg(test)]
 impl Budget {
@@ -84,6 +155,7 @@ impl Budget {
             start: Instant::now(),
             limit: limit.map(Duration::from_secs_f64),
             render,
+            stop: None,
         }
     }
 }
@@ -130,6 +202,26 @@ mod tests {
         std::thread::sleep(Duration::from_millis(2));
         assert!(!b.affords(0.0) && !b.affords(1.0));
         assert_eq!(b.left_after(0.0), Some(Duration::from_millis(1)));
+    }
+
+    #[test]
+    fn a_stop_spends_the_budget_with_or_without_a_limit() {
+        let stop = Arc::new(AtomicBool::new(false));
+        for limit in [None, Some(100.0)] {
+            let b = Budget::fixed(limit, 1.0).with_stop(stop.clone());
+            stop.store(false, Ordering::SeqCst);
+            assert!(b.affords(1.0) && !b.stopped());
+            stop.store(true, Ordering::SeqCst);
+            assert!(b.stopped() && !b.affords(0.0), "{limit:?}");
+            assert_eq!(b.left_after(0.0), Some(Duration::from_millis(1)));
+        }
+        // A share of the limit: 4 renders of 1 s are a quarter of 16 s, not of 15 s.
+        assert!(Budget::fixed(Some(16.0), 1.0).within_share(4.0, 0.25));
+        assert!(!Budget::fixed(Some(15.0), 1.0).within_share(4.0, 0.25));
+        assert!(Budget::fixed(None, 1.0).within_share(1e9, 0.25));
+        // Seconds as renders: 0.5 s at 0.25 s a render is two; nothing without a limit.
+        assert_eq!(Budget::fixed(Some(1.0), 0.25).renders_of(0.5), 2.0);
+        assert_eq!(Budget::fixed(None, 0.0).renders_of(0.5), 0.0);
     }
 
     #[test]

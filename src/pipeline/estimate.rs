@@ -135,6 +135,64 @@ impl Estimate {
     }
 }
 
+/// Estimated seconds of the work of a run that traces no rays, from the scene's sizes: the
+/// export (meshes, sheets, 3MF, glTF, LEGO and LED files, from the shadow it is handed) and the
+/// report with the commit of the run folder (its page; every file written and synced). Renders
+/// are counted apart, as renders: the tolerance study's, and the report's brightest image of a
+/// light model ([`FINISH_RENDERS_OF_A_LIGHT_MODEL`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Finish {
+    pub(crate) export: f64,
+    pub(crate) report: f64,
+}
+
+/// Renders the report makes besides the tolerance study: the brightest image of a scene with a
+/// light model (its renderer's tables cost about a render).
+pub(crate) fn finish_renders(scene: &Scene) -> f64 {
+    f64::from(u8::from(scene.light_model.is_some()))
+}
+
+// The seconds of [`Finish`], fitted to `pipeline::run`'s stages timed one by one (best of three)
+// on the development machine under its usual load (2 cores shared, load average about 10, 16
+// December 2026; `calibrate_finish_seconds` in `run.rs` prints the figures; small 0.11 s of
+// export, paper-fig10 0.23 s, its film preset 0.38 s, paper-fig10 at twice the cells 0.47 s,
+// 1024 point lights 0.33 s; the report 0.02 to 0.05 s; the commit 0.18 to 0.37 s, mostly
+// fsync), then multiplied by `MARGIN`: an estimate low by a factor would let a run overrun by
+// that factor, a high one only stops the optimiser early.
+const EXPORT_FIXED: f64 = 0.12;
+const EXPORT_PER_CELL: f64 = 2.0e-6;
+/// A point light is its own node, strip LED and sketch entry (a grid is one of each).
+const EXPORT_PER_POINT_LIGHT: f64 = 2.0e-4;
+/// A film build's calibration pages and sheet plan.
+const EXPORT_FILM: f64 = 0.16;
+const REPORT_FIXED: f64 = 0.02;
+const REPORT_PER_PIXEL: f64 = 1.0e-7;
+const COMMIT: f64 = 0.3;
+const MARGIN: f64 = 1.5;
+
+/// The [`Finish`] of a run on `scene`.
+pub(crate) fn finish_seconds(scene: &Scene) -> Finish {
+    let cells: f64 = scene
+        .layers
+        .iter()
+        .map(|l| (l.cells[0] * l.cells[1]) as f64)
+        .sum();
+    let points = match &scene.lights {
+        Lights::Points(p) => p.len() as f64,
+        Lights::Grid(_) => 0.0,
+    };
+    let film = matches!(scene.build, Some(crate::scene::Build::Film(_)));
+    let export = EXPORT_FIXED
+        + EXPORT_PER_CELL * cells
+        + EXPORT_PER_POINT_LIGHT * points
+        + if film { EXPORT_FILM } else { 0.0 };
+    let report = REPORT_FIXED + REPORT_PER_PIXEL * scene.pixel_count() as f64 + COMMIT;
+    Finish {
+        export: MARGIN * export,
+        report: MARGIN * report,
+    }
+}
+
 fn gib(bytes: f64) -> String {
     format!("{:.1} GiB", bytes / GIB)
 }
@@ -143,6 +201,25 @@ fn gib(bytes: f64) -> String {
 mod tests {
     use super::*;
     use crate::scene::preset;
+
+    #[test]
+    fn the_finish_grows_with_cells_point_lights_and_film() {
+        let small = finish_seconds(&preset("small").unwrap());
+        let fig10 = finish_seconds(&preset("paper-fig10").unwrap());
+        let film = finish_seconds(&preset("paper-fig10-film").unwrap());
+        // The fixed part alone: the commit's fsyncs and the export's fixed files.
+        assert!(small.export >= MARGIN * EXPORT_FIXED && small.report >= MARGIN * COMMIT);
+        assert!(fig10.export > small.export && fig10.report > small.report);
+        assert!((film.export - fig10.export - MARGIN * EXPORT_FILM).abs() < 1e-12);
+        let mut points = preset("small").unwrap();
+        points.lights = Lights::Points(points.light_positions());
+        let p = finish_seconds(&points);
+        let n = points.light_count() as f64;
+        assert!((p.export - small.export - MARGIN * EXPORT_PER_POINT_LIGHT * n).abs() < 1e-12);
+        // Only a light model's brightest image is a render of the report's own.
+        assert_eq!(finish_renders(&preset("small").unwrap()), 0.0);
+        assert_eq!(finish_renders(&preset("lego-lamp").unwrap()), 1.0);
+    }
 
     #[test]
     fn presets_pass_quietly_and_big_scenes_warn_or_are_refused() {

@@ -76,7 +76,8 @@ pub(crate) fn postprocess_on(
     let deadline = budget
         .left_after(images + later)
         .map(|d| Instant::now() + d);
-    let (design, report, lit) = postprocess::postprocess_on(design, options, deadline, engine)?;
+    let (design, report, lit) =
+        postprocess::postprocess_stoppable(design, options, deadline, budget.stop_flag(), engine)?;
     let extras = budget.affords(images + later);
     let (images, shadow) = match lit {
         Some((lit, scale)) if !extras => {

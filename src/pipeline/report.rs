@@ -17,7 +17,7 @@ pub fn report_input(
     exported: &Exported,
     files: Vec<FileLink>,
 ) -> ReportInput {
-    report_input_with(title, optimized, post, exported, files, true)
+    report_input_with(title, optimized, post, exported, files, true, None)
 }
 
 /// Full renders the report's tolerance section takes: the nominal one, each layer moved both
@@ -27,7 +27,8 @@ pub(crate) fn tolerance_renders(scene: &crate::scene::Scene) -> f64 {
 }
 
 /// [`report_input`]; without `tolerance` the tolerance section is left out (a run whose time
-/// limit leaves no room for its renders).
+/// limit leaves no room for its renders) and says so; `brightest` is the scene's brightest
+/// image when a run already has it (from an engine), else it is rendered.
 pub(crate) fn report_input_with(
     title: &str,
     optimized: &Optimized,
@@ -35,8 +36,9 @@ pub(crate) fn report_input_with(
     exported: &Exported,
     files: Vec<FileLink>,
     tolerance: bool,
+    brightest: Option<&crate::render::Shadow>,
 ) -> ReportInput {
-    let mut input = ReportInput::for_design(&post.design.scene, &post.images);
+    let mut input = ReportInput::for_design_with(&post.design.scene, &post.images, brightest);
     let p = &optimized.provenance;
     input.title = title.to_string();
     input.method = Some(match p.effort {
@@ -96,6 +98,16 @@ pub(crate) fn report_input_with(
                 )
             })
             .collect();
+    } else if !tolerance && !design.has_gray() && post.design.target.is_some() {
+        // Left out for time, and the page says so rather than dropping the table silently.
+        input.tolerance = vec![(
+            "not measured".into(),
+            format!(
+                "the time limit left no room for its {} renders; `softshadow tolerance --design \
+                 postprocess` measures it",
+                tolerance_renders(&post.design.scene)
+            ),
+        )];
     }
     for l in &post.report.layers {
         input.postprocess.push((

@@ -22,6 +22,7 @@
 
 pub mod pieces;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use petgraph::algo::astar;
@@ -167,8 +168,9 @@ pub struct PostReport {
     pub layers: Vec<LayerReport>,
     pub polish: PolishReport,
     pub seconds: f64,
-    /// The time limit was reached: the remaining floating pieces were removed without a path
-    /// search and the polish stopped (written only when true).
+    /// The time limit was reached (or the command was stopped, Ctrl-C): the remaining floating
+    /// pieces were removed without a path search and the polish stopped (written only when
+    /// true).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub time_limit_reached: bool,
 }
@@ -305,12 +307,27 @@ pub fn postprocess_on(
     deadline: Option<Instant>,
     engine: Option<Engine>,
 ) -> Result<(Design, PostReport, Option<FinalImage>), PostError> {
+    postprocess_stoppable(design, options, deadline, None, engine)
+}
+
+/// [`postprocess_on`] that also treats `stop` (a command's Ctrl-C flag) as its deadline: once
+/// it is set the search stops the same way, every layer still one piece.
+pub fn postprocess_stoppable(
+    design: &Design,
+    options: &PostOptions,
+    deadline: Option<Instant>,
+    stop: Option<&AtomicBool>,
+    engine: Option<Engine>,
+) -> Result<(Design, PostReport, Option<FinalImage>), PostError> {
     check(design, options)?;
     if design.has_gray() {
         let (d, r) = pass_gray(design, options);
         return Ok((d, r, None));
     }
-    let late = || deadline.is_some_and(|d| Instant::now() >= d);
+    let late = || {
+        deadline.is_some_and(|d| Instant::now() >= d)
+            || stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    };
     let started = Instant::now();
     let scene = &design.scene;
     let [w, h] = scene.screen.pixels;
@@ -379,7 +396,7 @@ pub fn postprocess_on(
         layers: reports,
         polish,
         seconds,
-        time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
+        time_limit_reached: late(),
     };
     let lit = (st.lit().to_vec(), st.scale());
     let mut out = design.clone();

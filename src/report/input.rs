@@ -14,6 +14,18 @@ impl ReportInput {
     ///
     /// [`Design::images`]: crate::design::Design::images
     pub fn for_design(scene: &Scene, images: &DesignImages) -> ReportInput {
+        ReportInput::for_design_with(scene, images, None)
+    }
+
+    /// [`ReportInput::for_design`] with the scene's brightest image already at hand (an
+    /// engine's of the same scene: the same tables, so the same image as
+    /// [`Renderer::brightest`](crate::render::Renderer::brightest)), so that a run out of time
+    /// does not build a renderer's tables again for it; `None` renders it.
+    pub fn for_design_with(
+        scene: &Scene,
+        images: &DesignImages,
+        brightest: Option<&crate::render::Shadow>,
+    ) -> ReportInput {
         let order = scene.layers_top_down();
         let cumulative = images
             .cumulative
@@ -51,7 +63,14 @@ impl ReportInput {
             shadow_png: Some(images.shadow.clone()),
             ideal_png: images.ideal.clone(),
             brightest_png: scene.light_model.is_some().then(|| {
-                let b = crate::render::Renderer::new(scene).brightest();
+                let rendered;
+                let b = match brightest {
+                    Some(b) => b,
+                    None => {
+                        rendered = crate::render::Renderer::new(scene).brightest();
+                        &rendered
+                    }
+                };
                 crate::design::Png::gray(b.width, b.height, b.to_gray8())
             }),
             cumulative,

@@ -158,3 +158,39 @@ fn run_holds_its_time_limit_with_either_method_when_a_render_is_slow() {
         );
     }
 }
+
+#[test]
+fn run_keeps_its_export_report_and_commit_inside_the_limit() {
+    // A scene whose render is a few ms: the run's own work after the optimiser (export,
+    // report, commit, about 0.4 s on the loaded development machine) is what decides the
+    // bound. `--effort best` runs the optimiser to its limit, so a run that did not reserve
+    // that work would end about that much past the limit (2.45 s before this was reserved,
+    // against an allowance of 2.5 s, load average about 12); reserved, 1.72 s. The slack here
+    // is 0.3 s and half a render, not the 3 s above: the point is the fixed part that the 3 s
+    // would hide. (How long the optimiser ran is not asserted: on a loaded machine a probe
+    // of a few ms can still be slowed enough to reserve too much and skip it.)
+    let horse = fixtures().join("horse.png");
+    let tmp = tempfile::tempdir().unwrap();
+    let limit = 2.0;
+    let wall = timed(
+        tmp.path(),
+        &[
+            "run",
+            horse.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--effort",
+            "best",
+            "-o",
+            "r",
+            "--time-limit",
+            "2",
+        ],
+    );
+    let render = render_seconds(tmp.path(), "r/postprocess");
+    let bound = 1.1 * limit + render;
+    assert!(
+        wall <= bound + 0.3 + 0.5 * render,
+        "run --time-limit {limit} took {wall:.2} s; one render {render:.2} s, bound {bound:.2} s"
+    );
+}
