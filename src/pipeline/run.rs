@@ -178,36 +178,45 @@ pub fn run(
         later,
         options.optimiser_limit,
     );
-    let (optimized, engine, brightest) =
-        if budget.affords(images + later) || searched.design.has_gray() {
-            let d = &searched.design;
-            let extras = budget.affords(images + later);
-            let (images, _) = d.images_and_shadow(&Renderer::new(&d.scene), extras);
-            (searched.finish(images), None, None)
-        } else {
-            // No room for the images' renders: post-processing's engine, built now, gives the
-            // optimised design's shadow (the same kernel and tables as a render, so the same
-            // image) and post-processing starts from it instead of building its own.
-            let d = &searched.design;
-            let weights = super::error_space_weights(&problem.target, d.error_space());
-            let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), weights);
+    let (optimized, engine) = if budget.affords(images + later) || searched.design.has_gray() {
+        let d = &searched.design;
+        let extras = budget.affords(images + later);
+        let (images, _) = d.images_and_shadow(&Renderer::new(&d.scene), extras);
+        (searched.finish(images), None)
+    } else {
+        // No room for the images' renders: post-processing's engine, built now, gives the
+        // optimised design's shadow (the same kernel and tables as a render, so the same
+        // image) and post-processing starts from it instead of building its own.
+        let d = &searched.design;
+        let weights = super::error_space_weights(&problem.target, d.error_space());
+        let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), weights);
+        let [width, height] = scene.screen.pixels;
+        let shadow = Shadow {
+            width,
+            height,
+            lights: scene.light_count(),
+            scale: engine.scale(),
+            lit: engine.lit().to_vec(),
+        };
+        let images = d.images_of(&shadow, &[], None);
+        (searched.finish(images), Some(engine))
+    };
+    // Out of time, the report's vignette map under a light model comes from that engine's
+    // tables (the same image as a renderer's), not from a renderer built for it (about a
+    // render under a light model).
+    let brightest = engine
+        .as_ref()
+        .filter(|_| scene.light_model.is_some())
+        .map(|e| {
             let [width, height] = scene.screen.pixels;
-            let shadow = Shadow {
+            Shadow {
                 width,
                 height,
                 lights: scene.light_count(),
-                scale: engine.scale(),
-                lit: engine.lit().to_vec(),
-            };
-            let images = d.images_of(&shadow, &[], None);
-            // The report's vignette map under a light model comes from the same tables, instead of
-            // a renderer's (about a render under a light model).
-            let brightest = scene.light_model.is_some().then(|| Shadow {
-                lit: engine.brightest(),
-                ..shadow.clone()
-            });
-            (searched.finish(images), Some(engine), brightest)
-        };
+                scale: e.scale(),
+                lit: e.brightest(),
+            }
+        });
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
