@@ -722,6 +722,12 @@ pub fn polish(
                 );
             }
             for i in candidates {
+                // Each check can walk the layer (`can_clear_exactly`): thousands of candidates
+                // after a short optimisation took past 10 s beyond the deadline at paper-fig10.
+                // The ones not reached are left as they are (every flip is optional).
+                if late() {
+                    break;
+                }
                 let g = &st.layers()[k];
                 let to = !g.blocker[i];
                 if allowed(g, i) && st.delta(k, i) < -MIN_GAIN {
