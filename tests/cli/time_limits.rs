@@ -165,7 +165,9 @@ fn run_keeps_its_export_report_and_commit_inside_the_limit() {
     // report, commit, about 0.4 s on the loaded development machine) is what decides the
     // bound. `--effort best` runs the optimiser to its limit, so a run that did not reserve
     // that work would end about that much past the limit (2.45 s before this was reserved,
-    // against an allowance of 2.5 s, load average about 12); reserved, 1.72 s. The slack here
+    // against an allowance of 2.5 s, load average about 12); reserved, 1.72 s. The binary
+    // before also often passes: its one probe of about a millisecond, slowed by the loaded
+    // machine, reserved so much that the optimiser was not started (0.3 s runs). The slack here
     // is 0.3 s and half a render, not the 3 s above: the point is the fixed part that the 3 s
     // would hide. (How long the optimiser ran is not asserted: on a loaded machine a probe
     // of a few ms can still be slowed enough to reserve too much and skip it.)
