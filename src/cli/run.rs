@@ -12,9 +12,7 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{
-    self, DEFAULT_PRESET, Effort, Layers, Method, ProblemFiles, Progress, Work,
-};
+use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
 
 use super::common::{commit, progress, say, show_step, warn};
 use super::flags::{ExportFlags, SearchFlags};
@@ -115,19 +113,9 @@ fn run_lightings(
     start: Instant,
 ) -> Result<()> {
     use softshadow::input::check_output_dir;
-    use softshadow::pipeline::{ErrorSpace, lighting};
+    use softshadow::pipeline::lighting;
     let s = &args.search;
-    let unsupported = [
-        (s.method != Method::Exact, "--method paper"),
-        (s.layers != Layers::Binary, "--layers gray"),
-        (s.effort != Effort::Default, "--effort"),
-        (
-            s.error_space.is_some_and(|e| e != ErrorSpace::Linear),
-            "--error-space (its optimiser measures linear error)",
-        ),
-        (s.flatten, "--flatten"),
-    ];
-    if let Some((_, flag)) = unsupported.iter().find(|(given, _)| *given) {
+    if let Some(flag) = pipeline::refused_with_groups(&files, &s.options(), s.error_space) {
         anyhow::bail!(
             "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
         );

@@ -164,17 +164,19 @@ pub(crate) fn export_with(
 /// `--threshold-gray`: the design with every gray layer made binary at `level` (a cell of a
 /// lower level is a blocker), for an export that writes STL slabs; refused where it would do
 /// nothing (no gray layer, or film, whose gray layers are halftoned) or `level` is 0.
-fn threshold_gray(
-    design: &Design,
-    used: &build::UsedBuild,
+/// Refuse `--threshold-gray LEVEL` where it cannot apply: level 0, a design without gray
+/// layers (`has_gray`), or a build that writes no STL. `run` asks before optimising.
+pub(crate) fn check_threshold(
     level: u8,
-) -> Result<Design, ExportError> {
+    has_gray: bool,
+    used: &build::UsedBuild,
+) -> Result<(), ExportError> {
     if level == 0 {
         return Err(ExportError::Invalid(
             "--threshold-gray 0 would make every cell a portal; give a level from 1 to 255 (a cell below it is a blocker)".into(),
         ));
     }
-    if !design.has_gray() {
+    if !has_gray {
         return Err(ExportError::Invalid(
             "--threshold-gray: the design has no gray layer to threshold".into(),
         ));
@@ -185,6 +187,15 @@ fn threshold_gray(
             used.kind
         )));
     }
+    Ok(())
+}
+
+fn threshold_gray(
+    design: &Design,
+    used: &build::UsedBuild,
+    level: u8,
+) -> Result<Design, ExportError> {
+    check_threshold(level, design.has_gray(), used)?;
     let mut d = design.clone();
     for (k, g) in design.gray.iter().enumerate() {
         if let Some(g) = g {

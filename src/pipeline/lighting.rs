@@ -275,7 +275,8 @@ fn postprocess_with(
     let deadline = budget
         .left_after(LIGHTING_IMAGE_RENDERS + later)
         .map(|d| Instant::now() + d);
-    let (design, report) = postprocess_lightings(design, options, deadline, None)?;
+    let (design, report) =
+        postprocess_lightings(design, options, deadline, None, budget.stop_flag())?;
     let images = design.images();
     Ok(LightingPostProcessed {
         design,
@@ -325,10 +326,17 @@ pub fn run(
     progress: &mut dyn FnMut(super::Progress),
 ) -> Result<LightingRun, super::RunError> {
     use super::Progress;
-    super::export::check(scene, &options.export).map_err(super::RunError::Unexportable)?;
-    let budget = Budget::new(scene, control.time_limit);
-    // Images of the optimised design, post-processing's state, its images, the export's render.
-    let after_post = 1.0;
+    let (_, used) =
+        super::export::check(scene, &options.export).map_err(super::RunError::Unexportable)?;
+    if let Some(level) = options.export.threshold_gray {
+        // A scene with light groups has binary layers only.
+        super::export::check_threshold(level, false, &used).map_err(super::RunError::Export)?;
+    }
+    let budget = Budget::new(scene, control.time_limit).with_stop(control.stop.clone());
+    // Images of the optimised design, post-processing's state, its images, the export's render,
+    // and the export's, report's and commit's own seconds (as `pipeline::run` reserves them).
+    let finish = super::estimate::finish_seconds(scene);
+    let after_post = 1.0 + budget.renders_of(finish.export + finish.report);
     let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
     let limit = match (budget.left_after(later), options.optimiser_limit) {
         (Some(a), Some(b)) => Some(a.min(b)),

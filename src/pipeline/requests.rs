@@ -44,6 +44,36 @@ pub fn estimate_scene(scene: &Scene, work: Work) -> Estimate {
     }
 }
 
+/// The first flag given (in `files`, `options` and the error space as given) that the
+/// optimiser of a scene with light groups does not take: it is the exact method on binary
+/// layers at the default effort, measuring linear error, with no importance, given layers or
+/// flattening. `optimize` and `run` refuse it.
+pub fn refused_with_groups(
+    files: &ProblemFiles,
+    options: &OptimizeOptions,
+    error_space: Option<ErrorSpace>,
+) -> Option<&'static str> {
+    let (f, o) = (files, options);
+    let refused = [
+        (f.importance.is_some(), "--importance"),
+        (f.edges, "--edges"),
+        (!f.fixed_layers.is_empty(), "--fixed-layer"),
+        (!f.init_layers.is_empty(), "--init-layer"),
+        (o.method != Method::Exact, "--method paper"),
+        (o.layers != Layers::Binary, "--layers gray"),
+        (o.exact.effort != Effort::Default, "--effort"),
+        (
+            error_space.is_some_and(|e| e != ErrorSpace::Linear),
+            "--error-space (its optimiser measures linear error)",
+        ),
+        (f.flatten, "--flatten"),
+    ];
+    refused
+        .iter()
+        .find(|(given, _)| *given)
+        .map(|(_, flag)| *flag)
+}
+
 /// What `export` and `postprocess` do before any work: check the output folder `out` (`-o`)
 /// against the design at `path` and the `others` files read with it (`export --film-curve`),
 /// then read the design, so that a refused output reads nothing.
@@ -135,29 +165,10 @@ impl OptimizeRequest {
         }
     }
 
-    /// The first flag given that the optimiser of a scene with light groups does not take: it
-    /// is the exact method on binary layers at the default effort, measuring linear error,
-    /// with no importance, given layers or flattening.
+    /// The first flag given that the optimiser of a scene with light groups does not take
+    /// ([`refused_with_groups`]).
     pub fn refused_with_groups(&self) -> Option<&'static str> {
-        let (f, o) = (&self.files, &self.options);
-        let refused = [
-            (f.importance.is_some(), "--importance"),
-            (f.edges, "--edges"),
-            (!f.fixed_layers.is_empty(), "--fixed-layer"),
-            (!f.init_layers.is_empty(), "--init-layer"),
-            (o.method != Method::Exact, "--method paper"),
-            (o.layers != Layers::Binary, "--layers gray"),
-            (o.exact.effort != Effort::Default, "--effort"),
-            (
-                self.error_space.is_some_and(|e| e != ErrorSpace::Linear),
-                "--error-space (its optimiser measures linear error)",
-            ),
-            (f.flatten, "--flatten"),
-        ];
-        refused
-            .iter()
-            .find(|(given, _)| *given)
-            .map(|(_, flag)| *flag)
+        refused_with_groups(&self.files, &self.options, self.error_space)
     }
 }
 

@@ -101,8 +101,12 @@ pub fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<()
         .map_err(RunError::Unoptimisable)?;
     let (_, used) = super::export::check(scene, &options.export).map_err(RunError::Unexportable)?;
     // Gray layers: halftoned on film (the dpi must serve the cells), thresholded only when
-    // asked where the export writes STL.
-    if options.optimize.layers == super::Layers::Gray {
+    // asked where the export writes STL; the threshold flag only for gray layers in STL.
+    let gray = options.optimize.layers == super::Layers::Gray;
+    if let Some(level) = options.export.threshold_gray {
+        super::export::check_threshold(level, gray, &used).map_err(RunError::Export)?;
+    }
+    if gray {
         if used.kind == "film" {
             crate::export::halftone::check_dpi(scene, options.export.options.dpi)
                 .map_err(RunError::Export)?;
@@ -169,7 +173,10 @@ pub fn run(
     let images = image_renders(scene);
     let finish = finish_seconds(scene);
     let report_share = budget.renders_of(finish.report) + finish_renders(scene);
-    let export_render = f64::from(u8::from(options.export.options.film_curve.is_some()));
+    // The export renders its own shadow when it changes the printed layers or scene.
+    let export_render = f64::from(u8::from(
+        options.export.options.film_curve.is_some() || options.export.threshold_gray.is_some(),
+    ));
     // The report's tolerance study is optional: it is planned for (reserved) only when its
     // renders take at most a quarter of the limit. Reserving more would starve the optimiser
     // for a table (23 renders at three layers) that is then left out anyway.

@@ -10,6 +10,7 @@
 //! of the squared error over every lighting and channel, mean SSIM); each lighting's own
 //! metrics come with the design's images ([`LightingDesign::images`]).
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use super::{PostError, PostOptions, PostReport, check, record, stages};
@@ -25,6 +26,7 @@ pub fn postprocess_lightings(
     options: &PostOptions,
     deadline: Option<Instant>,
     state: Option<Lightings>,
+    stop: Option<&AtomicBool>,
 ) -> Result<(LightingDesign, PostReport), PostError> {
     check(&design.design, options)?;
     if design.design.has_gray() {
@@ -46,7 +48,10 @@ pub fn postprocess_lightings(
             t.encoded.len()
         )));
     }
-    let late = || deadline.is_some_and(|d| Instant::now() >= d);
+    let late = || {
+        deadline.is_some_and(|d| Instant::now() >= d)
+            || stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    };
     let started = Instant::now();
     let scene = &design.design.scene;
     let mut st = state.unwrap_or_else(|| design.state());
@@ -64,7 +69,7 @@ pub fn postprocess_lightings(
         layers: reports,
         polish,
         seconds: started.elapsed().as_secs_f64(),
-        time_limit_reached: deadline.is_some_and(|d| Instant::now() >= d),
+        time_limit_reached: late(),
     };
     let mut out = design.clone();
     out.design.layers = st.into_layers();
@@ -121,7 +126,7 @@ mod tests {
                 "{name}: the random design has floating pieces to work on"
             );
             let (out, rep) =
-                postprocess_lightings(&d, &PostOptions::default(), None, None).unwrap();
+                postprocess_lightings(&d, &PostOptions::default(), None, None, None).unwrap();
             assert!(out.design.layers.iter().all(is_one_piece), "{name}");
             assert_eq!(out.targets, d.targets);
             // The figures are those of a fresh combined state of the layers before and after.
@@ -155,12 +160,19 @@ mod tests {
     #[test]
     fn deterministic_and_a_spent_deadline_still_gives_one_piece() {
         let d = random("lego-lamp-halves", 8);
-        let a = postprocess_lightings(&d, &PostOptions::default(), None, None).unwrap();
-        let b = postprocess_lightings(&d, &PostOptions::default(), None, Some(d.state())).unwrap();
+        let a = postprocess_lightings(&d, &PostOptions::default(), None, None, None).unwrap();
+        let b = postprocess_lightings(&d, &PostOptions::default(), None, Some(d.state()), None)
+            .unwrap();
         assert_eq!(a.0.design.layers, b.0.design.layers);
         assert_eq!(a.1.steps, b.1.steps);
-        let late =
-            postprocess_lightings(&d, &PostOptions::default(), Some(Instant::now()), None).unwrap();
+        let late = postprocess_lightings(
+            &d,
+            &PostOptions::default(),
+            Some(Instant::now()),
+            None,
+            None,
+        )
+        .unwrap();
         assert!(late.1.time_limit_reached);
         assert!(late.0.design.layers.iter().all(is_one_piece));
     }

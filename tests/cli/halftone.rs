@@ -317,6 +317,27 @@ fn bad_halftone_input_is_refused_with_one_line() {
         "--threshold-gray",
     );
 
+    // `run --threshold-gray` on binary layers is refused before optimising (it took the whole
+    // optimisation before): within a few seconds even on a loaded machine.
+    let started = std::time::Instant::now();
+    refused(
+        t,
+        &[
+            "run",
+            "--preset",
+            "lego-lamp",
+            "--threshold-gray",
+            "128",
+            "-o",
+            "x",
+        ],
+        "no gray layer",
+    );
+    assert!(
+        started.elapsed().as_secs_f64() < 20.0,
+        "refused only after work"
+    );
+
     // The tolerance study moves binary cells: a design with a gray layer is refused.
     refused(t, &["tolerance", "--design", "d"], "gray film layers");
 
