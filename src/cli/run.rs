@@ -5,14 +5,15 @@
 //! design and `postprocess.json`), `DIR/export/` (STL, sheets, glTF, LEGO plan) and
 //! `DIR/report.html`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{self, DEFAULT_PRESET, ProblemFiles, Progress, Work};
+use softshadow::atomic::FileSet;
+use softshadow::pipeline::{self, DEFAULT_PRESET, Exported, ProblemFiles, Progress, Work};
 
 use super::common::{commit, progress, say, show_step, warn};
 use super::flags::{ExportFlags, SearchFlags};
@@ -43,6 +44,29 @@ pub struct Args {
     search: SearchFlags,
     #[command(flatten)]
     export: ExportFlags,
+}
+
+/// Run the stages in `go` under one progress display (drawn only when stderr is a terminal),
+/// then print the export's lines and commit the run's files (`parts`: its export and files)
+/// to `out`.
+fn staged<T>(
+    out: &Path,
+    go: impl FnOnce(&mut dyn FnMut(Progress)) -> Result<T>,
+    parts: impl Fn(&T) -> (&Exported, &FileSet),
+) -> Result<T> {
+    let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    let done = go(&mut |p| match p {
+        Progress::Stage { number, name } => stage(&bar, number, name),
+        Progress::Step(s) => show_step(&bar, s),
+    })?;
+    let (exported, files) = parts(&done);
+    super::export::print(exported);
+    stage(&bar, 4, "writing");
+    let committed = commit(files, out);
+    bar.finish_and_clear();
+    committed?;
+    Ok(done)
 }
 
 /// Show which stage is running on the run's one progress display.
@@ -83,18 +107,11 @@ pub fn run(mut args: Args) -> Result<()> {
     warn(warning);
     pipeline::check_run(&problem.scene, &options)?;
 
-    // One display across the stages (drawn only when stderr is a terminal).
-    let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let done = pipeline::run(&problem, &options, &control, &mut |p| match p {
-        Progress::Stage { number, name } => stage(&bar, number, name),
-        Progress::Step(s) => show_step(&bar, s),
-    })?;
-    super::export::print(&done.exported);
-    stage(&bar, 4, "writing");
-    let committed = commit(&done.files, &args.output);
-    bar.finish_and_clear();
-    committed?;
+    let done = staged(
+        &args.output,
+        |p| Ok(pipeline::run(&problem, &options, &control, p)?),
+        |d| (&d.exported, &d.files),
+    )?;
     let seconds = start.elapsed().as_secs_f64();
     say(&done
         .summary(&files.target_name(), &args.output, seconds)
@@ -142,17 +159,11 @@ fn run_lightings(
             .map_err(anyhow::Error::msg)?,
     );
     let pictures = lighting::read_targets(&scene, &targets, s.gamma)?;
-    let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let done = lighting::run(&scene, pictures, &options, &control, &mut |p| match p {
-        Progress::Stage { number, name } => stage(&bar, number, name),
-        Progress::Step(s) => show_step(&bar, s),
-    })?;
-    super::export::print(&done.exported);
-    stage(&bar, 4, "writing");
-    let committed = commit(&done.files, &args.output);
-    bar.finish_and_clear();
-    committed?;
+    let done = staged(
+        &args.output,
+        |p| Ok(lighting::run(&scene, pictures, &options, &control, p)?),
+        |d| (&d.exported, &d.files),
+    )?;
     say(&done
         .summary(
             &names.join(", "),

@@ -57,20 +57,10 @@ pub fn postprocess_lightings(
     let mut st = state.unwrap_or_else(|| design.state());
     debug_assert_eq!(st.layers(), &design.design.layers[..]);
     let order = scene.layers_top_down();
-    let (steps, reports, polish) = stages(&mut st, scene, options, &late);
-    let report = PostReport {
-        frame_width: options.frame_width,
-        epsilon: options.epsilon,
-        target: "every lighting's target, every channel".into(),
-        order,
-        before: steps[0].clone(),
-        after: steps.last().expect("input step").clone(),
-        steps,
-        layers: reports,
-        polish,
-        seconds: started.elapsed().as_secs_f64(),
-        time_limit_reached: late(),
-    };
+    let staged = stages(&mut st, scene, options, &late);
+    let target = "every lighting's target, every channel";
+    let seconds = started.elapsed().as_secs_f64();
+    let report = PostReport::of(options, target, order, staged, seconds, late());
     let mut out = design.clone();
     out.design.layers = st.into_layers();
     record(&mut out.design, options, &report);

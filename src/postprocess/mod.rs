@@ -190,7 +190,35 @@ pub struct PostReport {
     pub time_limit_reached: bool,
 }
 
+/// What [`stages`] returns: the quality after each step (from the input on), each layer's
+/// report, the polish's.
+pub(crate) type Staged = (Vec<StepQuality>, Vec<LayerReport>, PolishReport);
+
 impl PostReport {
+    /// The report of a search over `order` that ended with `staged`, after `seconds`.
+    pub(crate) fn of(
+        options: &PostOptions,
+        target: &str,
+        order: Vec<usize>,
+        (steps, layers, polish): Staged,
+        seconds: f64,
+        time_limit_reached: bool,
+    ) -> PostReport {
+        PostReport {
+            frame_width: options.frame_width,
+            epsilon: options.epsilon,
+            target: target.into(),
+            order,
+            before: steps[0].clone(),
+            after: steps.last().expect("input step").clone(),
+            steps,
+            layers,
+            polish,
+            seconds,
+            time_limit_reached,
+        }
+    }
+
     /// The report as pretty JSON.
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("report serialises");
@@ -384,19 +412,9 @@ pub fn postprocess_stoppable(
         let same = polish.cleared + polish.filled == 0 && polish.anneal_delta_e == 0.0;
         steps.push(requality(&steps, same, &st, "polish", None));
     }
-    let report = PostReport {
-        frame_width: options.frame_width,
-        epsilon: options.epsilon,
-        target: target_name.into(),
-        order,
-        before: steps[0].clone(),
-        after: steps.last().expect("input step").clone(),
-        steps,
-        layers: reports,
-        polish,
-        seconds: started.elapsed().as_secs_f64(),
-        time_limit_reached: late(),
-    };
+    let seconds = started.elapsed().as_secs_f64();
+    let staged = (steps, reports, polish);
+    let report = PostReport::of(options, target_name, order, staged, seconds, late());
     let lit = (st.lit().to_vec(), st.scale());
     let mut out = design.clone();
     out.layers = st.into_layers();
@@ -433,7 +451,7 @@ pub(crate) fn stages<C: Costs>(
     scene: &crate::scene::Scene,
     options: &PostOptions,
     late: &dyn Fn() -> bool,
-) -> (Vec<StepQuality>, Vec<LayerReport>, PolishReport) {
+) -> Staged {
     let order = scene.layers_top_down();
     let mut steps = vec![quality(st, "input", None)];
     let mut reports = Vec::new();
