@@ -18,6 +18,9 @@
 //! in order, and the seed only jitters the start. No I/O; the clock is read only for
 //! `Control::time_limit` and the step times. On a stop (time limit, Ctrl-C) the best
 //! transmittances so far are returned.
+//!
+//! (Just over 600 lines: the level pyramid, the line search and the three algorithms share the
+//! state of one level and read best together.)
 
 use std::sync::atomic::Ordering;
 use std::time::Instant;

@@ -17,8 +17,10 @@
 //! With a deadline ([`postprocess_until`]) the search stops in time: the pieces not yet searched
 //! are removed, so every layer is still one piece.
 //!
-//! (A little over 600 lines: the stage, the report types it fills and its search loop read
-//! together; the piece tests are in `pieces.rs` and the unit tests in `tests.rs`.)
+//! (About 870 lines: the stage, the report types it fills and its search loop, generic over
+//! [`costs::Costs`] for one engine or every lighting's, read together; the piece tests are in
+//! `pieces.rs`, the unit tests in `tests.rs`, the annealing step in `anneal.rs` and the
+//! light-group stage in `lighting.rs`.)
 
 pub mod anneal;
 pub mod costs;

@@ -6,6 +6,9 @@
 //! light, two cross-beams of plates across the wall's top under which the panel is fixed. The
 //! plan's parts list is the tally of these placements, so the LDraw model and the BrickLink
 //! list (both made from it) cannot disagree.
+//!
+//! (Over 600 lines: the courses, their tab gaps and bridges, and the two panel mounts place
+//! parts in one coordinate frame with shared helpers; splitting them would scatter that frame.)
 
 use serde::Serialize;
 

@@ -1,4 +1,6 @@
 //! Unit tests of the parent module.
+//!
+//! (Over 600 lines of tests: one case per LEGO rule of the body, plan and coupon.)
 
 use super::*;
 use crate::scene::preset;

@@ -1,0 +1,153 @@
+use super::*;
+use crate::render::reference::{self, Slab};
+use crate::render::tables::PRINTED_SLABS;
+use crate::rng::Rng;
+use crate::scene::{GridSelect, LightGroup, Lights, Select};
+use crate::testkit::{Bounds, random_layers, random_scene};
+
+const BOUNDS: Bounds = Bounds {
+    cells: 12,
+    points: 30,
+    grid: [12, 8],
+    pixels: 12,
+};
+
+/// A random scene with 2–4 random groups over 1–2 lightings.
+fn grouped(rng: &mut Rng) -> Scene {
+    loop {
+        let points = rng.chance(0.3);
+        let mut scene = random_scene(rng, points, &BOUNDS);
+        let n = scene.light_count();
+        let lightings = 1 + rng.below(2);
+        let mut groups = Vec::new();
+        for l in 0..lightings {
+            let parts = 1 + rng.below(3);
+            for part in 0..parts {
+                let colour = [rng.next_f64(), rng.next_f64(), rng.next_f64()];
+                let select = match &scene.lights {
+                    Lights::Grid(g) if rng.chance(0.6) => {
+                        // Disjoint column strides: group `part` of `parts`.
+                        let stride = [parts, 1 + rng.below(2)];
+                        Select::Grid(GridSelect {
+                            columns: None,
+                            rows: Some([0, g.count[1]]),
+                            stride,
+                            offset: [part, 0],
+                        })
+                    }
+                    _ => Select::Indices((0..n).filter(|i| i % parts == part).collect()),
+                };
+                groups.push(LightGroup {
+                    name: format!("g{l}-{part}"),
+                    colour,
+                    lighting: l,
+                    select,
+                });
+            }
+        }
+        scene.light_groups = groups;
+        if let Ok(s) = Scene::new(scene) {
+            return s;
+        }
+    }
+}
+
+/// The ray-by-ray image of a group: the reference on the full scene's positions of the
+/// group's lights as point lights (independent of the sub-grid construction).
+fn reference_lit(scene: &Scene, lights: &[usize], layers: &[LayerGrid]) -> Vec<f64> {
+    let all = scene.light_positions();
+    let mut s = scene.clone();
+    s.light_groups.clear();
+    s.lights = Lights::Points(lights.iter().map(|&i| all[i]).collect());
+    reference::built(&s, layers, Slab::Boxes(PRINTED_SLABS))
+}
+
+fn reference_energy(scene: &Scene, layers: &[LayerGrid], targets: &[Picture]) -> f64 {
+    let groups = scene.groups();
+    let lits: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|g| reference_lit(scene, &g.lights, layers))
+        .collect();
+    let mut e = 0.0;
+    for (l, t) in targets.iter().enumerate() {
+        for (c, tc) in t.channels.iter().enumerate() {
+            let a = |g: &crate::scene::Group| {
+                if t.is_colour() {
+                    g.colour[c]
+                } else {
+                    luminance(g.colour)
+                }
+            };
+            let d: f64 = groups
+                .iter()
+                .filter(|g| g.lighting == l)
+                .map(|g| a(g) * g.lights.len() as f64)
+                .sum();
+            let d = if d > 0.0 { d } else { 1.0 };
+            for p in 0..tc.len() {
+                let v: f64 = groups
+                    .iter()
+                    .zip(&lits)
+                    .filter(|(g, _)| g.lighting == l)
+                    .map(|(g, lit)| a(g) * lit[p])
+                    .sum::<f64>()
+                    / d;
+                e += (v - tc[p]).powi(2);
+            }
+        }
+    }
+    e
+}
+
+#[test]
+fn combined_delta_is_recompute_is_reference() {
+    let mut rng = Rng::new(13);
+    for case in 0..12 {
+        let scene = grouped(&mut rng);
+        let scene = crate::testkit::random_build(&mut rng, &scene);
+        let n = scene.pixel_count();
+        let targets: Vec<Picture> = (0..scene.lighting_count())
+            .map(|_| {
+                let ch = if rng.chance(0.5) { 3 } else { 1 };
+                Picture {
+                    channels: (0..ch)
+                        .map(|_| (0..n).map(|_| rng.next_f64()).collect())
+                        .collect(),
+                }
+            })
+            .collect();
+        let layers = random_layers(&mut rng, &scene);
+        let mut state = Lightings::new(&scene, layers.clone(), &targets, None);
+        let e0 = reference_energy(&scene, &layers, &targets);
+        assert!(
+            (state.energy() - e0).abs() < 1e-9 * (1.0 + e0),
+            "case {case}"
+        );
+        for _ in 0..6 {
+            let k = rng.below(scene.layers.len());
+            let c = rng.below(state.cells(k));
+            let before = state.energy();
+            let d = state.flip(k, c);
+            let now = reference_energy(&scene, state.layers(), &targets);
+            assert!(
+                (before + d - now).abs() < 1e-9 * (1.0 + now),
+                "case {case}: ΔE {d} vs reference {}",
+                now - before
+            );
+            let fresh = Lightings::new(&scene, state.layers().to_vec(), &targets, None);
+            assert!((fresh.energy() - state.energy()).abs() < 1e-9 * (1.0 + now));
+        }
+    }
+}
+
+#[test]
+fn no_groups_is_the_single_engine_bit_for_bit() {
+    let scene = crate::scene::preset("small").unwrap();
+    let mut rng = Rng::new(4);
+    let layers = random_layers(&mut rng, &scene);
+    let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+    let engine = Engine::new(&scene, layers.clone(), target.clone(), None);
+    let state = Lightings::new(&scene, layers, &[Picture::gray(target)], None);
+    assert_eq!(state.image(0)[0], engine.brightness());
+    assert!((state.energy() - engine.energy()).abs() < 1e-9 * engine.energy());
+}
