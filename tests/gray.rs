@@ -195,6 +195,68 @@ fn gradient_matches_finite_differences() {
     }
 }
 
+/// The gray optimiser gives the same levels on one thread and on two from each start: flat
+/// (coarse to fine, what `Start::Auto` takes on scenes of many rays) and the binary design;
+/// `Start::Auto` takes the binary start on a scene as small as `small`; both starts reach
+/// their finest level and end it below where it began.
+#[test]
+fn gray_optimiser_is_the_same_on_any_thread_count() {
+    use softshadow::optimize::{Control, Problem, gray};
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicBool;
+    let mut s = softshadow::scene::preset("small").unwrap();
+    s.build = Some(Build::Film(softshadow::scene::Film::new(0.1, 0.05)));
+    let scene = Scene::new(s).unwrap();
+    let mut rng = Rng::new(5);
+    let [nx, ny] = scene.screen.pixels;
+    // A ramp with some noise: detail for every level of the pyramid.
+    let target: Vec<f64> = (0..nx * ny)
+        .map(|p| 0.2 + 0.6 * (p % nx) as f64 / nx as f64 + 0.1 * rng.next_f64())
+        .collect();
+    let problem = Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        scene: scene.clone(),
+        target,
+        user_importance: None,
+    };
+    let control = Control {
+        seed: 2,
+        time_limit: None,
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let run = |start: gray::Start, threads: usize| {
+        let options = gray::GrayOptions {
+            start,
+            ..gray::GrayOptions::default()
+        };
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| gray::optimize(&problem, &options, &control, &mut |_| {}))
+    };
+    let mut binary = None;
+    for start in [gray::Start::Flat, gray::Start::Binary] {
+        let (a, b) = (run(start, 1), run(start, 2));
+        assert_eq!(a.gray, b.gray, "{start:?}: levels differ on 1 and 2 threads");
+        let h = &a.outcome.history;
+        let from = a.finest_from.expect("the finest level is reached");
+        assert!(
+            h.last().unwrap().energy < h[from].energy,
+            "{start:?}: the finest level did not descend"
+        );
+        if start == gray::Start::Binary {
+            binary = Some(a.gray);
+        }
+    }
+    assert_eq!(
+        run(gray::Start::Auto, 2).gray,
+        binary.unwrap(),
+        "Start::Auto takes the binary start on a small scene"
+    );
+}
+
 /// A design with a gray layer is written as version 3 with its kinds and levels, reads back
 /// the same and renders the same; a binary design stays version 2; a gray layer in a printed
 /// scene is refused.
@@ -254,11 +316,21 @@ fn gray_designs_round_trip() {
 }
 
 fn cli(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_softshadow"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("binary runs")
+    cli_threads(dir, args, None)
+}
+
+/// The CLI with `RAYON_NUM_THREADS` set to `threads` (`None`: as the environment has it).
+fn cli_threads(
+    dir: &std::path::Path,
+    args: &[&str],
+    threads: Option<usize>,
+) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_softshadow"));
+    c.current_dir(dir).args(args);
+    if let Some(n) = threads {
+        c.env("RAYON_NUM_THREADS", n.to_string());
+    }
+    c.output().expect("binary runs")
 }
 
 fn fixture(name: &str) -> String {
@@ -279,9 +351,9 @@ fn user_error(out: &std::process::Output, needle: &str) {
 }
 
 /// `optimize --layers gray` on a film scene writes a version-3 design of gray layers whose
-/// shadow is their render, the same bytes for the same seed; postprocess passes it through;
-/// `render --design` renders it; a printed scene and `--method paper` are refused with one
-/// line and nothing written.
+/// shadow is their render, the same bytes for the same seed on one thread and on two;
+/// postprocess passes it through; `render --design` renders it; a printed scene and `--method
+/// paper` are refused with one line and nothing written.
 #[test]
 fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
     let tmp = tempfile::tempdir().unwrap();
@@ -315,17 +387,18 @@ fn cli_optimizes_gray_layers_and_refuses_what_cannot_hold_them() {
         .map(String::from)
         .collect::<Vec<_>>()
     };
-    for out in ["a", "b"] {
+    // One thread and two: the same bytes whatever the thread count.
+    for (out, threads) in [("a", 1), ("b", 2)] {
         let a = args(out);
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        let o = cli(dir, &a);
+        let o = cli_threads(dir, &a, Some(threads));
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     for f in ["layers/00.png", "layers/02.png", "shadow.png"] {
         assert_eq!(
             std::fs::read(dir.join("a").join(f)).unwrap(),
             std::fs::read(dir.join("b").join(f)).unwrap(),
-            "{f} differs between two runs of one seed"
+            "{f} differs between two runs of one seed (1 and 2 threads)"
         );
     }
     let d = read_design(&dir.join("a")).unwrap();

@@ -23,8 +23,9 @@
 //! state of one level and read best together.)
 
 use std::sync::atomic::Ordering;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
+use super::exact::{Effort, ExactOptions};
 use super::{Control, Outcome, Problem, Step};
 use crate::grid::{GrayGrid, LayerGrid};
 use crate::render::gray::{GrayModel, check_scene};
@@ -47,10 +48,20 @@ pub enum Algorithm {
 /// Where the descent starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Start {
+    /// [`Start::Flat`] on a problem of at least [`GrayOptions::flat_from_rays`] rays (pixels ×
+    /// rays per pixel), [`Start::Binary`] on a smaller one (the default). Why: on
+    /// `paper-fig10-film` (268 M rays) the binary phase alone takes half of a 180 s limit, and
+    /// the flat start, coarse to fine, ended that limit as high (+0.001 and +0.008 dB, two
+    /// pictures run side by side) with 95 % of its gain over its flat start reached at 69–77 s;
+    /// on `lego-lamp-film` (9.4 M rays; the binary method converges in seconds) the binary
+    /// start ended within 0.005 dB of the flat one on two pictures and 0.028 dB above it on
+    /// the third, and it never ends below the binary design (docs/gray-film.md, "Speed on
+    /// paper-fig10-film").
+    #[default]
+    Auto,
     /// From the default binary optimiser's design (`optimize::exact`, given half of a time
     /// limit), blockers at τ_min and portals clear, descending on the full problem: the gray
-    /// design is then never worse than the binary one it started from (the default).
-    #[default]
+    /// design is then never worse than the binary one it started from.
     Binary,
     /// From every free cell at one transmittance (the n-th root of the mean target for n free
     /// layers, jittered by the seed), coarse to fine.
@@ -77,13 +88,34 @@ pub struct GrayOptions {
     pub max_iterations: Option<usize>,
     /// Least seconds between two reported steps (each level's first and last are always).
     pub report_interval: f64,
+    /// The binary phase of [`Start::Binary`]: the exact method at this effort (`Fast`: its
+    /// greedy descents only, a quick start counted in work, so as deterministic as the rest).
+    pub binary_effort: Effort,
+    /// The binary phase of [`Start::Binary`]: at most this share of a time limit.
+    pub binary_share: f64,
+    /// The binary phase of [`Start::Binary`]: at most this many seconds (`None`: until the
+    /// exact method converges or its share of the limit is spent).
+    pub binary_seconds: Option<f64>,
+    /// Coarse to fine: a level of the finest cells under half the lights before the finest.
+    pub half_lights: bool,
+    /// Coarse to fine: a level below the finest ends by its tolerance (`coarse_tolerance` times
+    /// the finest one's) or when it has used this share of the time left under a limit.
+    pub coarse_share: f64,
+    /// The tolerance of the levels below the finest, as a multiple of `tolerance`.
+    pub coarse_tolerance: f64,
+    /// [`Start::Auto`] starts flat on problems of at least this many rays.
+    pub flat_from_rays: usize,
+    /// Measure the full-resolution PSNR of the transmittances at the end of every coarser
+    /// level ([`GrayOutcome::checkpoints`]; one image of the full problem each, for the
+    /// time-to-PSNR curves of docs/gray-film.md).
+    pub trace_full: bool,
 }
 
 impl Default for GrayOptions {
     fn default() -> Self {
         GrayOptions {
             algorithm: Algorithm::Lbfgs,
-            start: Start::Binary,
+            start: Start::Auto,
             memory: 8,
             coarse_to_fine: true,
             min_coarse_cells: 16,
@@ -91,6 +123,14 @@ impl Default for GrayOptions {
             window: 10,
             max_iterations: None,
             report_interval: 0.05,
+            binary_effort: Effort::Default,
+            binary_share: 0.5,
+            binary_seconds: None,
+            half_lights: true,
+            coarse_share: 0.3,
+            coarse_tolerance: 10.0,
+            trace_full: false,
+            flat_from_rays: 64 << 20,
         }
     }
 }
@@ -102,6 +142,13 @@ impl Default for GrayOptions {
 pub struct GrayOutcome {
     pub outcome: Outcome,
     pub gray: Vec<Option<GrayGrid>>,
+    /// Index into `outcome.history` of the first step of the finest gray level (steps before
+    /// it are the binary phase's or a coarser level's, whose PSNR is of their own problem);
+    /// `None` when the run stopped before the finest level.
+    pub finest_from: Option<usize>,
+    /// With [`GrayOptions::trace_full`]: (seconds, full-resolution PSNR) at the end of every
+    /// level below the finest.
+    pub checkpoints: Vec<(f64, f64)>,
 }
 
 /// Why a problem cannot be optimised with gray layers.
@@ -129,16 +176,28 @@ pub fn optimize(
     let mut iteration = 0;
     let warm;
     let flat_options;
-    let (problem, options) = match options.start {
-        Start::Flat => (problem, options),
+    let start_at = match options.start {
+        Start::Auto if rays(&problem.scene) >= options.flat_from_rays => Start::Flat,
+        Start::Auto => Start::Binary,
+        s => s,
+    };
+    let (problem, options) = match start_at {
+        Start::Flat | Start::Auto => (problem, options),
         Start::Binary => {
+            // A quick binary design first: at most `binary_share` of a limit and
+            // `binary_seconds`.
+            let share = control.time_limit.map(|t| t.mul_f64(options.binary_share));
+            let cap = options.binary_seconds.map(Duration::from_secs_f64);
             let exact_control = Control {
-                time_limit: control.time_limit.map(|t| t.mul_f64(0.5)),
+                time_limit: match (share, cap) {
+                    (Some(a), Some(b)) => Some(a.min(b)),
+                    (a, b) => a.or(b),
+                },
                 ..control.clone()
             };
             let out = super::exact::optimize(
                 problem,
-                &super::exact::ExactOptions::default(),
+                &ExactOptions::of(options.binary_effort),
                 &exact_control,
                 on_step,
             );
@@ -193,29 +252,41 @@ pub fn optimize(
         .collect();
     let limit = control.time_limit.map(|t| t.as_secs_f64());
     let mut stopped = false;
+    let mut finest_from = None;
+    let mut checkpoints = Vec::new();
     for (n, level) in levels.iter().enumerate().rev() {
         x = to_level(x, level);
-        // Under a time limit the levels below the finest two end by 30 % of it, the one
-        // below the finest by 60 %; the finest has the rest.
-        let end = limit.map(|t| match n {
-            0 => t,
-            1 => t * 0.6,
-            _ => t * 0.3,
+        // Levels end by convergence; under a time limit a coarser level also ends when it has
+        // used `coarse_share` of the time left, so the finest always gets the larger part.
+        let end = limit.map(|t| {
+            if n == 0 {
+                t
+            } else {
+                let now = log.seconds();
+                now + options.coarse_share * (t - now).max(0.0)
+            }
         });
         let tol = if n == 0 {
+            finest_from = Some(log.history.len());
             options.tolerance
         } else {
-            options.tolerance * 10.0
+            options.tolerance * options.coarse_tolerance
         };
         let (best, s) = solve_level(level, x, tau, tol, end, n == 0, &mut log);
         x = best;
-        if s {
-            stopped = true;
+        if s || (n > 0 && options.trace_full) {
+            let seconds = log.seconds();
             // Bring the best so far up to the full resolution.
+            let mut full = x.clone();
             for finer in levels[..n].iter().rev() {
-                x = to_level(x, finer);
+                full = to_level(full, finer);
             }
-            break;
+            if s {
+                stopped = true;
+                x = full;
+                break;
+            }
+            checkpoints.push((seconds, full_psnr(&levels[0], &full)));
         }
     }
     let mut layers = Vec::new();
@@ -240,7 +311,30 @@ pub fn optimize(
             stopped_early: stopped,
         },
         gray,
+        finest_from,
+        checkpoints,
     }
+}
+
+/// Rays of a scene's physical image: pixels × lights × emitter samples per light.
+fn rays(scene: &Scene) -> usize {
+    let samples = scene.light_model.as_ref().map_or(1, |m| m.samples().len());
+    scene.pixel_count() * scene.light_positions().len() * samples
+}
+
+/// The unweighted PSNR of transmittances `x` on the finest level (`level`).
+fn full_psnr(level: &Level, x: &[Vec<f64>]) -> f64 {
+    let parts: Vec<&[f64]> = x.iter().map(Vec::as_slice).collect();
+    let all: Vec<usize> = (0..parts.len()).collect();
+    let scale = level.model.scale();
+    let sse: f64 = level
+        .model
+        .image(&parts, &all)
+        .iter()
+        .zip(&level.target)
+        .map(|(l, t)| (l / scale - t).powi(2))
+        .sum();
+    psnr_of(sse, level.target.len())
 }
 
 /// One level of the pyramid: its problem and the ray geometry of its build.
@@ -270,7 +364,9 @@ fn pyramid(problem: &Problem, options: &GrayOptions) -> Vec<Level> {
     }
     // The finest cells under half the lights first: a quarter of the rays, nearly the same
     // optimum, so the finest level starts close to its end.
-    if let Some(q) = fewer_lights(problem) {
+    if options.half_lights
+        && let Some(q) = fewer_lights(problem)
+    {
         out.push(level(&q));
     }
     let mut p = problem.clone();

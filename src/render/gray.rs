@@ -18,7 +18,6 @@
 //! per fixed block of rows and the blocks added in order, so results do not depend on the
 //! number of threads.
 
-use std::borrow::Cow;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -160,17 +159,24 @@ impl GrayModel {
     }
 
     /// The weights of the rays of pixel row `j` and light row `b` (grid lights: `nx · na`
-    /// of them, pixel by pixel) or of pixel row `j` (point lights: `nx · L`); `None` for ideal
-    /// lights.
-    fn row_weights(&self, j: usize, b: usize) -> Option<Cow<'_, [f64]>> {
+    /// of them, pixel by pixel, copied out of the engine's class table into `scratch`, a buffer
+    /// the caller keeps from row to row, so no row allocates) or of pixel row `j` (point
+    /// lights: `nx · L`, borrowed); `None` for ideal lights. The copy is read contiguously by
+    /// the image's and the gradient's inner loops.
+    fn row_weights<'a>(
+        &'a self,
+        j: usize,
+        b: usize,
+        scratch: &'a mut Vec<f64>,
+    ) -> Option<&'a [f64]> {
         let n = self.nx * self.na;
         match self.weights.as_deref()? {
-            Weights::Point(w) => Some(Cow::Borrowed(&w[j * n..(j + 1) * n])),
+            Weights::Point(w) => Some(&w[j * n..(j + 1) * n]),
             Weights::Grid { row, col, value } => {
                 let v = &value[row[j * self.nb + b] as usize..];
-                Some(Cow::Owned(
-                    col[..n].iter().map(|&c| v[c as usize]).collect(),
-                ))
+                scratch.clear();
+                scratch.extend(col[..n].iter().map(|&c| v[c as usize]));
+                Some(scratch)
             }
         }
     }
@@ -224,17 +230,25 @@ impl GrayModel {
         let mut lit = vec![0.0; self.nx * self.ny];
         lit.par_chunks_mut(self.nx)
             .enumerate()
-            .for_each(|(j, out)| self.row_image(&padded, active, j, out));
+            .for_each_init(Vec::new, |scratch, (j, out)| {
+                self.row_image(&padded, active, j, out, scratch)
+            });
         lit
     }
 
-    fn row_image(&self, padded: &[Vec<f64>], active: &[usize], j: usize, out: &mut [f64]) {
+    fn row_image(
+        &self,
+        padded: &[Vec<f64>],
+        active: &[usize],
+        j: usize,
+        out: &mut [f64],
+        scratch: &mut Vec<f64>,
+    ) {
         let (na, nb) = (self.na, self.nb);
         out.fill(0.0);
         if !self.grid {
             let nl = na;
-            let w_row = self.row_weights(j, 0);
-            let w = w_row.as_deref();
+            let w = self.row_weights(j, 0, scratch);
             for (i, o) in out.iter_mut().enumerate() {
                 let mut s = 0.0;
                 for l in 0..nl {
@@ -263,8 +277,7 @@ impl GrayModel {
             let (m0, m1, m2) = (&self.layers[k0], &self.layers[k1], &self.layers[k2]);
             for b in 0..nb {
                 let (r0, r1, r2) = (row_of(k0, b), row_of(k1, b), row_of(k2, b));
-                let w_row = self.row_weights(j, b);
-                let w = w_row.as_deref();
+                let w = self.row_weights(j, b, scratch);
                 for (i, o) in out.iter_mut().enumerate() {
                     let span = i * na..(i + 1) * na;
                     let (c0, c1, c2) = (
@@ -289,8 +302,7 @@ impl GrayModel {
         for b in 0..nb {
             rows.clear();
             rows.extend(active.iter().map(|&k| row_of(k, b)));
-            let w_row = self.row_weights(j, b);
-            let w = w_row.as_deref();
+            let w = self.row_weights(j, b, scratch);
             for (i, o) in out.iter_mut().enumerate() {
                 let base = i * na;
                 let mut s = 0.0;
@@ -331,8 +343,9 @@ impl GrayModel {
                 let mut sse = 0.0;
                 let mut row = vec![0.0; self.nx];
                 let mut g = vec![0.0; self.nx];
+                let mut scratch = Vec::new();
                 for j in blk * BLOCK_ROWS..((blk + 1) * BLOCK_ROWS).min(self.ny) {
-                    self.row_image(&padded, &all, j, &mut row);
+                    self.row_image(&padded, &all, j, &mut row, &mut scratch);
                     for i in 0..self.nx {
                         let p = j * self.nx + i;
                         let w = if weight.is_empty() { 1.0 } else { weight[p] };
@@ -341,7 +354,7 @@ impl GrayModel {
                         sse += d * d;
                         g[i] = 2.0 * w * d / l;
                     }
-                    self.row_scatter(&padded, j, &g, &mut grads);
+                    self.row_scatter(&padded, j, &g, &mut grads, &mut scratch);
                 }
                 (e, sse, grads)
             })
@@ -382,7 +395,14 @@ impl GrayModel {
 
     /// Add `g_i · ∂lit_i/∂t` of pixel row `j` into the padded gradients (the housing cells
     /// collect some too; they are dropped). A ray's share carries its weight.
-    fn row_scatter(&self, padded: &[Vec<f64>], j: usize, g: &[f64], grads: &mut [Vec<f64>]) {
+    fn row_scatter(
+        &self,
+        padded: &[Vec<f64>],
+        j: usize,
+        g: &[f64],
+        grads: &mut [Vec<f64>],
+        scratch: &mut Vec<f64>,
+    ) {
         let n = self.layers.len();
         let (na, nb) = (self.na, self.nb);
         let mut val = vec![0.0; n];
@@ -390,8 +410,7 @@ impl GrayModel {
         let mut pre = vec![0.0; n + 1];
         if !self.grid {
             let nl = na;
-            let w_row = self.row_weights(j, 0);
-            let w = w_row.as_deref();
+            let w = self.row_weights(j, 0, scratch);
             for (i, &gi) in g.iter().enumerate() {
                 if gi == 0.0 {
                     continue;
@@ -414,8 +433,7 @@ impl GrayModel {
                 .iter()
                 .map(|m| m.row[j * nb + b] as usize * m.stride())
                 .collect();
-            let w_row = self.row_weights(j, b);
-            let w = w_row.as_deref();
+            let w = self.row_weights(j, b, scratch);
             if let ([m0, m1, m2], [p0, p1, p2], [g0, g1, g2]) =
                 (&self.layers[..], padded, &mut grads[..])
             {

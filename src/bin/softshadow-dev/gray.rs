@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! softshadow-dev gray grad PRESET [REPS]                  image and gradient timings
-//! softshadow-dev gray run PICTURE PRESET SECONDS [flat|binary] [SEED]   one gray run
+//! softshadow-dev gray run PICTURE PRESET SECONDS [key=value ...]   one gray run
 //! softshadow-dev gray ref64 PICTURE SECONDS [SEEDS]        binary vs continuous on 64² pixels
 //! ```
 
@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use softshadow::LayerGrid;
 use softshadow::imageio::load_picture;
 use softshadow::metrics::Metrics;
-use softshadow::optimize::{Control, Problem, Step, exact, gray, paper};
+use softshadow::optimize::{Control, Problem, exact, gray, paper};
 use softshadow::render::Renderer;
 use softshadow::render::gray::GrayModel;
 use softshadow::rng::Rng;
@@ -102,16 +102,6 @@ fn grad(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-/// Time to reach `share` of the gain from the first gray step (the start) to the end.
-fn time_to(history: &[Step], from: usize, share: f64) -> f64 {
-    let h = &history[from..];
-    let (p0, p1) = (h[0].psnr_db, h.last().unwrap().psnr_db);
-    let goal = p0 + share * (p1 - p0);
-    h.iter()
-        .find(|s| s.psnr_db >= goal)
-        .map_or(f64::NAN, |s| s.seconds)
-}
-
 /// A gray run: from the flat start, or (`binary`) the default start done in two visible
 /// phases, the binary method for half the time and the gray descent from its design, so the
 /// gray phase's own history is known. Returns the outcome of the gray phase, its metrics and
@@ -161,48 +151,113 @@ fn gray_run(
     (out, m, before)
 }
 
-/// One gray run; prints PSNR, SSIM, the seconds and when 95 % of the gray phase's gain came.
+/// One gray run of the library's optimiser; options as `key=value` after the seconds
+/// (`start=auto|binary|flat effort=fast|default binary=S share=F half=0|1 c2f=0|1 coarse=F ctol=F
+/// tol=T mem=N algo=lbfgs|projected seed=N`). `SECONDS` is the time limit (0: none). Prints the time-to-PSNR
+/// curve (full-resolution steps and checkpoints), PSNR and SSIM of the quantised design, and
+/// the convergence figures.
 fn one_run(args: &[String]) -> Result<(), String> {
-    let [picture, name, seconds, ..] = args else {
-        return Err("usage: gray run PICTURE PRESET SECONDS [flat|binary] [SEED]".into());
+    let [picture, name, seconds, rest @ ..] = args else {
+        return Err("usage: gray run PICTURE PRESET SECONDS [key=value ...]".into());
     };
     let seconds: f64 = seconds.parse().map_err(|_| "SECONDS")?;
-    let binary = args.get(3).map(String::as_str) != Some("flat");
-    let seed: u64 = args
-        .get(4)
-        .map_or(Ok(1), |s| s.parse().map_err(|_| "SEED"))?;
-    let scene = scene_of(name)?;
-    let p = problem(&scene, target_of(picture, &scene)?);
-    let (out, m, before) = gray_run(&p, binary, seed, seconds);
-    let h = &out.outcome.history;
-    if std::env::var_os("GRAY_HISTORY").is_some() {
-        for s in h {
-            eprintln!(
-                "{:6} {:8.3}s {:8.4} dB trials {}",
-                s.iteration, s.seconds, s.psnr_db, s.batch
-            );
+    let mut options = gray::GrayOptions {
+        trace_full: true,
+        ..gray::GrayOptions::default()
+    };
+    let mut seed = 1;
+    for kv in rest {
+        let (k, v) = kv.split_once('=').ok_or(format!("{kv}: key=value"))?;
+        let f = || v.parse::<f64>().map_err(|_| format!("{kv}: a number"));
+        match k {
+            "start" => {
+                options.start = match v {
+                    "flat" => gray::Start::Flat,
+                    "binary" => gray::Start::Binary,
+                    "auto" => gray::Start::Auto,
+                    _ => return Err(kv.to_string()),
+                }
+            }
+            "binary" => options.binary_seconds = Some(f()?).filter(|s| *s > 0.0),
+            "share" => options.binary_share = f()?,
+            "effort" => {
+                options.binary_effort = match v {
+                    "fast" => exact::Effort::Fast,
+                    "default" => exact::Effort::Default,
+                    _ => return Err(kv.to_string()),
+                }
+            }
+            "mem" => options.memory = f()? as usize,
+            "half" => options.half_lights = v == "1",
+            "c2f" => options.coarse_to_fine = v == "1",
+            "coarse" => options.coarse_share = f()?,
+            "ctol" => options.coarse_tolerance = f()?,
+            "tol" => options.tolerance = f()?,
+            "algo" => {
+                options.algorithm = match v {
+                    "lbfgs" => gray::Algorithm::Lbfgs,
+                    "projected" => gray::Algorithm::Projected,
+                    _ => return Err(kv.to_string()),
+                }
+            }
+            "seed" => seed = f()? as u64,
+            _ => return Err(format!("{kv}: unknown key")),
         }
     }
-    let last = h.last().unwrap();
-    // Converged: the time after which less than 0.01 dB came.
-    let conv = h
+    let scene = scene_of(name)?;
+    let p = problem(&scene, target_of(picture, &scene)?);
+    let c = Control {
+        time_limit: (seconds > 0.0).then(|| Duration::from_secs_f64(seconds)),
+        ..control(seed, 1.0)
+    };
+    let out = gray::optimize(&p, &options, &c, &mut |_| {});
+    let r = Renderer::new(&p.scene);
+    let img = r
+        .physical_mixed(&out.outcome.layers, &out.gray)
+        .brightness();
+    let [nx, ny] = p.scene.screen.pixels;
+    let m = Metrics::compare(&img, &p.target, nx, ny);
+    // The curve: the checkpoints of the coarser levels, then every step of the finest.
+    let h = &out.outcome.history;
+    let mut curve: Vec<(f64, f64)> = out.checkpoints.clone();
+    if let Some(f) = out.finest_from {
+        curve.extend(h[f..].iter().map(|s| (s.seconds, s.psnr_db)));
+    }
+    for (t, q) in &curve {
+        eprintln!("curve {t:8.2} s {q:8.4} dB");
+    }
+    let total = out.outcome.seconds;
+    let at = |t: f64| {
+        curve
+            .iter()
+            .rev()
+            .find(|(s, _)| *s <= t)
+            .map_or(f64::NAN, |c| c.1)
+    };
+    let last = curve.last().map_or(f64::NAN, |c| c.1);
+    let first = curve.first().map_or(f64::NAN, |c| c.1);
+    let t95 = curve
         .iter()
-        .find(|s| last.psnr_db - s.psnr_db < 0.01)
-        .map_or(f64::NAN, |s| s.seconds);
+        .find(|c| c.1 >= first + 0.95 * (last - first))
+        .map_or(f64::NAN, |c| c.0);
+    let marks: Vec<String> = [15.0, 30.0, 60.0, 90.0, 120.0, 180.0, 240.0, 300.0]
+        .iter()
+        .filter(|t| **t <= total)
+        .map(|t| format!("{t:.0}s {:.3}", at(*t)))
+        .collect();
     println!(
-        "{picture}\t{name}\t{}\tPSNR {:.3}\tSSIM {:.3}\tbinary phase {before:.2} s\tgray phase {:.2} s\t{}\tgray start {:.3} dB\t95% of the gain at {:.2} s\twithin 0.01 dB at {:.2} s (gray-phase seconds)",
-        if binary { "binary start" } else { "flat start" },
+        "{picture}\t{name}\t{}\tPSNR {:.3}\tSSIM {:.3}\t{total:.1} s {}\tfirst full-res {first:.3} dB at {:.1} s\t95% of the gain from it at {t95:.1} s\tlast 10% of the time gained {:.4} dB\tcurve {}",
+        rest.join(" "),
         m.psnr_db,
         m.ssim,
-        out.outcome.seconds,
         if out.outcome.stopped_early {
             "limit"
         } else {
             "converged"
         },
-        h[0].psnr_db,
-        time_to(h, 0, 0.95),
-        conv,
+        curve.first().map_or(f64::NAN, |c| c.0),
+        last - at(0.9 * total),
+        marks.join(", "),
     );
     Ok(())
 }
