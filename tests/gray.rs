@@ -239,7 +239,10 @@ fn gray_optimiser_is_the_same_on_any_thread_count() {
     let mut binary = None;
     for start in [gray::Start::Flat, gray::Start::Binary] {
         let (a, b) = (run(start, 1), run(start, 2));
-        assert_eq!(a.gray, b.gray, "{start:?}: levels differ on 1 and 2 threads");
+        assert_eq!(
+            a.gray, b.gray,
+            "{start:?}: levels differ on 1 and 2 threads"
+        );
         let h = &a.outcome.history;
         let from = a.finest_from.expect("the finest level is reached");
         assert!(

@@ -14,13 +14,16 @@
 //! transmittances are quantised to the 256 levels a design stores, and the design is rendered
 //! from those levels, so what is written is what is reported.
 //!
+//! The descent starts from the exact method's binary design or flat, coarse to fine; by
+//! default ([`Start::Auto`]) the scene's size chooses (measured in docs/gray-film.md).
+//!
 //! Deterministic for a seed whatever the thread count: the gradient sums fixed blocks of rows
 //! in order, and the seed only jitters the start. No I/O; the clock is read only for
 //! `Control::time_limit` and the step times. On a stop (time limit, Ctrl-C) the best
 //! transmittances so far are returned.
 //!
-//! (Just over 600 lines: the level pyramid, the line search and the three algorithms share the
-//! state of one level and read best together.)
+//! (About 700 lines: the choice of start, the level pyramid and its schedule, the line search
+//! and the three algorithms share the state of one level and read best together.)
 
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
