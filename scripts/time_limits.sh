@@ -6,9 +6,16 @@
 # `docs/reliability.md` promises is wall ≤ 1.1 · limit + one render; the last column says
 # whether it held.
 #
+# With OLD set to a second binary, every command runs with OLD and then with this one, pair by
+# pair (the same inputs: `postprocess` of each binary's own `optimize` folder), and the row
+# gives both walls, both overruns and the bound before → after; the render is this binary's,
+# timed right after the pair. Interleaving keeps a shared machine's changing load out of the
+# comparison as far as it can; the load average is printed before and after.
+#
 # Usage: scripts/time_limits.sh [LIMIT...]   (seconds; default 0.25 and 2)
-# Environment: SOFTSHADOW (the binary; default target/release/softshadow), SCALES (default
-# "small lego-lamp paper-fig10 fig10x2 points"), METHODS (default "exact paper").
+# Environment: SOFTSHADOW (the binary; default target/release/softshadow), OLD (a binary to
+# compare with, optional), SCALES (default "small lego-lamp paper-fig10 fig10x2 points"),
+# METHODS (default "exact paper"), COMMANDS (default "optimize postprocess run").
 #
 # Scales: the three presets; fig10x2 is paper-fig10 with twice the pixels and cells per axis
 # (same 64² lights); points is 1024 point lights over 256² pixels and three 64² layers, where
@@ -68,19 +75,32 @@ wall() {
     echo "$t1 - $t0" | bc -l
 }
 
-row() { # command scale method limit wall render
+row() { # command scale method limit wall render [old-wall]
     python3 -c '
 import sys
-cmd, scale, method, limit, wall, render = sys.argv[1:]
+cmd, scale, method, limit, wall, render, *old = sys.argv[1:]
 limit, wall, render = float(limit), float(wall), float(render)
-over = (wall - limit) / render if render > 0 else float("inf")
-ok = "yes" if wall <= 1.1 * limit + render else "NO"
-print(f"| {cmd} | {scale} | {method} | {limit:g} | {wall:.2f} | {render:.2f} | {over:+.1f} | {ok} |")
+over = lambda w: (w - limit) / render if render > 0 else float("inf")
+ok = lambda w: "yes" if w <= 1.1 * limit + render else "NO"
+if old:
+    o = float(old[0])
+    print(f"| {cmd} | {scale} | {method} | {limit:g} | {o:.2f} | {wall:.2f} | {render:.2f} | {over(o):+.1f} | {over(wall):+.1f} | {ok(o)} → {ok(wall)} |")
+else:
+    print(f"| {cmd} | {scale} | {method} | {limit:g} | {wall:.2f} | {render:.2f} | {over(wall):+.1f} | {ok(wall)} |")
 ' "$@"
 }
 
-echo "| command | scale | method | limit s | wall s | one render s | overrun (renders) | within 1.1·limit + render |"
-echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
+old=${OLD:-}
+commands=${COMMANDS:-"optimize postprocess run"}
+has() { [[ " $commands " == *" $1 "* ]]; }
+echo "load average before: $(cut -d" " -f1-3 /proc/loadavg)"
+if [ -n "$old" ]; then
+    echo "| command | scale | method | limit s | before wall s | after wall s | one render s | before overrun | after overrun | within 1.1·limit + render, before → after |"
+    echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+else
+    echo "| command | scale | method | limit s | wall s | one render s | overrun (renders) | within 1.1·limit + render |"
+    echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
+fi
 for scale in $scales; do
     # shellcheck disable=SC2046 # the flags are words
     set -- $(scene_of "$scale")
@@ -88,17 +108,40 @@ for scale in $scales; do
         for limit in "${limits[@]}"; do
             d=$work/$scale-$method-$limit
             mkdir -p "$d"
+            # `optimize` always runs (postprocess needs its folder); OLD's into o-old.
+            ow=""
+            if [ -n "$old" ]; then
+                ow=$(wall "$old" optimize "$@" --target "$target" --method "$method" \
+                    -o "$d/o-old" --time-limit "$limit")
+            fi
             w=$(wall "$bin" optimize "$@" --target "$target" --method "$method" \
                 -o "$d/o" --time-limit "$limit")
-            r=$(wall "$bin" render --design "$d/o" -o "$d/o.png")
-            row optimize "$scale" "$method" "$limit" "$w" "$r"
-            w=$(wall "$bin" postprocess --design "$d/o" -o "$d/p" --time-limit "$limit")
-            r=$(wall "$bin" render --design "$d/p" -o "$d/p.png")
-            row postprocess "$scale" "$method" "$limit" "$w" "$r"
-            w=$(wall "$bin" run "$target" "$@" --method "$method" -o "$d/r" \
-                --time-limit "$limit")
-            r=$(wall "$bin" render --design "$d/r/postprocess" -o "$d/r.png")
-            row run "$scale" "$method" "$limit" "$w" "$r"
+            if has optimize; then
+                r=$(wall "$bin" render --design "$d/o" -o "$d/o.png")
+                row optimize "$scale" "$method" "$limit" "$w" "$r" $ow
+            fi
+            if has postprocess; then
+                ow=""
+                if [ -n "$old" ]; then
+                    ow=$(wall "$old" postprocess --design "$d/o-old" -o "$d/p-old" \
+                        --time-limit "$limit")
+                fi
+                w=$(wall "$bin" postprocess --design "$d/o" -o "$d/p" --time-limit "$limit")
+                r=$(wall "$bin" render --design "$d/p" -o "$d/p.png")
+                row postprocess "$scale" "$method" "$limit" "$w" "$r" $ow
+            fi
+            if has run; then
+                ow=""
+                if [ -n "$old" ]; then
+                    ow=$(wall "$old" run "$target" "$@" --method "$method" -o "$d/r-old" \
+                        --time-limit "$limit")
+                fi
+                w=$(wall "$bin" run "$target" "$@" --method "$method" -o "$d/r" \
+                    --time-limit "$limit")
+                r=$(wall "$bin" render --design "$d/r/postprocess" -o "$d/r.png")
+                row run "$scale" "$method" "$limit" "$w" "$r" $ow
+            fi
         done
     done
 done
+echo "load average after: $(cut -d" " -f1-3 /proc/loadavg)"

@@ -277,6 +277,14 @@ impl FileSet {
         Ok(())
     }
 
+    /// Write every file into `staging` and make it durable before the swap. Each file is
+    /// `fsync`ed, in a second pass: the first starts every file's writeback as it is written
+    /// (`start_writeback`), so one journal commit carries most of the folder and the `fsync`s
+    /// that follow find their data already on disk. One `fsync` per file right after its
+    /// write waited for a journal commit each: 0.1–0.4 s for a run folder's 53 files on the
+    /// loaded development machine, against 0.01–0.03 s this way (`docs/reliability.md`). Every
+    /// file is still synced before the swap, so the power-loss promise is unchanged; `syncfs`
+    /// was not used because it flushes every other program's writes to the filesystem too.
     fn stage(&self, staging: &Path) -> io::Result<()> {
         fs::create_dir(staging)?;
         let mut all: Vec<(&str, &[u8])> = self
@@ -285,6 +293,7 @@ impl FileSet {
             .map(|(r, b)| (r.as_str(), b.as_slice()))
             .collect();
         all.push((MARKER, MARKER_TEXT));
+        let mut written = Vec::with_capacity(all.len());
         for (rel, bytes) in all {
             // Names come from code, never from input; still, none may leave the folder.
             let rel_path = Path::new(rel);
@@ -303,11 +312,28 @@ impl FileSet {
             }
             let mut f = fs::File::create(&path)?;
             f.write_all(bytes)?;
-            f.sync_all()?;
+            start_writeback(&f);
+            written.push(path);
+        }
+        for path in &written {
+            fs::File::open(path)?.sync_all()?;
         }
         Ok(())
     }
 }
+
+/// Start writing `file`'s data to disk without waiting for it: `posix_fadvise(DONTNEED)`,
+/// which on Linux queues the dirty pages for writeback (then drops the clean ones from the
+/// cache, which an output does not need). Only a head start for the `fsync` that follows, so
+/// a refusal is ignored; elsewhere nothing.
+#[cfg(target_os = "linux")]
+fn start_writeback(file: &fs::File) {
+    use rustix::fs::{Advice, fadvise};
+    let _ = fadvise(file, 0, None, Advice::DontNeed);
+}
+
+#[cfg(not(target_os = "linux"))]
+fn start_writeback(_: &fs::File) {}
 
 /// Put the staged folder in place of the existing `target` and remove the old one.
 /// `try_exchange` false takes the two-rename path (tests, `commit-no-exchange`).

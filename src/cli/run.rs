@@ -59,6 +59,7 @@ fn staged<T>(
     let done = go(&mut |p| match p {
         Progress::Stage { number, name } => stage(&bar, number, name),
         Progress::Step(s) => show_step(&bar, s),
+        Progress::Warning(w) => bar.suspend(|| warn(Some(w.to_string()))),
     })?;
     let (exported, files) = parts(&done);
     super::export::print(exported);

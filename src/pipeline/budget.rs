@@ -97,6 +97,21 @@ impl Budget {
                 .is_none_or(|l| renders * self.render <= share * l.as_secs_f64())
     }
 
+    /// Seconds that `renders` full renders are estimated to take (0 without a limit).
+    pub(crate) fn seconds_of(&self, renders: f64) -> f64 {
+        renders * self.render
+    }
+
+    /// Seconds since the budget started.
+    pub(crate) fn elapsed(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    /// The limit in seconds, if any.
+    pub(crate) fn limit_seconds(&self) -> Option<f64> {
+        self.limit.map(|l| l.as_secs_f64())
+    }
+
     /// `seconds` of work that traces no rays as renders' worth of this budget (0 without a
     /// limit: nothing is reserved then).
     pub(crate) fn renders_of(&self, seconds: f64) -> f64 {
@@ -222,6 +237,16 @@ mod tests {
         // Seconds as renders: 0.5 s at 0.25 s a render is two; nothing without a limit.
         assert_eq!(Budget::fixed(Some(1.0), 0.25).renders_of(0.5), 2.0);
         assert_eq!(Budget::fixed(None, 0.0).renders_of(0.5), 0.0);
+    }
+
+    #[test]
+    fn renders_are_turned_into_seconds_and_the_limit_read_back() {
+        let b = Budget::fixed(Some(10.0), 0.5);
+        assert_eq!(b.seconds_of(3.0), 1.5);
+        assert_eq!(b.limit_seconds(), Some(10.0));
+        assert!(b.elapsed() < 1.0);
+        let none = Budget::fixed(None, 0.0);
+        assert_eq!((none.seconds_of(3.0), none.limit_seconds()), (0.0, None));
     }
 
     #[test]

@@ -206,8 +206,17 @@ const EXPORT_PER_POINT_LIGHT: f64 = 2.0e-4;
 const EXPORT_FILM: f64 = 0.16;
 const REPORT_FIXED: f64 = 0.02;
 const REPORT_PER_PIXEL: f64 = 1.0e-7;
-const COMMIT: f64 = 0.3;
+/// The commit of a run folder (about 50 files, each synced; `atomic::FileSet::commit`).
+const COMMIT: f64 = 0.1;
+/// The commit of one design folder (`optimize`, `postprocess`: about ten files).
+const DESIGN_COMMIT: f64 = 0.03;
 const MARGIN: f64 = 1.5;
+
+/// Estimated seconds of committing one design folder (what `optimize` and `postprocess` write
+/// after their work), with the margin.
+pub(crate) fn design_commit_seconds() -> f64 {
+    MARGIN * DESIGN_COMMIT
+}
 
 /// The [`Finish`] of a run on `scene`.
 pub(crate) fn finish_seconds(scene: &Scene) -> Finish {

@@ -145,7 +145,24 @@ pub fn optimize(
     on_step: &mut dyn FnMut(&Step),
 ) -> Optimized {
     let budget = Budget::new(&problem.scene, control.time_limit);
-    optimize_within(problem, options, control, on_step, &budget, 0.0, None)
+    // The command commits the design folder after this: its file syncs are reserved too.
+    let commit = budget.renders_of(super::estimate::design_commit_seconds());
+    optimize_within(problem, options, control, on_step, &budget, commit, None)
+}
+
+/// The largest share of a time limit the optional images (cumulative and ideal) are planned
+/// for: above it they are not reserved, and the optimiser gets their time instead.
+pub(crate) const EXTRAS_SHARE: f64 = 0.25;
+
+/// Full renders a design's images take when their extras are planned ([`EXTRAS_SHARE`]),
+/// else the one render of the shadow; and whether they are planned.
+pub(crate) fn planned_images(budget: &Budget, scene: &crate::scene::Scene) -> (f64, bool) {
+    let images = image_renders(scene);
+    if budget.within_share(images, EXTRAS_SHARE) {
+        (images, true)
+    } else {
+        (1.0, false)
+    }
 }
 
 /// Full renders that a design's images take (see [`Design::images`]).
@@ -168,8 +185,17 @@ pub(crate) fn optimize_within(
     later: f64,
     cap: Option<Duration>,
 ) -> Optimized {
-    let searched = search(problem, options, control, on_step, budget, later, cap);
-    let extras = budget.affords(image_renders(&problem.scene) + later);
+    let (images, planned) = planned_images(budget, &problem.scene);
+    let searched = search(
+        problem,
+        options,
+        control,
+        on_step,
+        budget,
+        images + later,
+        cap,
+    );
+    let extras = planned && budget.affords(image_renders(&problem.scene) + later);
     let (images, _) = searched
         .design
         .images_and_shadow(&Renderer::new(&searched.design.scene), extras);
@@ -213,7 +239,8 @@ impl Searched {
     }
 }
 
-/// The optimiser's part of [`optimize_within`]: the design, without its images.
+/// The optimiser's part of [`optimize_within`]: the design, without its images. `later` is
+/// every render's worth of work after the optimiser (its design's images included).
 pub(crate) fn search(
     problem: &Problem,
     options: &OptimizeOptions,
@@ -223,8 +250,7 @@ pub(crate) fn search(
     later: f64,
     cap: Option<Duration>,
 ) -> Searched {
-    let images = image_renders(&problem.scene);
-    let limit = match (budget.left_after(images + later), cap) {
+    let limit = match (budget.left_after(later), cap) {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),
     };
@@ -233,15 +259,18 @@ pub(crate) fn search(
         ..control.clone()
     };
     let control = &limited;
-    // When the images alone use up the limit, even the optimiser's first engine (a render of
-    // its coarsest level) is not built: the design is the start layers. The paper method
-    // builds its geometry and engine at full size before it first looks at the clock, so it
-    // also needs room for those.
+    // When the later stages alone use up the limit, even the optimiser's first engine (a
+    // render of its coarsest level) is not built: the design is the start layers. (Giving it a
+    // minimum share of the limit anyway was tried: at `paper-fig10` a tenth of a 1 s limit
+    // made no iteration, only a speckled coarse design whose pieces post-processing then
+    // removed without a search, 1–2 s of engine updates on the loaded machine.) The paper
+    // method builds its geometry and engine at full size before it first looks at the clock,
+    // so it also needs room for those.
     let setup = match (options.layers, options.method) {
         (Layers::Binary, Method::Paper) => PAPER_SETUP_RENDERS,
         _ => 0.0,
     };
-    let skipped = !budget.affords(images + later + setup);
+    let skipped = !budget.affords(later + setup);
     let target = problem;
     let problem = &*weighted(problem, options.error_space);
     let (outcome, gray_layers) = match (options.layers, options.method) {

@@ -9,7 +9,7 @@ use crate::postprocess::{self, PostError, PostOptions, PostReport, StepQuality};
 use crate::render::{Engine, Renderer, Shadow};
 
 use super::budget::Budget;
-use super::optimize::image_renders;
+use super::optimize::{image_renders, planned_images};
 
 /// A post-processed design.
 #[derive(Debug, Clone)]
@@ -47,7 +47,9 @@ pub fn postprocess_within(
 ) -> Result<PostProcessed, PostError> {
     options.check()?;
     let budget = Budget::new(&design.scene, time_limit);
-    postprocess_with(design, options, &budget, 0.0)
+    // The command commits the design folder after this: its file syncs are reserved too.
+    let commit = budget.renders_of(super::estimate::design_commit_seconds());
+    postprocess_with(design, options, &budget, commit)
 }
 
 /// Post-process within `budget` (shared with the stages before it in a run), keeping `later`
@@ -58,27 +60,35 @@ pub(crate) fn postprocess_with(
     budget: &Budget,
     later: f64,
 ) -> Result<PostProcessed, PostError> {
-    postprocess_on(design, options, budget, later, None)
+    let planned = planned_images(budget, &design.scene).1;
+    postprocess_on(design, options, budget, later, None, planned)
 }
 
 /// [`postprocess_with`] on `engine`, post-processing's engine already built for `design` (a
 /// run builds it once for the optimised design's images and this stage). The images are
 /// rendered afresh when the budget affords them (the same bytes as without a limit); when it
 /// does not, they come from the engine's final image, so the stage does not render again.
+/// `planned`: whether the cumulative and ideal images are planned for (reserved) at all; when
+/// not, nothing is reserved for the images and they come from the engine's image.
 pub(crate) fn postprocess_on(
     design: &Design,
     options: &PostOptions,
     budget: &Budget,
     later: f64,
     engine: Option<Engine>,
+    planned: bool,
 ) -> Result<PostProcessed, PostError> {
-    let images = image_renders(&design.scene);
+    let images = if planned {
+        image_renders(&design.scene)
+    } else {
+        0.0
+    };
     let deadline = budget
         .left_after(images + later)
         .map(|d| Instant::now() + d);
     let (design, report, lit) =
         postprocess::postprocess_stoppable(design, options, deadline, budget.stop_flag(), engine)?;
-    let extras = budget.affords(images + later);
+    let extras = planned && budget.affords(images + later);
     let (images, shadow) = match lit {
         Some((lit, scale)) if !extras => {
             let [width, height] = design.scene.screen.pixels;
@@ -191,7 +201,7 @@ mod tests {
             let own = postprocess_with(&d, &opts, &budget, 0.0).unwrap();
             let target = d.target.clone().unwrap();
             let engine = Engine::new(&scene, d.layers.clone(), target, None);
-            let given = postprocess_on(&d, &opts, &budget, 0.0, Some(engine)).unwrap();
+            let given = postprocess_on(&d, &opts, &budget, 0.0, Some(engine), true).unwrap();
             assert_eq!(own.design.layers, given.design.layers, "{name}");
             assert_eq!(own.report.steps, given.report.steps, "{name}");
             assert_eq!(own.images.shadow.bytes, given.images.shadow.bytes, "{name}");

@@ -73,6 +73,9 @@ pub enum Progress<'a> {
     Stage { number: usize, name: &'static str },
     /// The optimiser made a step.
     Step(&'a Step),
+    /// Something the user should know before the run goes on (one line, no `warning:`
+    /// prefix): a time limit below the run's fixed part.
+    Warning(&'a str),
 }
 
 /// Why a run stopped.
@@ -177,17 +180,39 @@ pub fn run(
     let export_render = f64::from(u8::from(
         options.export.options.film_curve.is_some() || options.export.threshold_gray.is_some(),
     ));
-    // The report's tolerance study is optional: it is planned for (reserved) only when its
-    // renders take at most a quarter of the limit. Reserving more would starve the optimiser
-    // for a table (23 renders at three layers) that is then left out anyway.
+    // Optional work is planned (reserved) only when it takes at most a share of the limit;
+    // reserving more would starve the optimiser for files that are then left out anyway:
+    // the report's tolerance study (23 renders at three layers) within a quarter, and the
+    // cumulative and ideal images of both designs (one render per layer and build, twice)
+    // within a quarter. Without them the optimised design's shadow and post-processing's
+    // images come from post-processing's engine, built once, so the run renders nothing but
+    // that engine after the optimiser.
     let tolerance = budget.within_share(tolerance_renders(scene), TOLERANCE_SHARE);
     let planned = if tolerance {
         tolerance_renders(scene)
     } else {
         0.0
     };
+    let extras = budget.within_share(2.0 * images, super::optimize::EXTRAS_SHARE);
     let after_post = export_render + budget.renders_of(finish.export) + report_share + planned;
-    let later = 2.0 + images + after_post;
+    // Post-processing's engine and indecisive test (about two renders), and with the extras
+    // its images and the optimised design's.
+    let later = 2.0 + after_post + if extras { 2.0 * images } else { 0.0 };
+    if let Some(limit) = budget.limit_seconds() {
+        // The part of the run no limit can shorten: post-processing's engine and the run's own
+        // export, report and commit (the optional work above is already left out).
+        let fixed = budget.elapsed()
+            + budget.seconds_of(2.0 + export_render + finish_renders(scene))
+            + finish.export
+            + finish.report;
+        if fixed > limit {
+            progress(Progress::Warning(&format!(
+                "--time-limit {limit} s is below this run's fixed part, about {fixed:.2} s on \
+                 this machine now (post-processing's engine, the export, the report and the \
+                 commit): the optimiser is not started and the run takes about that long"
+            )));
+        }
+    }
     let searched = search(
         problem,
         &options.optimize,
@@ -197,15 +222,15 @@ pub fn run(
         later,
         options.optimiser_limit,
     );
-    let (optimized, engine) = if budget.affords(images + later) || searched.design.has_gray() {
+    let in_time = extras && budget.affords(later);
+    let (optimized, engine) = if in_time || searched.design.has_gray() {
         let d = &searched.design;
-        let extras = budget.affords(images + later);
-        let (images, _) = d.images_and_shadow(&Renderer::new(&d.scene), extras);
+        let (images, _) = d.images_and_shadow(&Renderer::new(&d.scene), in_time);
         (searched.finish(images), None)
     } else {
-        // No room for the images' renders: post-processing's engine, built now, gives the
-        // optimised design's shadow (the same kernel and tables as a render, so the same
-        // image) and post-processing starts from it instead of building its own.
+        // No room for the images' renders (or not planned): post-processing's engine, built
+        // now, gives the optimised design's shadow (the same kernel and tables as a render,
+        // so the same image) and post-processing starts from it instead of building its own.
         let d = &searched.design;
         let weights = super::error_space_weights(&problem.target, d.error_space());
         let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), weights);
@@ -249,6 +274,7 @@ pub fn run(
         &budget,
         after_post,
         engine,
+        extras,
     )
     .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
@@ -378,19 +404,41 @@ mod tests {
     }
 
     #[test]
-    fn a_limit_below_the_finish_estimate_leaves_the_optimiser_no_time() {
+    fn a_limit_below_the_fixed_part_warns_and_starts_no_optimiser() {
         // The export, report and commit are reserved before the optimiser: a limit they use up
-        // alone (small's is about 0.7 s) starts no optimiser step at all.
+        // alone (small's estimate is about 0.3 s) is announced up front with the figure, and
+        // no optimiser step starts.
         let problem = small_problem();
-        assert!(finish_seconds(&problem.scene).report > 0.2);
+        let f = finish_seconds(&problem.scene);
         let control = Control {
             seed: 1,
-            time_limit: Some(std::time::Duration::from_millis(200)),
+            time_limit: Some(std::time::Duration::from_secs_f64(
+                0.5 * (f.export + f.report),
+            )),
             stop: Default::default(),
         };
-        let done = run(&problem, &RunOptions::default(), &control, &mut |_| {}).unwrap();
+        let mut warned = Vec::new();
+        let done = run(&problem, &RunOptions::default(), &control, &mut |p| {
+            if let Progress::Warning(w) = p {
+                warned.push(w.to_string());
+            }
+        })
+        .unwrap();
+        assert_eq!(warned.len(), 1, "{warned:?}");
+        assert!(warned[0].contains("fixed part"), "{}", warned[0]);
         assert_eq!(done.optimized.provenance.iterations, 0);
         assert!(done.optimized.design.layers == problem.init);
+        // A limit far above the fixed part: no warning.
+        let control = Control {
+            time_limit: Some(std::time::Duration::from_secs(100)),
+            ..control
+        };
+        let mut warned = false;
+        run(&problem, &RunOptions::default(), &control, &mut |p| {
+            warned |= matches!(p, Progress::Warning(_))
+        })
+        .unwrap();
+        assert!(!warned);
     }
 
     #[test]

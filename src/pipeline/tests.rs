@@ -86,6 +86,7 @@ fn a_run_lays_out_its_folder_and_reports_from_the_typed_results() {
         &mut |p| match p {
             Progress::Stage { name, .. } => stages.push(name),
             Progress::Step(_) => steps += 1,
+            Progress::Warning(w) => panic!("no limit, no warning: {w}"),
         },
     )
     .unwrap();

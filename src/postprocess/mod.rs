@@ -659,13 +659,24 @@ fn connect_layer<C: Costs>(
             continue;
         };
         let remove_de = st.delta_set(k, &comp.cells, false);
+        // The search looks at the clock at every node it settles: one search can compute the
+        // ΔE of thousands of cells (each a walk of its footprint) and ran seconds past the
+        // deadline on a start design of `paper-fig10`. Out of time, it stops where it is and
+        // the piece goes with the unsearched ones.
+        let mut aborted = false;
         let found = {
             let stref: &C = st;
             let blocker = &stref.layers()[k].blocker;
             astar(
                 graph,
                 NodeIndex::new(comp.cells[0]),
-                |v| v == frame || main[v.index()],
+                |v| {
+                    if v == frame || main[v.index()] {
+                        return true;
+                    }
+                    aborted = late();
+                    aborted
+                },
                 |e| {
                     let v = e.target().index();
                     if v == n || blocker[v] {
@@ -681,6 +692,11 @@ fn connect_layer<C: Costs>(
             )
         };
         let (_, path) = found.expect("the frame is reachable from every cell");
+        if aborted {
+            unsearched.extend_from_slice(&comp.cells);
+            rep.removed_unsearched += 1;
+            continue;
+        }
         let path_cells: Vec<usize> = path
             .iter()
             .map(|v| v.index())

@@ -1180,3 +1180,211 @@ fn a_scene_beyond_the_memory_cap_is_refused_before_any_work() {
     assert!(t0.elapsed() < Duration::from_secs(10), "refused up front");
     assert!(!tmp.path().join("o").exists());
 }
+
+// ---- the Goals: old outputs intact, a kill at each rename, whole run folders deterministic ----
+
+#[test]
+fn every_refused_reproducer_leaves_an_earlier_output_folder_intact() {
+    // Items 1, 2, 5, 6 and 10 against an existing output folder K: one line, a non-zero exit,
+    // under 5 s and 500 MB each, and K exactly as the earlier good export left it.
+    let tmp = tempfile::tempdir().unwrap();
+    write_design(&tmp.path().join("good"), &preset("small").unwrap(), 11);
+    ok(&run_in(
+        tmp.path(),
+        &["export", "--design", "good", "-o", "K"],
+    ));
+    let before = snapshot(&tmp.path().join("K"));
+    let high = small_with(|s| {
+        if let Lights::Grid(g) = &mut s.lights {
+            g.z = 1e8;
+        }
+    });
+    write_design(&tmp.path().join("high"), &high, 12);
+    let far = small_with(|s| s.layers[0].center = [1e9, 1e9]);
+    write_design(&tmp.path().join("far"), &far, 13);
+    let huge = small_with(|s| s.layers[2].size = [1e308, 1e308]);
+    write_design(&tmp.path().join("huge"), &huge, 14);
+    write_design(&tmp.path().join("escape"), &preset("small").unwrap(), 15);
+    edit_design(&tmp.path().join("escape"), |v| {
+        v["layers"][0] = "../good/layers/00.png".into()
+    });
+    for (args, needle) in [
+        (
+            vec!["export", "--design", "high", "-o", "K"],
+            "lights.grid.z",
+        ),
+        (
+            vec!["export", "--design", "high", "-o", "K", "--lego"],
+            "lights.grid.z",
+        ),
+        (vec!["export", "--design", "far", "-o", "K"], "layers[0]"),
+        (vec!["export", "--design", "huge", "-o", "K"], "layers[2]"),
+        (
+            vec!["export", "--design", "escape", "-o", "K"],
+            "relative path inside",
+        ),
+        (
+            vec!["postprocess", "--design", "escape", "-o", "K"],
+            "relative path inside",
+        ),
+        (
+            vec![
+                "export",
+                "--design",
+                "good",
+                "-o",
+                "K",
+                "--thickness",
+                "1e308",
+            ],
+            "--thickness",
+        ),
+        (
+            vec![
+                "export",
+                "--design",
+                "good",
+                "-o",
+                "K",
+                "--page",
+                "1e308x1e308",
+            ],
+            "--page",
+        ),
+        (
+            vec![
+                "export",
+                "--design",
+                "good",
+                "-o",
+                "K",
+                "--frame-width",
+                "1e308",
+            ],
+            "--frame-width",
+        ),
+    ] {
+        let out = bounded(tmp.path(), &args, 5, Some(500), &[]);
+        assert_user_error(&out, needle);
+        assert_eq!(snapshot(&tmp.path().join("K")), before, "{args:?}");
+    }
+}
+
+#[test]
+fn a_kill_at_each_rename_into_a_new_folder_leaves_nothing_or_the_new_one() {
+    // The first commit to a folder renames the staging folder in (one rename): killed before
+    // it, no folder; after it, the complete new one. Either way the next commit cleans up.
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = references(tmp.path());
+    for (points, new_in_place) in [("commit-staged", false), ("commit-swapped", true)] {
+        let k = tmp.path().join("N");
+        let _ = std::fs::remove_dir_all(&k);
+        let out = bounded(
+            tmp.path(),
+            &["export", "--design", "d2", "-o", "N"],
+            20,
+            None,
+            &[(FAILPOINT_ENV, points)],
+        );
+        assert!(!out.status.success(), "{points}: the failpoint aborts");
+        if new_in_place {
+            assert_eq!(snapshot(&k), b, "{points}");
+        } else {
+            assert!(!k.exists(), "{points}: a folder appeared");
+        }
+        ok(&run_in(
+            tmp.path(),
+            &["export", "--design", "d3", "-o", "N"],
+        ));
+        assert_eq!(snapshot(&k), a, "{points}");
+        let left: Vec<String> = siblings(tmp.path())
+            .into_iter()
+            .filter(|n| n.starts_with(".N."))
+            .collect();
+        assert!(left.is_empty(), "{points}: left {left:?}");
+    }
+}
+
+/// `report.html` with every figure in seconds (`<b>0.9 s</b>`, `>0.9 s<`) blanked: the time
+/// shown is one of the listed timing fields.
+fn without_seconds(html: &str) -> String {
+    let mut out = String::with_capacity(html.len());
+    let mut rest = html;
+    while let Some(at) = rest.find(" s<") {
+        let head = &rest[..at];
+        let keep = head.trim_end_matches(|c: char| c.is_ascii_digit() || c == '.');
+        out.push_str(keep);
+        if keep.len() < head.len() {
+            out.push('T');
+        }
+        out.push_str(" s<");
+        rest = &rest[at + 3..];
+    }
+    out.push_str(rest);
+    out
+}
+
+#[test]
+fn identical_run_folders_at_different_thread_counts_differ_only_in_timing_fields() {
+    // The whole `run` folder (optimise, post-process, export, report), no time limit: every
+    // file byte-identical at 1 and 2 threads except the fields docs/reliability.md lists.
+    let tmp = tempfile::tempdir().unwrap();
+    let horse = fixtures().join("horse.png");
+    for (dir, threads) in [("t1", "1"), ("t2", "2")] {
+        let args = [
+            "run",
+            horse.to_str().unwrap(),
+            "--preset",
+            "small",
+            "--seed",
+            "3",
+            "-o",
+            dir,
+        ];
+        ok(&bounded(
+            tmp.path(),
+            &args,
+            120,
+            None,
+            &[("RAYON_NUM_THREADS", threads)],
+        ));
+    }
+    let (a, b) = (tmp.path().join("t1"), tmp.path().join("t2"));
+    let files = files_under(&a);
+    assert_eq!(files, files_under(&b));
+    assert!(files.iter().any(|f| f.starts_with("export/")), "{files:?}");
+    let normal = |d: &Path, f: &str| -> Vec<u8> {
+        let bytes = std::fs::read(d.join(f)).unwrap();
+        if f.ends_with("design.json") || f.ends_with("postprocess.json") {
+            let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            for p in [
+                "/provenance/seconds",
+                "/provenance/postprocess/seconds",
+                "/seconds",
+            ] {
+                if let Some(x) = v.pointer_mut(p) {
+                    *x = serde_json::Value::Null;
+                }
+            }
+            serde_json::to_vec(&v).unwrap()
+        } else if f.ends_with("convergence.csv") {
+            let text = String::from_utf8(bytes).unwrap();
+            let rows = text.lines().map(|l| {
+                let mut c: Vec<&str> = l.split(',').collect();
+                c.remove(1);
+                c.join(",") + "\n"
+            });
+            rows.collect::<String>().into_bytes()
+        } else if f == "report.html" {
+            without_seconds(&String::from_utf8(bytes).unwrap()).into_bytes()
+        } else {
+            bytes
+        }
+    };
+    let mut compared = 0;
+    for f in files.iter().filter(|f| !f.ends_with("convergence.svg")) {
+        assert!(normal(&a, f) == normal(&b, f), "{f} differs beyond timing");
+        compared += 1;
+    }
+    assert!(compared > 20, "{compared} files");
+}
