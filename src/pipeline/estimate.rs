@@ -207,9 +207,9 @@ const EXPORT_FILM: f64 = 0.16;
 const REPORT_FIXED: f64 = 0.02;
 const REPORT_PER_PIXEL: f64 = 1.0e-7;
 /// The commit of a run folder (about 50 files, each synced; `atomic::FileSet::commit`).
-const COMMIT: f64 = 0.1;
+const COMMIT: f64 = 0.2;
 /// The commit of one design folder (`optimize`, `postprocess`: about ten files).
-const DESIGN_COMMIT: f64 = 0.03;
+const DESIGN_COMMIT: f64 = 0.05;
 const MARGIN: f64 = 1.5;
 
 /// Estimated seconds of committing one design folder (what `optimize` and `postprocess` write
