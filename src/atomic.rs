@@ -281,8 +281,9 @@ impl FileSet {
     /// `fsync`ed, in a second pass: the first starts every file's writeback as it is written
     /// (`start_writeback`), so one journal commit carries most of the folder and the `fsync`s
     /// that follow find their data already on disk. One `fsync` per file right after its
-    /// write waited for a journal commit each: 0.1–0.4 s for a run folder's 53 files on the
-    /// loaded development machine, against 0.01–0.03 s this way (`docs/reliability.md`). Every
+    /// write waited for a journal commit each: 0.02–0.47 s for a run folder's 53 files in a
+    /// microbenchmark on the loaded development machine, against 0.01–0.10 s this way
+    /// (`docs/reliability.md`). Every
     /// file is still synced before the swap, so the power-loss promise is unchanged; `syncfs`
     /// was not used because it flushes every other program's writes to the filesystem too.
     fn stage(&self, staging: &Path) -> io::Result<()> {

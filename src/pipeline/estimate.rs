@@ -196,8 +196,10 @@ pub(crate) fn finish_renders(scene: &Scene) -> f64 {
 // December 2026; `calibrate_finish_seconds` in `run.rs` prints the figures; small 0.11 s of
 // export, paper-fig10 0.23 s, its film preset 0.38 s, paper-fig10 at twice the cells 0.47 s,
 // 1024 point lights 0.33 s; the report 0.02 to 0.05 s; the commit 0.18 to 0.37 s, mostly
-// fsync), then multiplied by `MARGIN`: an estimate low by a factor would let a run overrun by
-// that factor, a high one only stops the optimiser early.
+// fsync, before its syncs came in a second pass, 0.03 to 0.5 s after it at load average 20,
+// mostly removing the old folder and the parent's fsync), then multiplied by `MARGIN`: an
+// estimate low by a factor would let a run overrun by that factor, a high one only stops the
+// optimiser early.
 const EXPORT_FIXED: f64 = 0.12;
 const EXPORT_PER_CELL: f64 = 2.0e-6;
 /// A point light is its own node, strip LED and sketch entry (a grid is one of each).
