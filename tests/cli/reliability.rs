@@ -1305,11 +1305,21 @@ fn a_kill_at_each_rename_into_a_new_folder_leaves_nothing_or_the_new_one() {
     }
 }
 
-/// `report.html` with every figure in seconds (`<b>0.9 s</b>`, `>0.9 s<`) blanked: the time
-/// shown is one of the listed timing fields.
+/// `report.html` with every figure in seconds (`<b>0.9 s</b>`, `>0.9 s<`) and the listed size
+/// of `convergence.svg` blanked: the time shown and the svg (drawn against time) are listed
+/// timing fields.
 fn without_seconds(html: &str) -> String {
+    let svg = "convergence.svg</a> <small>";
+    let html = match html.find(svg) {
+        Some(at) => {
+            let from = at + svg.len();
+            let to = html[from..].find("</small>").map_or(from, |n| from + n);
+            format!("{}{}", &html[..from], &html[to..])
+        }
+        None => html.to_string(),
+    };
     let mut out = String::with_capacity(html.len());
-    let mut rest = html;
+    let mut rest = html.as_str();
     while let Some(at) = rest.find(" s<") {
         let head = &rest[..at];
         let keep = head.trim_end_matches(|c: char| c.is_ascii_digit() || c == '.');
