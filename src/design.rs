@@ -6,8 +6,8 @@
 mod lighting;
 
 pub use lighting::{
-    LightingDesign, LightingImages, LightingMetrics, LightingTarget, read_lighting_design,
-    shadow_path, target_path,
+    LightingDesign, LightingImages, LightingMetrics, LightingTarget, lighting_design_of,
+    read_lighting_design, shadow_path, target_path,
 };
 
 use std::path::{Path, PathBuf};

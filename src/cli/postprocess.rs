@@ -1,4 +1,4 @@
-//! `softshadow postprocess`: a design folder in, [`pipeline::postprocess`]'s fabrication-ready
+//! `softshadow postprocess`: a design folder in, a [`PostprocessRequest`]'s fabrication-ready
 //! design folder out (§4.3), with `postprocess.json` beside it and a summary on stdout.
 
 use std::path::PathBuf;
@@ -6,10 +6,10 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args as ClapArgs;
 
-use softshadow::pipeline::{self, Work, postprocess_summary, read_design_into, time_limit};
+use softshadow::pipeline::PostprocessRequest;
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{check_work, commit, say};
+use super::common::{commit, say, warn};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -36,57 +36,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let options = PostOptions {
-        frame_width: args.frame_width,
-        epsilon: args.epsilon,
-        polish_passes: args.polish,
+    let request = PostprocessRequest {
+        options: PostOptions {
+            frame_width: args.frame_width,
+            epsilon: args.epsilon,
+            polish_passes: args.polish,
+        },
+        design: args.design,
+        output: args.output,
+        time_limit: args.time_limit,
     };
-    options.check()?;
-    let limit = time_limit(args.time_limit)?;
-    let design = read_design_into(&args.design, &[], &args.output)?;
-    if design.scene.has_groups() {
-        return run_lightings(&args, &design, &options, limit);
-    }
-    check_work(&design.scene, Work::Postprocess)?;
-    let done = pipeline::postprocess_within(&design, &options, limit)
-        .with_context(|| args.design.display().to_string())?;
-    commit(&done.files(), &args.output)?;
-    say(&format!(
-        "{}wrote {}",
-        postprocess_summary(&done.report),
-        args.output.display()
-    ));
-    Ok(())
-}
-
-/// `postprocess` of a design with light groups: costs from the error over every lighting and
-/// channel, a version-4 design out.
-fn run_lightings(
-    args: &Args,
-    design: &softshadow::design::Design,
-    options: &PostOptions,
-    limit: Option<std::time::Duration>,
-) -> Result<()> {
-    if !design.is_lighting() {
-        anyhow::bail!(
-            "{}: a scene with light groups but no target per lighting (not a {} design): optimise it with `softshadow optimize`, one --target per lighting",
-            args.design.display(),
-            softshadow::design::FORMAT_V4
-        );
-    }
-    pipeline::lighting::estimate(&design.scene, Work::Postprocess)
-        .checked()
-        .map_err(anyhow::Error::msg)
-        .map(super::common::warn)?;
-    let ld = softshadow::design::read_lighting_design(&args.design)?;
-    let before = ld.images();
-    let done = pipeline::lighting::postprocess(&ld, options, limit)
-        .with_context(|| args.design.display().to_string())?;
-    commit(&done.files(), &args.output)?;
-    say(&format!(
-        "{}wrote {}",
-        done.summary(Some(&before)),
-        args.output.display()
-    ));
+    let (input, warning) = request.prepare()?;
+    warn(warning);
+    let (files, summary) = request
+        .postprocess(&input)
+        .with_context(|| request.design.display().to_string())?;
+    commit(&files, &request.output)?;
+    say(&format!("{summary}wrote {}", request.output.display()));
     Ok(())
 }

@@ -282,7 +282,13 @@ impl Design {
 /// Read a version-4 design (its layers through [`super::read_design`], then every lighting's
 /// target), checking one entry per lighting of its scene.
 pub fn read_lighting_design(path: &Path) -> Result<LightingDesign, DesignError> {
-    let mut design = super::read_design(path)?;
+    lighting_design_of(super::read_design(path)?, path)
+}
+
+/// The version-4 design of `design`, as [`super::read_design`] read it from `path`: every
+/// lighting's target read beside it and checked, so a caller that has the design already
+/// (`postprocess`, `render`) does not read its `design.json` again.
+pub fn lighting_design_of(mut design: Design, path: &Path) -> Result<LightingDesign, DesignError> {
     let dir = super::design_dir(path);
     let shown = if path.is_dir() {
         path.join("design.json")

@@ -177,19 +177,20 @@ impl ProblemFiles {
         self.read_on(self.read_scene()?)
     }
 
-    /// What `optimize` and `run` do before any work: check the flags and the output folder
-    /// `out` (`-o`), read the scene, refuse one that `options` cannot optimise or whose `work`
-    /// is over the memory cap ([`estimate`]), then read the pictures. Returns the problem and
-    /// the estimate's warning, if any.
+    /// What `optimize` and `run` do before any work on `scene` (as
+    /// [`read_scene`](Self::read_scene) read it, so that it is read once): check the flags and
+    /// the output folder `out` (`-o`), refuse a scene that `options` cannot optimise or whose
+    /// `work` is over the memory cap ([`estimate`]), then read the pictures. Returns the
+    /// problem and the estimate's warning, if any.
     pub fn prepare(
         &self,
+        scene: Scene,
         out: &Path,
         work: Work,
         options: &OptimizeOptions,
     ) -> Result<(Problem, Option<String>), InputError> {
         self.check()?;
         check_output_dir("-o", out, &self.inputs())?;
-        let scene = self.read_scene()?;
         if scene.has_groups() {
             return Err(InputError::Refused(
                 "the scene has light groups: one target per lighting, through `pipeline::lighting` (`softshadow optimize` or `run` with one --target per lighting), not a one-image problem".into(),

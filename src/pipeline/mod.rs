@@ -64,7 +64,11 @@ pub use render::{
 };
 pub use report::{report, report_input};
 pub use requests::{
-    OptimizeRequest, Prepared, RenderInput, RenderOutput, RenderRequest, RenderedFile,
-    default_error_space, estimate_scene, lighting_output, read_design_into, refused_with_groups,
+    OptimizeRequest, PostInput, PostprocessRequest, Prepared, RenderInput, RenderOutput,
+    RenderRequest, RenderedFile, default_error_space, estimate_scene, lighting_output,
+    read_design_into, refused_with_groups,
 };
-pub use run::{Progress, RUN_OUTPUTS, Run, RunError, RunOptions, check_run, run, run_outputs};
+pub use run::{
+    Finished, PreparedRun, Progress, RUN_OUTPUTS, Run, RunError, RunOptions, RunRequest, check_run,
+    run, run_outputs,
+};

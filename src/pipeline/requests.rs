@@ -8,15 +8,17 @@
 //! reads a file, and nothing writes one.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use crate::atomic::FileSet;
 use crate::colour::Transfer;
 use crate::design::{
-    Design, LightingDesign, LightingTarget, input_files, read_design, read_lighting_design,
+    Design, LightingDesign, LightingTarget, input_files, lighting_design_of, read_design,
 };
 use crate::input::{InputError, check_output_dir, check_output_file};
 use crate::optimize::lighting::LightingOptions;
 use crate::optimize::{Control, Problem, Step};
+use crate::postprocess::{PostError, PostOptions};
 use crate::scene::Scene;
 
 use super::estimate::{Estimate, Work, estimate};
@@ -84,6 +86,70 @@ pub fn read_design_into(path: &Path, others: &[PathBuf], out: &Path) -> Result<D
     Ok(read_design(path)?)
 }
 
+/// What `postprocess` is asked: the design (a folder or its `design.json`), the output folder,
+/// the options and `--time-limit` in seconds as given.
+#[derive(Debug, Clone)]
+pub struct PostprocessRequest {
+    pub design: PathBuf,
+    pub output: PathBuf,
+    pub options: PostOptions,
+    pub time_limit: Option<f64>,
+}
+
+/// A [`PostprocessRequest`] checked and read: the design (with every lighting's target for a
+/// scene with light groups) and the time limit.
+#[derive(Debug, Clone)]
+pub enum PostInput {
+    Single(Design, Option<Duration>),
+    Lightings(LightingDesign, Option<Duration>),
+}
+
+impl PostprocessRequest {
+    /// Check the options, the time limit and the output, read the design once (a scene with
+    /// light groups: with one target per lighting, else refused) and estimate the work.
+    /// Returns it with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(PostInput, Option<String>), InputError> {
+        let refuse = InputError::Refused;
+        self.options.check().map_err(|e| refuse(e.to_string()))?;
+        let limit = super::time_limit(self.time_limit)?;
+        let design = read_design_into(&self.design, &[], &self.output)?;
+        let groups = design.scene.has_groups();
+        if groups && !design.is_lighting() {
+            return Err(refuse(format!(
+                "{}: a scene with light groups but no target per lighting (not a {} design): optimise it with `softshadow optimize`, one --target per lighting",
+                self.design.display(),
+                crate::design::FORMAT_V4
+            )));
+        }
+        let warning = estimate_scene(&design.scene, Work::Postprocess)
+            .checked()
+            .map_err(refuse)?;
+        let input = if groups {
+            PostInput::Lightings(lighting_design_of(design, &self.design)?, limit)
+        } else {
+            PostInput::Single(design, limit)
+        };
+        Ok((input, warning))
+    }
+
+    /// Post-process `input` ([`postprocess_within`](super::postprocess_within), or on the error
+    /// over every lighting and channel for a scene with light groups): the output design
+    /// folder's files and the summary for people.
+    pub fn postprocess(&self, input: &PostInput) -> Result<(FileSet, String), PostError> {
+        Ok(match input {
+            PostInput::Single(design, limit) => {
+                let done = super::postprocess_within(design, &self.options, *limit)?;
+                (done.files(), super::postprocess_summary(&done.report))
+            }
+            PostInput::Lightings(design, limit) => {
+                let before = design.images();
+                let done = lighting::postprocess(design, &self.options, *limit)?;
+                (done.files(), done.summary(Some(&before)))
+            }
+        })
+    }
+}
+
 /// What `optimize` is asked: the inputs by path (`files.target` unset: the pictures are
 /// `targets`), the output folder, the options, and the error space as given (`None`: the
 /// method's [`default_error_space`]), which a scene with light groups needs to tell apart.
@@ -113,34 +179,58 @@ impl OptimizeRequest {
     /// the options and read the one target's problem ([`ProblemFiles::prepare`]).
     /// Returns it with the estimate's warning, if any.
     pub fn prepare(&self) -> Result<(Prepared, Option<String>), InputError> {
+        self.prepare_for(Work::Optimize, |_| Ok(()))
+    }
+
+    /// [`prepare`](Self::prepare) for `work`, `optimize`'s or `run`'s: a run takes no target
+    /// for a plain scene (the embedded default picture), and `check_groups` refuses what a
+    /// scene with light groups does not allow before its work is estimated and its pictures
+    /// read (a run's export settings).
+    pub(crate) fn prepare_for<E: From<InputError>>(
+        &self,
+        work: Work,
+        check_groups: impl FnOnce(&Scene) -> Result<(), E>,
+    ) -> Result<(Prepared, Option<String>), E> {
+        let refuse = |m: String| E::from(InputError::Refused(m));
         let scene = self.files.read_scene()?;
         if scene.has_groups() {
             if let Some(flag) = self.refused_with_groups() {
-                return Err(InputError::Refused(format!(
+                return Err(refuse(format!(
                     "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
+                )));
+            }
+            if self.targets.is_empty() {
+                return Err(refuse(format!(
+                    "--target: the scene has {} lightings (light_groups): give one --target picture per lighting, in lighting order",
+                    scene.lighting_count()
                 )));
             }
             let mut inputs = self.targets.clone();
             inputs.extend(self.files.scene.clone());
             check_output_dir("-o", &self.output, &inputs)?;
-            let warning = lighting::estimate(&scene, Work::Optimize)
-                .checked()
-                .map_err(InputError::Refused)?;
+            check_groups(&scene)?;
+            let warning = lighting::estimate(&scene, work).checked().map_err(refuse)?;
             let targets = lighting::read_targets(&scene, &self.targets, self.files.gamma)?;
             return Ok((Prepared::Lightings(scene, targets), warning));
         }
-        let [target] = self.targets.as_slice() else {
-            return Err(InputError::Refused(format!(
-                "--target: the scene has one lighting, so give one --target picture, not {} (a scene with light_groups takes one per lighting)",
-                self.targets.len()
-            )));
+        let target = match (self.targets.as_slice(), work) {
+            ([target], _) => Some(target.clone()),
+            ([], Work::Run) => None,
+            (targets, _) => {
+                // `run` names its targets TARGET or --target alike.
+                let what = if work == Work::Run { "" } else { "--" };
+                return Err(refuse(format!(
+                    "--target: the scene has one lighting, so give one {what}target picture, not {} (a scene with light_groups takes one per lighting)",
+                    targets.len()
+                )));
+            }
         };
-        self.options.check().map_err(InputError::Refused)?;
+        self.options.check().map_err(refuse)?;
         let files = ProblemFiles {
-            target: Some(target.clone()),
+            target,
             ..self.files.clone()
         };
-        let (problem, warning) = files.prepare(&self.output, Work::Optimize, &self.options)?;
+        let (problem, warning) = files.prepare(scene, &self.output, work, &self.options)?;
         Ok((Prepared::Single(problem), warning))
     }
 
@@ -258,11 +348,8 @@ impl RenderRequest {
         }
         let with_targets = d.is_lighting();
         let design = match (&self.files.design, with_targets) {
-            (Some(path), true) => {
-                let mut ld = read_lighting_design(path)?;
-                ld.design.scene = d.scene;
-                ld
-            }
+            // The design read above (its scene as `--lights` asks), with its targets.
+            (Some(path), true) => lighting_design_of(d, path)?,
             _ => blank_targets(d),
         };
         for l in 0..design.design.scene.lighting_count() {

@@ -7,8 +7,14 @@ use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::report::file_links;
 
+use crate::input::InputError;
+
 use super::budget::Budget;
+use super::estimate::Work;
 use super::estimate::{finish_renders, finish_seconds};
+use super::inputs::ProblemFiles;
+use super::lighting::LightingRun;
+use super::requests::{OptimizeRequest, Prepared};
 use crate::render::{Engine, Renderer, Shadow};
 
 use super::export::{ExportSettings, Exported, export_with};
@@ -78,6 +84,9 @@ pub enum Progress<'a> {
 /// Why a run stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// [`RunRequest::prepare`]: an input or flag refused.
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// Post-processing refused the optimised design (kept as the message, not a source, so a
     /// chain printer does not repeat it).
     #[error("post-processing: {0}")]
@@ -145,6 +154,123 @@ impl Run {
             lines.push(format!("  {}/{path} {what}", out.display()));
         }
         lines
+    }
+}
+
+/// What `softshadow run` is asked: the optimiser's request (its `targets` may be empty for a
+/// plain scene: the embedded default picture), the export's settings, and whether a time limit
+/// was given (without one, [`ProblemFiles::run_default_limit`] caps the optimiser). The command
+/// line fills it, and [`prepare`](Self::prepare) and [`run`](Self::run) make the run, a plain
+/// one or one with light groups.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    pub optimize: OptimizeRequest,
+    pub export: ExportSettings,
+    pub limited: bool,
+}
+
+/// A [`RunRequest`] checked and read: its inputs and every stage's settings.
+#[derive(Debug)]
+pub struct PreparedRun {
+    pub inputs: Prepared,
+    pub options: RunOptions,
+}
+
+/// A finished run, plain or with light groups.
+#[derive(Debug, Clone)]
+pub enum Finished {
+    Single(Run),
+    Lightings(LightingRun),
+}
+
+impl Finished {
+    /// The export stage's result (its warning and summary lines).
+    pub fn exported(&self) -> &Exported {
+        match self {
+            Finished::Single(r) => &r.exported,
+            Finished::Lightings(r) => &r.exported,
+        }
+    }
+
+    /// Every file of the run folder.
+    pub fn files(&self) -> &FileSet {
+        match self {
+            Finished::Single(r) => &r.files,
+            Finished::Lightings(r) => &r.files,
+        }
+    }
+}
+
+impl RunRequest {
+    /// Everything before any work: the flags, the output folder, the scene (a plain one's
+    /// optimiser and export settings, [`check_run`]; a scene with light groups: the flags its
+    /// optimiser refuses, one target per lighting, the export settings), the work's estimate
+    /// and the pictures. Returns the run ready to go, with the estimate's warning if any.
+    pub fn prepare(&self) -> Result<(PreparedRun, Option<String>), RunError> {
+        let request = &self.optimize;
+        request.files.check()?;
+        let (inputs, warning) = request.prepare_for(Work::Run, |scene| {
+            super::export::check(scene, &self.export)
+                .map(drop)
+                .map_err(RunError::Export)
+        })?;
+        let mut options = self.single_files().run_options(
+            request.options.clone(),
+            self.export.clone(),
+            self.limited,
+        );
+        match &inputs {
+            Prepared::Single(problem) => check_run(&problem.scene, &options)?,
+            Prepared::Lightings(..) => options.title = format!("softshadow: {}", self.names(" + ")),
+        }
+        Ok((PreparedRun { inputs, options }, warning))
+    }
+
+    /// Run every stage of `prepared`, reporting to `progress`.
+    pub fn run(
+        &self,
+        prepared: PreparedRun,
+        control: &Control,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<Finished, RunError> {
+        let options = &prepared.options;
+        Ok(match prepared.inputs {
+            Prepared::Single(problem) => {
+                Finished::Single(run(&problem, options, control, progress)?)
+            }
+            Prepared::Lightings(scene, targets) => Finished::Lightings(super::lighting::run(
+                &scene, targets, options, control, progress,
+            )?),
+        })
+    }
+
+    /// The lines a finished run prints for people: what was made from which targets in
+    /// `seconds`, its physical quality and where each part of the output folder is.
+    pub fn summary(&self, done: &Finished, seconds: f64) -> Vec<String> {
+        let out = &self.optimize.output;
+        match done {
+            Finished::Single(r) => r.summary(&self.single_files().target_name(), out, seconds),
+            Finished::Lightings(r) => r.summary(&self.names(", "), out, seconds),
+        }
+    }
+
+    /// The inputs of a plain scene's run: its one target, if given, names the run.
+    fn single_files(&self) -> ProblemFiles {
+        ProblemFiles {
+            target: self.optimize.targets.first().cloned(),
+            ..self.optimize.files.clone()
+        }
+    }
+
+    /// The target pictures' paths, joined by `sep`.
+    fn names(&self, sep: &str) -> String {
+        let names: Vec<String> = self
+            .optimize
+            .targets
+            .iter()
+            .map(|t| t.display().to_string())
+            .collect();
+        names.join(sep)
     }
 }
 
