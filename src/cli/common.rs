@@ -9,11 +9,9 @@ use clap::builder::{PossibleValue, TypedValueParser};
 use clap::{Arg, Command};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
-use softshadow::Scene;
 use softshadow::atomic::FileSet;
 use softshadow::optimize::Step;
 use softshadow::pipeline::{Named, UnknownName, parse_named};
-use softshadow::pipeline::{Work, estimate_scene};
 
 /// A clap parser for a library enum: its names, each with its one-line help in `--help`, and a
 /// wrong one refused with the library's own message (`"x" is not one of a, b`).
@@ -65,15 +63,7 @@ pub fn commit(files: &FileSet, dir: &Path) -> Result<()> {
         .with_context(|| format!("{}: cannot write", dir.display()))
 }
 
-/// The up-front estimate of `work` on `scene` (light groups included): refused over the memory
-/// cap, a warning with the figures on stderr above the warning levels (`pipeline::estimate`).
-pub fn check_work(scene: &Scene, work: Work) -> Result<()> {
-    let warning = estimate_scene(scene, work).checked();
-    warn(warning.map_err(anyhow::Error::msg)?);
-    Ok(())
-}
-
-/// A warning, if there is one, on stderr.
+/// A warning (the up-front estimate's, `pipeline::estimate`), if there is one, on stderr.
 pub fn warn(warning: Option<String>) {
     if let Some(w) = warning {
         eprintln!("softshadow: warning: {w}");

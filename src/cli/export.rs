@@ -9,10 +9,9 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::format::wrote;
-use softshadow::input::read_film_curve;
-use softshadow::pipeline::{self, Exported, read_design_into};
+use softshadow::pipeline::{self, ExportRequest, Exported};
 
-use super::common::{check_work, commit, say, warn};
+use super::common::{commit, say, warn};
 use super::flags::ExportFlags;
 
 #[derive(ClapArgs, Debug)]
@@ -46,19 +45,18 @@ pub fn print(exported: &Exported) {
 
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
-    let design = read_design_into(&args.design, args.film_curve.as_slice(), &args.output)?;
-    // A full render (the export's shadow) and the meshes: the renderer's estimate bounds it.
-    check_work(&design.scene, pipeline::Work::Render)?;
-    let film_curve = args
-        .film_curve
-        .as_deref()
-        .map(read_film_curve)
-        .transpose()?;
-    let settings = args.export.settings(args.lego, film_curve);
+    let request = ExportRequest {
+        settings: args.export.settings(args.lego),
+        design: args.design,
+        output: args.output,
+        film_curve: args.film_curve,
+    };
+    let (design, settings, warning) = request.prepare()?;
+    warn(warning);
     let exported = pipeline::export(&design, &settings)?;
     print(&exported);
-    commit(&exported.files, &args.output)?;
+    commit(&exported.files, &request.output)?;
     let seconds = start.elapsed().as_secs_f64();
-    say(&wrote(exported.files.files.len(), &args.output, seconds));
+    say(&wrote(exported.files.files.len(), &request.output, seconds));
     Ok(())
 }

@@ -19,16 +19,24 @@ use softshadow::export::{ExportOptions, halftone};
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
-    Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method, OptimizeOptions,
-    ProblemFiles, default_error_space, time_limit,
+    DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
+    OptimizeOptions, ProblemFiles, default_error_space, time_limit,
 };
-use softshadow::scene::ToneCurve;
 
 use super::common::named;
 
-/// The optimiser's flags (`run` words `--time-limit` its own way: `mut_arg` there).
+/// The scene and the optimiser's flags (`run` words `--time-limit` its own way: `mut_arg`
+/// there; `optimize` requires a scene or a preset).
 #[derive(Args, Debug)]
 pub struct SearchFlags {
+    /// Scene file.
+    #[arg(long, value_name = "S.json")]
+    pub scene: Option<PathBuf>,
+    /// A preset scene instead of a file (paper-fig10, small, lego-lamp, paper-fig10-film,
+    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves);
+    /// `run` without either takes lego-lamp.
+    #[arg(long, value_name = "NAME", conflicts_with = "scene")]
+    pub preset: Option<String>,
     /// Optimiser.
     #[arg(long, value_name = "METHOD", value_parser = named::<Method>(), default_value = "exact")]
     pub method: Method,
@@ -81,12 +89,12 @@ impl SearchFlags {
         }
     }
 
-    /// The inputs of the scene `scene` (else the preset `preset`) under these flags; the
-    /// target, mask and given layers are the command's.
-    pub fn files(&self, scene: Option<PathBuf>, preset: String) -> ProblemFiles {
+    /// The inputs of the scene file (else the preset, else [`DEFAULT_PRESET`]) under these
+    /// flags; the target, mask and given layers are the command's.
+    pub fn files(&self) -> ProblemFiles {
         ProblemFiles {
-            scene,
-            preset,
+            scene: self.scene.clone(),
+            preset: self.preset.clone().unwrap_or(DEFAULT_PRESET.into()),
             lego: self.lego,
             gamma: self.gamma,
             lights: self.lights,
@@ -103,9 +111,8 @@ impl SearchFlags {
         // A second handler cannot be installed in one process; the first one is enough.
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
         let time_limit = time_limit(self.time_limit)?;
-        let seed = self.seed;
         Ok(Control {
-            seed,
+            seed: self.seed,
             time_limit,
             stop,
         })
@@ -157,16 +164,14 @@ pub struct ExportFlags {
 }
 
 impl ExportFlags {
-    /// The export's settings: `lego` (`export --lego`, `run --lego`) and the film's tone curve
-    /// as read (`export --film-curve`).
-    pub fn settings(&self, lego: bool, film_curve: Option<ToneCurve>) -> ExportSettings {
+    /// The export's settings, with `lego` (`export --lego`, `run --lego`).
+    pub fn settings(&self, lego: bool) -> ExportSettings {
         ExportSettings {
             options: ExportOptions {
                 frame_width: self.frame_width,
                 tab_studs: self.tab_size,
                 clearance: self.clearance,
                 dpi: self.dpi,
-                film_curve,
                 ..ExportOptions::default()
             },
             build_flags: BuildFlags {

@@ -16,13 +16,6 @@ use super::flags::SearchFlags;
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("setup").required(true).args(["scene", "preset"])))]
 pub struct Args {
-    /// Scene file.
-    #[arg(long, value_name = "S.json")]
-    scene: Option<PathBuf>,
-    /// A preset scene instead of a file (paper-fig10, small, lego-lamp, paper-fig10-film,
-    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves).
-    #[arg(long, value_name = "NAME")]
-    preset: Option<String>,
     /// Target picture (any common format; gray or colour, any size). A scene with light
     /// groups takes one per lighting, in lighting order (repeat the flag); a coloured lighting
     /// takes a colour picture (sRGB).
@@ -73,9 +66,7 @@ pub fn run(args: Args) -> Result<()> {
             edges: args.edges,
             fixed_layers: args.fixed_layer,
             init_layers: args.init_layer,
-            ..args
-                .search
-                .files(args.scene, args.preset.unwrap_or_default())
+            ..args.search.files()
         },
         targets: args.target,
         output: args.output,

@@ -13,7 +13,7 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{DEFAULT_PRESET, OptimizeRequest, Progress, RunRequest};
+use softshadow::pipeline::{OptimizeRequest, Progress, RunRequest};
 
 use super::common::{commit, progress, say, show_step};
 use super::flags::{ExportFlags, SearchFlags};
@@ -31,12 +31,6 @@ pub struct Args {
     /// TARGET.
     #[arg(long = "target", value_name = "T.png")]
     targets: Vec<PathBuf>,
-    /// Preset scene (paper-fig10, small, lego-lamp, paper-fig10-film, lego-lamp-film).
-    #[arg(long, value_name = "NAME", conflicts_with = "scene")]
-    preset: Option<String>,
-    /// A scene file instead of a preset.
-    #[arg(long, value_name = "S.json")]
-    scene: Option<PathBuf>,
     /// Output folder.
     #[arg(short, long, value_name = "DIR", default_value = "softshadow-out")]
     output: PathBuf,
@@ -56,17 +50,16 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let search = &args.search;
-    let preset = args.preset.unwrap_or(DEFAULT_PRESET.into());
     let request = RunRequest {
         optimize: OptimizeRequest {
-            files: search.files(args.scene, preset),
+            files: search.files(),
             // TARGET and --target name the targets alike, in order.
             targets: args.target.into_iter().chain(args.targets).collect(),
             output: args.output,
             options: search.options(),
             error_space: search.error_space,
         },
-        export: args.export.settings(search.lego, None),
+        export: args.export.settings(search.lego),
         limited: search.time_limit.is_some(),
     };
     let control = search.control()?;

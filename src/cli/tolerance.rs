@@ -6,13 +6,10 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args as ClapArgs;
 
-use softshadow::design::input_files;
-use softshadow::pipeline::read_design_with_target;
+use softshadow::pipeline::ToleranceRequest;
 use softshadow::tolerance::{ToleranceOptions, tolerance};
 
-use softshadow::input::check_output_file;
-
-use super::common::{check_work, say, write_out};
+use super::common::{say, warn, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -31,19 +28,18 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let opts = ToleranceOptions {
-        layer_mm: args.layer_mm,
-        panel_mm: args.panel_mm,
+    let request = ToleranceRequest {
+        design: args.design,
+        output: args.output,
+        options: ToleranceOptions {
+            layer_mm: args.layer_mm,
+            panel_mm: args.panel_mm,
+        },
     };
-    opts.check().map_err(anyhow::Error::msg)?;
-    if let Some(p) = &args.output {
-        check_output_file("-o", p, &input_files(&args.design))?;
-    }
-    let (design, target) = read_design_with_target(&args.design)?;
-    // Renders one at a time, each the renderer's work.
-    check_work(&design.scene, softshadow::pipeline::Work::Render)?;
-    let t = tolerance(&design.scene, &design.layers, &target, &opts);
-    if let Some(p) = &args.output {
+    let (design, target, warning) = request.prepare()?;
+    warn(warning);
+    let t = tolerance(&design.scene, &design.layers, &target, &request.options);
+    if let Some(p) = &request.output {
         write_out(p, &t.to_json())?;
     }
     say(t.table().trim_end());

@@ -64,9 +64,9 @@ pub use render::{
 };
 pub use report::{report, report_input};
 pub use requests::{
-    OptimizeRequest, PostInput, PostprocessRequest, Prepared, RenderInput, RenderOutput,
-    RenderRequest, RenderedFile, default_error_space, estimate_scene, lighting_output,
-    read_design_into, refused_with_groups,
+    ExportRequest, OptimizeRequest, PostInput, PostprocessRequest, Prepared, RenderInput,
+    RenderOutput, RenderRequest, RenderedFile, ToleranceRequest, default_error_space,
+    estimate_scene, lighting_output, read_design_into, refused_with_groups,
 };
 pub use run::{
     Finished, PreparedRun, Progress, RUN_OUTPUTS, Run, RunError, RunOptions, RunRequest, check_run,

@@ -15,14 +15,16 @@ use crate::colour::Transfer;
 use crate::design::{
     Design, LightingDesign, LightingTarget, input_files, lighting_design_of, read_design,
 };
-use crate::input::{InputError, check_output_dir, check_output_file};
+use crate::input::{InputError, check_output_dir, check_output_file, read_film_curve};
 use crate::optimize::lighting::LightingOptions;
 use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::scene::Scene;
+use crate::tolerance::ToleranceOptions;
 
 use super::estimate::{Estimate, Work, estimate};
-use super::inputs::{ProblemFiles, RenderFiles};
+use super::export::ExportSettings;
+use super::inputs::{ProblemFiles, RenderFiles, read_design_with_target};
 use super::lighting::{self, is_colour_lighting};
 use super::method::{Effort, ErrorSpace, Layers, LightsChoice, Method};
 use super::optimize::OptimizeOptions;
@@ -84,6 +86,61 @@ pub fn read_design_into(path: &Path, others: &[PathBuf], out: &Path) -> Result<D
     inputs.extend_from_slice(others);
     check_output_dir("-o", out, &inputs)?;
     Ok(read_design(path)?)
+}
+
+/// What `export` is asked: the design (a folder or its `design.json`), the output folder, the
+/// film's measured tone curve (`--film-curve`, a CSV file) and the settings.
+#[derive(Debug, Clone)]
+pub struct ExportRequest {
+    pub design: PathBuf,
+    pub output: PathBuf,
+    pub film_curve: Option<PathBuf>,
+    pub settings: ExportSettings,
+}
+
+impl ExportRequest {
+    /// Check the output, read the design, estimate the work (a full render, the export's
+    /// shadow, and the meshes: the renderer's estimate bounds it) and read the tone curve.
+    /// Returns the design, the settings with the curve, and the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(Design, ExportSettings, Option<String>), InputError> {
+        let design = read_design_into(&self.design, self.film_curve.as_slice(), &self.output)?;
+        let warning = estimate_scene(&design.scene, Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        let mut settings = self.settings.clone();
+        settings.options.film_curve = self
+            .film_curve
+            .as_deref()
+            .map(read_film_curve)
+            .transpose()?;
+        Ok((design, settings, warning))
+    }
+}
+
+/// What `tolerance` is asked: the design (it must have a target), where to write the figures
+/// as JSON (`-o`, optional) and how far each part is moved.
+#[derive(Debug, Clone)]
+pub struct ToleranceRequest {
+    pub design: PathBuf,
+    pub output: Option<PathBuf>,
+    pub options: ToleranceOptions,
+}
+
+impl ToleranceRequest {
+    /// Check the options and the output, read the design and its target
+    /// ([`read_design_with_target`]) and estimate the work (renders one at a time, each the
+    /// renderer's work). Returns them with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(Design, Vec<f64>, Option<String>), InputError> {
+        self.options.check().map_err(InputError::Refused)?;
+        if let Some(p) = &self.output {
+            check_output_file("-o", p, &input_files(&self.design))?;
+        }
+        let (design, target) = read_design_with_target(&self.design)?;
+        let warning = estimate_scene(&design.scene, Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        Ok((design, target, warning))
+    }
 }
 
 /// What `postprocess` is asked: the design (a folder or its `design.json`), the output folder,
@@ -328,7 +385,16 @@ impl RenderRequest {
     /// Check the outputs against the inputs, read the design (the scene without its light
     /// model for `--lights ideal`); for a scene with light groups, refuse what it does not
     /// render, read the design's targets and check every lighting's output.
-    pub fn read(&self) -> Result<RenderInput, InputError> {
+    /// Returns it with the work's estimate's warning, if any (refused over the memory cap).
+    pub fn read(&self) -> Result<(RenderInput, Option<String>), InputError> {
+        let input = self.read_input()?;
+        let warning = estimate_scene(input.scene(), Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        Ok((input, warning))
+    }
+
+    fn read_input(&self) -> Result<RenderInput, InputError> {
         let inputs = self.files.inputs();
         check_output_file("-o", &self.output, &inputs)?;
         if let Some(dir) = &self.cumulative {
@@ -527,7 +593,7 @@ mod tests {
         let e = request.read().unwrap_err().to_string();
         assert!(e.contains("only its physical image per lighting"), "{e}");
         request.model = Model::Physical;
-        let input = request.read().unwrap();
+        let (input, _) = request.read().unwrap();
         assert!(matches!(
             input,
             RenderInput::Lightings {
