@@ -204,6 +204,27 @@ pub fn arb_layers(u: &mut Unstructured, scene: &Scene) -> Result<Vec<LayerGrid>>
         .collect()
 }
 
+/// `small` with 1024 point lights (32 × 32 over 300 mm, 1.2 m up), 256² pixels and three 64²
+/// layers at 300, 500 and 700 mm: the slow points-path scale of the time-limit tests and of
+/// `scripts/time_limits.sh`.
+pub fn points_scene() -> Scene {
+    let mut s = crate::scene::preset("small").expect("the small preset");
+    let n = 32;
+    let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
+    s.lights = Lights::Points((0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect());
+    s.screen.pixels = [256, 256];
+    let base = s.layers[0].clone();
+    s.layers = (0..3)
+        .map(|k| {
+            let mut l = base.clone();
+            l.z = 300.0 + 200.0 * k as f64;
+            l.cells = [64, 64];
+            l
+        })
+        .collect();
+    Scene::new(s).expect("a valid scene")
+}
+
 /// Two layers of different size and centre that each fit one A4 sheet, under a 6 × 6 grid: the
 /// sheet tests' and `softshadow-dev design --one-page`'s scene.
 pub fn one_page_scene() -> Scene {

@@ -20,7 +20,7 @@ use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
     DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
-    OptimizeOptions, ProblemFiles, default_error_space, time_limit,
+    OptimizeOptions, OptimizeRequest, ProblemFiles, default_error_space, time_limit,
 };
 
 use super::common::named;
@@ -77,8 +77,20 @@ pub struct SearchFlags {
 }
 
 impl SearchFlags {
+    /// What the optimiser is asked under these flags for `targets` into `output` (no mask,
+    /// given layers or paper settings: `optimize` adds its own).
+    pub fn request(&self, targets: Vec<PathBuf>, output: PathBuf) -> OptimizeRequest {
+        OptimizeRequest {
+            files: self.files(),
+            targets,
+            output,
+            options: self.options(),
+            error_space: self.error_space,
+        }
+    }
+
     /// The optimiser's options for these flags (paper settings at their defaults).
-    pub fn options(&self) -> OptimizeOptions {
+    fn options(&self) -> OptimizeOptions {
         OptimizeOptions {
             method: self.method,
             layers: self.layers,
@@ -91,7 +103,7 @@ impl SearchFlags {
 
     /// The inputs of the scene file (else the preset, else [`DEFAULT_PRESET`]) under these
     /// flags; the target, mask and given layers are the command's.
-    pub fn files(&self) -> ProblemFiles {
+    fn files(&self) -> ProblemFiles {
         ProblemFiles {
             scene: self.scene.clone(),
             preset: self.preset.clone().unwrap_or(DEFAULT_PRESET.into()),

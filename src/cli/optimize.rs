@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
-use softshadow::pipeline::{OptimizeOptions, OptimizeRequest, ProblemFiles};
+use softshadow::pipeline::ProblemFiles;
 
 use super::common::{commit, named, progress, show_step, warn};
 use super::flags::SearchFlags;
@@ -59,29 +59,22 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let request = OptimizeRequest {
-        files: ProblemFiles {
-            importance: args.importance,
-            importance_max: args.importance_max,
-            edges: args.edges,
-            fixed_layers: args.fixed_layer,
-            init_layers: args.init_layer,
-            ..args.search.files()
-        },
-        targets: args.target,
-        output: args.output,
-        options: OptimizeOptions {
-            paper: PaperOptions {
-                accept: args.accept,
-                weighting: args.weighting,
-                sigma: args.sigma,
-                bottom_up: !args.top_down_only,
-                patience: args.patience,
-                ..PaperOptions::default()
-            },
-            ..args.search.options()
-        },
-        error_space: args.search.error_space,
+    let mut request = args.search.request(args.target, args.output);
+    request.files = ProblemFiles {
+        importance: args.importance,
+        importance_max: args.importance_max,
+        edges: args.edges,
+        fixed_layers: args.fixed_layer,
+        init_layers: args.init_layer,
+        ..request.files
+    };
+    request.options.paper = PaperOptions {
+        accept: args.accept,
+        weighting: args.weighting,
+        sigma: args.sigma,
+        bottom_up: !args.top_down_only,
+        patience: args.patience,
+        ..PaperOptions::default()
     };
     let control = args.search.control()?;
     let (prepared, warning) = request.prepare()?;

@@ -13,7 +13,7 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
-use softshadow::pipeline::{OptimizeRequest, Progress, RunRequest};
+use softshadow::pipeline::{Progress, RunRequest};
 
 use super::common::{commit, progress, say, show_step};
 use super::flags::{ExportFlags, SearchFlags};
@@ -50,15 +50,10 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
 pub fn run(args: Args) -> Result<()> {
     let start = Instant::now();
     let search = &args.search;
+    // TARGET and --target name the targets alike, in order.
+    let targets = args.target.into_iter().chain(args.targets).collect();
     let request = RunRequest {
-        optimize: OptimizeRequest {
-            files: search.files(),
-            // TARGET and --target name the targets alike, in order.
-            targets: args.target.into_iter().chain(args.targets).collect(),
-            output: args.output,
-            options: search.options(),
-            error_space: search.error_space,
-        },
+        optimize: search.request(targets, args.output),
         export: args.export.settings(search.lego),
         limited: search.time_limit.is_some(),
     };

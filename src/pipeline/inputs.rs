@@ -261,7 +261,7 @@ fn flatten(problem: &mut Problem, transfer: Transfer) {
 /// Read a design to compare with its target (`tolerance`): the design, with its target taken
 /// out; a design without one, or with a gray layer (the study moves binary cells), is refused,
 /// naming it.
-pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
+pub(crate) fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
     let mut design = read_design(path)?;
     if design.is_lighting() {
         let e = format!(

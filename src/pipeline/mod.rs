@@ -48,15 +48,14 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    RenderFiles, read_design_with_target, read_scene_layers, time_limit,
+    RenderFiles, read_scene_layers, time_limit,
 };
 pub use method::{
     Effort, ErrorSpace, Layers, LightsChoice, Method, Named, UnknownName, parse_named,
 };
 pub use optimize::{OptimizeOptions, Optimized, optimize};
-pub use postprocess::{
-    PostProcessed, postprocess, postprocess_within, summary as postprocess_summary,
-};
+pub(crate) use postprocess::summary as postprocess_summary;
+pub use postprocess::{PostProcessed, postprocess, postprocess_within};
 pub use problem::{ProblemBuilder, error_space_weights, layer_spec, weighted};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{
@@ -66,9 +65,7 @@ pub use report::{report, report_input};
 pub use requests::{
     ExportRequest, OptimizeRequest, PostInput, PostprocessRequest, Prepared, RenderInput,
     RenderOutput, RenderRequest, RenderedFile, ToleranceRequest, default_error_space,
-    estimate_scene, lighting_output, read_design_into, refused_with_groups,
+    estimate_scene,
 };
-pub use run::{
-    Finished, PreparedRun, Progress, RUN_OUTPUTS, Run, RunError, RunOptions, RunRequest, check_run,
-    run, run_outputs,
-};
+pub(crate) use run::run_outputs;
+pub use run::{Finished, PreparedRun, Progress, Run, RunError, RunOptions, RunRequest, run};

@@ -40,20 +40,12 @@ pub(crate) fn report_input_with(
 ) -> ReportInput {
     let mut input = ReportInput::for_design_with(&post.design.scene, &post.images, brightest);
     let p = &optimized.provenance;
-    input.title = title.to_string();
-    input.method = Some(match p.effort {
+    let method = match p.effort {
         Some(e) => format!("{} (effort {e})", p.method_name()),
         None => p.method_name(),
-    });
-    input.seed = Some(p.seed);
-    input.iterations = Some(p.iterations as u64);
-    input.seconds = Some(round3(p.seconds));
-    input.convergence = optimized
-        .log
-        .steps
-        .iter()
-        .map(ConvergencePoint::from)
-        .collect();
+    };
+    let run = (p.iterations, p.seconds, &optimized.log);
+    optimiser_rows(&mut input, title, Some(method), Some(p.seed), run);
     if let (Some(b), Some(a)) = (optimized.images.metrics, input.metrics) {
         input.postprocess.push((
             "physical PSNR before → after".into(),
@@ -109,7 +101,34 @@ pub(crate) fn report_input_with(
             ),
         )];
     }
-    for l in &post.report.layers {
+    layer_rows(&mut input, &post.report.layers);
+    fabrication(&mut input, &post.design, exported);
+    input.lamp = Some(lamp(&input, exported));
+    input.files = files;
+    input
+}
+
+/// The optimiser's part of the report: the title, the method, the seed, and the optimiser's
+/// `(iterations, seconds, log)`.
+fn optimiser_rows(
+    input: &mut ReportInput,
+    title: &str,
+    method: Option<String>,
+    seed: Option<u64>,
+    (iterations, seconds, log): (usize, f64, &super::ConvergenceLog),
+) {
+    input.title = title.to_string();
+    input.method = method;
+    input.seed = seed;
+    input.iterations = Some(iterations as u64);
+    input.seconds = Some(round3(seconds));
+    input.convergence = log.steps.iter().map(ConvergencePoint::from).collect();
+}
+
+/// Post-processing's row per layer: cells filled, pieces joined (with their path cells) and
+/// removed (searched or, out of time, not).
+fn layer_rows(input: &mut ReportInput, layers: &[crate::postprocess::LayerReport]) {
+    for l in layers {
         input.postprocess.push((
             format!("layer {} (z {} mm)", l.layer, l.z),
             format!(
@@ -117,14 +136,10 @@ pub(crate) fn report_input_with(
                 l.indecisive_filled,
                 l.joined.len(),
                 l.joined.iter().map(|j| j.path_cells).sum::<usize>(),
-                l.removed.len()
+                l.removed.len() + l.removed_unsearched
             ),
         ));
     }
-    fabrication(&mut input, &post.design, exported);
-    input.lamp = Some(lamp(&input, exported));
-    input.files = files;
-    input
 }
 
 /// The fabrication rows, the LEGO parts, the film sheet and the "Build it" section, from the
@@ -264,21 +279,14 @@ pub(crate) fn lighting_report_input(
     let design = &post.design;
     let scene = &design.design.scene;
     let mut input = ReportInput::for_layers(scene, &post.images.layers);
-    input.title = title.to_string();
     let prov = &optimized.design.design.provenance;
-    input.method = prov
+    let method = prov
         .get("method")
         .and_then(|m| m.as_str())
         .map(String::from);
-    input.seed = prov.get("seed").and_then(|v| v.as_u64());
-    input.iterations = Some(optimized.iterations as u64);
-    input.seconds = Some(round3(optimized.seconds));
-    input.convergence = optimized
-        .log
-        .steps
-        .iter()
-        .map(ConvergencePoint::from)
-        .collect();
+    let seed = prov.get("seed").and_then(|v| v.as_u64());
+    let run = (optimized.iterations, optimized.seconds, &optimized.log);
+    optimiser_rows(&mut input, title, method, seed, run);
     let groups = scene.groups();
     let plan = &exported.leds;
     for (l, m) in post.images.metrics.iter().enumerate() {
@@ -356,18 +364,7 @@ pub(crate) fn lighting_report_input(
         "joins and removals weighed by".into(),
         "the exact change of the error summed over every lighting and channel".into(),
     ));
-    for l in &r.layers {
-        input.postprocess.push((
-            format!("layer {} (z {} mm)", l.layer, l.z),
-            format!(
-                "{} indecisive cells filled, {} pieces joined ({} path cells), {} removed",
-                l.indecisive_filled,
-                l.joined.len(),
-                l.joined.iter().map(|j| j.path_cells).sum::<usize>(),
-                l.removed.len() + l.removed_unsearched
-            ),
-        ));
-    }
+    layer_rows(&mut input, &r.layers);
     input.tolerance.clear();
     fabrication(&mut input, &design.design, exported);
     let shadows = &post.images.shadows;

@@ -1,11 +1,13 @@
-//! What `optimize` and `render` are asked, as typed requests: the decisions a command makes
-//! between its flags and a stage — which optimiser or render a scene with light groups takes,
-//! which flags it refuses, how many targets it needs, where each output goes — so that the
-//! command line is flag parsing and these calls, and the decisions have unit tests.
+//! What each command is asked, as typed requests (`OptimizeRequest`, `RenderRequest`,
+//! `ExportRequest`, `PostprocessRequest`, `ToleranceRequest`; `run`'s `RunRequest` builds on the
+//! first): the decisions a command makes between its flags and a stage — which optimiser or
+//! render a scene with light groups takes, which flags it refuses, how many targets it needs,
+//! where each output goes — so that the command line is flag parsing and these calls, and the
+//! decisions have unit tests.
 //!
-//! [`OptimizeRequest::prepare`], [`RenderRequest::read`] and [`read_design_into`] check the
-//! outputs and read the inputs (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]); nothing else here
-//! reads a file, and nothing writes one.
+//! Each request's `prepare` ([`RenderRequest::read`]) checks the outputs, reads the inputs
+//! (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]) and estimates the work,
+//! returning the estimate's warning; nothing else here reads a file, and nothing writes one.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -52,7 +54,7 @@ pub fn estimate_scene(scene: &Scene, work: Work) -> Estimate {
 /// optimiser of a scene with light groups does not take: it is the exact method on binary
 /// layers at the default effort, measuring linear error, with no importance, given layers or
 /// flattening. `optimize` and `run` refuse it.
-pub fn refused_with_groups(
+pub(crate) fn refused_with_groups(
     files: &ProblemFiles,
     options: &OptimizeOptions,
     error_space: Option<ErrorSpace>,
@@ -81,7 +83,11 @@ pub fn refused_with_groups(
 /// What `export` and `postprocess` do before any work: check the output folder `out` (`-o`)
 /// against the design at `path` and the `others` files read with it (`export --film-curve`),
 /// then read the design, so that a refused output reads nothing.
-pub fn read_design_into(path: &Path, others: &[PathBuf], out: &Path) -> Result<Design, InputError> {
+pub(crate) fn read_design_into(
+    path: &Path,
+    others: &[PathBuf],
+    out: &Path,
+) -> Result<Design, InputError> {
     let mut inputs = input_files(path);
     inputs.extend_from_slice(others);
     check_output_dir("-o", out, &inputs)?;
@@ -314,7 +320,7 @@ impl OptimizeRequest {
 
     /// The first flag given that the optimiser of a scene with light groups does not take
     /// ([`refused_with_groups`]).
-    pub fn refused_with_groups(&self) -> Option<&'static str> {
+    pub(crate) fn refused_with_groups(&self) -> Option<&'static str> {
         refused_with_groups(&self.files, &self.options, self.error_space)
     }
 }
@@ -372,7 +378,7 @@ pub struct RenderOutput {
 }
 
 /// Lighting `l`'s image for the output `-o STEM.png`: `STEM-NN.png` beside it.
-pub fn lighting_output(output: &Path, l: usize) -> PathBuf {
+pub(crate) fn lighting_output(output: &Path, l: usize) -> PathBuf {
     let stem = output
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -496,132 +502,4 @@ fn blank_targets(design: Design) -> LightingDesign {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn request() -> OptimizeRequest {
-        OptimizeRequest {
-            files: ProblemFiles {
-                preset: "lego-lamp-halves".into(),
-                ..ProblemFiles::default()
-            },
-            targets: Vec::new(),
-            output: PathBuf::from("out"),
-            options: OptimizeOptions::default(),
-            error_space: None,
-        }
-    }
-
-    #[test]
-    fn error_space_follows_the_method() {
-        assert_eq!(default_error_space(Method::Exact), ErrorSpace::Srgb);
-        assert_eq!(default_error_space(Method::Paper), ErrorSpace::Linear);
-    }
-
-    #[test]
-    fn groups_refuse_the_single_image_flags_in_order() {
-        let r = request();
-        assert_eq!(r.refused_with_groups(), None);
-        let mut r2 = r.clone();
-        r2.error_space = Some(ErrorSpace::Linear);
-        assert_eq!(r2.refused_with_groups(), None, "linear is what it measures");
-        r2.error_space = Some(ErrorSpace::Srgb);
-        assert_eq!(
-            r2.refused_with_groups(),
-            Some("--error-space (its optimiser measures linear error)")
-        );
-        r2.files.edges = true;
-        assert_eq!(r2.refused_with_groups(), Some("--edges"), "the first given");
-        let mut r3 = r.clone();
-        r3.options.exact.effort = Effort::Best;
-        assert_eq!(r3.refused_with_groups(), Some("--effort"));
-        let mut r4 = r;
-        r4.options.method = Method::Paper;
-        r4.files.flatten = true;
-        assert_eq!(r4.refused_with_groups(), Some("--method paper"));
-    }
-
-    #[test]
-    fn a_single_lighting_scene_takes_exactly_one_target() {
-        let mut r = request();
-        r.files.preset = "small".into();
-        r.targets = vec!["a.png".into(), "b.png".into()];
-        let e = r.prepare().unwrap_err().to_string();
-        assert!(e.starts_with("--target: the scene has one lighting"), "{e}");
-        assert!(e.contains("not 2"), "{e}");
-    }
-
-    #[test]
-    fn a_groups_scene_refuses_before_reading_anything() {
-        let mut r = request();
-        r.files.edges = true;
-        r.targets = vec!["missing.png".into()];
-        let e = r.prepare().unwrap_err().to_string();
-        assert!(e.starts_with("--edges: not available"), "{e}");
-    }
-
-    #[test]
-    fn lightings_are_written_beside_the_output() {
-        let p = lighting_output(Path::new("dir/shadow.png"), 3);
-        assert_eq!(p, PathBuf::from("dir/shadow-03.png"));
-        assert_eq!(
-            lighting_output(Path::new("x.png"), 0),
-            PathBuf::from("x-00.png")
-        );
-    }
-
-    #[test]
-    fn a_groups_design_renders_every_lighting_beside_the_output_and_refuses_other_models() {
-        let scene = crate::scene::preset("lego-lamp-halves").unwrap();
-        let layers = crate::testkit::layers_from(&scene, crate::testkit::comb);
-        let design = crate::testkit::design(scene.clone(), layers);
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("d");
-        let renderer = crate::render::Renderer::new(&scene);
-        design.to_files(&renderer).commit(&dir).unwrap();
-        let mut request = RenderRequest {
-            files: RenderFiles {
-                design: Some(dir),
-                ..RenderFiles::default()
-            },
-            output: tmp.path().join("s.png"),
-            model: Model::Ideal,
-            cumulative: None,
-            halftone: None,
-            lights: LightsChoice::Model,
-        };
-        let e = request.read().unwrap_err().to_string();
-        assert!(e.contains("only its physical image per lighting"), "{e}");
-        request.model = Model::Physical;
-        let (input, _) = request.read().unwrap();
-        assert!(matches!(
-            input,
-            RenderInput::Lightings {
-                with_targets: false,
-                ..
-            }
-        ));
-        let out = request.render(&input).unwrap();
-        assert!(out.cumulative.is_none());
-        let n = scene.lighting_count();
-        assert_eq!(out.images.len(), n);
-        for (l, image) in out.images.iter().enumerate() {
-            assert_eq!(image.path, tmp.path().join(format!("s-{l:02}.png")));
-            assert_eq!(
-                image.text,
-                format!("lighting {l}: {}\n", image.path.display())
-            );
-        }
-    }
-
-    #[test]
-    fn blank_targets_are_one_per_lighting_coloured_where_the_lighting_is() {
-        let scene = crate::scene::preset("lego-lamp-rgb3").unwrap();
-        let d = blank_targets(Design::binary(scene.clone(), Vec::new(), None));
-        assert_eq!(d.targets.len(), scene.lighting_count());
-        for (l, t) in d.targets.iter().enumerate() {
-            assert_eq!(t.colour, is_colour_lighting(&scene, l));
-            assert_eq!(t.encoded.len(), scene.pixel_count());
-        }
-    }
-}
+mod tests;

@@ -13,27 +13,13 @@ use std::path::Path;
 use std::process::Output;
 use std::time::Instant;
 
-use softshadow::scene::{Lights, Scene, preset};
+use softshadow::scene::Scene;
 
 use crate::{fixtures, run_in};
 
 /// 1024 point lights, 256² pixels, three 64² layers.
 fn slow_scene() -> Scene {
-    let mut s = preset("small").unwrap();
-    let n = 32;
-    let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
-    s.lights = Lights::Points((0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect());
-    s.screen.pixels = [256, 256];
-    let base = s.layers[0].clone();
-    s.layers = (0..3)
-        .map(|k| {
-            let mut l = base.clone();
-            l.z = 300.0 + 200.0 * k as f64;
-            l.cells = [64, 64];
-            l
-        })
-        .collect();
-    Scene::new(s).expect("a valid scene")
+    softshadow::testkit::points_scene()
 }
 
 fn ok(out: &Output) {

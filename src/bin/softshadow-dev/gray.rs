@@ -30,11 +30,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
 }
 
-fn scene_of(name: &str) -> Result<Scene, String> {
+/// The preset `name` (shared by the tools that take a preset and a picture).
+pub(crate) fn scene_of(name: &str) -> Result<Scene, String> {
     preset(name).ok_or(format!("no preset {name}"))
 }
 
-fn target_of(picture: &str, scene: &Scene) -> Result<Vec<f64>, String> {
+/// `picture` on `scene`'s screen as linear light (values taken as linear).
+pub(crate) fn target_of(picture: &str, scene: &Scene) -> Result<Vec<f64>, String> {
     let bytes = std::fs::read(picture).map_err(|e| format!("{picture}: {e}"))?;
     load_picture(
         &bytes,

@@ -9,10 +9,16 @@
 //! softshadow-dev report-fixture OUT_DIR [ITERATIONS]  a complete report (report_fixture.rs)
 //! softshadow-dev lights samples|truth|compare ...      the light model's figures (lights.rs)
 //! softshadow-dev gray grad|run|ref64 ...               the gray optimiser's figures (gray.rs)
+//! softshadow-dev gray-bench PRESET TARGET.png ...      gray vs binary, docs/gray-film.md (gray_bench.rs)
+//! softshadow-dev greedy-design PRESET TARGET ...       a greedy design to post-process (greedy_design.rs)
+//! softshadow-dev lightings colour|switched ...         docs/colour.md's figures (lightings.rs)
 //! ```
 
 mod bench;
 mod gray;
+mod gray_bench;
+mod greedy_design;
+mod lightings;
 mod lights;
 mod report_fixture;
 mod sheet;
@@ -33,7 +39,10 @@ usage: softshadow-dev COMMAND ...
   lights compare PICTURE PRESET SECONDS                optimise ideal vs real lights, view real
   gray grad PRESET [REPS]                              one gray image and gradient, seconds
   gray run PICTURE PRESET SECONDS [flat|binary] [SEED] one gray run, time to 95 % of the gain
-  gray ref64 PICTURE SECONDS [SEEDS]                   binary vs continuous on the 64² scene";
+  gray ref64 PICTURE SECONDS [SEEDS]                   binary vs continuous on the 64² scene
+  gray-bench PRESET TARGET.png [--seconds S] [--seed N] ...  the gray optimiser vs the binary one
+  greedy-design PRESET TARGET.png PASSES OUT_DIR [SEED] a greedy design (to try post-processing)
+  lightings colour PRESET PICTURE OUT | switched A.png B.png OUT   colour and switched figures";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -42,6 +51,9 @@ fn main() -> ExitCode {
         Some("bench") => bench::run(&args[1..]),
         Some("lights") => lights::run(&args[1..]),
         Some("gray") => gray::run(&args[1..]),
+        Some("gray-bench") => gray_bench::run(&args),
+        Some("greedy-design") => greedy_design::run(&args),
+        Some("lightings") => lightings::run(&args[1..]),
         Some("report-fixture") => report_fixture::run(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");

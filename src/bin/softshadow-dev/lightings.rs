@@ -2,8 +2,8 @@
 //! images against the single-image optimum, each side by side on this machine.
 //!
 //! ```text
-//! cargo run --release --example lightings -- colour PRESET PICTURE OUT_DIR
-//! cargo run --release --example lightings -- switched A.png B.png OUT_DIR
+//! softshadow-dev lightings colour PRESET PICTURE OUT_DIR
+//! softshadow-dev lightings switched A.png B.png OUT_DIR
 //! ```
 //!
 //! `colour`: the colour design (every group's colour, the colour target) and the gray design
@@ -177,8 +177,7 @@ fn switched(a: &Path, b: &Path, out: &Path) {
     println!("switched: {sw_s:.1} s for both lightings");
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+pub fn run(args: &[String]) -> Result<(), String> {
     match args
         .iter()
         .map(String::as_str)
@@ -188,8 +187,11 @@ fn main() {
         ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
         ["switched", a, b, out] => switched(Path::new(a), Path::new(b), Path::new(out)),
         _ => {
-            eprintln!("usage: lightings colour PRESET PICTURE OUT | switched A.png B.png OUT");
-            std::process::exit(2);
+            return Err(
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT"
+                    .into(),
+            );
         }
     }
+    Ok(())
 }

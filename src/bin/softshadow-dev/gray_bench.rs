@@ -2,7 +2,7 @@
 //! physical PSNR and SSIM of each (same build, same τ_min) and the gray run's PSNR over time, for
 //! docs/gray-film.md's tables.
 //!
-//! `cargo run --release --example gray_bench -- PRESET TARGET.png [--seconds S] [--seed N]
+//! `softshadow-dev gray-bench PRESET TARGET.png [--seconds S] [--seed N]
 //!  [--algorithm lbfgs|projected|multiplicative] [--start binary|flat] [--tolerance T]
 //!  [--no-binary] [--flat] [--trace]`
 //!
@@ -13,19 +13,17 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use softshadow::LayerGrid;
 use softshadow::design::Design;
 use softshadow::optimize::exact::{self, ExactOptions};
 use softshadow::optimize::gray::{self, Algorithm, GrayOptions, Start};
 use softshadow::optimize::{Control, Problem};
 use softshadow::render::Renderer;
-use softshadow::scene::preset;
-use softshadow::{LayerGrid, imageio};
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
+/// `args[0]` is the command's name, as `argv[0]` was the example's.
+pub fn run(args: &[String]) -> Result<(), String> {
     if args.len() < 3 {
-        eprintln!("usage: gray_bench PRESET TARGET.png [flags]");
-        std::process::exit(2);
+        return Err("usage: softshadow-dev gray-bench PRESET TARGET.png [flags]".into());
     }
     let flag = |name: &str| {
         args.iter()
@@ -33,17 +31,8 @@ fn main() {
             .map(|i| args[i + 1].clone())
     };
     let has = |name: &str| args.iter().any(|a| a == name);
-    let scene = preset(&args[1]).expect("a preset name");
-    let bytes = std::fs::read(&args[2]).expect("target readable");
-    let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = imageio::load_picture(
-        &bytes,
-        scene.screen.pixels,
-        aspect,
-        softshadow::colour::Transfer::Gamma(1.0),
-        &args[2],
-    )
-    .expect("target decodes");
+    let scene = super::gray::scene_of(&args[1])?;
+    let target = super::gray::target_of(&args[2], &scene)?;
     let seed: u64 = flag("--seed").map_or(1, |s| s.parse().unwrap());
     let seconds: Option<f64> = flag("--seconds").map(|s| s.parse().unwrap());
     let control = Control {
@@ -129,4 +118,5 @@ fn main() {
             println!("trace {s:.2} {p:.3}");
         }
     }
+    Ok(())
 }

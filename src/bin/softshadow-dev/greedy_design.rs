@@ -2,7 +2,7 @@
 //! the real optimisers land: single-cell flips that lower the exact physical error, in a seeded
 //! random order, for a few passes. Not an optimiser to use: it stops in the first local minimum.
 //!
-//! `cargo run --release --example greedy_design -- PRESET TARGET.png PASSES OUT_DIR [SEED]`
+//! `softshadow-dev greedy-design PRESET TARGET.png PASSES OUT_DIR [SEED]`
 
 use std::path::Path;
 
@@ -10,26 +10,17 @@ use serde_json::{Map, json};
 use softshadow::design::Design;
 use softshadow::render::Engine;
 use softshadow::rng::Rng;
-use softshadow::scene::preset;
-use softshadow::{LayerGrid, Renderer, imageio};
+use softshadow::{LayerGrid, Renderer};
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
+/// `args[0]` is the command's name, as `argv[0]` was the example's.
+pub fn run(args: &[String]) -> Result<(), String> {
     if args.len() < 5 {
-        eprintln!("usage: greedy_design PRESET TARGET.png PASSES OUT_DIR [SEED]");
-        std::process::exit(2);
+        return Err(
+            "usage: softshadow-dev greedy-design PRESET TARGET.png PASSES OUT_DIR [SEED]".into(),
+        );
     }
-    let scene = preset(&args[1]).expect("a preset name");
-    let bytes = std::fs::read(&args[2]).expect("target readable");
-    let aspect = scene.screen.size[0] / scene.screen.size[1];
-    let target = imageio::load_picture(
-        &bytes,
-        scene.screen.pixels,
-        aspect,
-        softshadow::colour::Transfer::Gamma(1.0),
-        &args[2],
-    )
-    .expect("target decodes");
+    let scene = super::gray::scene_of(&args[1])?;
+    let target = super::gray::target_of(&args[2], &scene)?;
     let passes: usize = args[3].parse().expect("PASSES is a number");
     let seed: u64 = args
         .get(5)
@@ -80,4 +71,5 @@ fn main() {
         .to_files(&renderer)
         .commit(Path::new(&args[4]))
         .expect("design written");
+    Ok(())
 }
