@@ -282,10 +282,7 @@ pub fn run(
     control: &Control,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Run, RunError> {
-    progress(Progress::Stage {
-        number: 1,
-        name: "optimize",
-    });
+    stage(progress, 1, "optimize");
     // The time limit covers the whole run: the optimiser keeps what the later stages need —
     // post-processing's engine and indecisive test (about two renders), its images and the
     // report's tolerance section — and post-processing keeps the last. The final design is
@@ -349,10 +346,7 @@ pub fn run(
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
-    progress(Progress::Stage {
-        number: 2,
-        name: "post-process",
-    });
+    stage(progress, 2, "post-process");
     let postprocessed = postprocess_on(
         &optimized.design,
         &options.postprocess,
@@ -363,10 +357,7 @@ pub fn run(
     .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
-    progress(Progress::Stage {
-        number: 3,
-        name: "export",
-    });
+    stage(progress, 3, "export");
     let exported = export_with(
         &postprocessed.design,
         &options.export,
@@ -374,10 +365,7 @@ pub fn run(
     )?;
     files.merge("export", exported.files.clone());
 
-    progress(Progress::Stage {
-        number: 4,
-        name: "report",
-    });
+    stage(progress, 4, "report");
     let page = crate::report::html(&report_input_with(
         &options.title,
         &optimized,
@@ -394,6 +382,11 @@ pub fn run(
         exported,
         files,
     })
+}
+
+/// Tell `progress` that stage `number` of 4, `name`, starts.
+fn stage(progress: &mut dyn FnMut(Progress), number: usize, name: &'static str) {
+    progress(Progress::Stage { number, name });
 }
 
 /// An image of `engine` on `scene` (its light sums `lit`) as a renderer's [`Shadow`]: the same
