@@ -179,8 +179,9 @@ pub struct PreparedRun {
 /// A finished run, plain or with light groups.
 #[derive(Debug, Clone)]
 pub enum Finished {
-    Single(Run),
-    Lightings(LightingRun),
+    // Boxed, both: each is a few kilobytes of typed results.
+    Single(Box<Run>),
+    Lightings(Box<LightingRun>),
 }
 
 impl Finished {
@@ -236,11 +237,11 @@ impl RunRequest {
         let options = &prepared.options;
         Ok(match prepared.inputs {
             Prepared::Single(problem) => {
-                Finished::Single(run(&problem, options, control, progress)?)
+                Finished::Single(Box::new(run(&problem, options, control, progress)?))
             }
-            Prepared::Lightings(scene, targets) => Finished::Lightings(super::lighting::run(
-                &scene, targets, options, control, progress,
-            )?),
+            Prepared::Lightings(scene, targets) => Finished::Lightings(Box::new(
+                super::lighting::run(&scene, targets, options, control, progress)?,
+            )),
         })
     }
 
