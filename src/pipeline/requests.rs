@@ -1,26 +1,32 @@
-//! What `optimize` and `render` are asked, as typed requests: the decisions a command makes
-//! between its flags and a stage — which optimiser or render a scene with light groups takes,
-//! which flags it refuses, how many targets it needs, where each output goes — so that the
-//! command line is flag parsing and these calls, and the decisions have unit tests.
+//! What each command is asked, as typed requests (`OptimizeRequest`, `RenderRequest`,
+//! `ExportRequest`, `PostprocessRequest`, `ToleranceRequest`; `run`'s `RunRequest` builds on the
+//! first): the decisions a command makes between its flags and a stage — which optimiser or
+//! render a scene with light groups takes, which flags it refuses, how many targets it needs,
+//! where each output goes — so that the command line is flag parsing and these calls, and the
+//! decisions have unit tests.
 //!
-//! [`OptimizeRequest::prepare`], [`RenderRequest::read`] and [`read_design_into`] check the
-//! outputs and read the inputs (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]); nothing else here
-//! reads a file, and nothing writes one.
+//! Each request's `prepare` ([`RenderRequest::read`]) checks the outputs, reads the inputs
+//! (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]) and estimates the work,
+//! returning the estimate's warning; nothing else here reads a file, and nothing writes one.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use crate::atomic::FileSet;
 use crate::colour::Transfer;
 use crate::design::{
-    Design, LightingDesign, LightingTarget, input_files, read_design, read_lighting_design,
+    Design, LightingDesign, LightingTarget, input_files, lighting_design_of, read_design,
 };
-use crate::input::{InputError, check_output_dir, check_output_file};
+use crate::input::{InputError, check_output_dir, check_output_file, read_film_curve};
 use crate::optimize::lighting::LightingOptions;
 use crate::optimize::{Control, Problem, Step};
+use crate::postprocess::{PostError, PostOptions};
 use crate::scene::Scene;
+use crate::tolerance::ToleranceOptions;
 
 use super::estimate::{Estimate, Work, estimate};
-use super::inputs::{ProblemFiles, RenderFiles};
+use super::export::ExportSettings;
+use super::inputs::{ProblemFiles, RenderFiles, read_design_with_target};
 use super::lighting::{self, is_colour_lighting};
 use super::method::{Effort, ErrorSpace, Layers, LightsChoice, Method};
 use super::optimize::OptimizeOptions;
@@ -48,7 +54,7 @@ pub fn estimate_scene(scene: &Scene, work: Work) -> Estimate {
 /// optimiser of a scene with light groups does not take: it is the exact method on binary
 /// layers at the default effort, measuring linear error, with no importance, given layers or
 /// flattening. `optimize` and `run` refuse it.
-pub fn refused_with_groups(
+pub(crate) fn refused_with_groups(
     files: &ProblemFiles,
     options: &OptimizeOptions,
     error_space: Option<ErrorSpace>,
@@ -77,11 +83,134 @@ pub fn refused_with_groups(
 /// What `export` and `postprocess` do before any work: check the output folder `out` (`-o`)
 /// against the design at `path` and the `others` files read with it (`export --film-curve`),
 /// then read the design, so that a refused output reads nothing.
-pub fn read_design_into(path: &Path, others: &[PathBuf], out: &Path) -> Result<Design, InputError> {
+pub(crate) fn read_design_into(
+    path: &Path,
+    others: &[PathBuf],
+    out: &Path,
+) -> Result<Design, InputError> {
     let mut inputs = input_files(path);
     inputs.extend_from_slice(others);
     check_output_dir("-o", out, &inputs)?;
     Ok(read_design(path)?)
+}
+
+/// What `export` is asked: the design (a folder or its `design.json`), the output folder, the
+/// film's measured tone curve (`--film-curve`, a CSV file) and the settings.
+#[derive(Debug, Clone)]
+pub struct ExportRequest {
+    pub design: PathBuf,
+    pub output: PathBuf,
+    pub film_curve: Option<PathBuf>,
+    pub settings: ExportSettings,
+}
+
+impl ExportRequest {
+    /// Check the output, read the design, estimate the work (a full render, the export's
+    /// shadow, and the meshes: the renderer's estimate bounds it) and read the tone curve.
+    /// Returns the design, the settings with the curve, and the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(Design, ExportSettings, Option<String>), InputError> {
+        let design = read_design_into(&self.design, self.film_curve.as_slice(), &self.output)?;
+        let warning = estimate_scene(&design.scene, Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        let mut settings = self.settings.clone();
+        settings.options.film_curve = self
+            .film_curve
+            .as_deref()
+            .map(read_film_curve)
+            .transpose()?;
+        Ok((design, settings, warning))
+    }
+}
+
+/// What `tolerance` is asked: the design (it must have a target), where to write the figures
+/// as JSON (`-o`, optional) and how far each part is moved.
+#[derive(Debug, Clone)]
+pub struct ToleranceRequest {
+    pub design: PathBuf,
+    pub output: Option<PathBuf>,
+    pub options: ToleranceOptions,
+}
+
+impl ToleranceRequest {
+    /// Check the options and the output, read the design and its target
+    /// ([`read_design_with_target`]) and estimate the work (renders one at a time, each the
+    /// renderer's work). Returns them with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(Design, Vec<f64>, Option<String>), InputError> {
+        self.options.check().map_err(InputError::Refused)?;
+        if let Some(p) = &self.output {
+            check_output_file("-o", p, &input_files(&self.design))?;
+        }
+        let (design, target) = read_design_with_target(&self.design)?;
+        let warning = estimate_scene(&design.scene, Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        Ok((design, target, warning))
+    }
+}
+
+/// What `postprocess` is asked: the design (a folder or its `design.json`), the output folder,
+/// the options and `--time-limit` in seconds as given.
+#[derive(Debug, Clone)]
+pub struct PostprocessRequest {
+    pub design: PathBuf,
+    pub output: PathBuf,
+    pub options: PostOptions,
+    pub time_limit: Option<f64>,
+}
+
+/// A [`PostprocessRequest`] checked and read: the design (with every lighting's target for a
+/// scene with light groups) and the time limit.
+#[derive(Debug, Clone)]
+pub enum PostInput {
+    Single(Design, Option<Duration>),
+    Lightings(LightingDesign, Option<Duration>),
+}
+
+impl PostprocessRequest {
+    /// Check the options, the time limit and the output, read the design once (a scene with
+    /// light groups: with one target per lighting, else refused) and estimate the work.
+    /// Returns it with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(PostInput, Option<String>), InputError> {
+        let refuse = InputError::Refused;
+        self.options.check().map_err(|e| refuse(e.to_string()))?;
+        let limit = super::time_limit(self.time_limit)?;
+        let design = read_design_into(&self.design, &[], &self.output)?;
+        let groups = design.scene.has_groups();
+        if groups && !design.is_lighting() {
+            return Err(refuse(format!(
+                "{}: a scene with light groups but no target per lighting (not a {} design): optimise it with `softshadow optimize`, one --target per lighting",
+                self.design.display(),
+                crate::design::FORMAT_V4
+            )));
+        }
+        let warning = estimate_scene(&design.scene, Work::Postprocess)
+            .checked()
+            .map_err(refuse)?;
+        let input = if groups {
+            PostInput::Lightings(lighting_design_of(design, &self.design)?, limit)
+        } else {
+            PostInput::Single(design, limit)
+        };
+        Ok((input, warning))
+    }
+
+    /// Post-process `input` ([`postprocess_within`](super::postprocess_within), or on the error
+    /// over every lighting and channel for a scene with light groups): the output design
+    /// folder's files and the summary for people.
+    pub fn postprocess(&self, input: &PostInput) -> Result<(FileSet, String), PostError> {
+        Ok(match input {
+            PostInput::Single(design, limit) => {
+                let done = super::postprocess_within(design, &self.options, *limit)?;
+                (done.files(), super::postprocess_summary(&done.report))
+            }
+            PostInput::Lightings(design, limit) => {
+                let before = design.images();
+                let done = lighting::postprocess(design, &self.options, *limit)?;
+                (done.files(), done.summary(Some(&before)))
+            }
+        })
+    }
 }
 
 /// What `optimize` is asked: the inputs by path (`files.target` unset: the pictures are
@@ -113,34 +242,58 @@ impl OptimizeRequest {
     /// the options and read the one target's problem ([`ProblemFiles::prepare`]).
     /// Returns it with the estimate's warning, if any.
     pub fn prepare(&self) -> Result<(Prepared, Option<String>), InputError> {
+        self.prepare_for(Work::Optimize, |_| Ok(()))
+    }
+
+    /// [`prepare`](Self::prepare) for `work`, `optimize`'s or `run`'s: a run takes no target
+    /// for a plain scene (the embedded default picture), and `check_groups` refuses what a
+    /// scene with light groups does not allow before its work is estimated and its pictures
+    /// read (a run's export settings).
+    pub(crate) fn prepare_for<E: From<InputError>>(
+        &self,
+        work: Work,
+        check_groups: impl FnOnce(&Scene) -> Result<(), E>,
+    ) -> Result<(Prepared, Option<String>), E> {
+        let refuse = |m: String| E::from(InputError::Refused(m));
         let scene = self.files.read_scene()?;
         if scene.has_groups() {
             if let Some(flag) = self.refused_with_groups() {
-                return Err(InputError::Refused(format!(
+                return Err(refuse(format!(
                     "{flag}: not available for a scene with light groups (its optimiser is the exact one on binary layers)"
+                )));
+            }
+            if self.targets.is_empty() {
+                return Err(refuse(format!(
+                    "--target: the scene has {} lightings (light_groups): give one --target picture per lighting, in lighting order",
+                    scene.lighting_count()
                 )));
             }
             let mut inputs = self.targets.clone();
             inputs.extend(self.files.scene.clone());
             check_output_dir("-o", &self.output, &inputs)?;
-            let warning = lighting::estimate(&scene, Work::Optimize)
-                .checked()
-                .map_err(InputError::Refused)?;
+            check_groups(&scene)?;
+            let warning = lighting::estimate(&scene, work).checked().map_err(refuse)?;
             let targets = lighting::read_targets(&scene, &self.targets, self.files.gamma)?;
             return Ok((Prepared::Lightings(scene, targets), warning));
         }
-        let [target] = self.targets.as_slice() else {
-            return Err(InputError::Refused(format!(
-                "--target: the scene has one lighting, so give one --target picture, not {} (a scene with light_groups takes one per lighting)",
-                self.targets.len()
-            )));
+        let target = match (self.targets.as_slice(), work) {
+            ([target], _) => Some(target.clone()),
+            ([], Work::Run) => None,
+            (targets, _) => {
+                // `run` names its targets TARGET or --target alike.
+                let what = if work == Work::Run { "" } else { "--" };
+                return Err(refuse(format!(
+                    "--target: the scene has one lighting, so give one {what}target picture, not {} (a scene with light_groups takes one per lighting)",
+                    targets.len()
+                )));
+            }
         };
-        self.options.check().map_err(InputError::Refused)?;
+        self.options.check().map_err(refuse)?;
         let files = ProblemFiles {
-            target: Some(target.clone()),
+            target,
             ..self.files.clone()
         };
-        let (problem, warning) = files.prepare(&self.output, Work::Optimize, &self.options)?;
+        let (problem, warning) = files.prepare(scene, &self.output, work, &self.options)?;
         Ok((Prepared::Single(problem), warning))
     }
 
@@ -167,7 +320,7 @@ impl OptimizeRequest {
 
     /// The first flag given that the optimiser of a scene with light groups does not take
     /// ([`refused_with_groups`]).
-    pub fn refused_with_groups(&self) -> Option<&'static str> {
+    pub(crate) fn refused_with_groups(&self) -> Option<&'static str> {
         refused_with_groups(&self.files, &self.options, self.error_space)
     }
 }
@@ -225,7 +378,7 @@ pub struct RenderOutput {
 }
 
 /// Lighting `l`'s image for the output `-o STEM.png`: `STEM-NN.png` beside it.
-pub fn lighting_output(output: &Path, l: usize) -> PathBuf {
+pub(crate) fn lighting_output(output: &Path, l: usize) -> PathBuf {
     let stem = output
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -238,7 +391,16 @@ impl RenderRequest {
     /// Check the outputs against the inputs, read the design (the scene without its light
     /// model for `--lights ideal`); for a scene with light groups, refuse what it does not
     /// render, read the design's targets and check every lighting's output.
-    pub fn read(&self) -> Result<RenderInput, InputError> {
+    /// Returns it with the work's estimate's warning, if any (refused over the memory cap).
+    pub fn read(&self) -> Result<(RenderInput, Option<String>), InputError> {
+        let input = self.read_input()?;
+        let warning = estimate_scene(input.scene(), Work::Render)
+            .checked()
+            .map_err(InputError::Refused)?;
+        Ok((input, warning))
+    }
+
+    fn read_input(&self) -> Result<RenderInput, InputError> {
         let inputs = self.files.inputs();
         check_output_file("-o", &self.output, &inputs)?;
         if let Some(dir) = &self.cumulative {
@@ -258,11 +420,8 @@ impl RenderRequest {
         }
         let with_targets = d.is_lighting();
         let design = match (&self.files.design, with_targets) {
-            (Some(path), true) => {
-                let mut ld = read_lighting_design(path)?;
-                ld.design.scene = d.scene;
-                ld
-            }
+            // The design read above (its scene as `--lights` asks), with its targets.
+            (Some(path), true) => lighting_design_of(d, path)?,
             _ => blank_targets(d),
         };
         for l in 0..design.design.scene.lighting_count() {
@@ -343,132 +502,4 @@ fn blank_targets(design: Design) -> LightingDesign {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn request() -> OptimizeRequest {
-        OptimizeRequest {
-            files: ProblemFiles {
-                preset: "lego-lamp-halves".into(),
-                ..ProblemFiles::default()
-            },
-            targets: Vec::new(),
-            output: PathBuf::from("out"),
-            options: OptimizeOptions::default(),
-            error_space: None,
-        }
-    }
-
-    #[test]
-    fn error_space_follows_the_method() {
-        assert_eq!(default_error_space(Method::Exact), ErrorSpace::Srgb);
-        assert_eq!(default_error_space(Method::Paper), ErrorSpace::Linear);
-    }
-
-    #[test]
-    fn groups_refuse_the_single_image_flags_in_order() {
-        let r = request();
-        assert_eq!(r.refused_with_groups(), None);
-        let mut r2 = r.clone();
-        r2.error_space = Some(ErrorSpace::Linear);
-        assert_eq!(r2.refused_with_groups(), None, "linear is what it measures");
-        r2.error_space = Some(ErrorSpace::Srgb);
-        assert_eq!(
-            r2.refused_with_groups(),
-            Some("--error-space (its optimiser measures linear error)")
-        );
-        r2.files.edges = true;
-        assert_eq!(r2.refused_with_groups(), Some("--edges"), "the first given");
-        let mut r3 = r.clone();
-        r3.options.exact.effort = Effort::Best;
-        assert_eq!(r3.refused_with_groups(), Some("--effort"));
-        let mut r4 = r;
-        r4.options.method = Method::Paper;
-        r4.files.flatten = true;
-        assert_eq!(r4.refused_with_groups(), Some("--method paper"));
-    }
-
-    #[test]
-    fn a_single_lighting_scene_takes_exactly_one_target() {
-        let mut r = request();
-        r.files.preset = "small".into();
-        r.targets = vec!["a.png".into(), "b.png".into()];
-        let e = r.prepare().unwrap_err().to_string();
-        assert!(e.starts_with("--target: the scene has one lighting"), "{e}");
-        assert!(e.contains("not 2"), "{e}");
-    }
-
-    #[test]
-    fn a_groups_scene_refuses_before_reading_anything() {
-        let mut r = request();
-        r.files.edges = true;
-        r.targets = vec!["missing.png".into()];
-        let e = r.prepare().unwrap_err().to_string();
-        assert!(e.starts_with("--edges: not available"), "{e}");
-    }
-
-    #[test]
-    fn lightings_are_written_beside_the_output() {
-        let p = lighting_output(Path::new("dir/shadow.png"), 3);
-        assert_eq!(p, PathBuf::from("dir/shadow-03.png"));
-        assert_eq!(
-            lighting_output(Path::new("x.png"), 0),
-            PathBuf::from("x-00.png")
-        );
-    }
-
-    #[test]
-    fn a_groups_design_renders_every_lighting_beside_the_output_and_refuses_other_models() {
-        let scene = crate::scene::preset("lego-lamp-halves").unwrap();
-        let layers = crate::testkit::layers_from(&scene, crate::testkit::comb);
-        let design = crate::testkit::design(scene.clone(), layers);
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("d");
-        let renderer = crate::render::Renderer::new(&scene);
-        design.to_files(&renderer).commit(&dir).unwrap();
-        let mut request = RenderRequest {
-            files: RenderFiles {
-                design: Some(dir),
-                ..RenderFiles::default()
-            },
-            output: tmp.path().join("s.png"),
-            model: Model::Ideal,
-            cumulative: None,
-            halftone: None,
-            lights: LightsChoice::Model,
-        };
-        let e = request.read().unwrap_err().to_string();
-        assert!(e.contains("only its physical image per lighting"), "{e}");
-        request.model = Model::Physical;
-        let input = request.read().unwrap();
-        assert!(matches!(
-            input,
-            RenderInput::Lightings {
-                with_targets: false,
-                ..
-            }
-        ));
-        let out = request.render(&input).unwrap();
-        assert!(out.cumulative.is_none());
-        let n = scene.lighting_count();
-        assert_eq!(out.images.len(), n);
-        for (l, image) in out.images.iter().enumerate() {
-            assert_eq!(image.path, tmp.path().join(format!("s-{l:02}.png")));
-            assert_eq!(
-                image.text,
-                format!("lighting {l}: {}\n", image.path.display())
-            );
-        }
-    }
-
-    #[test]
-    fn blank_targets_are_one_per_lighting_coloured_where_the_lighting_is() {
-        let scene = crate::scene::preset("lego-lamp-rgb3").unwrap();
-        let d = blank_targets(Design::binary(scene.clone(), Vec::new(), None));
-        assert_eq!(d.targets.len(), scene.lighting_count());
-        for (l, t) in d.targets.iter().enumerate() {
-            assert_eq!(t.colour, is_colour_lighting(&scene, l));
-            assert_eq!(t.encoded.len(), scene.pixel_count());
-        }
-    }
-}
+mod tests;

@@ -7,8 +7,14 @@ use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::report::file_links;
 
+use crate::input::InputError;
+
 use super::budget::Budget;
+use super::estimate::Work;
 use super::estimate::{finish_renders, finish_seconds};
+use super::inputs::ProblemFiles;
+use super::lighting::LightingRun;
+use super::requests::{OptimizeRequest, Prepared};
 use crate::render::{Engine, Renderer, Shadow};
 
 use super::export::{ExportSettings, Exported, export_with};
@@ -19,7 +25,7 @@ use super::report::{report_input_with, tolerance_renders};
 /// What each part of a run folder holds, in the order a summary lists them (paths padded to
 /// one column).
 #[rustfmt::skip]
-pub const RUN_OUTPUTS: [(&str, &str); 9] = [
+const RUN_OUTPUTS: [(&str, &str); 9] = [
     ("report.html        ", "the report: target, shadow, layers, metrics, fabrication"),
     ("optimize/          ", "the optimised design (design.json, layers, shadow, convergence)"),
     ("postprocess/       ", "the fabrication-ready design and postprocess.json"),
@@ -32,7 +38,7 @@ pub const RUN_OUTPUTS: [(&str, &str); 9] = [
 ];
 
 /// The parts of a run folder that a run with (`stl`) or without STL files (film) writes.
-pub fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
+pub(crate) fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
     RUN_OUTPUTS
         .iter()
         .filter(|(path, _)| {
@@ -81,6 +87,9 @@ pub enum Progress<'a> {
 /// Why a run stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// [`RunRequest::prepare`]: an input or flag refused.
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// Post-processing refused the optimised design (kept as the message, not a source, so a
     /// chain printer does not repeat it).
     #[error("post-processing: {0}")]
@@ -97,7 +106,7 @@ pub enum RunError {
 
 /// Refuse a run whose optimiser or export the scene does not allow, before any work (rather
 /// than after optimising).
-pub fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<(), RunError> {
+pub(crate) fn check_run(scene: &crate::scene::Scene, options: &RunOptions) -> Result<(), RunError> {
     options
         .optimize
         .check_scene(scene)
@@ -151,6 +160,124 @@ impl Run {
     }
 }
 
+/// What `softshadow run` is asked: the optimiser's request (its `targets` may be empty for a
+/// plain scene: the embedded default picture), the export's settings, and whether a time limit
+/// was given (without one, [`ProblemFiles::run_default_limit`] caps the optimiser). The command
+/// line fills it, and [`prepare`](Self::prepare) and [`run`](Self::run) make the run, a plain
+/// one or one with light groups.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    pub optimize: OptimizeRequest,
+    pub export: ExportSettings,
+    pub limited: bool,
+}
+
+/// A [`RunRequest`] checked and read: its inputs and every stage's settings.
+#[derive(Debug)]
+pub struct PreparedRun {
+    pub inputs: Prepared,
+    pub options: RunOptions,
+}
+
+/// A finished run, plain or with light groups.
+#[derive(Debug, Clone)]
+pub enum Finished {
+    // Boxed, both: each is a few kilobytes of typed results.
+    Single(Box<Run>),
+    Lightings(Box<LightingRun>),
+}
+
+impl Finished {
+    /// The export stage's result (its warning and summary lines).
+    pub fn exported(&self) -> &Exported {
+        match self {
+            Finished::Single(r) => &r.exported,
+            Finished::Lightings(r) => &r.exported,
+        }
+    }
+
+    /// Every file of the run folder.
+    pub fn files(&self) -> &FileSet {
+        match self {
+            Finished::Single(r) => &r.files,
+            Finished::Lightings(r) => &r.files,
+        }
+    }
+}
+
+impl RunRequest {
+    /// Everything before any work: the flags, the output folder, the scene (a plain one's
+    /// optimiser and export settings, [`check_run`]; a scene with light groups: the flags its
+    /// optimiser refuses, one target per lighting, the export settings), the work's estimate
+    /// and the pictures. Returns the run ready to go, with the estimate's warning if any.
+    pub fn prepare(&self) -> Result<(PreparedRun, Option<String>), RunError> {
+        let request = &self.optimize;
+        request.files.check()?;
+        let (inputs, warning) = request.prepare_for(Work::Run, |scene| {
+            super::export::check(scene, &self.export)
+                .map(drop)
+                .map_err(RunError::Export)
+        })?;
+        let mut options = self.single_files().run_options(
+            request.options.clone(),
+            self.export.clone(),
+            self.limited,
+        );
+        match &inputs {
+            Prepared::Single(problem) => check_run(&problem.scene, &options)?,
+            Prepared::Lightings(..) => options.title = format!("softshadow: {}", self.names(" + ")),
+        }
+        Ok((PreparedRun { inputs, options }, warning))
+    }
+
+    /// Run every stage of `prepared`, reporting to `progress`.
+    pub fn run(
+        &self,
+        prepared: PreparedRun,
+        control: &Control,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<Finished, RunError> {
+        let options = &prepared.options;
+        Ok(match prepared.inputs {
+            Prepared::Single(problem) => {
+                Finished::Single(Box::new(run(&problem, options, control, progress)?))
+            }
+            Prepared::Lightings(scene, targets) => Finished::Lightings(Box::new(
+                super::lighting::run(&scene, targets, options, control, progress)?,
+            )),
+        })
+    }
+
+    /// The lines a finished run prints for people: what was made from which targets in
+    /// `seconds`, its physical quality and where each part of the output folder is.
+    pub fn summary(&self, done: &Finished, seconds: f64) -> Vec<String> {
+        let out = &self.optimize.output;
+        match done {
+            Finished::Single(r) => r.summary(&self.single_files().target_name(), out, seconds),
+            Finished::Lightings(r) => r.summary(&self.names(", "), out, seconds),
+        }
+    }
+
+    /// The inputs of a plain scene's run: its one target, if given, names the run.
+    fn single_files(&self) -> ProblemFiles {
+        ProblemFiles {
+            target: self.optimize.targets.first().cloned(),
+            ..self.optimize.files.clone()
+        }
+    }
+
+    /// The target pictures' paths, joined by `sep`.
+    fn names(&self, sep: &str) -> String {
+        let names: Vec<String> = self
+            .optimize
+            .targets
+            .iter()
+            .map(|t| t.display().to_string())
+            .collect();
+        names.join(sep)
+    }
+}
+
 /// Run every stage on `problem`; `control.time_limit` covers the whole run, post-processing
 /// included (`docs/reliability.md`).
 pub fn run(
@@ -159,10 +286,7 @@ pub fn run(
     control: &Control,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Run, RunError> {
-    progress(Progress::Stage {
-        number: 1,
-        name: "optimize",
-    });
+    stage(progress, 1, "optimize");
     // The time limit covers the whole run: the optimiser keeps what the later stages need —
     // post-processing's engine and indecisive test (about two renders), its images and the
     // report's tolerance section — and post-processing keeps the last. The final design is
@@ -234,14 +358,7 @@ pub fn run(
         let d = &searched.design;
         let weights = super::error_space_weights(&problem.target, d.error_space());
         let engine = Engine::new(scene, d.layers.clone(), problem.target.clone(), weights);
-        let [width, height] = scene.screen.pixels;
-        let shadow = Shadow {
-            width,
-            height,
-            lights: scene.light_count(),
-            scale: engine.scale(),
-            lit: engine.lit().to_vec(),
-        };
+        let shadow = engine_shadow(scene, &engine, engine.lit().to_vec());
         let images = d.images_of(&shadow, &[], None);
         (searched.finish(images), Some(engine))
     };
@@ -251,23 +368,11 @@ pub fn run(
     let brightest = engine
         .as_ref()
         .filter(|_| scene.light_model.is_some())
-        .map(|e| {
-            let [width, height] = scene.screen.pixels;
-            Shadow {
-                width,
-                height,
-                lights: scene.light_count(),
-                scale: e.scale(),
-                lit: e.brightest(),
-            }
-        });
+        .map(|e| engine_shadow(scene, e, e.brightest()));
     let mut files = FileSet::new();
     files.merge("optimize", optimized.files());
 
-    progress(Progress::Stage {
-        number: 2,
-        name: "post-process",
-    });
+    stage(progress, 2, "post-process");
     let postprocessed = postprocess_on(
         &optimized.design,
         &options.postprocess,
@@ -279,10 +384,7 @@ pub fn run(
     .map_err(RunError::Postprocess)?;
     files.merge("postprocess", postprocessed.files());
 
-    progress(Progress::Stage {
-        number: 3,
-        name: "export",
-    });
+    stage(progress, 3, "export");
     let exported = export_with(
         &postprocessed.design,
         &options.export,
@@ -290,10 +392,7 @@ pub fn run(
     )?;
     files.merge("export", exported.files.clone());
 
-    progress(Progress::Stage {
-        number: 4,
-        name: "report",
-    });
+    stage(progress, 4, "report");
     let page = crate::report::html(&report_input_with(
         &options.title,
         &optimized,
@@ -312,223 +411,23 @@ pub fn run(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scene::preset;
-    use std::time::Instant;
+/// Tell `progress` that stage `number` of 4, `name`, starts.
+fn stage(progress: &mut dyn FnMut(Progress), number: usize, name: &'static str) {
+    progress(Progress::Stage { number, name });
+}
 
-    /// The scales of `scripts/time_limits.sh` (and two film presets), as scenes.
-    fn scales() -> Vec<(&'static str, crate::scene::Scene)> {
-        let mut x2 = preset("paper-fig10").unwrap();
-        x2.screen.pixels = x2.screen.pixels.map(|v| 2 * v);
-        for l in &mut x2.layers {
-            l.cells = l.cells.map(|v| 2 * v);
-        }
-        let mut points = preset("small").unwrap();
-        let n = 32;
-        let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
-        points.lights = crate::scene::Lights::Points(
-            (0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect(),
-        );
-        points.screen.pixels = [256, 256];
-        let base = points.layers[0].clone();
-        points.layers = (0..3)
-            .map(|k| {
-                let mut l = base.clone();
-                l.z = 300.0 + 200.0 * k as f64;
-                l.cells = [64, 64];
-                l
-            })
-            .collect();
-        let mut out: Vec<_> = [
-            "small",
-            "lego-lamp",
-            "paper-fig10",
-            "paper-fig10-film",
-            "lego-lamp-film",
-        ]
-        .into_iter()
-        .map(|n| (n, preset(n).unwrap()))
-        .collect();
-        out.push(("fig10x2", crate::scene::Scene::new(x2).unwrap()));
-        out.push(("points", crate::scene::Scene::new(points).unwrap()));
-        out
-    }
-
-    fn small_problem() -> Problem {
-        let scene = preset("small").unwrap();
-        let [w, h] = scene.screen.pixels;
-        let gray: Vec<u8> = (0..w * h).map(|p| (p % w * 255 / w) as u8).collect();
-        let png = crate::imageio::encode_gray_png(w, h, &gray);
-        crate::pipeline::ProblemBuilder::new(scene, &png, "gradient", crate::colour::Transfer::Srgb)
-            .unwrap()
-            .build()
-    }
-
-    #[test]
-    fn a_stopped_run_takes_every_out_of_time_path_and_says_so() {
-        // Ctrl-C before the run: no optimiser step, the optimised design's shadow from
-        // post-processing's engine (no cumulative images), the floating pieces removed without
-        // a search, and the report's tolerance table left out with a line saying why.
-        let problem = small_problem();
-        let control = Control {
-            seed: 1,
-            time_limit: None,
-            stop: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true)),
-        };
-        let done = run(&problem, &RunOptions::default(), &control, &mut |_| {}).unwrap();
-        assert!(done.optimized.images.cumulative.is_empty());
-        assert!(done.postprocessed.report.time_limit_reached);
-        assert!(
-            done.postprocessed
-                .design
-                .layers
-                .iter()
-                .all(crate::postprocess::is_one_piece)
-        );
-        let page = String::from_utf8(done.files.get("report.html").unwrap().to_vec()).unwrap();
-        assert!(
-            page.contains("not measured"),
-            "the page says the table was left out"
-        );
-        // Not stopped, no limit: the table is there.
-        let control = Control {
-            stop: Default::default(),
-            ..control
-        };
-        let done = run(&problem, &RunOptions::default(), &control, &mut |_| {}).unwrap();
-        let page = String::from_utf8(done.files.get("report.html").unwrap().to_vec()).unwrap();
-        assert!(!page.contains("not measured") && page.contains("Build tolerances"));
-        assert!(!done.postprocessed.report.time_limit_reached);
-    }
-
-    #[test]
-    fn a_limit_below_the_fixed_part_warns_and_starts_no_optimiser() {
-        // The export, report and commit are reserved before the optimiser: a limit they use up
-        // alone (small's estimate is about 0.3 s) is announced up front with the figure, and
-        // no optimiser step starts.
-        let problem = small_problem();
-        let f = finish_seconds(&problem.scene);
-        let control = Control {
-            seed: 1,
-            time_limit: Some(std::time::Duration::from_secs_f64(
-                0.5 * (f.export + f.report),
-            )),
-            stop: Default::default(),
-        };
-        let mut warned = Vec::new();
-        let done = run(&problem, &RunOptions::default(), &control, &mut |p| {
-            if let Progress::Warning(w) = p {
-                warned.push(w.to_string());
-            }
-        })
-        .unwrap();
-        assert_eq!(warned.len(), 1, "{warned:?}");
-        assert!(warned[0].contains("fixed part"), "{}", warned[0]);
-        assert_eq!(done.optimized.provenance.iterations, 0);
-        assert!(done.optimized.design.layers == problem.init);
-        // A limit far above the fixed part: no warning.
-        let control = Control {
-            time_limit: Some(std::time::Duration::from_secs(100)),
-            ..control
-        };
-        let mut warned = false;
-        run(&problem, &RunOptions::default(), &control, &mut |p| {
-            warned |= matches!(p, Progress::Warning(_))
-        })
-        .unwrap();
-        assert!(!warned);
-    }
-
-    #[test]
-    #[ignore = "prints the figures `estimate::finish_seconds` is fitted to; run by hand"]
-    fn calibrate_finish_seconds() {
-        let horse =
-            std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/horse.png")).unwrap();
-        let best = |f: &mut dyn FnMut()| {
-            (0..3)
-                .map(|_| {
-                    let t = Instant::now();
-                    f();
-                    t.elapsed().as_secs_f64()
-                })
-                .fold(f64::INFINITY, f64::min)
-        };
-        for (name, scene) in scales() {
-            let problem = crate::pipeline::ProblemBuilder::new(
-                scene.clone(),
-                &horse,
-                "horse",
-                crate::colour::Transfer::Srgb,
-            )
-            .unwrap()
-            .build();
-            let control = Control {
-                seed: 1,
-                time_limit: Some(std::time::Duration::from_secs_f64(0.5)),
-                stop: Default::default(),
-            };
-            let options = RunOptions::default();
-            let done = run(&problem, &options, &control, &mut |_| {}).unwrap();
-            let post = &done.postprocessed;
-            let mut exported = None;
-            let export = best(&mut || {
-                exported =
-                    Some(export_with(&post.design, &options.export, Some(&post.shadow)).unwrap())
-            });
-            let exported = exported.unwrap();
-            let report = best(&mut || {
-                let page = crate::report::html(&report_input_with(
-                    "t",
-                    &done.optimized,
-                    post,
-                    &exported,
-                    file_links(&done.files),
-                    false,
-                    None,
-                ));
-                assert!(!page.is_empty());
-            });
-            let tmp = tempfile::tempdir().unwrap();
-            let commit = best(&mut || done.files.commit(&tmp.path().join("r")).unwrap());
-            let t = Instant::now();
-            let _ = Renderer::new(&scene).physical(&post.design.layers);
-            let render = t.elapsed().as_secs_f64();
-            let cells: usize = scene.layers.iter().map(|l| l.cells[0] * l.cells[1]).sum();
-            let e = finish_seconds(&scene);
-            println!(
-                "{name}: cells {cells} pixels {} export {export:.3} report {report:.3} commit {commit:.3} \
-                 render {render:.3} | estimate export {:.3} report+commit {:.3}",
-                scene.pixel_count(),
-                e.export,
-                e.report
-            );
-        }
-    }
-
-    #[test]
-    fn the_engine_of_a_design_gives_its_render_bit_for_bit() {
-        // A run out of time takes the optimised design's shadow from post-processing's engine
-        // instead of a render: the same tables and kernel, so the same bytes, on every build
-        // model and both paths (grid lights; the points path of `small` with points).
-        let mut points = preset("small").unwrap();
-        points.lights = crate::scene::Lights::Points(points.light_positions());
-        for scene in [
-            preset("small").unwrap(),
-            preset("lego-lamp").unwrap(),
-            preset("paper-fig10-film").unwrap(),
-            points,
-        ] {
-            let mut rng = crate::rng::Rng::new(3);
-            let layers = crate::testkit::random_layers(&mut rng, &scene);
-            let target = vec![0.5; scene.pixel_count()];
-            let engine = Engine::new(&scene, layers.clone(), target, None);
-            let shadow = Renderer::new(&scene).physical(&layers);
-            assert_eq!(engine.lit(), &shadow.lit[..]);
-            assert_eq!(engine.scale(), shadow.scale);
-            // The report's vignette map, too (lego-lamp has a light model).
-            assert_eq!(engine.brightest(), Renderer::new(&scene).brightest().lit);
-        }
+/// An image of `engine` on `scene` (its light sums `lit`) as a renderer's [`Shadow`]: the same
+/// tables and kernel, so the same bytes.
+fn engine_shadow(scene: &crate::scene::Scene, engine: &Engine, lit: Vec<f64>) -> Shadow {
+    let [width, height] = scene.screen.pixels;
+    Shadow {
+        width,
+        height,
+        lights: scene.light_count(),
+        scale: engine.scale(),
+        lit,
     }
 }
+
+#[cfg(test)]
+mod tests;
