@@ -5,6 +5,9 @@
 
 mod lighting;
 
+/// An image of one or three linear channels as a tagged PNG (the design's `shadows/NN.png`).
+pub(crate) use lighting::encode as encode_channels;
+
 pub use lighting::{
     LightingDesign, LightingImages, LightingMetrics, LightingTarget, read_lighting_design,
     shadow_path, target_path,

@@ -14,6 +14,7 @@ use serde::Serialize;
 use crate::grid::LayerGrid;
 use crate::metrics;
 use crate::render::Renderer;
+use crate::render::lighting::{Lightings, Picture};
 use crate::scene::{Lights, Scene};
 
 /// How far each part is moved.
@@ -212,6 +213,25 @@ impl Tolerance {
     }
 }
 
+/// Every displacement in the fixed order of [`Tolerance::displaced`]: per layer z−, z+, x−, x+,
+/// y−, y+; then the light array x−, x+, y−, y+.
+fn moves(scene: &Scene, opts: &ToleranceOptions) -> Vec<(Part, Axis, f64)> {
+    let mut moves = Vec::new();
+    for k in 0..scene.layers.len() {
+        for axis in [Axis::Z, Axis::X, Axis::Y] {
+            for sign in [-1.0, 1.0] {
+                moves.push((Part::Layer(k), axis, sign * opts.layer_mm));
+            }
+        }
+    }
+    for axis in [Axis::X, Axis::Y] {
+        for sign in [-1.0, 1.0] {
+            moves.push((Part::Lights, axis, sign * opts.panel_mm));
+        }
+    }
+    moves
+}
+
 /// How the PSNR of `layers`' shadow against `target` changes when each layer is moved by
 /// ±`layer_mm` in height and sideways, and the light array by ±`panel_mm` sideways, one at a time.
 ///
@@ -232,21 +252,7 @@ pub fn tolerance(
     let nominal = Renderer::new(scene).physical(layers).brightness();
     let nominal_psnr_db = metrics::psnr(&nominal, target);
 
-    let mut moves: Vec<(Part, Axis, f64)> = Vec::new();
-    for k in 0..scene.layers.len() {
-        for axis in [Axis::Z, Axis::X, Axis::Y] {
-            for sign in [-1.0, 1.0] {
-                moves.push((Part::Layer(k), axis, sign * opts.layer_mm));
-            }
-        }
-    }
-    for axis in [Axis::X, Axis::Y] {
-        for sign in [-1.0, 1.0] {
-            moves.push((Part::Lights, axis, sign * opts.panel_mm));
-        }
-    }
-
-    let displaced: Vec<Displaced> = moves
+    let displaced: Vec<Displaced> = moves(scene, opts)
         .into_iter()
         .map(|(part, axis, d)| {
             let row = |psnr: Option<f64>, mean_b: Option<f64>, note: Option<String>| Displaced {
@@ -298,6 +304,194 @@ pub fn tolerance(
         nominal_mean_brightness: mean(&nominal),
         displaced,
         ranking,
+    }
+}
+
+/// One displaced build of a design with light groups, and what each lighting shows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DisplacedLightings {
+    pub part: Part,
+    pub axis: Axis,
+    /// Signed offset in mm along `axis`.
+    pub offset_mm: f64,
+    /// Per lighting, the mean per-channel PSNR of its displaced shadow against its target;
+    /// empty when the displaced scene is not a valid scene (see `note`).
+    pub psnr_db: Vec<f64>,
+    /// Per lighting, `psnr_db` minus its nominal PSNR (negative = worse).
+    pub change_db: Vec<f64>,
+    /// Why the displacement could not be evaluated.
+    pub note: Option<String>,
+}
+
+/// The tolerance report of a design with light groups: [`Tolerance`] with one PSNR per
+/// lighting (the mean over its channels, as the design's metrics give it).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LightingTolerance {
+    pub options: ToleranceOptions,
+    /// Per lighting, the PSNR of the nominal shadow against its target.
+    pub nominal_psnr_db: Vec<f64>,
+    /// Every displacement in the order of [`Tolerance::displaced`].
+    pub displaced: Vec<DisplacedLightings>,
+    /// One entry per part and direction, most sensitive first: the worst change over both
+    /// signs and every lighting.
+    pub ranking: Vec<LightingSensitivity>,
+}
+
+/// [`Sensitivity`] of a design with light groups: the worst change over every lighting, and
+/// each lighting's own.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LightingSensitivity {
+    pub part: Part,
+    pub what: String,
+    pub offset_mm: f64,
+    /// The most negative change of any lighting (0 if none loses).
+    pub worst_change_db: f64,
+    /// Per lighting, its most negative change over both signs (0 if it only improves).
+    pub lighting_change_db: Vec<f64>,
+}
+
+/// Per lighting of `state`, the mean over its channels of the PSNR against its target.
+fn lighting_psnr(state: &Lightings, targets: &[Picture]) -> Vec<f64> {
+    targets
+        .iter()
+        .enumerate()
+        .map(|(l, t)| {
+            let image = state.image(l);
+            let sum: f64 = image
+                .iter()
+                .zip(&t.channels)
+                .map(|(i, c)| metrics::psnr(i, c))
+                .sum();
+            sum / image.len().max(1) as f64
+        })
+        .collect()
+}
+
+/// [`tolerance`] for a scene with light groups: every displacement of [`tolerance`] (a light
+/// group moves with the panel it is part of), each lighting's physical image (the colour sum
+/// of its groups, [`Lightings`]) against its own target (`targets`, one per lighting).
+pub fn tolerance_lightings(
+    scene: &Scene,
+    layers: &[LayerGrid],
+    targets: &[Picture],
+    opts: &ToleranceOptions,
+) -> LightingTolerance {
+    let psnr_of = |s: &Scene| lighting_psnr(&Lightings::new(s, layers.to_vec(), targets, None), targets);
+    let nominal = psnr_of(scene);
+    let displaced: Vec<DisplacedLightings> = moves(scene, opts)
+        .into_iter()
+        .map(|(part, axis, d)| {
+            let (psnr_db, note) = match Scene::new(displaced_scene(scene, part, axis, d)) {
+                Ok(s) => (psnr_of(&s), None),
+                Err(e) => (Vec::new(), Some(e.to_string())),
+            };
+            DisplacedLightings {
+                part,
+                axis,
+                offset_mm: d,
+                change_db: psnr_db.iter().zip(&nominal).map(|(p, n)| p - n).collect(),
+                psnr_db,
+                note,
+            }
+        })
+        .collect();
+    let mut ranking: Vec<LightingSensitivity> = Vec::new();
+    for r in &displaced {
+        let what = match r.axis {
+            Axis::Z => "height",
+            Axis::X | Axis::Y => "sideways",
+        };
+        let s = match ranking
+            .iter_mut()
+            .position(|s| s.part == r.part && s.what == what)
+        {
+            Some(k) => &mut ranking[k],
+            None => {
+                ranking.push(LightingSensitivity {
+                    part: r.part,
+                    what: what.into(),
+                    offset_mm: r.offset_mm.abs(),
+                    worst_change_db: 0.0,
+                    lighting_change_db: vec![0.0; nominal.len()],
+                });
+                ranking.last_mut().expect("just pushed")
+            }
+        };
+        for (w, c) in s.lighting_change_db.iter_mut().zip(&r.change_db) {
+            *w = w.min(*c);
+        }
+        s.worst_change_db = s.lighting_change_db.iter().copied().fold(0.0, f64::min);
+    }
+    ranking.sort_by(|a, b| a.worst_change_db.total_cmp(&b.worst_change_db));
+    LightingTolerance {
+        options: *opts,
+        nominal_psnr_db: nominal,
+        displaced,
+        ranking,
+    }
+}
+
+impl LightingSensitivity {
+    /// Each lighting's worst change, for tables: `L0 −0.20 dB, L1 −0.15 dB`.
+    pub fn per_lighting(&self) -> String {
+        self.lighting_change_db
+            .iter()
+            .enumerate()
+            .map(|(l, c)| format!("L{l} {c:+.2} dB"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+impl LightingTolerance {
+    /// The figures as pretty JSON with a final newline (`tolerance -o T.json`).
+    pub fn to_json(&self) -> Vec<u8> {
+        let mut json = serde_json::to_string_pretty(self).expect("tolerance serialises");
+        json.push('\n');
+        json.into_bytes()
+    }
+
+    /// The table for people: the nominal PSNR per lighting, one row per displacement with each
+    /// lighting's PSNR change, then the ranking.
+    pub fn table(&self) -> String {
+        let mut out = String::from("nominal: PSNR vs each lighting's target:");
+        for (l, p) in self.nominal_psnr_db.iter().enumerate() {
+            out.push_str(&format!(" L{l} {p:.2} dB"));
+        }
+        out.push('\n');
+        out.push_str(&format!("{:<10} {:>4} {:>9}", "part", "axis", "offset"));
+        for l in 0..self.nominal_psnr_db.len() {
+            out.push_str(&format!(" {:>10}", format!("L{l} change")));
+        }
+        out.push('\n');
+        for r in &self.displaced {
+            let axis = match r.axis {
+                Axis::X => "x",
+                Axis::Y => "y",
+                Axis::Z => "z",
+            };
+            out.push_str(&format!("{:<10} {:>4} {:>+6.2} mm", r.part.name(), axis, r.offset_mm));
+            match &r.note {
+                None => r
+                    .change_db
+                    .iter()
+                    .for_each(|c| out.push_str(&format!(" {c:>+7.2} dB"))),
+                Some(n) => out.push_str(&format!("   not evaluated: {n}")),
+            }
+            out.push('\n');
+        }
+        out.push_str("most sensitive first (worst loss over both signs and every lighting):\n");
+        for s in &self.ranking {
+            out.push_str(&format!(
+                "  {:<10} {:<8} ±{:.2} mm: {:+.2} dB ({})\n",
+                s.part.name(),
+                s.what,
+                s.offset_mm,
+                s.worst_change_db,
+                s.per_lighting()
+            ));
+        }
+        out
     }
 }
 
@@ -417,5 +611,42 @@ mod tests {
             .unwrap();
         assert_eq!(r.psnr_db, None);
         assert!(r.note.as_deref().unwrap().contains("layers[2].z"), "{r:?}");
+    }
+
+    #[test]
+    fn a_two_lighting_design_gets_a_figure_per_lighting_equal_to_its_render() {
+        // lego-lamp-halves at a quarter of its pixels, the targets its own two shadows: every
+        // move that changes a lighting's shadow is a loss for that lighting.
+        let mut scene = preset("lego-lamp-halves").unwrap();
+        scene.screen.pixels = [48, 48];
+        let scene = Scene::new(scene).unwrap();
+        let layers = crate::testkit::random_layers_with(&mut crate::rng::Rng::new(4), &scene, 0.4);
+        let blank = vec![Picture::gray(vec![0.0; scene.pixel_count()]); 2];
+        let state = Lightings::new(&scene, layers.clone(), &blank, None);
+        let targets: Vec<Picture> = (0..2)
+            .map(|l| Picture { channels: state.image(l) })
+            .collect();
+        let t = tolerance_lightings(&scene, &layers, &targets, &ToleranceOptions::default());
+        assert_eq!(t.nominal_psnr_db, vec![99.0, 99.0]);
+        assert_eq!(t.displaced.len(), 6 * scene.layers.len() + 4);
+        for r in t.displaced.iter().filter(|r| r.note.is_none()) {
+            assert_eq!(r.change_db.len(), 2, "{r:?}");
+        }
+        // The panel 1 mm along x, rendered by hand: lighting 1's figure.
+        let mut s = scene.clone();
+        if let Lights::Grid(g) = &mut s.lights {
+            g.center[0] += 1.0;
+        }
+        let moved = Lightings::new(&Scene::new(s).unwrap(), layers.clone(), &targets, None);
+        let want = metrics::psnr(&moved.image(1)[0], &targets[1].channels[0]);
+        let r = t
+            .displaced
+            .iter()
+            .find(|r| r.part == Part::Lights && r.axis == Axis::X && r.offset_mm > 0.0)
+            .unwrap();
+        assert_eq!(r.psnr_db[1], want);
+        assert!(r.change_db.iter().all(|c| *c < -10.0), "{r:?}");
+        let table = t.table();
+        assert!(table.contains("L1 change") && table.contains("LED panel"), "{table}");
     }
 }

@@ -1,5 +1,6 @@
 //! `softshadow tolerance`: how the shadow's PSNR changes when each layer, and the LED panel, is
-//! built a little off the scene's position (a table on stdout, optionally the figures as JSON).
+//! built a little off the scene's position (a table on stdout, optionally the figures as JSON);
+//! for a design with light groups, each lighting's PSNR against its own target.
 
 use std::path::PathBuf;
 
@@ -7,8 +8,8 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::design::input_files;
-use softshadow::pipeline::read_design_with_target;
-use softshadow::tolerance::{ToleranceOptions, tolerance};
+use softshadow::pipeline::{ToleranceDesign, Work, read_tolerance_design};
+use softshadow::tolerance::{ToleranceOptions, tolerance, tolerance_lightings};
 
 use softshadow::input::check_output_file;
 
@@ -16,7 +17,7 @@ use super::common::{check_work, say, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// A design folder or its design.json (it must have a target).
+    /// A design folder or its design.json (it must have a target, or one per lighting).
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Also write the figures as JSON here.
@@ -39,13 +40,24 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(p) = &args.output {
         check_output_file("-o", p, &input_files(&args.design))?;
     }
-    let (design, target) = read_design_with_target(&args.design)?;
-    // Renders one at a time, each the renderer's work.
-    check_work(&design.scene, softshadow::pipeline::Work::Render)?;
-    let t = tolerance(&design.scene, &design.layers, &target, &opts);
+    let (json, table) = match read_tolerance_design(&args.design)? {
+        ToleranceDesign::Plain(design, target) => {
+            // Renders one at a time, each the renderer's work.
+            check_work(&design.scene, Work::Render)?;
+            let t = tolerance(&design.scene, &design.layers, &target, &opts);
+            (t.to_json(), t.table())
+        }
+        ToleranceDesign::Lighting(lit) => {
+            // One state of every lighting at a time: the group engines' work.
+            let scene = &lit.design.scene;
+            check_work(scene, Work::Render)?;
+            let t = tolerance_lightings(scene, &lit.design.layers, &lit.pictures(), &opts);
+            (t.to_json(), t.table())
+        }
+    };
     if let Some(p) = &args.output {
-        write_out(p, &t.to_json())?;
+        write_out(p, &json)?;
     }
-    say(t.table().trim_end());
+    say(table.trim_end());
     Ok(())
 }

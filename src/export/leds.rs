@@ -28,8 +28,43 @@ use std::str::FromStr;
 use serde::Serialize;
 
 use super::ExportError;
+use crate::colour::Transfer;
 use crate::design::Png;
+use crate::grid::LayerGrid;
+use crate::render::lighting::{Lightings, Picture};
 use crate::scene::{Lights, Scene};
+
+/// Name of lighting `l`'s own shadow in an export of a scene with light groups.
+pub fn lighting_shadow_name(l: usize) -> String {
+    format!("shadow-L{l}.png")
+}
+
+/// Per lighting of a scene with light groups, its physical shadow (the colour sum of its
+/// groups, [`Lightings`]) as an sRGB-encoded PNG named [`lighting_shadow_name`]: in colour when
+/// one of its groups is coloured (channels unequal), else gray, as the design's own
+/// `shadows/NN.png` of a gray or colour target. The export's `shadow.png` is every light at once.
+pub fn lighting_shadows(scene: &Scene, layers: &[LayerGrid]) -> Vec<(String, Vec<u8>)> {
+    let n = scene.pixel_count();
+    let groups = scene.groups();
+    let pictures: Vec<Picture> = (0..scene.lighting_count())
+        .map(|l| {
+            let coloured = groups
+                .iter()
+                .any(|g| g.lighting == l && (g.colour[0] != g.colour[1] || g.colour[1] != g.colour[2]));
+            Picture {
+                channels: vec![vec![0.0; n]; if coloured { 3 } else { 1 }],
+            }
+        })
+        .collect();
+    let state = Lightings::new(scene, layers.to_vec(), &pictures, None);
+    let [w, h] = scene.screen.pixels;
+    (0..pictures.len())
+        .map(|l| {
+            let png = crate::design::encode_channels(w, h, &state.image(l), Transfer::Srgb);
+            (lighting_shadow_name(l), png.bytes)
+        })
+        .collect()
+}
 
 /// A WS2812B's draw per colour channel at full (255), in mA: 20 mA (Worldsemi WS2812B
 /// datasheet, "LED characteristic" table: 20 mA per R, G, B emitter), 60 mA at full white, so a

@@ -9,8 +9,9 @@
 //! per (sub-slab, cell row, pixel column, 64 light columns); per pixel and per cell a few
 //! numbers; post-processing's search graph 8 edges per cell of the largest layer. Under a light
 //! model every emitter sample is a ray light: `n × n` samples per light make `n` times the
-//! light columns and rows, `n²` times the rays, and add the per-ray weight table (8 bytes per
-//! pixel and ray light, in the tables of each renderer and engine). A scene with light groups
+//! light columns and rows, `n²` times the rays, and add the per-ray weight table in the tables
+//! of each renderer and engine, counted as the engine stores it (`scene::weight_bytes`: by value
+//! class for grid lights, 8 bytes per pixel and ray light for point lights). A scene with light groups
 //! holds one engine per group (each on its own lights) and per lighting and channel an image,
 //! target and residual. It is an
 //! estimate (within a factor of about 2 of the measured peak in `docs/reliability.md`), not a
@@ -100,12 +101,9 @@ fn single(scene: &Scene, work: Work) -> Estimate {
         .iter()
         .map(|l| (l.cells[0] * l.cells[1]) as f64)
         .fold(0.0, f64::max);
-    // The per-ray weights of a light model: one per pixel and ray light, in every table set.
-    let weights = if scene.light_model.is_some() {
-        nx * ny * rays * 8.0
-    } else {
-        0.0
-    };
+    // The per-ray weights of a light model, in every table set, as the engine stores them (by
+    // value class for grid lights, one per pixel and ray light for point lights).
+    let weights = crate::scene::weight_bytes(scene);
     let tables = layers * slabs * (nx * la + ny * lb) * 8.0 + weights;
     let words: f64 = if grid {
         let w = (la / 64.0).ceil();
@@ -294,11 +292,11 @@ mod tests {
         assert!(n > 1.0, "the preset samples its emitters");
         let (r, i) = (estimate(&real, Work::Run), estimate(&ideal, Work::Run));
         assert!((r.ray_tests - n * n * i.ray_tests).abs() < 1e-6 * r.ray_tests);
-        // n times the table columns and rows, plus the weight table.
-        assert!(
-            r.bytes > i.bytes + (96.0 * 96.0 * 256.0 * n * n * 8.0),
-            "{r:?} {i:?}"
-        );
+        // n times the table columns and rows, plus the weight table as the engine stores it:
+        // by value class, far under the dense pixels × rays × 8 bytes (75 MB here).
+        let w = crate::scene::weight_bytes(&real);
+        assert!(w > 0.0 && w < 96.0 * 96.0 * 256.0 * n * n * 8.0 / 10.0, "{w}");
+        assert!(r.bytes > i.bytes + w, "{r:?} {i:?}");
         for name in ["lego-lamp-halves", "lego-lamp-rgb3", "lego-lamp-bayer"] {
             let g = preset(name).unwrap();
             let e = estimate(&g, Work::Run);

@@ -272,6 +272,12 @@ fn export_from(
         "shadow.png",
         imageio::encode_light_png(w, h, &shadow.brightness()),
     );
+    // Light groups: `shadow.png` is every light at once; each lighting's own shadow beside it.
+    if scene.has_groups() && !design.has_gray() {
+        for (name, bytes) in leds::lighting_shadows(&scene, &design.layers) {
+            files.add(name, bytes);
+        }
+    }
     let metrics = design
         .target
         .as_ref()

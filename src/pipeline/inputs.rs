@@ -261,7 +261,38 @@ fn flatten(problem: &mut Problem, transfer: Transfer) {
 /// out; a design without one, or with a gray layer (the study moves binary cells), is refused,
 /// naming it.
 pub fn read_design_with_target(path: &Path) -> Result<(Design, Vec<f64>), InputError> {
-    let mut design = read_design(path)?;
+    with_target(read_design(path)?, path)
+}
+
+/// What `tolerance` compares: a design with its one target, or a design with light groups
+/// with one target per lighting.
+#[derive(Debug, Clone)]
+pub enum ToleranceDesign {
+    Plain(Design, Vec<f64>),
+    Lighting(crate::design::LightingDesign),
+}
+
+/// Read a design for `tolerance`: [`read_design_with_target`], or a design with light groups
+/// and its targets (refused with gray layers, which the study does not model).
+pub fn read_tolerance_design(path: &Path) -> Result<ToleranceDesign, InputError> {
+    let design = read_design(path)?;
+    if !design.is_lighting() {
+        return with_target(design, path).map(|(d, t)| ToleranceDesign::Plain(d, t));
+    }
+    if design.has_gray() {
+        let e = format!(
+            "{}: the design has gray film layers, which the tolerance study does not model (it moves binary cells)",
+            path.display()
+        );
+        return Err(InputError::Refused(e));
+    }
+    Ok(ToleranceDesign::Lighting(
+        crate::design::read_lighting_design(path)?,
+    ))
+}
+
+/// The checks of [`read_design_with_target`] on a design read from `path`.
+fn with_target(mut design: Design, path: &Path) -> Result<(Design, Vec<f64>), InputError> {
     if design.is_lighting() {
         let e = format!(
             "{}: a design with light groups has one target per lighting; the tolerance study compares one image with one target and does not take it yet",

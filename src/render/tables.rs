@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::scene::{Build, Layer, LightModel, Lights, Scene, crossing, grid_light_axes};
+use crate::scene::{Build, Layer, LightModel, Lights, Scene, class_key, crossing, grid_ray_lights};
 
 /// Inclusive range of cell indices, `−1` and `cols` (or `rows`) being the housing.
 pub type Span = (i32, i32);
@@ -173,13 +173,27 @@ pub fn sampled_positions(scene: &Scene) -> Vec<([f64; 3], f64)> {
         None => pos.into_iter().map(|q| (q, 1.0)).collect(),
         Some(m) => {
             let samples = m.samples();
-            pos.iter()
-                .flat_map(|q| {
-                    samples
-                        .iter()
-                        .map(move |s| ([q[0] + s.dx, q[1] + s.dy, q[2]], s.weight))
-                })
-                .collect()
+            let n = m.per_axis();
+            // A grid's light k is light column k % columns and row k / columns, each with
+            // its pattern's offsets (`scene::grid_ray_lights`); a point light is its own
+            // column and row.
+            let columns = match &scene.lights {
+                Lights::Grid(g) => g.count[0],
+                Lights::Points(_) => usize::MAX,
+            };
+            let mut out = Vec::with_capacity(pos.len() * samples.len());
+            for (k, q) in pos.iter().enumerate() {
+                let (a, b) = if columns == usize::MAX {
+                    (k, k)
+                } else {
+                    (k % columns, k / columns)
+                };
+                let (ox, oy) = (m.axis_offsets_of(a), m.axis_offsets_of(b));
+                for (x, s) in samples.iter().enumerate() {
+                    out.push(([q[0] + ox[x % n], q[1] - oy[x / n], q[2]], s.weight));
+                }
+            }
+            out
         }
     }
 }
@@ -207,6 +221,20 @@ pub enum Weights {
         value: Vec<f64>,
     },
     Point(Vec<f64>),
+}
+
+impl Weights {
+    /// The bytes the table holds (its arrays' lengths; `scene::weight_bytes` counts the
+    /// same from the scene alone).
+    pub fn bytes(&self) -> usize {
+        match self {
+            Weights::Grid { row, col, value } => {
+                (row.len() + col.len()) * std::mem::size_of::<u32>()
+                    + value.len() * std::mem::size_of::<f64>()
+            }
+            Weights::Point(w) => w.len() * std::mem::size_of::<f64>(),
+        }
+    }
 }
 
 /// Class index of each key in `keys`, classes numbered in order of first appearance, and the
@@ -270,14 +298,16 @@ fn weights(
         // dx and dy enter the weight only squared, so |dx| (exact) names the same weight.
         let dx: Vec<f64> = (0..nx * na).map(|x| px[x / na] - ax[x % na]).collect();
         let dy: Vec<f64> = (0..ny * nb).map(|x| py[x / nb] - ay[x % nb]).collect();
+        // The keys of `scene::weight_bytes`, which counts this table for the scene's check and
+        // the up-front estimate.
         let (col, col_first) = classes(
             &(0..nx * na)
-                .map(|x| (x % na % n, dx[x].abs().to_bits()))
+                .map(|x| class_key(px, ax, n, x))
                 .collect::<Vec<_>>(),
         );
         let (row, row_first) = classes(
             &(0..ny * nb)
-                .map(|x| (x % nb % n, dy[x].abs().to_bits()))
+                .map(|x| class_key(py, ay, n, x))
                 .collect::<Vec<_>>(),
         );
         let cols = col_first.len();
@@ -324,23 +354,7 @@ impl Tables {
         let lm = scene.light_model;
         let (ax, ay, lz): (Vec<f64>, Vec<f64>, Vec<f64>) = match (&scene.lights, grid) {
             (Lights::Grid(g), true) => {
-                let (lx, ly) = grid_light_axes(g);
-                let (lx, ly) = match &lm {
-                    // Every emitter's samples: light column a·n + s at x_a + o_s, light row
-                    // b·n + s at y_b − o_s (rows run from +y), still one grid.
-                    Some(m) => {
-                        let o = m.axis_offsets();
-                        (
-                            lx.iter()
-                                .flat_map(|&x| o.iter().map(move |&d| x + d))
-                                .collect(),
-                            ly.iter()
-                                .flat_map(|&y| o.iter().map(move |&d| y - d))
-                                .collect(),
-                        )
-                    }
-                    None => (lx, ly),
-                };
+                let (lx, ly) = grid_ray_lights(g, lm.as_ref());
                 let n = lx.len().max(ly.len());
                 (lx, ly, vec![g.z; n])
             }
@@ -425,6 +439,13 @@ impl Tables {
         }
     }
 
+    /// The bytes of the tables: every layer's spans and the weights (the arrays the up-front
+    /// estimate counts as this renderer's or engine's tables).
+    pub fn bytes(&self) -> usize {
+        let spans: usize = self.layers.iter().map(|l| l.col.len() + l.row.len()).sum();
+        spans * std::mem::size_of::<Span>() + self.weights.as_ref().map_or(0, |w| w.bytes())
+    }
+
     /// Sub-slabs per layer.
     pub fn slabs(&self) -> usize {
         self.model.slabs
@@ -433,5 +454,51 @@ impl Tables {
     /// 64-bit words per row of light columns.
     pub fn words(&self) -> usize {
         self.na.div_ceil(64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::{Work, estimate};
+    use crate::scene::{WS2812B, preset, weight_bytes};
+
+    /// `paper-fig10` under the lego-lamp panel's LED model (2 × 2 samples): the dense table
+    /// would be 8 GiB, the class table the engine stores tens of MB.
+    fn fig10_panel() -> Scene {
+        let mut s = preset("paper-fig10").unwrap();
+        s.light_model = Some(WS2812B);
+        Scene::new(s).unwrap()
+    }
+
+    #[test]
+    fn the_scene_counts_the_weight_table_the_engine_stores_exactly() {
+        let mut points = preset("lego-lamp").unwrap();
+        points.screen.pixels = [24, 24];
+        points.lights = Lights::Points(points.light_positions());
+        let points = Scene::new(points).unwrap();
+        for scene in [preset("lego-lamp").unwrap(), preset("lego-lamp-film").unwrap(), fig10_panel(), points] {
+            let t = Tables::new(&scene, Model::of(&scene));
+            let stored = t.weights.as_ref().unwrap().bytes();
+            assert_eq!(weight_bytes(&scene), stored as f64);
+        }
+        assert_eq!(weight_bytes(&preset("small").unwrap()), 0.0);
+    }
+
+    #[test]
+    fn the_estimate_is_within_a_factor_of_the_tables_the_renderer_allocates() {
+        for scene in [preset("lego-lamp").unwrap(), fig10_panel(), preset("paper-fig10").unwrap()] {
+            // A renderer of a built scene holds the built tables and the ideal plane's.
+            let mut actual = Tables::new(&scene, Model::of(&scene)).bytes();
+            if scene.build.is_some() {
+                actual += Tables::new(&scene, Model::IDEAL).bytes();
+            }
+            let est = estimate(&scene, Work::Render).bytes;
+            let ratio = est / actual as f64;
+            eprintln!("{}: estimate {est:.3e} B, tables {actual} B, ratio {ratio:.3}", scene.screen.pixels[0]);
+            // The estimate adds the per-pixel and per-cell arrays and counts the built tables
+            // twice (a little over on the ideal plane's one sub-slab): over, by under 2×.
+            assert!((1.0..2.0).contains(&ratio), "{ratio}");
+        }
     }
 }

@@ -14,7 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{SceneError, invalid};
+use super::{LightGrid, Lights, Scene, SceneError, grid_light_axes, invalid};
 
 /// Per-axis samples of an emitter when the scene does not say: 2 × 2 samples per emitter
 /// against 4 × 4 give images within 45 dB of each other on the `lego-lamp` presets (measured in
@@ -29,8 +29,14 @@ pub const MAX_EMITTER_MM: f64 = 100.0;
 /// exponent is about 182; narrower beams raise `cos θ` to powers that underflow to 0 for any
 /// oblique ray, and a set-up whose brightest pixel is 0 has no brightness at all.
 pub const BEAM_ANGLE_RANGE: (f64, f64) = (10.0, 179.0);
-/// Largest per-ray weight table the engine may hold (f64 per pixel and light sample).
+/// Largest per-ray weight table the engine may hold, as it stores it ([`weight_bytes`]: by
+/// value class for grid lights, one f64 per pixel and light sample for point lights).
 pub const MAX_WEIGHT_BYTES: f64 = 2.0 * (1u64 << 30) as f64;
+/// Largest count of (pixel, ray light) pairs along one axis whose weight classes a scene's
+/// check counts one by one; past it (far beyond every preset: lego-lamp has 3 072,
+/// paper-fig10 at 2 × 2 samples 32 768) each pair is taken as a class of its own, an upper
+/// bound of the table, so that a check stays quick on any scene.
+pub const EXACT_CLASS_PAIRS: usize = 1 << 22;
 /// Sub-points per axis of each sample cell when a disc's coverage is measured.
 pub const COVERAGE_POINTS: usize = 8;
 
@@ -54,6 +60,42 @@ pub struct Emitter {
     /// Samples per axis (n × n per emitter).
     #[serde(default = "default_samples")]
     pub samples: usize,
+    /// Where the samples sit in their strata; absent = at the centres.
+    #[serde(default, skip_serializing_if = "Pattern::is_centred")]
+    pub pattern: Pattern,
+}
+
+/// Where an emitter's `n` samples per axis sit within their strata (the `n` equal parts of the
+/// axis).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pattern {
+    /// At the strata's centres, the same for every light.
+    #[default]
+    Centred,
+    /// Shifted within the strata by an amount of each light column's own (x) and each light
+    /// row's own (y): `frac(k / φ) − ½` of a stratum for light column or row `k` (the golden
+    /// ratio's sequence: deterministic, no seed, and neighbours far apart), so neighbouring
+    /// LEDs sample different parts of their strata and their errors do not add up in step.
+    /// Light columns and rows stay one grid each, so the engine's separable tables hold.
+    Shifted,
+}
+
+impl Pattern {
+    fn is_centred(&self) -> bool {
+        *self == Pattern::Centred
+    }
+
+    /// The shift of light column or row `k`'s samples, in strata: in `[−½, ½)`.
+    pub fn shift(&self, k: usize) -> f64 {
+        match self {
+            Pattern::Centred => 0.0,
+            Pattern::Shifted => {
+                let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+                ((k + 1) as f64 * inv_phi).fract() - 0.5
+            }
+        }
+    }
 }
 
 fn default_samples() -> usize {
@@ -160,6 +202,21 @@ impl LightModel {
         }
     }
 
+    /// [`axis_offsets`](Self::axis_offsets) of light column (or row) `k` under the emitter's
+    /// [`Pattern`]: the same for every `k` when centred.
+    pub fn axis_offsets_of(&self, k: usize) -> Vec<f64> {
+        match self.emitter {
+            Some(e) if e.pattern != Pattern::Centred => {
+                let d = e.pattern.shift(k);
+                let n = e.samples as f64;
+                (0..e.samples)
+                    .map(|s| e.size * ((s as f64 + 0.5 + d) / n - 0.5))
+                    .collect()
+            }
+            _ => self.axis_offsets(),
+        }
+    }
+
     /// The samples of one emitter, row by row from +y (index `row·n + column`, as grid lights).
     pub fn samples(&self) -> Vec<Sample> {
         let xs = self.axis_offsets();
@@ -203,8 +260,8 @@ impl LightModel {
     }
 
     /// The rules of docs/format.md: sizes and counts in their ranges, and the engine's weight
-    /// table (f64 per pixel and light sample) within [`MAX_WEIGHT_BYTES`].
-    pub(super) fn check(&self, pixels: usize, lights: usize) -> Result<(), SceneError> {
+    /// table (`weight_bytes`, as [`weight_bytes`] counts it) within [`MAX_WEIGHT_BYTES`].
+    pub(super) fn check(&self, weight_bytes: f64) -> Result<(), SceneError> {
         if let Some(e) = &self.emitter {
             if !e.size.is_finite() || e.size <= 0.0 || e.size > MAX_EMITTER_MM {
                 return Err(invalid(
@@ -231,19 +288,85 @@ impl LightModel {
                 ));
             }
         }
-        let n = self.per_axis() as f64;
-        let bytes = pixels as f64 * lights as f64 * n * n * 8.0;
+        let bytes = weight_bytes;
         if bytes > MAX_WEIGHT_BYTES {
             return Err(invalid(
                 "light_model",
                 format!(
-                    "pixels × lights × samples needs {:.1} GiB of ray weights, more than the {:.0} GiB allowed (fewer emitter samples or pixels)",
+                    "the engine's table of ray weights needs {:.1} GiB, more than the {:.0} GiB allowed (fewer emitter samples, pixels or lights)",
                     bytes / (1u64 << 30) as f64,
                     MAX_WEIGHT_BYTES / (1u64 << 30) as f64
                 ),
             ));
         }
         Ok(())
+    }
+}
+
+/// The ray lights of a grid along each axis: every light's emitter samples, light column
+/// `a·n + s` at `x_a + o_s`, light row `b·n + s` at `y_b − o_s` (rows run from +y), still one
+/// grid; the lights themselves without a light model. The engine's tables and
+/// [`weight_bytes`] both take them from here.
+pub fn grid_ray_lights(g: &LightGrid, m: Option<&LightModel>) -> (Vec<f64>, Vec<f64>) {
+    let (lx, ly) = grid_light_axes(g);
+    match m {
+        Some(m) => (
+            lx.iter()
+                .enumerate()
+                .flat_map(|(a, &x)| m.axis_offsets_of(a).into_iter().map(move |d| x + d))
+                .collect(),
+            ly.iter()
+                .enumerate()
+                .flat_map(|(b, &y)| m.axis_offsets_of(b).into_iter().map(move |d| y - d))
+                .collect(),
+        ),
+        None => (lx, ly),
+    }
+}
+
+/// The weight-class key of the pair `x = u·L + v` of screen positions `p` and ray lights `l`
+/// along one axis with `n` samples per emitter: the sample's index within its emitter and the
+/// exact `|p_u − l_v|` (the weight depends on the offset only squared). Pairs of one key have
+/// bit for bit the same weight, so the engine stores one weight per key pair
+/// (`render::tables::Weights::Grid`).
+#[inline]
+pub fn class_key(p: &[f64], l: &[f64], n: usize, x: usize) -> (usize, u64) {
+    let nl = l.len();
+    (x % nl % n, (p[x / nl] - l[x % nl]).abs().to_bits())
+}
+
+/// The bytes of the per-ray weight table the engine builds for `scene` under its light model
+/// (0 without one), exactly as `render::tables::Weights` stores it: for grid lights a `u32`
+/// class per (pixel column, light column) and per (pixel row, light row) and an `f64` per
+/// pair of classes; for point lights an `f64` per pixel and ray light. Past
+/// [`EXACT_CLASS_PAIRS`] pairs along an axis every pair counts as its own class (an upper
+/// bound).
+pub fn weight_bytes(scene: &Scene) -> f64 {
+    let Some(m) = &scene.light_model else {
+        return 0.0;
+    };
+    let [nx, ny] = scene.screen.pixels;
+    match &scene.lights {
+        Lights::Grid(g) => {
+            let n = m.per_axis();
+            let (px, py) = scene.pixel_centers();
+            let (ax, ay) = grid_ray_lights(g, Some(m));
+            let count = |p: &[f64], l: &[f64]| {
+                let pairs = p.len() * l.len();
+                if pairs > EXACT_CLASS_PAIRS {
+                    return pairs as f64;
+                }
+                let keys: std::collections::HashSet<(usize, u64)> =
+                    (0..pairs).map(|x| class_key(p, l, n, x)).collect();
+                keys.len() as f64
+            };
+            let (cols, rows) = (count(&px, &ax), count(&py, &ay));
+            (nx * ax.len() + ny * ay.len()) as f64 * 4.0 + rows * cols * 8.0
+        }
+        Lights::Points(p) => {
+            let n = m.per_axis() as f64;
+            (nx * ny) as f64 * p.len() as f64 * n * n * 8.0
+        }
     }
 }
 
@@ -290,6 +413,7 @@ mod tests {
                         shape,
                         size: 5.0,
                         samples: n,
+                        pattern: Pattern::Centred,
                     }),
                     ..LightModel::default()
                 };
@@ -350,18 +474,24 @@ mod tests {
         assert_eq!(m.per_axis(), DEFAULT_SAMPLES);
         assert_eq!(m.profile, Profile::Isotropic);
         assert_eq!(Scene::from_json(&ok.to_json()).unwrap(), ok);
-        // The weight table's memory is capped: paper-fig10 with 2 × 2 samples needs 8 GiB.
+        // The weight table's memory is capped as the engine stores it: paper-fig10's grid with
+        // 2 × 2 samples is a class table of tens of MB, its 4 096 lights as points a dense one
+        // of 8 GiB.
         let mut big = preset("paper-fig10").unwrap();
         big.light_model = Some(LightModel {
             emitter: Some(Emitter {
                 shape: Shape::Square,
                 size: 5.0,
                 samples: 2,
+                pattern: Pattern::Centred,
             }),
             ..LightModel::default()
         });
+        let grid = Scene::new(big.clone()).unwrap();
+        assert!(weight_bytes(&grid) < 1e8, "{}", weight_bytes(&grid));
+        big.lights = Lights::Points(big.light_positions());
         let e = Scene::new(big).unwrap_err().to_string();
-        assert!(e.contains("GiB of ray weights"), "{e}");
+        assert!(e.contains("ray weights needs 8.0 GiB"), "{e}");
     }
 
     #[test]

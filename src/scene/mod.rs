@@ -12,7 +12,10 @@ mod presets;
 pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, ToneCurve};
 
 pub use groups::{GridSelect, Group, LightGroup, MAX_GROUPS, MAX_LIGHTINGS, Select};
-pub use light_model::{Emitter, LightModel, Profile, Sample, Shape};
+pub(crate) use light_model::class_key;
+pub use light_model::{
+    Emitter, LightModel, Pattern, Profile, Sample, Shape, grid_ray_lights, weight_bytes,
+};
 pub use presets::{PRESET_NAMES, WS2812B, preset};
 
 use serde::{Deserialize, Serialize};
@@ -384,7 +387,7 @@ impl Scene {
         }
         self.validate_groups()?;
         if let Some(m) = &self.light_model {
-            m.check(self.pixel_count(), self.light_count())?;
+            m.check(light_model::weight_bytes(self))?;
         }
         let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
         if tests > MAX_RAY_TESTS {

@@ -128,9 +128,16 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
             "{f}"
         );
     }
-    // The tolerance study compares one image with one target: refused in one line.
-    let out = run_in(tmp.path(), &["tolerance", "--design", "p"]);
-    assert_user_error(&out, "light groups");
+    // The tolerance study gives each lighting's PSNR change per move.
+    let out = run_in(tmp.path(), &["tolerance", "--design", "p", "-o", "t.json"]);
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(said.contains("L0 change") && said.contains("L1 change"), "{said}");
+    let t = json(&tmp.path().join("t.json"));
+    assert_eq!(t["nominal_psnr_db"].as_array().unwrap().len(), 2, "{t}");
+    let panel = t["displaced"].as_array().unwrap().last().unwrap();
+    assert_eq!(panel["part"], "lights");
+    assert_eq!(panel["change_db"].as_array().unwrap().len(), 2, "{panel}");
     // The post-processed design renders as its own shadows say.
     ok(&run_in(
         tmp.path(),

@@ -8,6 +8,7 @@ mod foundation;
 mod groups_run;
 mod halftone;
 mod kit;
+mod lights;
 mod leds;
 mod optimize;
 mod optimize_exact;
