@@ -292,7 +292,6 @@ pub fn random_light_model(rng: &mut Rng, scene: &Scene) -> Scene {
         },
         size: 0.5 + 30.0 * rng.next_f64(),
         samples: 1 + rng.below(3),
-        pattern: crate::scene::Pattern::Centred,
     });
     let profile = match rng.below(3) {
         0 => Profile::Isotropic,

@@ -376,7 +376,8 @@ pub fn tolerance_lightings(
     targets: &[Picture],
     opts: &ToleranceOptions,
 ) -> LightingTolerance {
-    let psnr_of = |s: &Scene| lighting_psnr(&Lightings::new(s, layers.to_vec(), targets, None), targets);
+    let psnr_of =
+        |s: &Scene| lighting_psnr(&Lightings::new(s, layers.to_vec(), targets, None), targets);
     let nominal = psnr_of(scene);
     let displaced: Vec<DisplacedLightings> = moves(scene, opts)
         .into_iter()
@@ -470,7 +471,12 @@ impl LightingTolerance {
                 Axis::Y => "y",
                 Axis::Z => "z",
             };
-            out.push_str(&format!("{:<10} {:>4} {:>+6.2} mm", r.part.name(), axis, r.offset_mm));
+            out.push_str(&format!(
+                "{:<10} {:>4} {:>+6.2} mm",
+                r.part.name(),
+                axis,
+                r.offset_mm
+            ));
             match &r.note {
                 None => r
                     .change_db
@@ -624,7 +630,9 @@ mod tests {
         let blank = vec![Picture::gray(vec![0.0; scene.pixel_count()]); 2];
         let state = Lightings::new(&scene, layers.clone(), &blank, None);
         let targets: Vec<Picture> = (0..2)
-            .map(|l| Picture { channels: state.image(l) })
+            .map(|l| Picture {
+                channels: state.image(l),
+            })
             .collect();
         let t = tolerance_lightings(&scene, &layers, &targets, &ToleranceOptions::default());
         assert_eq!(t.nominal_psnr_db, vec![99.0, 99.0]);
@@ -647,6 +655,9 @@ mod tests {
         assert_eq!(r.psnr_db[1], want);
         assert!(r.change_db.iter().all(|c| *c < -10.0), "{r:?}");
         let table = t.table();
-        assert!(table.contains("L1 change") && table.contains("LED panel"), "{table}");
+        assert!(
+            table.contains("L1 change") && table.contains("LED panel"),
+            "{table}"
+        );
     }
 }

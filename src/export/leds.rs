@@ -48,9 +48,9 @@ pub fn lighting_shadows(scene: &Scene, layers: &[LayerGrid]) -> Vec<(String, Vec
     let groups = scene.groups();
     let pictures: Vec<Picture> = (0..scene.lighting_count())
         .map(|l| {
-            let coloured = groups
-                .iter()
-                .any(|g| g.lighting == l && (g.colour[0] != g.colour[1] || g.colour[1] != g.colour[2]));
+            let coloured = groups.iter().any(|g| {
+                g.lighting == l && (g.colour[0] != g.colour[1] || g.colour[1] != g.colour[2])
+            });
             Picture {
                 channels: vec![vec![0.0; n]; if coloured { 3 } else { 1 }],
             }

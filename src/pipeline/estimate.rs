@@ -295,7 +295,10 @@ mod tests {
         // n times the table columns and rows, plus the weight table as the engine stores it:
         // by value class, far under the dense pixels × rays × 8 bytes (75 MB here).
         let w = crate::scene::weight_bytes(&real);
-        assert!(w > 0.0 && w < 96.0 * 96.0 * 256.0 * n * n * 8.0 / 10.0, "{w}");
+        assert!(
+            w > 0.0 && w < 96.0 * 96.0 * 256.0 * n * n * 8.0 / 10.0,
+            "{w}"
+        );
         assert!(r.bytes > i.bytes + w, "{r:?} {i:?}");
         for name in ["lego-lamp-halves", "lego-lamp-rgb3", "lego-lamp-bayer"] {
             let g = preset(name).unwrap();

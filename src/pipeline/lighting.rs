@@ -336,7 +336,12 @@ pub fn run(
     // Images of the optimised design, post-processing's state, its images, the export's render,
     // and the export's, report's and commit's own seconds (as `pipeline::run` reserves them).
     let finish = super::estimate::finish_seconds(scene);
-    let after_post = 1.0 + budget.renders_of(finish.export + finish.report);
+    // The report's tolerance study, planned for as `pipeline::run` plans it: each of its states
+    // is one engine per group, about one render of the whole panel.
+    let renders = super::report::tolerance_renders(scene);
+    let tolerance = budget.within_share(renders, super::run::TOLERANCE_SHARE);
+    let planned = if tolerance { renders } else { 0.0 };
+    let after_post = 1.0 + budget.renders_of(finish.export + finish.report) + planned;
     let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
     let limit = match (budget.left_after(later), options.optimiser_limit) {
         (Some(a), Some(b)) => Some(a.min(b)),
@@ -383,6 +388,7 @@ pub fn run(
         &postprocessed,
         &exported,
         crate::report::file_links(&files),
+        tolerance && budget.affords(renders),
     );
     files.add("report.html", crate::report::html(&input).into_bytes());
     Ok(LightingRun {

@@ -48,8 +48,8 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    RenderFiles, ToleranceDesign, read_design_with_target, read_scene_layers, read_tolerance_design,
-    time_limit,
+    RenderFiles, ToleranceDesign, read_design_with_target, read_scene_layers,
+    read_tolerance_design, time_limit,
 };
 pub use method::{
     Effort, ErrorSpace, Layers, LightsChoice, Method, Named, UnknownName, parse_named,

@@ -252,14 +252,16 @@ pub fn report(
 /// The report's content for a run on a scene with light groups: per lighting its target,
 /// predicted shadow (colour where coloured), LED pattern and figures (PSNR per channel for
 /// colour, SSIM, CIEDE2000 mean); the optimiser's log; post-processing's figures before and
-/// after per lighting; the fabrication rows and the lamp with every lighting's shadow. The
-/// tolerance study is left out: it compares one image with one target.
+/// after per lighting; the fabrication rows and the lamp with every lighting's shadow; with
+/// `tolerance`, the tolerance study with each lighting's loss
+/// ([`crate::tolerance::tolerance_lightings`]), else a line saying it was left out for time.
 pub(crate) fn lighting_report_input(
     title: &str,
     optimized: &super::lighting::LightingOptimized,
     post: &super::lighting::LightingPostProcessed,
     exported: &Exported,
     files: Vec<FileLink>,
+    tolerance: bool,
 ) -> ReportInput {
     let design = &post.design;
     let scene = &design.design.scene;
@@ -368,7 +370,32 @@ pub(crate) fn lighting_report_input(
             ),
         ));
     }
-    input.tolerance.clear();
+    input.tolerance = if tolerance {
+        let t = crate::tolerance::tolerance_lightings(
+            scene,
+            &design.design.layers,
+            &design.pictures(),
+            &crate::tolerance::ToleranceOptions::default(),
+        );
+        t.ranking
+            .iter()
+            .map(|s| {
+                (
+                    format!("{} {} ±{:.2} mm", s.part.name(), s.what, s.offset_mm),
+                    format!("{:+.2} dB ({})", s.worst_change_db, s.per_lighting()),
+                )
+            })
+            .collect()
+    } else {
+        vec![(
+            "not measured".into(),
+            format!(
+                "the time limit left no room for its {} renders; `softshadow tolerance --design \
+                 postprocess` measures it",
+                tolerance_renders(scene)
+            ),
+        )]
+    };
     fabrication(&mut input, &design.design, exported);
     let shadows = &post.images.shadows;
     input.lamp = Some(lamp_with(exported, |k, _| shadows.get(k).cloned()));

@@ -51,7 +51,7 @@ pub fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
 }
 
 /// The largest share of a run's time limit the report's tolerance study is planned for.
-const TOLERANCE_SHARE: f64 = 0.25;
+pub(super) const TOLERANCE_SHARE: f64 = 0.25;
 
 /// Settings of every stage of a run.
 #[derive(Debug, Clone, Default)]

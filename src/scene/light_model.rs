@@ -16,9 +16,10 @@ use serde::{Deserialize, Serialize};
 
 use super::{LightGrid, Lights, Scene, SceneError, grid_light_axes, invalid};
 
-/// Per-axis samples of an emitter when the scene does not say: 2 × 2 samples per emitter
-/// against 4 × 4 give images within 45 dB of each other on the `lego-lamp` presets (measured in
-/// docs/lights.md), and every sample is one more light column and row for the engine.
+/// Per-axis samples of an emitter when the scene does not say. Chosen for cost, not for the
+/// 45 dB goal: on `lego-lamp` 2 × 2 against 4 × 4 give 38.29 dB, 5 × 5 against 10 × 10 49.68
+/// dB but the default optimisation 3.4× the user CPU (docs/lights.md, "Sample count"); every
+/// sample is one more light column and row for the engine.
 pub const DEFAULT_SAMPLES: usize = 2;
 /// Largest per-axis sample count of an emitter.
 pub const MAX_SAMPLES: usize = 16;
@@ -60,42 +61,6 @@ pub struct Emitter {
     /// Samples per axis (n × n per emitter).
     #[serde(default = "default_samples")]
     pub samples: usize,
-    /// Where the samples sit in their strata; absent = at the centres.
-    #[serde(default, skip_serializing_if = "Pattern::is_centred")]
-    pub pattern: Pattern,
-}
-
-/// Where an emitter's `n` samples per axis sit within their strata (the `n` equal parts of the
-/// axis).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Pattern {
-    /// At the strata's centres, the same for every light.
-    #[default]
-    Centred,
-    /// Shifted within the strata by an amount of each light column's own (x) and each light
-    /// row's own (y): `frac(k / φ) − ½` of a stratum for light column or row `k` (the golden
-    /// ratio's sequence: deterministic, no seed, and neighbours far apart), so neighbouring
-    /// LEDs sample different parts of their strata and their errors do not add up in step.
-    /// Light columns and rows stay one grid each, so the engine's separable tables hold.
-    Shifted,
-}
-
-impl Pattern {
-    fn is_centred(&self) -> bool {
-        *self == Pattern::Centred
-    }
-
-    /// The shift of light column or row `k`'s samples, in strata: in `[−½, ½)`.
-    pub fn shift(&self, k: usize) -> f64 {
-        match self {
-            Pattern::Centred => 0.0,
-            Pattern::Shifted => {
-                let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
-                ((k + 1) as f64 * inv_phi).fract() - 0.5
-            }
-        }
-    }
 }
 
 fn default_samples() -> usize {
@@ -202,21 +167,6 @@ impl LightModel {
         }
     }
 
-    /// [`axis_offsets`](Self::axis_offsets) of light column (or row) `k` under the emitter's
-    /// [`Pattern`]: the same for every `k` when centred.
-    pub fn axis_offsets_of(&self, k: usize) -> Vec<f64> {
-        match self.emitter {
-            Some(e) if e.pattern != Pattern::Centred => {
-                let d = e.pattern.shift(k);
-                let n = e.samples as f64;
-                (0..e.samples)
-                    .map(|s| e.size * ((s as f64 + 0.5 + d) / n - 0.5))
-                    .collect()
-            }
-            _ => self.axis_offsets(),
-        }
-    }
-
     /// The samples of one emitter, row by row from +y (index `row·n + column`, as grid lights).
     pub fn samples(&self) -> Vec<Sample> {
         let xs = self.axis_offsets();
@@ -310,16 +260,17 @@ impl LightModel {
 pub fn grid_ray_lights(g: &LightGrid, m: Option<&LightModel>) -> (Vec<f64>, Vec<f64>) {
     let (lx, ly) = grid_light_axes(g);
     match m {
-        Some(m) => (
-            lx.iter()
-                .enumerate()
-                .flat_map(|(a, &x)| m.axis_offsets_of(a).into_iter().map(move |d| x + d))
-                .collect(),
-            ly.iter()
-                .enumerate()
-                .flat_map(|(b, &y)| m.axis_offsets_of(b).into_iter().map(move |d| y - d))
-                .collect(),
-        ),
+        Some(m) => {
+            let o = m.axis_offsets();
+            (
+                lx.iter()
+                    .flat_map(|&x| o.iter().map(move |&d| x + d))
+                    .collect(),
+                ly.iter()
+                    .flat_map(|&y| o.iter().map(move |&d| y - d))
+                    .collect(),
+            )
+        }
         None => (lx, ly),
     }
 }
@@ -413,7 +364,6 @@ mod tests {
                         shape,
                         size: 5.0,
                         samples: n,
-                        pattern: Pattern::Centred,
                     }),
                     ..LightModel::default()
                 };
@@ -483,7 +433,6 @@ mod tests {
                 shape: Shape::Square,
                 size: 5.0,
                 samples: 2,
-                pattern: Pattern::Centred,
             }),
             ..LightModel::default()
         });

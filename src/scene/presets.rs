@@ -2,7 +2,7 @@
 
 use super::{
     Build, Emitter, Film, GridSelect, Layer, LightGrid, LightGroup, LightModel, Lights, Outside,
-    Pattern, Printed, Profile, Scene, Screen, Select, Shape,
+    Printed, Profile, Scene, Screen, Select, Shape,
 };
 
 /// Every preset name, in the order `--help` lists them.
@@ -45,7 +45,6 @@ pub const WS2812B: LightModel = LightModel {
         shape: Shape::Square,
         size: 5.0,
         samples: super::light_model::DEFAULT_SAMPLES,
-        pattern: Pattern::Centred,
     }),
     profile: Profile::Lambertian,
     falloff: true,

@@ -131,8 +131,15 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
     // The tolerance study gives each lighting's PSNR change per move.
     let out = run_in(tmp.path(), &["tolerance", "--design", "p", "-o", "t.json"]);
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(said.contains("L0 change") && said.contains("L1 change"), "{said}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("L0 change") && said.contains("L1 change"),
+        "{said}"
+    );
     let t = json(&tmp.path().join("t.json"));
     assert_eq!(t["nominal_psnr_db"].as_array().unwrap().len(), 2, "{t}");
     let panel = t["displaced"].as_array().unwrap().last().unwrap();
@@ -217,6 +224,20 @@ fn run_with_two_targets_shows_both_lightings_and_refuses_what_it_does_not_take()
     );
     let patterns = json(&tmp.path().join("r/export/leds/patterns.json"));
     assert_eq!(patterns["lightings"].as_array().unwrap().len(), 2);
+    // The tolerance study with each lighting's loss (no time limit: it is planned for).
+    assert!(
+        page.contains("Build tolerances") && page.contains("L1 "),
+        "no per-lighting tolerance"
+    );
+    // One shadow per lighting beside the all-lights one; lighting l's is the design's own.
+    for l in 0..2 {
+        assert_eq!(
+            std::fs::read(tmp.path().join(format!("r/export/shadow-L{l}.png"))).unwrap(),
+            std::fs::read(tmp.path().join(format!("r/postprocess/shadows/{l:02}.png"))).unwrap(),
+            "shadow-L{l}.png"
+        );
+    }
+    assert!(tmp.path().join("r/export/shadow.png").is_file());
     for (args, needle) in [
         (vec!["--method", "paper"], "--method paper"),
         (vec!["--layers", "gray"], "--layers gray"),

@@ -22,7 +22,10 @@ fn fig10_panel(dir: &std::path::Path) {
 fn psnr_of(dir: &std::path::Path, design: &str) -> f64 {
     let text = std::fs::read_to_string(dir.join(design).join("design.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert!(v["scene"]["light_model"].is_object(), "the design keeps its light model");
+    assert!(
+        v["scene"]["light_model"].is_object(),
+        "the design keeps its light model"
+    );
     v["metrics"]["psnr_db"].as_f64().unwrap()
 }
 
@@ -35,8 +38,17 @@ fn paper_fig10_with_a_panel_light_model_optimises() {
     let target = target.to_str().unwrap();
     let optimise = |name: &str, seconds: &str| {
         let args = [
-            "optimize", "--scene", "fig10-panel.json", "--target", target, "-o", name,
-            "--seed", "1", "--time-limit", seconds,
+            "optimize",
+            "--scene",
+            "fig10-panel.json",
+            "--target",
+            target,
+            "-o",
+            name,
+            "--seed",
+            "1",
+            "--time-limit",
+            seconds,
         ];
         let out = run_in(dir, &args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -46,6 +58,11 @@ fn paper_fig10_with_a_panel_light_model_optimises() {
     };
     // Stopped at once (the open start) against a short run: the optimiser works the model.
     let (start, run) = (optimise("start", "0.000001"), optimise("run", "20"));
-    println!("paper-fig10 under the panel model: {start:.2} dB at the start, {run:.2} dB after 20 s");
-    assert!(run > start + 1.0, "{run} dB after 20 s against {start} dB at the start");
+    println!(
+        "paper-fig10 under the panel model: {start:.2} dB at the start, {run:.2} dB after 20 s"
+    );
+    assert!(
+        run > start + 1.0,
+        "{run} dB after 20 s against {start} dB at the start"
+    );
 }

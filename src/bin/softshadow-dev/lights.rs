@@ -1,8 +1,8 @@
 //! The light model's measurements for docs/lights.md (`scripts/lights`):
 //!
-//! - `lights samples PRESET [centred|shifted] [NMAX]`: the image with n × n emitter samples
-//!   (in the given pattern) against 2n × 2n (N against 4N samples) and against 16 × 16 centred
-//!   (with the weight table's size),
+//! - `lights samples PRESET [NMAX]`: the image with n × n emitter samples against 2n × 2n (N
+//!   against 4N samples) and against 16 × 16 (the sampling error alone), with the size of the
+//!   weight table the engine stores,
 //!   n = 1..NMAX (4), on random layers: the PSNR that chooses the default sample count.
 //! - `lights truth PRESET [DENSE] [MIN_DB]`: the engine's prediction under the preset's light
 //!   model against the brute-force reference (DENSE × DENSE samples per emitter, exact slab
@@ -23,14 +23,14 @@ use softshadow::optimize::{Control, Problem, exact};
 use softshadow::render::Renderer;
 use softshadow::render::reference::{self, Slab};
 use softshadow::rng::Rng;
-use softshadow::scene::{Pattern, Scene, WS2812B, preset};
+use softshadow::scene::{Scene, WS2812B, preset};
 
 pub fn run(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("samples") => samples(&args[1..]),
         Some("truth") => truth(&args[1..]),
         Some("compare") => compare(&args[1..]),
-        _ => Err("usage: softshadow-dev lights samples PRESET [centred|shifted] [NMAX] | truth PRESET [DENSE] [MIN_DB] | compare PICTURE PRESET SECONDS [flatten]".into()),
+        _ => Err("usage: softshadow-dev lights samples PRESET [NMAX] | truth PRESET [DENSE] [MIN_DB] | compare PICTURE PRESET SECONDS [flatten]".into()),
     }
 }
 
@@ -51,13 +51,12 @@ fn random_layers(scene: &Scene, seed: u64, p: f64) -> Vec<LayerGrid> {
     softshadow::testkit::random_layers_with(&mut Rng::new(seed), scene, p)
 }
 
-fn with_samples(scene: &Scene, n: usize, pattern: Pattern) -> Scene {
+fn with_samples(scene: &Scene, n: usize) -> Scene {
     let mut s = scene.clone();
     if let Some(m) = &mut s.light_model
         && let Some(e) = &mut m.emitter
     {
         e.samples = n;
-        e.pattern = pattern;
     }
     Scene::new(s).expect("a sample count in range")
 }
@@ -69,31 +68,23 @@ const FINE: usize = 16;
 
 fn samples(args: &[String]) -> Result<(), String> {
     let [name, rest @ ..] = args else {
-        return Err("usage: softshadow-dev lights samples PRESET [centred|shifted] [NMAX]".into());
-    };
-    let pattern = match rest.first().map(String::as_str) {
-        None | Some("centred") => Pattern::Centred,
-        Some("shifted") => Pattern::Shifted,
-        Some(p) => return Err(format!("unknown pattern {p} (centred or shifted)")),
+        return Err("usage: softshadow-dev lights samples PRESET [NMAX]".into());
     };
     let nmax: usize = rest
-        .get(1)
+        .first()
         .map_or(Ok(4), |s| s.parse())
         .map_err(|_| "NMAX")?;
     let scene = modelled(name)?;
-    let fine = Renderer::new(&with_samples(&scene, FINE, Pattern::Centred));
+    let fine = Renderer::new(&with_samples(&scene, FINE));
     let sets: Vec<Vec<LayerGrid>> = [(1, 0.2), (2, 0.5), (3, 0.8)]
         .iter()
         .map(|&(seed, p)| random_layers(&scene, seed, p))
         .collect();
-    let fine_images: Vec<Vec<f64>> = sets
-        .iter()
-        .map(|l| fine.physical(l).brightness())
-        .collect();
+    let fine_images: Vec<Vec<f64>> = sets.iter().map(|l| fine.physical(l).brightness()).collect();
     for n in 1..=nmax {
         let (a, b) = (
-            Renderer::new(&with_samples(&scene, n, pattern)),
-            Renderer::new(&with_samples(&scene, 2 * n, pattern)),
+            Renderer::new(&with_samples(&scene, n)),
+            Renderer::new(&with_samples(&scene, 2 * n)),
         );
         let (mut worst, mut worst_fine) = (f64::INFINITY, f64::INFINITY);
         for (layers, f) in sets.iter().zip(&fine_images) {
@@ -103,7 +94,7 @@ fn samples(args: &[String]) -> Result<(), String> {
         }
         let bytes = softshadow::scene::weight_bytes(&a.scene);
         println!(
-            "{name}\t{pattern:?}\t{n}x{n} vs {m}x{m}\t{worst:.2} dB\tvs {FINE}x{FINE} centred\t{worst_fine:.2} dB\tweights {:.1} MB",
+            "{name}\t{n}x{n} vs {m}x{m}\t{worst:.2} dB\tvs {FINE}x{FINE}\t{worst_fine:.2} dB\tweights {:.1} MB",
             bytes / 1e6,
             m = 2 * n
         );
