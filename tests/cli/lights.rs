@@ -56,13 +56,16 @@ fn paper_fig10_with_a_panel_light_model_optimises() {
         assert!(!err.contains("GiB"), "no memory warning: {err}");
         psnr_of(dir, name)
     };
-    // Stopped at once (the open start) against a short run: the optimiser works the model.
-    let (start, run) = (optimise("start", "0.000001"), optimise("run", "20"));
+    // Stopped at once (the open start) against a run: the optimiser works the model. The run
+    // keeps renders' worth of its limit for the design's images (each builds the renderer's
+    // weights), so a short limit leaves the optimiser nothing: 60 s gave 0 sweeps under a load
+    // average of 16 on 2 cores, 150 s 17 sweeps and 19.95 dB from 4.84 (17 Dec 2026).
+    let (start, run) = (optimise("start", "0.000001"), optimise("run", "150"));
     println!(
-        "paper-fig10 under the panel model: {start:.2} dB at the start, {run:.2} dB after 20 s"
+        "paper-fig10 under the panel model: {start:.2} dB at the start, {run:.2} dB after 150 s"
     );
     assert!(
         run > start + 1.0,
-        "{run} dB after 20 s against {start} dB at the start"
+        "{run} dB after 150 s against {start} dB at the start"
     );
 }
