@@ -1,5 +1,6 @@
 //! `softshadow tolerance`: how the shadow's PSNR changes when each layer, and the LED panel, is
-//! built a little off the scene's position (a table on stdout, optionally the figures as JSON).
+//! built a little off the scene's position (a table on stdout, optionally the figures as JSON);
+//! for a design with light groups, each lighting's PSNR against its own target.
 
 use std::path::PathBuf;
 
@@ -7,13 +8,13 @@ use anyhow::Result;
 use clap::Args as ClapArgs;
 
 use softshadow::pipeline::ToleranceRequest;
-use softshadow::tolerance::{ToleranceOptions, tolerance};
+use softshadow::tolerance::ToleranceOptions;
 
 use super::common::{say, warn, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
-    /// A design folder or its design.json (it must have a target).
+    /// A design folder or its design.json (it must have a target, or one per lighting).
     #[arg(long, value_name = "D.json")]
     design: PathBuf,
     /// Also write the figures as JSON here.
@@ -36,12 +37,12 @@ pub fn run(args: Args) -> Result<()> {
             panel_mm: args.panel_mm,
         },
     };
-    let (design, target, warning) = request.prepare()?;
+    let (design, warning) = request.prepare()?;
     warn(warning);
-    let t = tolerance(&design.scene, &design.layers, &target, &request.options);
+    let (json, table) = request.run(&design);
     if let Some(p) = &request.output {
-        write_out(p, &t.to_json())?;
+        write_out(p, &json)?;
     }
-    say(t.table().trim_end());
+    say(table.trim_end());
     Ok(())
 }

@@ -16,7 +16,7 @@
 //!
 //! [`Method`], [`Accept`](crate::optimize::paper::Accept) and
 //! [`Weighting`](crate::optimize::paper::Weighting) parse and print their names ([`Named`]).
-//! - [`ProblemFiles`], [`read_scene_layers`], [`read_design_with_target`]: the inputs named by path, checked, listed and
+//! - [`ProblemFiles`], [`read_scene_layers`], [`ToleranceDesign`]: the inputs named by path, checked, listed and
 //!   read (through [`crate::input`]); the only functions here that read files, with the
 //!   requests built on them.
 //! - [`OptimizeRequest`], [`RenderRequest`]: what `optimize` and `render` are asked, with the
@@ -48,7 +48,7 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    RenderFiles, read_scene_layers, time_limit,
+    RenderFiles, ToleranceDesign, read_scene_layers, time_limit,
 };
 pub use method::{
     Effort, ErrorSpace, Layers, LightsChoice, Method, Named, UnknownName, parse_named,

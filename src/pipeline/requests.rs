@@ -22,11 +22,11 @@ use crate::optimize::lighting::LightingOptions;
 use crate::optimize::{Control, Problem, Step};
 use crate::postprocess::{PostError, PostOptions};
 use crate::scene::Scene;
-use crate::tolerance::ToleranceOptions;
+use crate::tolerance::{ToleranceOptions, tolerance, tolerance_lightings};
 
 use super::estimate::{Estimate, Work, estimate};
 use super::export::ExportSettings;
-use super::inputs::{ProblemFiles, RenderFiles, read_design_with_target};
+use super::inputs::{ProblemFiles, RenderFiles, ToleranceDesign, read_tolerance_design};
 use super::lighting::{self, is_colour_lighting};
 use super::method::{Effort, ErrorSpace, Layers, LightsChoice, Method};
 use super::optimize::OptimizeOptions;
@@ -133,19 +133,39 @@ pub struct ToleranceRequest {
 }
 
 impl ToleranceRequest {
-    /// Check the options and the output, read the design and its target
-    /// ([`read_design_with_target`]) and estimate the work (renders one at a time, each the
-    /// renderer's work). Returns them with the estimate's warning, if any.
-    pub fn prepare(&self) -> Result<(Design, Vec<f64>, Option<String>), InputError> {
+    /// Check the options and the output, read the design and its target (or, for a design
+    /// with light groups, every lighting's target) and estimate the work (renders one at a
+    /// time, each the renderer's work). Returns them with the estimate's warning, if any.
+    pub fn prepare(&self) -> Result<(ToleranceDesign, Option<String>), InputError> {
         self.options.check().map_err(InputError::Refused)?;
         if let Some(p) = &self.output {
             check_output_file("-o", p, &input_files(&self.design))?;
         }
-        let (design, target) = read_design_with_target(&self.design)?;
-        let warning = estimate_scene(&design.scene, Work::Render)
+        let design = read_tolerance_design(&self.design)?;
+        let scene = match &design {
+            ToleranceDesign::Plain(d, _) => &d.scene,
+            ToleranceDesign::Lighting(lit) => &lit.design.scene,
+        };
+        let warning = estimate_scene(scene, Work::Render)
             .checked()
             .map_err(InputError::Refused)?;
-        Ok((design, target, warning))
+        Ok((design, warning))
+    }
+
+    /// The study of a prepared design: its JSON bytes and its table.
+    pub fn run(&self, design: &ToleranceDesign) -> (Vec<u8>, String) {
+        match design {
+            ToleranceDesign::Plain(design, target) => {
+                let t = tolerance(&design.scene, &design.layers, target, &self.options);
+                (t.to_json(), t.table())
+            }
+            ToleranceDesign::Lighting(lit) => {
+                let scene = &lit.design.scene;
+                let t =
+                    tolerance_lightings(scene, &lit.design.layers, &lit.pictures(), &self.options);
+                (t.to_json(), t.table())
+            }
+        }
     }
 }
 

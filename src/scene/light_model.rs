@@ -14,11 +14,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{SceneError, invalid};
+use super::{LightGrid, Lights, Scene, SceneError, grid_light_axes, invalid};
 
-/// Per-axis samples of an emitter when the scene does not say: 2 × 2 samples per emitter
-/// against 4 × 4 give images within 45 dB of each other on the `lego-lamp` presets (measured in
-/// docs/lights.md), and every sample is one more light column and row for the engine.
+/// Per-axis samples of an emitter when the scene does not say. Chosen for cost, not for the
+/// 45 dB goal: on `lego-lamp` 2 × 2 against 4 × 4 give 38.29 dB, 5 × 5 against 10 × 10 49.68
+/// dB but the default optimisation 3.4× the user CPU (docs/lights.md, "Sample count"); every
+/// sample is one more light column and row for the engine.
 pub const DEFAULT_SAMPLES: usize = 2;
 /// Largest per-axis sample count of an emitter.
 pub const MAX_SAMPLES: usize = 16;
@@ -29,8 +30,14 @@ pub const MAX_EMITTER_MM: f64 = 100.0;
 /// exponent is about 182; narrower beams raise `cos θ` to powers that underflow to 0 for any
 /// oblique ray, and a set-up whose brightest pixel is 0 has no brightness at all.
 pub const BEAM_ANGLE_RANGE: (f64, f64) = (10.0, 179.0);
-/// Largest per-ray weight table the engine may hold (f64 per pixel and light sample).
+/// Largest per-ray weight table the engine may hold, as it stores it ([`weight_bytes`]: by
+/// value class for grid lights, one f64 per pixel and light sample for point lights).
 pub const MAX_WEIGHT_BYTES: f64 = 2.0 * (1u64 << 30) as f64;
+/// Largest count of (pixel, ray light) pairs along one axis whose weight classes a scene's
+/// check counts one by one; past it (far beyond every preset: lego-lamp has 3 072,
+/// paper-fig10 at 2 × 2 samples 32 768) each pair is taken as a class of its own, an upper
+/// bound of the table, so that a check stays quick on any scene.
+pub const EXACT_CLASS_PAIRS: usize = 1 << 22;
 /// Sub-points per axis of each sample cell when a disc's coverage is measured.
 pub const COVERAGE_POINTS: usize = 8;
 
@@ -203,8 +210,8 @@ impl LightModel {
     }
 
     /// The rules of docs/format.md: sizes and counts in their ranges, and the engine's weight
-    /// table (f64 per pixel and light sample) within [`MAX_WEIGHT_BYTES`].
-    pub(super) fn check(&self, pixels: usize, lights: usize) -> Result<(), SceneError> {
+    /// table (`weight_bytes`, as [`weight_bytes`] counts it) within [`MAX_WEIGHT_BYTES`].
+    pub(super) fn check(&self, weight_bytes: f64) -> Result<(), SceneError> {
         if let Some(e) = &self.emitter {
             if !e.size.is_finite() || e.size <= 0.0 || e.size > MAX_EMITTER_MM {
                 return Err(invalid(
@@ -231,19 +238,86 @@ impl LightModel {
                 ));
             }
         }
-        let n = self.per_axis() as f64;
-        let bytes = pixels as f64 * lights as f64 * n * n * 8.0;
+        let bytes = weight_bytes;
         if bytes > MAX_WEIGHT_BYTES {
             return Err(invalid(
                 "light_model",
                 format!(
-                    "pixels × lights × samples needs {:.1} GiB of ray weights, more than the {:.0} GiB allowed (fewer emitter samples or pixels)",
+                    "the engine's table of ray weights needs {:.1} GiB, more than the {:.0} GiB allowed (fewer emitter samples, pixels or lights)",
                     bytes / (1u64 << 30) as f64,
                     MAX_WEIGHT_BYTES / (1u64 << 30) as f64
                 ),
             ));
         }
         Ok(())
+    }
+}
+
+/// The ray lights of a grid along each axis: every light's emitter samples, light column
+/// `a·n + s` at `x_a + o_s`, light row `b·n + s` at `y_b − o_s` (rows run from +y), still one
+/// grid; the lights themselves without a light model. The engine's tables and
+/// [`weight_bytes`] both take them from here.
+pub fn grid_ray_lights(g: &LightGrid, m: Option<&LightModel>) -> (Vec<f64>, Vec<f64>) {
+    let (lx, ly) = grid_light_axes(g);
+    match m {
+        Some(m) => {
+            let o = m.axis_offsets();
+            (
+                lx.iter()
+                    .flat_map(|&x| o.iter().map(move |&d| x + d))
+                    .collect(),
+                ly.iter()
+                    .flat_map(|&y| o.iter().map(move |&d| y - d))
+                    .collect(),
+            )
+        }
+        None => (lx, ly),
+    }
+}
+
+/// The weight-class key of the pair `x = u·L + v` of screen positions `p` and ray lights `l`
+/// along one axis with `n` samples per emitter: the sample's index within its emitter and the
+/// exact `|p_u − l_v|` (the weight depends on the offset only squared). Pairs of one key have
+/// bit for bit the same weight, so the engine stores one weight per key pair
+/// (`render::tables::Weights::Grid`).
+#[inline]
+pub fn class_key(p: &[f64], l: &[f64], n: usize, x: usize) -> (usize, u64) {
+    let nl = l.len();
+    (x % nl % n, (p[x / nl] - l[x % nl]).abs().to_bits())
+}
+
+/// The bytes of the per-ray weight table the engine builds for `scene` under its light model
+/// (0 without one), exactly as `render::tables::Weights` stores it: for grid lights a `u32`
+/// class per (pixel column, light column) and per (pixel row, light row) and an `f64` per
+/// pair of classes; for point lights an `f64` per pixel and ray light. Past
+/// [`EXACT_CLASS_PAIRS`] pairs along an axis every pair counts as its own class (an upper
+/// bound).
+pub fn weight_bytes(scene: &Scene) -> f64 {
+    let Some(m) = &scene.light_model else {
+        return 0.0;
+    };
+    let [nx, ny] = scene.screen.pixels;
+    match &scene.lights {
+        Lights::Grid(g) => {
+            let n = m.per_axis();
+            let (px, py) = scene.pixel_centers();
+            let (ax, ay) = grid_ray_lights(g, Some(m));
+            let count = |p: &[f64], l: &[f64]| {
+                let pairs = p.len() * l.len();
+                if pairs > EXACT_CLASS_PAIRS {
+                    return pairs as f64;
+                }
+                let keys: std::collections::HashSet<(usize, u64)> =
+                    (0..pairs).map(|x| class_key(p, l, n, x)).collect();
+                keys.len() as f64
+            };
+            let (cols, rows) = (count(&px, &ax), count(&py, &ay));
+            (nx * ax.len() + ny * ay.len()) as f64 * 4.0 + rows * cols * 8.0
+        }
+        Lights::Points(p) => {
+            let n = m.per_axis() as f64;
+            (nx * ny) as f64 * p.len() as f64 * n * n * 8.0
+        }
     }
 }
 
@@ -350,7 +424,9 @@ mod tests {
         assert_eq!(m.per_axis(), DEFAULT_SAMPLES);
         assert_eq!(m.profile, Profile::Isotropic);
         assert_eq!(Scene::from_json(&ok.to_json()).unwrap(), ok);
-        // The weight table's memory is capped: paper-fig10 with 2 × 2 samples needs 8 GiB.
+        // The weight table's memory is capped as the engine stores it: paper-fig10's grid with
+        // 2 × 2 samples is a class table of tens of MB, its 4 096 lights as points a dense one
+        // of 8 GiB.
         let mut big = preset("paper-fig10").unwrap();
         big.light_model = Some(LightModel {
             emitter: Some(Emitter {
@@ -360,8 +436,11 @@ mod tests {
             }),
             ..LightModel::default()
         });
+        let grid = Scene::new(big.clone()).unwrap();
+        assert!(weight_bytes(&grid) < 1e8, "{}", weight_bytes(&grid));
+        big.lights = Lights::Points(big.light_positions());
         let e = Scene::new(big).unwrap_err().to_string();
-        assert!(e.contains("GiB of ray weights"), "{e}");
+        assert!(e.contains("ray weights needs 8.0 GiB"), "{e}");
     }
 
     #[test]

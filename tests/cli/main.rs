@@ -9,6 +9,7 @@ mod groups_run;
 mod halftone;
 mod kit;
 mod leds;
+mod lights;
 mod optimize;
 mod optimize_exact;
 mod postprocess;
