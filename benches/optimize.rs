@@ -1,6 +1,9 @@
 //! Exact-optimiser benchmarks (issue 4): the ΔE engine's hot routines on `paper-fig10` with
 //! random layers, and a whole run on `small` at each effort level. `scripts/bench` compares
-//! methods and levels.
+//! methods and levels. The preset carries a printed build; `exact/paper-fig10-ideal` is the
+//! same without it, and `delta_sample_layer{k}` (the ΔE of 256 seeded random cells of layer k,
+//! a sweep's unit of work, where one centre cell can be unrepresentative) on both gives the
+//! printed model's cost against the ideal plane's (docs/engine.md).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -21,26 +24,35 @@ fn bench(c: &mut Criterion) {
     let scene = preset("paper-fig10").unwrap();
     let layers = random_layers(&scene, &mut rng);
     let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
-    let mut g = c.benchmark_group("exact/paper-fig10");
-    g.sample_size(10);
-    g.bench_function("engine_new", |b| {
-        b.iter(|| Engine::new(&scene, layers.clone(), target.clone(), None))
-    });
-    let mut state = Engine::new(&scene, layers.clone(), target.clone(), None);
-    // One cell of each layer near the centre: counting its rays is the unit of a sweep.
-    for k in 0..3 {
-        let cell = 64 * 128 + 64;
-        g.bench_function(format!("delta_layer{k}"), |b| {
-            b.iter(|| state.delta(k, cell))
+    let sample: Vec<usize> = (0..256).map(|_| rng.below(128 * 128)).collect();
+    for (name, scene) in [
+        ("paper-fig10", scene.clone()),
+        ("paper-fig10-ideal", scene.ideal()),
+    ] {
+        let mut g = c.benchmark_group(format!("exact/{name}"));
+        g.sample_size(10);
+        g.bench_function("engine_new", |b| {
+            b.iter(|| Engine::new(&scene, layers.clone(), target.clone(), None))
         });
+        let mut state = Engine::new(&scene, layers.clone(), target.clone(), None);
+        // One cell of each layer near the centre: counting its rays is the unit of a sweep.
+        for k in 0..3 {
+            let cell = 64 * 128 + 64;
+            g.bench_function(format!("delta_layer{k}"), |b| {
+                b.iter(|| state.delta(k, cell))
+            });
+            g.bench_function(format!("delta_sample_layer{k}"), |b| {
+                b.iter(|| sample.iter().map(|&x| state.delta(k, x)).sum::<f64>())
+            });
+        }
+        g.bench_function("try_flip_layer0_twice", |b| {
+            b.iter(|| {
+                state.try_flip(0, 64 * 128 + 64, |_| true);
+                state.try_flip(0, 64 * 128 + 64, |_| true)
+            })
+        });
+        g.finish();
     }
-    g.bench_function("try_flip_layer0_twice", |b| {
-        b.iter(|| {
-            state.try_flip(0, 64 * 128 + 64, |_| true);
-            state.try_flip(0, 64 * 128 + 64, |_| true)
-        })
-    });
-    g.finish();
 
     let small = preset("small").unwrap();
     let target: Vec<f64> = (0..small.pixel_count())

@@ -62,16 +62,19 @@ struct GridLayer {
     /// ascending in j then b.
     rt_start: Vec<usize>,
     rt: Vec<(u32, u32, u32)>,
+    /// The same word rows merged across sub-slabs ([`merged_rows`]): a cell row that every
+    /// sub-slab of the ray covers is one row of the all-sub-slab plane. Equal to `row_start` /
+    /// `row_list` on single-cell models. The layer's verdict for a ray is the AND of these.
+    mrow_start: Vec<u32>,
+    mrow_list: Vec<u32>,
 }
 
 #[derive(Debug, Clone)]
 struct Grid {
     layers: Vec<GridLayer>,
-    /// Openness words per layer, laid out as [`grid_words`].
+    /// Openness words per layer, laid out as [`grid_words`]; for slab models followed by the
+    /// all-sub-slab plane ([`append_all_plane`]), rows `slabs·(rows + 1) + ρ`.
     words: Vec<Vec<u64>>,
-    /// Per layer whose rays meet several word rows (printed slabs): the AND of those rows, the
-    /// layer's verdict per ray, at `(jb·nx + i)·words + w` (`jb = j·nb + b`); empty for planes.
-    own: Vec<Vec<u64>>,
 }
 
 /// The physical image of a set of layers against a target, with the exact change of the error
@@ -150,18 +153,17 @@ impl Engine {
         }
         offset.push(total);
         let (foot_i, foot_j) = footprints(&t);
-        let grid = t.grid.then(|| {
-            let mut g = Grid {
-                layers: (0..layers.len()).map(|k| grid_layer(&t, k)).collect(),
-                words: (0..layers.len())
-                    .map(|k| grid_words(&t, k, &layers[k]))
-                    .collect(),
-                own: vec![Vec::new(); layers.len()],
-            };
-            if !t.model.single_cell() {
-                g.own = (0..layers.len()).map(|k| own_table(&t, &g, k)).collect();
-            }
-            g
+        let grid = t.grid.then(|| Grid {
+            layers: (0..layers.len()).map(|k| grid_layer(&t, k)).collect(),
+            words: (0..layers.len())
+                .map(|k| {
+                    let mut words = grid_words(&t, k, &layers[k]);
+                    if !t.model.single_cell() {
+                        append_all_plane(&t, layers[k].rows + 1, &mut words);
+                    }
+                    words
+                })
+                .collect(),
         });
         let pow = (0..=layers.len() as i32)
             .map(|n| t.model.tau.powi(n))
@@ -653,10 +655,11 @@ impl Engine {
         let lit = match &self.grid {
             Some(g) => {
                 let words: Vec<&[u64]> = g.words.iter().map(|w| w.as_slice()).collect();
+                // The merged rows: the same AND in fewer words (the all-sub-slab plane).
                 let lists: Vec<(&[u32], &[u32])> = g
                     .layers
                     .iter()
-                    .map(|l| (l.row_start.as_slice(), l.row_list.as_slice()))
+                    .map(|l| (l.mrow_start.as_slice(), l.mrow_list.as_slice()))
                     .collect();
                 grid_image(&self.t, &lists, &words, &all)
             }
@@ -749,24 +752,18 @@ impl Engine {
         if single {
             return;
         }
-        // The layer's verdict for every ray through the cell's word rows.
-        let mut own = std::mem::take(&mut g.own[k]);
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
-        for &(j, b, _) in rts {
-            let jb = j as usize * t.nb + b as usize;
-            let rows = &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize];
-            for e in lt.ct_start[c]..lt.ct_start[c + 1] {
-                let i = lt.ct_i[e] as usize;
-                for w in 0..nw {
-                    let mut v = !0u64;
-                    for &row in rows {
-                        v &= g.words[k][(row as usize * nx + i) * nw + w];
-                    }
-                    own[(jb * nx + i) * nw + w] = v;
+        // The all-sub-slab plane of the cell's row, at every pixel column whose words changed.
+        let all = slabs * rows1;
+        for e in lt.ct_start[c]..lt.ct_start[c + 1] {
+            let i = lt.ct_i[e] as usize;
+            for w in 0..nw {
+                let mut v = !0u64;
+                for s in 0..slabs {
+                    v &= words[((s * rows1 + r) * nx + i) * nw + w];
                 }
+                words[((all + r) * nx + i) * nw + w] = v;
             }
         }
-        g.own[k] = own;
     }
 
     /// Value of pixel (i, j) on the current state.
@@ -912,6 +909,7 @@ impl Engine {
             Some(g) if self.t.model.single_cell() => {
                 self.grid_cell_rays_plane(g, k, c, r, slots, &to_m, out)
             }
+            Some(g) if slots == 1 => self.grid_cell_rays_slab(g, k, c, r, blocker, out),
             Some(g) => self.grid_cell_rays(g, k, c, r, blocker, slots, &to_m, out),
             None => {
                 let (i0, i1) = self.foot_i[k][c];
@@ -1087,6 +1085,178 @@ impl Engine {
         }
     }
 
+    /// [`Engine::cell_rays`] for opaque slabs (printed layers), the exact optimiser's hot path
+    /// with a printed build. A ray through the cell is counted when no other blocker of layer k
+    /// and no blocker of another layer stops it: the AND of the cell's touch mask (the light
+    /// columns whose span holds the cell in a sub-slab the ray's row span also holds it), the
+    /// merged word rows of layer k (the cell's own row recounted without it when it is a
+    /// blocker) and those of every other layer. Consecutive light rows of a pixel row that read
+    /// the same rows with the same touch mask count the same rays, so they are counted once
+    /// times their number; each group is then one pass per word row over the cell's pixel
+    /// columns.
+    fn grid_cell_rays_slab(
+        &self,
+        g: &Grid,
+        k: usize,
+        c: usize,
+        r: usize,
+        blocker: bool,
+        out: &mut Vec<(u32, f64)>,
+    ) {
+        let t = &self.t;
+        let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
+        let lt = &g.layers[k];
+        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
+        if ents.is_empty() {
+            return;
+        }
+        let n_e = ents.len();
+        let is = &lt.ct_i[ents.clone()];
+        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
+        let layer = &self.layers[k];
+        let cell = r * layer.cols + c;
+        let rows1 = layer.rows + 1;
+        let len = nx * nw;
+        let mut sc = SLAB_SCRATCH.with_borrow_mut(std::mem::take);
+        // Touch masks per non-empty set of sub-slabs, per entry and word.
+        let nsub = 1usize << slabs;
+        let tm = &mut sc.tm;
+        tm.clear();
+        tm.resize(nsub * n_e * nw, 0);
+        for sm in 1..nsub {
+            for (x, e) in ents.clone().enumerate() {
+                for w in 0..nw {
+                    tm[(sm * n_e + x) * nw + w] = touch_word(lt, e, slabs, nw, w, sm as u32);
+                }
+            }
+        }
+        // For a blocker: its row's words with the cell taken out, per sub-slab and for the
+        // all-sub-slab plane, laid out as whole rows (only the entries' columns are filled).
+        let without = &mut sc.without;
+        without.clear();
+        if blocker {
+            let words_k = &g.words[k];
+            let v = &mut *without;
+            v.resize((slabs + 1) * len, 0);
+            for e in ents.clone() {
+                let i = lt.ct_i[e] as usize;
+                for w in 0..nw {
+                    let mut all = !0u64;
+                    for s in 0..slabs {
+                        let m = lt.ct_mask[(e * slabs + s) * nw + w];
+                        let word = words_k[((s * rows1 + r) * nx + i) * nw + w];
+                        let x = recount_bits(t, k, layer, s, r, i, w, m, word, cell);
+                        v[s * len + i * nw + w] = x;
+                        all &= x;
+                    }
+                    v[slabs * len + i * nw + w] = all;
+                }
+            }
+        }
+        let (tm, without) = (&sc.tm, &sc.without);
+        let rows_of = |q: usize, jb: usize| {
+            let l = &g.layers[q];
+            &l.mrow_list[l.mrow_start[jb] as usize..l.mrow_start[jb + 1] as usize]
+        };
+        // Whether light rows jb and jb2 read the same word rows in every layer (compared by
+        // hand: the lists are one or two rows, too short for `memcmp`).
+        let same_rows = |jb: usize, jb2: usize| {
+            g.layers.iter().all(|l| {
+                let (a, b) = (l.mrow_start[jb] as usize, l.mrow_start[jb2] as usize);
+                let n = l.mrow_start[jb + 1] as usize - a;
+                n == l.mrow_start[jb2 + 1] as usize - b
+                    && (0..n).all(|x| l.mrow_list[a + x] == l.mrow_list[b + x])
+            })
+        };
+        let (mut acc, mut tmp) = (std::mem::take(&mut sc.acc), std::mem::take(&mut sc.tmp));
+        acc.resize(n_e, 0);
+        tmp.resize(n_e * nw, 0);
+        let mut rows: Vec<&[u64]> = Vec::new();
+        // Whether the cell's pixel columns are one run (they are on paper-fig10, not on
+        // lego-lamp's sparse lights), so that rows are read as slices.
+        let dense = (is[n_e - 1] - is[0] + 1 == n_e as u32).then_some(is[0] as usize);
+        // Count the rays of light row jb with touch mask sm, `mult` times.
+        let mut count = |jb: usize, sm: usize, mult: u32, acc: &mut [u32]| {
+            rows.clear();
+            for (q, words) in g.words.iter().enumerate() {
+                for &row in rows_of(q, jb) {
+                    let row = row as usize;
+                    let src = if q == k && blocker && row % rows1 == r {
+                        &without[row / rows1 * len..][..len]
+                    } else {
+                        &words[row * len..][..len]
+                    };
+                    rows.push(src);
+                }
+            }
+            let tmk = &tm[sm * n_e * nw..(sm + 1) * n_e * nw];
+            if let (1, Some(i0)) = (nw, dense) {
+                // The cell's pixel columns are i0..i0 + n_e: every row is read as one slice.
+                for src in rows.iter_mut() {
+                    *src = &src[i0..i0 + n_e];
+                }
+                and_count(tmk, &rows, mult, acc, &mut tmp);
+            } else if nw == 1 {
+                tmp.copy_from_slice(tmk);
+                for src in &rows {
+                    for (v, &i) in tmp.iter_mut().zip(is) {
+                        *v &= src[i as usize];
+                    }
+                }
+                for (a, v) in acc.iter_mut().zip(&tmp) {
+                    *a += mult * v.count_ones();
+                }
+            } else {
+                tmp.copy_from_slice(tmk);
+                for src in &rows {
+                    for (vs, &i) in tmp.chunks_exact_mut(nw).zip(is) {
+                        let i = i as usize;
+                        for (v, s) in vs.iter_mut().zip(&src[i * nw..(i + 1) * nw]) {
+                            *v &= *s;
+                        }
+                    }
+                }
+                for (a, vs) in acc.iter_mut().zip(tmp.chunks_exact(nw)) {
+                    *a += mult * vs.iter().map(|v| v.count_ones()).sum::<u32>();
+                }
+            }
+        };
+        let mut q = 0;
+        while q < rts.len() {
+            let j = rts[q].0 as usize;
+            acc.fill(0);
+            // The current group: its first light row, touch mask and size.
+            let mut group: Option<(usize, usize, u32)> = None;
+            while q < rts.len() && rts[q].0 as usize == j {
+                let (_, b, smask) = rts[q];
+                q += 1;
+                let (jb, sm) = (j * nb + b as usize, smask as usize);
+                match &mut group {
+                    Some((jb0, sm0, n)) if *sm0 == sm && same_rows(*jb0, jb) => *n += 1,
+                    _ => {
+                        if let Some((jb0, sm0, n)) = group {
+                            count(jb0, sm0, n, &mut acc);
+                        }
+                        group = Some((jb, sm, 1));
+                    }
+                }
+            }
+            if let Some((jb0, sm0, n)) = group {
+                count(jb0, sm0, n, &mut acc);
+            }
+            for (&m, &i) in acc.iter().zip(is) {
+                if m > 0 {
+                    out.push(((j * nx + i as usize) as u32, m as f64));
+                }
+            }
+        }
+        (sc.acc, sc.tmp) = (acc, tmp);
+        SLAB_SCRATCH.with_borrow_mut(|s| *s = sc);
+    }
+
+    /// [`Engine::cell_rays`] for slabs whose blockers pass light (τ > 0 with several
+    /// sub-slabs: no build makes this today, but the tables allow it): the other layers'
+    /// blocking is counted bit-sliced per ray, as on film planes.
     #[allow(clippy::too_many_arguments)]
     fn grid_cell_rays(
         &self,
@@ -1109,9 +1279,8 @@ impl Engine {
         let n_e = ents.len();
         let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
         let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
-        // Only slab models come here: every layer has its per-ray verdict table.
+        // Only slab models come here.
         debug_assert!(!t.model.single_cell());
-        let own_o: Vec<&[u64]> = others.iter().map(|&q| g.own[q].as_slice()).collect();
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
         let rows1 = layer.rows + 1;
@@ -1137,7 +1306,6 @@ impl Engine {
         let mut acc = vec![0u32; n_e * slots];
         let mut cnt = vec![0u64; slots + 1];
         let mut kr: Vec<(usize, usize)> = Vec::new();
-        let mut orows: Vec<&[u64]> = Vec::new();
         let words_k = g.words[k].as_slice();
         let mut q = 0;
         while q < rts.len() {
@@ -1158,9 +1326,6 @@ impl Engine {
                     nx * nw,
                     &mut kr,
                 );
-                if slots == 1 {
-                    other_rows(t, g, &others, jb, &mut orows);
-                }
                 for (x, e) in ents.clone().enumerate() {
                     let i = lt.ct_i[e] as usize;
                     for w in 0..nw {
@@ -1170,7 +1335,6 @@ impl Engine {
                         }
                         // Layer k's own verdict for the rays meeting the cell, the cell itself
                         // counting as a portal (only another blocker can stop them).
-                        let at = (jb * nx + i) * nw + w;
                         let mut kc = !0u64;
                         for &(off, s) in &kr {
                             kc &= if s != usize::MAX {
@@ -1183,25 +1347,17 @@ impl Engine {
                         if base_v == 0 {
                             continue;
                         }
-                        if slots == 1 {
-                            let mut v = base_v;
-                            for o in &orows {
-                                v &= o[i * nw + w];
+                        cnt.fill(0);
+                        cnt[0] = base_v;
+                        for (h, &o) in others.iter().enumerate() {
+                            let ow = own_word(t, g, o, jb, i, w);
+                            for m in (1..=h + 1).rev() {
+                                cnt[m] = (cnt[m] & ow) | (cnt[m - 1] & !ow);
                             }
-                            acc[x] += v.count_ones();
-                        } else {
-                            cnt.fill(0);
-                            cnt[0] = base_v;
-                            for (h, o) in own_o.iter().enumerate() {
-                                let ow = o[at];
-                                for m in (1..=h + 1).rev() {
-                                    cnt[m] = (cnt[m] & ow) | (cnt[m - 1] & !ow);
-                                }
-                                cnt[0] &= ow;
-                            }
-                            for m in 0..slots {
-                                acc[x * slots + m] += cnt[m].count_ones();
-                            }
+                            cnt[0] &= ow;
+                        }
+                        for m in 0..slots {
+                            acc[x * slots + m] += cnt[m].count_ones();
                         }
                     }
                 }
@@ -1473,6 +1629,55 @@ fn weighted_pixel(
     v
 }
 
+/// Scratch buffers of [`Engine::grid_cell_rays_slab`], one set per thread, so that the many
+/// counts of a sweep do not allocate.
+#[derive(Default)]
+struct SlabScratch {
+    tm: Vec<u64>,
+    without: Vec<u64>,
+    acc: Vec<u32>,
+    tmp: Vec<u64>,
+}
+
+thread_local! {
+    static SLAB_SCRATCH: std::cell::RefCell<SlabScratch> = std::cell::RefCell::new(SlabScratch::default());
+}
+
+/// `acc[x] += mult · popcount(tm[x] & rows[0][x] & rows[1][x] & …)` over equal-length
+/// slices: the inner loop of the slab ΔE. Three and four rows (most rays through 1.2 mm slabs
+/// in three layers) are one fused pass; others go through `tmp`.
+#[inline]
+fn and_count(tm: &[u64], rows: &[&[u64]], mult: u32, acc: &mut [u32], tmp: &mut [u64]) {
+    let n = tm.len();
+    let acc = &mut acc[..n];
+    match rows {
+        [a, b, c] => {
+            let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
+            for x in 0..n {
+                acc[x] += mult * (tm[x] & a[x] & b[x] & c[x]).count_ones();
+            }
+        }
+        [a, b, c, d] => {
+            let (a, b, c, d) = (&a[..n], &b[..n], &c[..n], &d[..n]);
+            for x in 0..n {
+                acc[x] += mult * (tm[x] & a[x] & b[x] & c[x] & d[x]).count_ones();
+            }
+        }
+        _ => {
+            let tmp = &mut tmp[..n];
+            tmp.copy_from_slice(tm);
+            for src in rows {
+                for (v, s) in tmp.iter_mut().zip(&src[..n]) {
+                    *v &= *s;
+                }
+            }
+            for (a, v) in acc.iter_mut().zip(tmp.iter()) {
+                *a += mult * v.count_ones();
+            }
+        }
+    }
+}
+
 /// Layer k's word rows for light row `jb` of a ray bundle meeting cell row `r`: per row its word
 /// offset (`row · row_words`) and the sub-slab when it is the cell's own row (whose words come
 /// from the cell's `without` words), `usize::MAX` otherwise. Shared by the counted and the
@@ -1508,7 +1713,7 @@ fn other_rows<'a>(t: &Tables, g: &'a Grid, others: &[usize], jb: usize, out: &mu
     out.clear();
     for &o in others {
         let ol = &g.layers[o];
-        for &row in &ol.row_list[ol.row_start[jb] as usize..ol.row_start[jb + 1] as usize] {
+        for &row in &ol.mrow_list[ol.mrow_start[jb] as usize..ol.mrow_start[jb + 1] as usize] {
             let off = row as usize * len;
             out.push(&g.words[o][off..off + len]);
         }
@@ -1589,39 +1794,72 @@ fn touch_word(lt: &GridLayer, e: usize, slabs: usize, nw: usize, w: usize, smask
     v
 }
 
-/// Layer k's openness word w for light row `jb = j·nb + b` at pixel column i.
+/// Layer k's openness word w for light row `jb = j·nb + b` at pixel column i: the AND of its
+/// merged word rows.
 #[inline(always)]
 fn own_word(t: &Tables, g: &Grid, k: usize, jb: usize, i: usize, w: usize) -> u64 {
     let lt = &g.layers[k];
     let (nx, nw) = (t.nx, t.words());
-    if !g.own[k].is_empty() {
-        return g.own[k][(jb * nx + i) * nw + w];
-    }
     let mut v = !0u64;
-    for &row in &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize] {
+    for &row in &lt.mrow_list[lt.mrow_start[jb] as usize..lt.mrow_start[jb + 1] as usize] {
         v &= g.words[k][(row as usize * nx + i) * nw + w];
     }
     v
 }
 
-/// [`Grid::own`] of layer k from its words.
-fn own_table(t: &Tables, g: &Grid, k: usize) -> Vec<u64> {
-    let lt = &g.layers[k];
-    let (nx, nb, nw) = (t.nx, t.nb, t.words());
-    let mut out = vec![0u64; t.ny * nb * nx * nw];
-    out.par_chunks_mut(nx * nw)
-        .enumerate()
-        .for_each(|(jb, chunk)| {
-            let rows = &lt.row_list[lt.row_start[jb] as usize..lt.row_start[jb + 1] as usize];
-            chunk.fill(!0);
-            for &row in rows {
-                let src = &g.words[k][row as usize * nx * nw..(row as usize + 1) * nx * nw];
-                for (d, s) in chunk.iter_mut().zip(src) {
-                    *d &= *s;
-                }
+/// Append the all-sub-slab plane to a slab layer's words (`rows1` = cell rows + housing): per
+/// cell row ρ, pixel column and word, the AND of the row's words over the sub-slabs. A ray
+/// whose every sub-slab covers row ρ reads this one word instead of one per sub-slab; on
+/// 1.2 mm slabs that is most rows of most rays.
+fn append_all_plane(t: &Tables, rows1: usize, words: &mut Vec<u64>) {
+    let plane = rows1 * t.nx * t.words();
+    let mut all = words[..plane].to_vec();
+    for s in 1..t.slabs() {
+        for (a, w) in all.iter_mut().zip(&words[s * plane..(s + 1) * plane]) {
+            *a &= *w;
+        }
+    }
+    words.extend(all);
+}
+
+/// The word rows of [`row_lists`] merged across sub-slabs, per light row: a cell row ρ that
+/// every sub-slab covers becomes the one row `slabs·rows1 + ρ` of the all-sub-slab plane, the
+/// others stay as they are. The AND over the list is the same; it has fewer words.
+fn merged_rows(slabs: usize, rows1: usize, start: &[u32], list: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    assert!(slabs <= 32, "sub-slab masks are 32 bits");
+    let full = if slabs == 32 {
+        u32::MAX
+    } else {
+        (1u32 << slabs) - 1
+    };
+    let rows1 = rows1 as u32;
+    let mut mstart = Vec::with_capacity(start.len());
+    let mut mlist = Vec::with_capacity(list.len());
+    let mut marks: Vec<(u32, u32)> = Vec::new();
+    mstart.push(0);
+    for jb in 0..start.len() - 1 {
+        marks.clear();
+        for &row in &list[start[jb] as usize..start[jb + 1] as usize] {
+            let (s, rho) = (row / rows1, row % rows1);
+            match marks.iter_mut().find(|m| m.0 == rho) {
+                Some(m) => m.1 |= 1 << s,
+                None => marks.push((rho, 1 << s)),
             }
-        });
-    out
+        }
+        for &(rho, sm) in &marks {
+            if sm == full {
+                mlist.push(slabs as u32 * rows1 + rho);
+            } else {
+                mlist.extend(
+                    (0..slabs as u32)
+                        .filter(|s| sm >> s & 1 == 1)
+                        .map(|s| s * rows1 + rho),
+                );
+            }
+        }
+        mstart.push(mlist.len() as u32);
+    }
+    (mstart, mlist)
 }
 
 /// Openness words of layer k: entry `((s·(rows + 1) + ρ)·nx + i)·words + w` has bit a%64 of
@@ -1771,7 +2009,14 @@ fn grid_layer(t: &Tables, k: usize) -> GridLayer {
         rt.extend(entries);
         rt_start.push(rt.len());
     }
+    let (mrow_start, mrow_list) = if t.model.single_cell() {
+        (row_start.clone(), row_list.clone())
+    } else {
+        merged_rows(slabs, lt.rows + 1, &row_start, &row_list)
+    };
     GridLayer {
+        mrow_start,
+        mrow_list,
         row_start,
         row_list,
         ct_start,
