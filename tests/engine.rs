@@ -233,3 +233,42 @@ fn unreached_cells_change_nothing() {
     })
     .budget_ms(1500);
 }
+
+/// The printed presets' own geometry, which the small random scenes above rarely reach:
+/// paper-fig10 (a cell's pixel columns are one run, most rays read three or four word rows:
+/// the fused path of the slab ΔE) and lego-lamp with ideal lights (sparse pixel columns, steep
+/// rays over two cell rows). Flip after flip, the single-flip ΔE equals the change of a fresh
+/// engine's energy (its full-image kernel, not the ΔE code), and the incremental image equals
+/// the fresh one exactly (integer counts).
+#[test]
+fn printed_presets_delta_equals_a_fresh_build() {
+    use softshadow::render::{Model, Tables};
+    for name in ["paper-fig10", "lego-lamp"] {
+        let scene = softshadow::scene::preset(name)
+            .expect("a preset")
+            .without_light_model();
+        assert!(scene.build.is_some(), "{name} carries a printed build");
+        let mut rng = Rng::new(5);
+        let mut layers = softshadow::testkit::random_layers_with(&mut rng, &scene, 0.3);
+        let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+        let tables = Tables::new(&scene, Model::of(&scene));
+        let fresh = |layers: &[LayerGrid]| {
+            Engine::with_tables(tables.clone(), layers.to_vec(), target.clone(), None)
+        };
+        let mut e = fresh(&layers);
+        for step in 0..12 {
+            let (k, c) = random_cell(&mut rng, &layers);
+            let predicted = e.delta(k, c);
+            layers[k].flip(c);
+            let f = fresh(&layers);
+            let change = f.energy() - e.energy();
+            assert!(
+                close(predicted, change),
+                "{name} step {step}, cell ({k}, {c}): ΔE {predicted} vs {change}"
+            );
+            let (d, flipped) = e.try_flip(k, c, |_| true);
+            assert!(flipped && d == predicted, "{name} step {step}: try_flip ΔE");
+            assert_eq!(e.lit(), f.lit(), "{name} step {step}: image after the flip");
+        }
+    }
+}
