@@ -1092,8 +1092,8 @@ impl Engine {
     /// merged word rows of layer k (the cell's own row recounted without it when it is a
     /// blocker) and those of every other layer. Consecutive light rows of a pixel row that read
     /// the same rows with the same touch mask count the same rays, so they are counted once
-    /// times their number; each group is then one pass per word row over the cell's pixel
-    /// columns.
+    /// times their number; each group is then one pass over the cell's pixel columns
+    /// ([`and_count`]).
     fn grid_cell_rays_slab(
         &self,
         g: &Grid,
@@ -1118,15 +1118,23 @@ impl Engine {
         let rows1 = layer.rows + 1;
         let len = nx * nw;
         let mut sc = SLAB_SCRATCH.with_borrow_mut(std::mem::take);
-        // Touch masks per non-empty set of sub-slabs, per entry and word.
-        let nsub = 1usize << slabs;
+        // Touch masks per entry and word for each set of sub-slabs (`rt`'s mask) that the
+        // cell's light rows hold its row in: a few distinct sets (contiguous runs of
+        // sub-slabs), each computed once.
+        let sets = &mut sc.sets;
+        sets.clear();
+        for &(_, _, sm) in rts {
+            if !sets.contains(&sm) {
+                sets.push(sm);
+            }
+        }
         let tm = &mut sc.tm;
         tm.clear();
-        tm.resize(nsub * n_e * nw, 0);
-        for sm in 1..nsub {
+        tm.resize(sets.len() * n_e * nw, 0);
+        for (si, &sm) in sets.iter().enumerate() {
             for (x, e) in ents.clone().enumerate() {
                 for w in 0..nw {
-                    tm[(sm * n_e + x) * nw + w] = touch_word(lt, e, slabs, nw, w, sm as u32);
+                    tm[(si * n_e + x) * nw + w] = touch_word(lt, e, slabs, nw, w, sm);
                 }
             }
         }
@@ -1153,7 +1161,7 @@ impl Engine {
                 }
             }
         }
-        let (tm, without) = (&sc.tm, &sc.without);
+        let (sets, tm, without) = (&sc.sets, &sc.tm, &sc.without);
         let rows_of = |q: usize, jb: usize| {
             let l = &g.layers[q];
             &l.mrow_list[l.mrow_start[jb] as usize..l.mrow_start[jb + 1] as usize]
@@ -1176,7 +1184,7 @@ impl Engine {
         // lego-lamp's sparse lights), so that rows are read as slices.
         let dense = (is[n_e - 1] - is[0] + 1 == n_e as u32).then_some(is[0] as usize);
         // Count the rays of light row jb with touch mask sm, `mult` times.
-        let mut count = |jb: usize, sm: usize, mult: u32, acc: &mut [u32]| {
+        let mut count = |jb: usize, sm: u32, mult: u32, acc: &mut [u32]| {
             rows.clear();
             for (q, words) in g.words.iter().enumerate() {
                 for &row in rows_of(q, jb) {
@@ -1189,7 +1197,11 @@ impl Engine {
                     rows.push(src);
                 }
             }
-            let tmk = &tm[sm * n_e * nw..(sm + 1) * n_e * nw];
+            let si = sets
+                .iter()
+                .position(|&x| x == sm)
+                .expect("a set of the cell's rays");
+            let tmk = &tm[si * n_e * nw..(si + 1) * n_e * nw];
             if let (1, Some(i0)) = (nw, dense) {
                 // The cell's pixel columns are i0..i0 + n_e: every row is read as one slice.
                 for src in rows.iter_mut() {
@@ -1226,11 +1238,11 @@ impl Engine {
             let j = rts[q].0 as usize;
             acc.fill(0);
             // The current group: its first light row, touch mask and size.
-            let mut group: Option<(usize, usize, u32)> = None;
+            let mut group: Option<(usize, u32, u32)> = None;
             while q < rts.len() && rts[q].0 as usize == j {
                 let (_, b, smask) = rts[q];
                 q += 1;
-                let (jb, sm) = (j * nb + b as usize, smask as usize);
+                let (jb, sm) = (j * nb + b as usize, smask);
                 match &mut group {
                     Some((jb0, sm0, n)) if *sm0 == sm && same_rows(*jb0, jb) => *n += 1,
                     _ => {
@@ -1633,6 +1645,7 @@ fn weighted_pixel(
 /// counts of a sweep do not allocate.
 #[derive(Default)]
 struct SlabScratch {
+    sets: Vec<u32>,
     tm: Vec<u64>,
     without: Vec<u64>,
     acc: Vec<u32>,
