@@ -1715,11 +1715,10 @@ fn own_rows(
     }
 }
 
-/// The word rows (each `nx · words` long) of the layers in `others` for light row `jb`, all in
-/// one list: a ray is open in every one of those layers iff it is open in all of these rows.
-/// The single-flip ΔE ANDs these rather than reading [`Grid::own`]: the words of every layer
-/// fit in L2 (about 150 KB a layer on lego-lamp), the per-ray verdicts do not (2.4 MB a layer),
-/// and the ΔE reads them for a cell's every light row.
+/// The merged word rows (each `nx · words` long) of the layers in `others` for light row `jb`,
+/// all in one list: a ray is open in every one of those layers iff it is open in all of these
+/// rows. The weighted single-flip ΔE ANDs these: the words of every layer fit in L2 (about
+/// 150 KB a layer on lego-lamp), where a per-ray verdict table would not (2.4 MB a layer).
 #[inline(always)]
 fn other_rows<'a>(t: &Tables, g: &'a Grid, others: &[usize], jb: usize, out: &mut Vec<&'a [u64]>) {
     let len = t.nx * t.words();
