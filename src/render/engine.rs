@@ -1093,7 +1093,9 @@ impl Engine {
     /// blocker) and those of every other layer. Consecutive light rows of a pixel row that read
     /// the same rows with the same touch mask count the same rays, so they are counted once
     /// times their number; each group is then one pass over the cell's pixel columns
-    /// ([`and_count`]).
+    /// ([`and_count`]). Never inlined, so that `cell_rays` (where the plane's path is inlined)
+    /// compiles as it did without it.
+    #[inline(never)]
     fn grid_cell_rays_slab(
         &self,
         g: &Grid,
