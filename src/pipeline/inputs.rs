@@ -289,13 +289,6 @@ pub(crate) fn read_tolerance_design(path: &Path) -> Result<ToleranceDesign, Inpu
 /// A plain design read from `path` with its target taken out, checked as
 /// [`read_tolerance_design`] says.
 fn with_target(mut design: Design, path: &Path) -> Result<(Design, Vec<f64>), InputError> {
-    if design.is_lighting() {
-        let e = format!(
-            "{}: a design with light groups has one target per lighting; the tolerance study compares one image with one target and does not take it yet",
-            path.display()
-        );
-        return Err(InputError::Refused(e));
-    }
     let Some(target) = design.target.take() else {
         let shown = path.display();
         let e = format!("{shown}: the design has no target picture to compare with");

@@ -263,7 +263,10 @@ pub fn postprocess(
 ) -> Result<LightingPostProcessed, PostError> {
     options.check()?;
     let budget = Budget::new(&design.design.scene, time_limit);
-    postprocess_with(design, options, &budget, 0.0)
+    // The command commits the design folder after this: its file syncs are reserved too, as
+    // the plain `pipeline::postprocess` reserves them.
+    let commit = budget.renders_of(super::estimate::design_commit_seconds());
+    postprocess_with(design, options, &budget, commit)
 }
 
 fn postprocess_with(
@@ -341,7 +344,10 @@ pub fn run(
     let renders = super::report::tolerance_renders(scene);
     let tolerance = budget.within_share(renders, super::run::TOLERANCE_SHARE);
     let planned = if tolerance { renders } else { 0.0 };
-    let after_post = 1.0 + budget.renders_of(finish.export + finish.report) + planned;
+    // The export renders the design once and each lighting's shadow (`shadow-L<k>.png`, about
+    // one render of the whole panel in all).
+    let after_post =
+        1.0 + LIGHTING_IMAGE_RENDERS + budget.renders_of(finish.export + finish.report) + planned;
     let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
     let limit = match (budget.left_after(later), options.optimiser_limit) {
         (Some(a), Some(b)) => Some(a.min(b)),

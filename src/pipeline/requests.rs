@@ -123,8 +123,8 @@ impl ExportRequest {
     }
 }
 
-/// What `tolerance` is asked: the design (it must have a target), where to write the figures
-/// as JSON (`-o`, optional) and how far each part is moved.
+/// What `tolerance` is asked: the design (it must have a target, or one per lighting), where
+/// to write the figures as JSON (`-o`, optional) and how far each part is moved.
 #[derive(Debug, Clone)]
 pub struct ToleranceRequest {
     pub design: PathBuf,

@@ -210,8 +210,10 @@ impl LightModel {
     }
 
     /// The rules of docs/format.md: sizes and counts in their ranges, and the engine's weight
-    /// table (`weight_bytes`, as [`weight_bytes`] counts it) within [`MAX_WEIGHT_BYTES`].
-    pub(super) fn check(&self, weight_bytes: f64) -> Result<(), SceneError> {
+    /// table (`weight_bytes`, as [`weight_bytes`] counts it) within [`MAX_WEIGHT_BYTES`]. The
+    /// table is counted only after the fields are in range: counting it lays out every emitter
+    /// sample, so a huge sample count must be refused first.
+    pub(super) fn check(&self, weight_bytes: impl FnOnce() -> f64) -> Result<(), SceneError> {
         if let Some(e) = &self.emitter {
             if !e.size.is_finite() || e.size <= 0.0 || e.size > MAX_EMITTER_MM {
                 return Err(invalid(
@@ -238,7 +240,7 @@ impl LightModel {
                 ));
             }
         }
-        let bytes = weight_bytes;
+        let bytes = weight_bytes();
         if bytes > MAX_WEIGHT_BYTES {
             return Err(invalid(
                 "light_model",
@@ -403,6 +405,12 @@ mod tests {
             ),
             (
                 r#"{"emitter": {"shape": "disc", "size": 3, "samples": 17}}"#,
+                "light_model.emitter.samples",
+            ),
+            // Refused before the weight table is counted (counting it lays out every
+            // sample: this one would not fit in memory).
+            (
+                r#"{"emitter": {"shape": "square", "size": 3, "samples": 1000000000000}}"#,
                 "light_model.emitter.samples",
             ),
             (

@@ -385,7 +385,7 @@ impl Scene {
         }
         self.validate_groups()?;
         if let Some(m) = &self.light_model {
-            m.check(light_model::weight_bytes(self))?;
+            m.check(|| light_model::weight_bytes(self))?;
         }
         let tests = pixels as f64 * self.light_count() as f64 * self.layers.len() as f64;
         if tests > MAX_RAY_TESTS {
