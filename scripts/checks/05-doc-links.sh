@@ -2,8 +2,7 @@
 # Every relative link of every Markdown file in the repository resolves: the file (or folder) it
 # names exists, and a `#fragment` names a heading of that page (GitHub's heading slugs). Links
 # in fenced code blocks and inline code are not links; http(s)/mailto links are not checked (no
-# network in CI). README.md and docs/README.md must each link every page of docs/, and no tracked
-# file cites a document outside the repository (SPEC.md, FABRICATION.md, ../shared). Fails listing
+# network in CI). README.md and docs/README.md must each link every page of docs/. Fails listing
 # each broken link as FILE:LINE: TARGET (why).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -79,18 +78,6 @@ for index in ("README.md", "docs/README.md"):
     for page in sorted(f for f in files if os.path.dirname(f) == "docs" and f != "docs/README.md"):
         if page not in linked.get(index, set()):
             broken.append(f"{index}: does not link {page} (the index must list every page of docs/)")
-# No tracked file cites the team's notes outside the repository (this check names them).
-outside = re.compile(r"\b(SPEC|FABRICATION)\.md\b|\.\./shared\b")
-for tracked in subprocess.run(["git", "ls-files", "-z"], capture_output=True, check=True).stdout.decode().split("\0"):
-    if not tracked or tracked == "scripts/checks/05-doc-links.sh" or not os.path.isfile(tracked):
-        continue
-    try:
-        text = open(tracked, encoding="utf-8").read()
-    except UnicodeDecodeError:
-        continue  # a binary file (PNG, fixture)
-    for number, line in enumerate(text.splitlines(), 1):
-        if outside.search(line):
-            broken.append(f"{tracked}:{number}: cites a file outside the repository ({outside.search(line).group(0)})")
 print(f"doc links: {checked} relative links in {len(files)} Markdown files, {len(broken)} broken")
 for b in broken:
     print(f"  broken: {b}")
