@@ -63,6 +63,14 @@ pub fn commit(files: &FileSet, dir: &Path) -> Result<()> {
         .with_context(|| format!("{}: cannot write", dir.display()))
 }
 
+/// A request's prepared input (every `prepare` returns it with the up-front estimate's
+/// warning), the warning, if there is one, shown first.
+pub fn prepared<T, E>(prepared: Result<(T, Option<String>), E>) -> Result<T, E> {
+    let (input, warning) = prepared?;
+    warn(warning);
+    Ok(input)
+}
+
 /// A warning (the up-front estimate's, `pipeline::estimate`), if there is one, on stderr.
 pub fn warn(warning: Option<String>) {
     if let Some(w) = warning {

@@ -11,7 +11,7 @@ use clap::Args as ClapArgs;
 use softshadow::format::wrote;
 use softshadow::pipeline::{self, ExportRequest, Exported};
 
-use super::common::{commit, say, warn};
+use super::common::{commit, prepared, say, warn};
 use super::flags::ExportFlags;
 
 #[derive(ClapArgs, Debug)]
@@ -51,8 +51,7 @@ pub fn run(args: Args) -> Result<()> {
         output: args.output,
         film_curve: args.film_curve,
     };
-    let (design, settings, warning) = request.prepare()?;
-    warn(warning);
+    let (design, settings) = prepared(request.prepare())?;
     let exported = pipeline::export(&design, &settings)?;
     print(&exported);
     commit(&exported.files, &request.output)?;

@@ -4,8 +4,7 @@
 //! library options.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 
 use anyhow::Result;
 use clap::Args;
@@ -19,8 +18,8 @@ use softshadow::export::{ExportOptions, halftone};
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
-    DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
-    OptimizeOptions, OptimizeRequest, ProblemFiles, default_error_space, time_limit,
+    self, DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
+    OptimizeOptions, OptimizeRequest, ProblemFiles, default_error_space,
 };
 
 use super::common::named;
@@ -77,34 +76,11 @@ pub struct SearchFlags {
 }
 
 impl SearchFlags {
-    /// What the optimiser is asked under these flags for `targets` into `output` (no mask,
-    /// given layers or paper settings: `optimize` adds its own).
+    /// What the optimiser is asked under these flags for `targets` into `output`: the scene
+    /// file (else the preset, else [`DEFAULT_PRESET`]) and the options; the mask, given layers
+    /// and paper settings are `optimize`'s own.
     pub fn request(&self, targets: Vec<PathBuf>, output: PathBuf) -> OptimizeRequest {
-        OptimizeRequest {
-            files: self.files(),
-            targets,
-            output,
-            options: self.options(),
-            error_space: self.error_space,
-        }
-    }
-
-    /// The optimiser's options for these flags (paper settings at their defaults).
-    fn options(&self) -> OptimizeOptions {
-        OptimizeOptions {
-            method: self.method,
-            layers: self.layers,
-            exact: ExactOptions::of(self.effort),
-            gamma: self.gamma,
-            error_space: self.error_space.unwrap_or(default_error_space(self.method)),
-            ..OptimizeOptions::default()
-        }
-    }
-
-    /// The inputs of the scene file (else the preset, else [`DEFAULT_PRESET`]) under these
-    /// flags; the target, mask and given layers are the command's.
-    fn files(&self) -> ProblemFiles {
-        ProblemFiles {
+        let files = ProblemFiles {
             scene: self.scene.clone(),
             preset: self.preset.clone().unwrap_or(DEFAULT_PRESET.into()),
             lego: self.lego,
@@ -112,22 +88,32 @@ impl SearchFlags {
             lights: self.lights,
             flatten: self.flatten,
             ..ProblemFiles::default()
+        };
+        let options = OptimizeOptions {
+            method: self.method,
+            layers: self.layers,
+            exact: ExactOptions::of(self.effort),
+            gamma: self.gamma,
+            error_space: self.error_space.unwrap_or(default_error_space(self.method)),
+            ..OptimizeOptions::default()
+        };
+        OptimizeRequest {
+            files,
+            targets,
+            output,
+            options,
+            error_space: self.error_space,
         }
     }
 
     /// The optimiser's control: the seed, the time limit (checked) and a stop flag set by
     /// Ctrl-C.
     pub fn control(&self) -> Result<Control> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
+        let control = pipeline::control(self.seed, self.time_limit)?;
+        let stop = control.stop.clone();
         // A second handler cannot be installed in one process; the first one is enough.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-        let time_limit = time_limit(self.time_limit)?;
-        Ok(Control {
-            seed: self.seed,
-            time_limit,
-            stop,
-        })
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+        Ok(control)
     }
 }
 
@@ -176,7 +162,8 @@ pub struct ExportFlags {
 }
 
 impl ExportFlags {
-    /// The export's settings, with `lego` (`export --lego`, `run --lego`).
+    /// The export's settings, with `lego` (`export --lego`, `run --lego`), the LED flags
+    /// among them.
     pub fn settings(&self, lego: bool) -> ExportSettings {
         ExportSettings {
             options: ExportOptions {
@@ -192,7 +179,17 @@ impl ExportFlags {
             },
             page: self.page,
             mirror: self.mirror,
-            leds: self.leds.options(),
+            leds: LedOptions {
+                wiring: if self.leds.serpentine {
+                    Wiring::Serpentine
+                } else {
+                    Wiring::RowMajor
+                },
+                first: self.leds.led_first,
+                max_current_a: self.leds.max_current,
+                white_balance: self.leds.white_balance,
+                cycle_seconds: self.leds.cycle_seconds,
+            },
             lego,
             bed: self.bed,
             threshold_gray: self.threshold_gray,
@@ -221,21 +218,4 @@ pub struct LedFlags {
     /// Seconds the sketch shows each lighting before the next.
     #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
     cycle_seconds: f64,
-}
-
-impl LedFlags {
-    /// The library's LED options.
-    pub fn options(&self) -> LedOptions {
-        LedOptions {
-            wiring: if self.serpentine {
-                Wiring::Serpentine
-            } else {
-                Wiring::RowMajor
-            },
-            first: self.led_first,
-            max_current_a: self.max_current,
-            white_balance: self.white_balance,
-            cycle_seconds: self.cycle_seconds,
-        }
-    }
 }

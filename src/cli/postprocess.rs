@@ -9,7 +9,7 @@ use clap::Args as ClapArgs;
 use softshadow::pipeline::PostprocessRequest;
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{commit, say, warn};
+use super::common::{commit, prepared, say};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -46,8 +46,7 @@ pub fn run(args: Args) -> Result<()> {
         output: args.output,
         time_limit: args.time_limit,
     };
-    let (input, warning) = request.prepare()?;
-    warn(warning);
+    let input = prepared(request.prepare())?;
     let (files, summary) = request
         .postprocess(&input)
         .with_context(|| request.design.display().to_string())?;

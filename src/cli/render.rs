@@ -8,7 +8,7 @@ use clap::Args as ClapArgs;
 
 use softshadow::pipeline::{LightsChoice, Model, RenderFiles, RenderRequest};
 
-use super::common::{commit, named, warn, write_out};
+use super::common::{commit, named, prepared, write_out};
 
 #[derive(ClapArgs, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
@@ -58,8 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         halftone: args.halftone.map(|dpi| (dpi, args.subpixels)),
         lights: args.lights,
     };
-    let (input, warning) = request.read()?;
-    warn(warning);
+    let input = prepared(request.read())?;
     let out = request.render(&input)?;
     // The folder first: when it cannot be written the images are left as they were.
     if let Some((dir, files)) = &out.cumulative {

@@ -15,7 +15,7 @@ use indicatif::ProgressBar;
 
 use softshadow::pipeline::{Progress, RunRequest};
 
-use super::common::{commit, progress, say, show_step};
+use super::common::{commit, prepared, progress, say, show_step, warn};
 use super::flags::{ExportFlags, SearchFlags};
 
 // Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
@@ -58,16 +58,15 @@ pub fn run(args: Args) -> Result<()> {
         limited: search.time_limit.is_some(),
     };
     let control = search.control()?;
-    let (prepared, warning) = request.prepare()?;
-    super::common::warn(warning);
+    let input = prepared(request.prepare())?;
     // One progress display (drawn only when stderr is a terminal) for every stage, the export's
     // lines and the commit.
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
     bar.enable_steady_tick(Duration::from_millis(200));
-    let done = request.run(prepared, &control, &mut |p| match p {
+    let done = request.run(input, &control, &mut |p| match p {
         Progress::Stage { number, name } => stage(&bar, number, name),
         Progress::Step(s) => show_step(&bar, s),
-        Progress::Warning(w) => bar.suspend(|| super::common::warn(Some(w.to_string()))),
+        Progress::Warning(w) => bar.suspend(|| warn(Some(w.to_string()))),
     })?;
     super::export::print(done.exported());
     stage(&bar, 4, "writing");

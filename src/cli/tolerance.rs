@@ -10,7 +10,7 @@ use clap::Args as ClapArgs;
 use softshadow::pipeline::ToleranceRequest;
 use softshadow::tolerance::ToleranceOptions;
 
-use super::common::{say, warn, write_out};
+use super::common::{prepared, say, write_out};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -37,8 +37,7 @@ pub fn run(args: Args) -> Result<()> {
             panel_mm: args.panel_mm,
         },
     };
-    let (design, warning) = request.prepare()?;
-    warn(warning);
+    let design = prepared(request.prepare())?;
     let (json, table) = request.run(&design);
     if let Some(p) = &request.output {
         write_out(p, &json)?;

@@ -12,7 +12,7 @@ use crate::export::lego::snap_scene;
 use crate::grid::LayerGrid;
 use crate::imageio;
 use crate::input::{InputError, check_output_dir, preset_scene, read_picture, read_scene};
-use crate::optimize::Problem;
+use crate::optimize::{Control, Problem};
 use crate::scene::Scene;
 
 use super::method::LightsChoice;
@@ -44,6 +44,16 @@ pub fn time_limit(seconds: Option<f64>) -> Result<Option<Duration>, InputError> 
             "--time-limit {t}: must be a positive number of seconds"
         ))),
     }
+}
+
+/// The optimiser's control for `--seed` and `--time-limit` (checked as [`time_limit`]), with
+/// a stop flag of its own that the caller may set from outside (the command line's Ctrl-C).
+pub fn control(seed: u64, seconds: Option<f64>) -> Result<Control, InputError> {
+    Ok(Control {
+        seed,
+        time_limit: time_limit(seconds)?,
+        stop: Default::default(),
+    })
 }
 
 /// Everything a [`Problem`] is made from, by path.

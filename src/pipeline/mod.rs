@@ -48,7 +48,7 @@ pub use estimate::{Estimate, MAX_BYTES, WARN_BYTES, WARN_RAY_TESTS, Work, estima
 pub use export::{ExportSettings, Exported, check as check_export, export};
 pub use inputs::{
     DEFAULT_PICTURE, DEFAULT_PICTURE_NAME, DEFAULT_PRESET, DEFAULT_PRESET_SECONDS, ProblemFiles,
-    RenderFiles, ToleranceDesign, read_scene_layers, time_limit,
+    RenderFiles, ToleranceDesign, control, read_scene_layers, time_limit,
 };
 pub use method::{
     Effort, ErrorSpace, Layers, LightsChoice, Method, Named, UnknownName, parse_named,

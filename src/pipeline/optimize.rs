@@ -146,8 +146,22 @@ pub fn optimize(
 ) -> Optimized {
     let budget = Budget::new(&problem.scene, control.time_limit);
     // The command commits the design folder after this: its file syncs are reserved too.
-    let commit = budget.renders_of(super::estimate::design_commit_seconds());
-    optimize_within(problem, options, control, on_step, &budget, commit, None)
+    let later = budget.renders_of(super::estimate::design_commit_seconds());
+    let (images, planned) = planned_images(&budget, &problem.scene);
+    let searched = search(
+        problem,
+        options,
+        control,
+        on_step,
+        &budget,
+        images + later,
+        None,
+    );
+    let extras = planned && budget.affords(image_renders(&problem.scene) + later);
+    let (images, _) = searched
+        .design
+        .images_and_shadow(&Renderer::new(&searched.design.scene), extras);
+    searched.finish(images)
 }
 
 /// The largest share of a time limit the optional images (cumulative and ideal) are planned
@@ -174,35 +188,7 @@ pub(crate) fn image_renders(design_scene: &crate::scene::Scene) -> f64 {
 /// geometry (the per-layer ray incidences, about one render) and its engine (one render).
 pub(crate) const PAPER_SETUP_RENDERS: f64 = 2.0;
 
-/// [`optimize`] within `budget`, keeping `later` renders' worth of time for the stages after it;
-/// `cap` limits the optimiser's loop alone on top of that.
-pub(crate) fn optimize_within(
-    problem: &Problem,
-    options: &OptimizeOptions,
-    control: &Control,
-    on_step: &mut dyn FnMut(&Step),
-    budget: &Budget,
-    later: f64,
-    cap: Option<Duration>,
-) -> Optimized {
-    let (images, planned) = planned_images(budget, &problem.scene);
-    let searched = search(
-        problem,
-        options,
-        control,
-        on_step,
-        budget,
-        images + later,
-        cap,
-    );
-    let extras = planned && budget.affords(image_renders(&problem.scene) + later);
-    let (images, _) = searched
-        .design
-        .images_and_shadow(&Renderer::new(&searched.design.scene), extras);
-    searched.finish(images)
-}
-
-/// An optimised design before its images: what [`optimize_within`] and a run (which may make
+/// An optimised design before its images: what [`optimize`] and a run (which may make
 /// the images from post-processing's engine instead of a render) finish differently.
 pub(crate) struct Searched {
     pub(crate) design: Design,
@@ -239,8 +225,9 @@ impl Searched {
     }
 }
 
-/// The optimiser's part of [`optimize_within`]: the design, without its images. `later` is
-/// every render's worth of work after the optimiser (its design's images included).
+/// The optimiser's part of [`optimize`] and of a run within `budget`: the design, without its
+/// images. `later` is every render's worth of work after the optimiser (its design's images
+/// included); `cap` limits the optimiser's loop alone on top of that.
 pub(crate) fn search(
     problem: &Problem,
     options: &OptimizeOptions,

@@ -107,8 +107,9 @@ pub struct ExportRequest {
 impl ExportRequest {
     /// Check the output, read the design, estimate the work (a full render, the export's
     /// shadow, and the meshes: the renderer's estimate bounds it) and read the tone curve.
-    /// Returns the design, the settings with the curve, and the estimate's warning, if any.
-    pub fn prepare(&self) -> Result<(Design, ExportSettings, Option<String>), InputError> {
+    /// Returns the design and the settings with the curve, and the estimate's warning, if any.
+    #[allow(clippy::type_complexity)]
+    pub fn prepare(&self) -> Result<((Design, ExportSettings), Option<String>), InputError> {
         let design = read_design_into(&self.design, self.film_curve.as_slice(), &self.output)?;
         let warning = estimate_scene(&design.scene, Work::Render)
             .checked()
@@ -119,7 +120,7 @@ impl ExportRequest {
             .as_deref()
             .map(read_film_curve)
             .transpose()?;
-        Ok((design, settings, warning))
+        Ok(((design, settings), warning))
     }
 }
 

@@ -524,19 +524,6 @@ impl Engine {
         (i0, j0, w, d)
     }
 
-    /// The cells of `cells` not yet in the state `to_blocker`, each once.
-    fn pending(&self, k: usize, cells: &[usize], to_blocker: bool) -> Vec<usize> {
-        let g = &self.layers[k];
-        let mut todo: Vec<usize> = cells
-            .iter()
-            .copied()
-            .filter(|&c| g.blocker[c] != to_blocker)
-            .collect();
-        todo.sort_unstable();
-        todo.dedup();
-        todo
-    }
-
     /// ΔE of a rectangle of value changes, summed row by row.
     fn delta_of_change(&self, i0: usize, j0: usize, w: usize, d: &[f64]) -> f64 {
         let l = self.t.scale;
@@ -561,7 +548,7 @@ impl Engine {
     /// The exact change of the energy if the cells of layer k listed in `cells` became blockers
     /// (`to_blocker`) or portals, all at once. Cells already in that state change nothing.
     pub fn delta_set(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
-        let todo = self.pending(k, cells, to_blocker);
+        let todo = pending(&self.layers[k], cells, to_blocker);
         let (i0, j0, w, d) = self.set_change(k, &todo, to_blocker);
         self.delta_of_change(i0, j0, w, &d)
     }
@@ -569,7 +556,7 @@ impl Engine {
     /// Set the cells of layer k listed in `cells` to blockers (`to_blocker`) or portals and
     /// update the image; returns the exact change of the energy.
     pub fn set_cells(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
-        let todo = self.pending(k, cells, to_blocker);
+        let todo = pending(&self.layers[k], cells, to_blocker);
         let (i0, j0, w, d) = self.set_change(k, &todo, to_blocker);
         let de = self.delta_of_change(i0, j0, w, &d);
         for &cell in &todo {
@@ -886,7 +873,7 @@ impl Engine {
         let (c, r) = (cell % cols, cell / cols);
         let blocker = self.layers[k].blocker[cell];
         if let (Some(wt), Some(g)) = (GridW::of(&self.t), &self.grid) {
-            return self.grid_cell_rays_weighted(g, wt, k, c, r, blocker, out);
+            return self.grid_cell_rays(g, wt, k, c, r, blocker, out);
         }
         let n = self.layers.len();
         let tau = self.t.model.tau;
@@ -910,7 +897,7 @@ impl Engine {
                 self.grid_cell_rays_plane(g, k, c, r, slots, &to_m, out)
             }
             Some(g) if slots == 1 => self.grid_cell_rays_slab(g, k, c, r, blocker, out),
-            Some(g) => self.grid_cell_rays(g, k, c, r, blocker, slots, &to_m, out),
+            Some(g) => self.grid_cell_rays(g, Unweighted, k, c, r, blocker, out),
             None => {
                 let (i0, i1) = self.foot_i[k][c];
                 let (j0, j1) = self.foot_j[k][r];
@@ -1267,123 +1254,6 @@ impl Engine {
         (sc.acc, sc.tmp) = (acc, tmp);
         SLAB_SCRATCH.with_borrow_mut(|s| *s = sc);
     }
-
-    /// [`Engine::cell_rays`] for slabs whose blockers pass light (τ > 0 with several
-    /// sub-slabs: no build makes this today, but the tables allow it): the other layers'
-    /// blocking is counted bit-sliced per ray, as on film planes.
-    #[allow(clippy::too_many_arguments)]
-    fn grid_cell_rays(
-        &self,
-        g: &Grid,
-        k: usize,
-        c: usize,
-        r: usize,
-        blocker: bool,
-        slots: usize,
-        to_m: &dyn Fn(&[u32]) -> f64,
-        out: &mut Vec<(u32, f64)>,
-    ) {
-        let t = &self.t;
-        let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
-        let lt = &g.layers[k];
-        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
-        if ents.is_empty() {
-            return;
-        }
-        let n_e = ents.len();
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
-        let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
-        // Only slab models come here.
-        debug_assert!(!t.model.single_cell());
-        let layer = &self.layers[k];
-        let cell = r * layer.cols + c;
-        let rows1 = layer.rows + 1;
-        // For a blocker: the words of its row with the cell taken out, per (sub-slab, entry),
-        // so that "no other blocker of layer k stops the ray" is an AND of words.
-        let without: Vec<u64> = if blocker {
-            let mut v = vec![0u64; slabs * n_e * nw];
-            for (x, e) in ents.clone().enumerate() {
-                let i = lt.ct_i[e] as usize;
-                for s in 0..slabs {
-                    for w in 0..nw {
-                        let m = lt.ct_mask[(e * slabs + s) * nw + w];
-                        let word = g.words[k][((s * rows1 + r) * nx + i) * nw + w];
-                        v[(s * n_e + x) * nw + w] =
-                            recount_bits(t, k, layer, s, r, i, w, m, word, cell);
-                    }
-                }
-            }
-            v
-        } else {
-            Vec::new()
-        };
-        let mut acc = vec![0u32; n_e * slots];
-        let mut cnt = vec![0u64; slots + 1];
-        let mut kr: Vec<(usize, usize)> = Vec::new();
-        let words_k = g.words[k].as_slice();
-        let mut q = 0;
-        while q < rts.len() {
-            let j = rts[q].0 as usize;
-            acc.fill(0);
-            while q < rts.len() && rts[q].0 as usize == j {
-                let (_, b, smask) = rts[q];
-                q += 1;
-                let jb = j * nb + b as usize;
-                // Layer k's word rows for this light row: (word offset, sub-slab when it is the
-                // cell's own row of a blocker, whose words come from `without`).
-                kr.clear();
-                own_rows(
-                    lt,
-                    jb,
-                    rows1,
-                    if blocker { r } else { usize::MAX },
-                    nx * nw,
-                    &mut kr,
-                );
-                for (x, e) in ents.clone().enumerate() {
-                    let i = lt.ct_i[e] as usize;
-                    for w in 0..nw {
-                        let tmask = touch_word(lt, e, slabs, nw, w, smask);
-                        if tmask == 0 {
-                            continue;
-                        }
-                        // Layer k's own verdict for the rays meeting the cell, the cell itself
-                        // counting as a portal (only another blocker can stop them).
-                        let mut kc = !0u64;
-                        for &(off, s) in &kr {
-                            kc &= if s != usize::MAX {
-                                without[(s * n_e + x) * nw + w]
-                            } else {
-                                words_k[off + i * nw + w]
-                            };
-                        }
-                        let base_v = tmask & kc;
-                        if base_v == 0 {
-                            continue;
-                        }
-                        cnt.fill(0);
-                        cnt[0] = base_v;
-                        for (h, &o) in others.iter().enumerate() {
-                            let ow = own_word(t, g, o, jb, i, w);
-                            for m in (1..=h + 1).rev() {
-                                cnt[m] = (cnt[m] & ow) | (cnt[m - 1] & !ow);
-                            }
-                            cnt[0] &= ow;
-                        }
-                        for m in 0..slots {
-                            acc[x * slots + m] += cnt[m].count_ones();
-                        }
-                    }
-                }
-            }
-            for (x, e) in ents.clone().enumerate() {
-                let m = to_m(&acc[x * slots..(x + 1) * slots]);
-                if m > 0.0 {
-                    out.push(((j * nx + lt.ct_i[e] as usize) as u32, m));
-                }
-            }
-        }
-    }
 }
 
 impl Engine {
@@ -1410,14 +1280,19 @@ impl Engine {
         }
     }
 
-    /// [`Engine::cell_rays`] of the grid path under a light model, any build: per ray meeting
-    /// the cell, its weight when no other blocker of layer k stops it, times `τ^{n_other}`.
-    /// The popcounts of [`Engine::grid_cell_rays`] become sums of the weights of the set bits.
+    /// [`Engine::cell_rays`] of the grid path counted by `rw` (see [`RayWeights`]): per ray
+    /// meeting the cell, its weight when no other blocker of layer k stops it, times
+    /// `τ^{n_other}`. The paths it serves: every build under a light model ([`GridW`]), and
+    /// slabs whose blockers pass light under ideal lights ([`Unweighted`]: τ > 0 with several
+    /// sub-slabs; no build makes this today, but the tables allow it), the other layers'
+    /// blocking counted bit-sliced per ray, as on film planes. One body for both, so the
+    /// counted and the weighted ΔE cannot drift apart; monomorphised, so the weighted hot path
+    /// pays nothing for the unweighted case.
     #[allow(clippy::too_many_arguments)]
-    fn grid_cell_rays_weighted(
+    fn grid_cell_rays<W: RayWeights>(
         &self,
         g: &Grid,
-        wt: GridW,
+        rw: W,
         k: usize,
         c: usize,
         r: usize,
@@ -1440,7 +1315,8 @@ impl Engine {
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
         let rows1 = layer.rows + 1;
-        // As in `grid_cell_rays`: a blocker's row words with the cell taken out. A plane ray
+        // For a blocker: the words of its row with the cell taken out, per (sub-slab, entry),
+        // so that "no other blocker of layer k stops the ray" is an AND of words. A plane ray
         // meets only this cell of layer k, so there the layer is open once the cell is.
         let without: Vec<u64> = if blocker && !single {
             let mut v = vec![0u64; slabs * n_e * nw];
@@ -1472,6 +1348,8 @@ impl Engine {
                 let (_, b, smask) = rts[q];
                 q += 1;
                 let jb = j * nb + b as usize;
+                // Layer k's word rows for this light row: (word offset, sub-slab when it is the
+                // cell's own row of a blocker, whose words come from `without`).
                 kr.clear();
                 if !single {
                     own_rows(
@@ -1493,6 +1371,8 @@ impl Engine {
                         if tmask == 0 {
                             continue;
                         }
+                        // Layer k's own verdict for the rays meeting the cell, the cell itself
+                        // counting as a portal (only another blocker can stop them).
                         let mut kc = !0u64;
                         for &(off, s) in &kr {
                             kc &= if s != usize::MAX {
@@ -1505,13 +1385,13 @@ impl Engine {
                         if base_v == 0 {
                             continue;
                         }
-                        let (vr, cls) = wt.at(jb, i, w);
+                        let at = rw.at(jb, i, w);
                         if slots == 1 {
                             let mut v = base_v;
                             for o in &orows {
                                 v &= o[i * nw + w];
                             }
-                            acc[x] += weigh(v, vr, cls);
+                            acc[x] += W::weigh(at, v);
                         } else {
                             cnt.fill(0);
                             cnt[0] = base_v;
@@ -1523,7 +1403,7 @@ impl Engine {
                                 cnt[0] &= ow;
                             }
                             for m in 0..slots {
-                                acc[x * slots + m] += weigh(cnt[m], vr, cls);
+                                acc[x * slots + m] += W::weigh(at, cnt[m]);
                             }
                         }
                     }
@@ -1575,6 +1455,57 @@ impl<'a> GridW<'a> {
             &self.value[self.row[jb] as usize..],
             &self.col[i * self.na + w * 64..(i + 1) * self.na],
         )
+    }
+}
+
+/// The cells of `cells` not yet in the state `to_blocker` in `layer`, each once, in order:
+/// what setting a set of cells flips (an engine's, and every group engine's of
+/// [`super::Lightings`]).
+pub(super) fn pending(layer: &LayerGrid, cells: &[usize], to_blocker: bool) -> Vec<usize> {
+    let mut todo: Vec<usize> = cells
+        .iter()
+        .copied()
+        .filter(|&c| layer.blocker[c] != to_blocker)
+        .collect();
+    todo.sort_unstable();
+    todo.dedup();
+    todo
+}
+
+/// How [`Engine::grid_cell_rays`] counts a word of rays meeting a cell: by number (ideal
+/// lights, [`Unweighted`]) or by the light model's per-ray weights ([`GridW`]).
+trait RayWeights: Copy {
+    /// What one word's weights need, looked up once per word (light row `jb`, pixel column
+    /// `i`, word `w`) and shared by its bit-sliced counts.
+    type At: Copy;
+    fn at(&self, jb: usize, i: usize, w: usize) -> Self::At;
+    /// The weight of the rays of the set bits of `word`.
+    fn weigh(at: Self::At, word: u64) -> f64;
+}
+
+/// Every ray weighs 1: the sum is a popcount, an exact integer in an `f64`.
+#[derive(Clone, Copy)]
+struct Unweighted;
+
+impl RayWeights for Unweighted {
+    type At = ();
+    #[inline(always)]
+    fn at(&self, _: usize, _: usize, _: usize) {}
+    #[inline(always)]
+    fn weigh(_: (), word: u64) -> f64 {
+        word.count_ones() as f64
+    }
+}
+
+impl<'a> RayWeights for GridW<'a> {
+    type At = (&'a [f64], &'a [u32]);
+    #[inline(always)]
+    fn at(&self, jb: usize, i: usize, w: usize) -> Self::At {
+        GridW::at(self, jb, i, w)
+    }
+    #[inline(always)]
+    fn weigh((vr, cls): Self::At, word: u64) -> f64 {
+        weigh(word, vr, cls)
     }
 }
 

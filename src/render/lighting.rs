@@ -396,25 +396,12 @@ impl Lightings {
         self.engines.iter().any(|e| e.reached_past(k, cell, sel))
     }
 
-    /// The cells of `cells` not yet in the state `to_blocker`, each once, in order.
-    fn pending(&self, k: usize, cells: &[usize], to_blocker: bool) -> Vec<usize> {
-        let g = &self.layers()[k];
-        let mut todo: Vec<usize> = cells
-            .iter()
-            .copied()
-            .filter(|&c| g.blocker[c] != to_blocker)
-            .collect();
-        todo.sort_unstable();
-        todo.dedup();
-        todo
-    }
-
     /// Set the cells of layer k listed in `cells` to blockers (`to_blocker`) or portals, one
     /// exact flip after another (each counted on the state the ones before it left, so cells
     /// whose rays meet are counted right under every build model); returns the exact change
     /// of the energy. The flips are logged for [`Lightings::take_flips`].
     pub fn set_cells(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
-        let todo = self.pending(k, cells, to_blocker);
+        let todo = super::engine::pending(&self.layers()[k], cells, to_blocker);
         let mut de = 0.0;
         for &c in &todo {
             de += self.flip(k, c);
@@ -428,7 +415,7 @@ impl Lightings {
     /// are set, then set back in reverse order, and the pixels they touched are re-summed from
     /// the group engines so that the channel images are what a fresh sum gives.
     pub fn delta_set(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
-        let todo = self.pending(k, cells, to_blocker);
+        let todo = super::engine::pending(&self.layers()[k], cells, to_blocker);
         if todo.is_empty() {
             return 0.0;
         }

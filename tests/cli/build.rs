@@ -8,7 +8,7 @@ use serde_json::Value;
 use softshadow::scene::{Build, Film, PRESET_NAMES, Printed, Scene, preset};
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, fixtures, run_in};
+use crate::{assert_user_error, files_under, fixtures, json, ok, run_in};
 
 /// Write a design of `scene` whose layers are frame-joined combs (one piece each).
 fn make_design(dir: &Path, scene: &Scene) {
@@ -32,18 +32,6 @@ fn film() -> Option<Build> {
         blocker_transmittance: 0.05,
         tone_curve: None,
     }))
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 /// Every file under `dir` that is not an input (not under one of `inputs`).

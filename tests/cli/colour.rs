@@ -6,16 +6,7 @@ use std::path::Path;
 use serde_json::Value;
 use softshadow::scene::{GridSelect, LightGroup, Scene, Select, preset};
 
-use super::{assert_user_error, fixtures, run_in};
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout)
-}
+use super::{assert_user_error, fixtures, json, ok, run_in};
 
 fn group(name: &str, colour: [f64; 3], lighting: usize, select: GridSelect) -> LightGroup {
     LightGroup {
@@ -63,10 +54,6 @@ fn halves(dir: &Path) -> String {
             group("right", [1.0; 3], 1, GridSelect::rect([4, 8], [0, 8])),
         ],
     )
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 #[test]

@@ -10,7 +10,7 @@ use softshadow::colour::{Transfer, srgb_to_linear};
 use softshadow::design::read_design;
 use softshadow::imageio;
 
-use super::{assert_user_error, light, run_in};
+use super::{assert_user_error, json, light, ok, run_in};
 
 /// The chunks of a PNG file, by name with their data, read straight from the bytes (not
 /// through the PNG library that wrote them).
@@ -60,18 +60,6 @@ fn optimize(dir: &Path, out: &str, extra: &[&str]) -> std::process::Output {
     ];
     args.extend_from_slice(extra);
     run_in(dir, &args)
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn json(p: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
 }
 
 #[test]

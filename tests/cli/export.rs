@@ -6,7 +6,7 @@ use serde_json::Value;
 use softshadow::scene::preset;
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, run_in};
+use crate::{assert_user_error, files_under, ok, run_in};
 
 /// Write a `small`-preset design whose layers come from `cell(k, c, r)`.
 fn make_design(dir: &Path, cell: impl Fn(usize, usize, usize) -> bool) {
@@ -38,11 +38,7 @@ fn export_writes_stl_lego_and_summary() {
     let tmp = tempfile::tempdir().unwrap();
     one_piece(&tmp.path().join("d"));
     let out = run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     assert!(out.stderr.is_empty(), "no warning for a one-piece design");
     let files = files_under(&tmp.path().join("x"));
     for f in [
@@ -128,11 +124,7 @@ fn lego_export_needs_layers_on_plates() {
         tmp.path(),
         &["export", "--design", "d", "-o", "x", "--lego"],
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("moved"), "{text}");
     let s = summary(&tmp.path().join("x"));
@@ -214,11 +206,7 @@ fn sheets_and_gltf_come_with_the_export() {
             "export", "--design", "d", "-o", "x", "--page", "letter", "--mirror",
         ],
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let files = files_under(&tmp.path().join("x"));
     assert!(files.contains(&"sheets.pdf".to_string()), "{files:?}");
     assert!(files.contains(&"sheets.svg".to_string()), "{files:?}");
@@ -243,11 +231,7 @@ fn film_sheets_carry_the_frame_one_a3_page_per_layer_and_the_plan_says_where_the
             tmp.path(),
             &["export", "--design", "d", "-o", &out_dir, "--page", page],
         );
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ok(&out);
         let dir = tmp.path().join(&out_dir);
         let m: Value =
             serde_json::from_slice(&std::fs::read(dir.join("sheets.json")).unwrap()).unwrap();

@@ -10,7 +10,7 @@ use softshadow::render::{Renderer, reference};
 use softshadow::scene::{Layer, Lights, Outside, Scene, Screen, preset};
 use softshadow::{LayerGrid, rng::Rng, testkit};
 
-use super::{assert_user_error, files_under, run_in};
+use super::{assert_user_error, files_under, ok, run_in};
 
 fn random_layers(scene: &Scene, seed: u64, p: f64) -> Vec<LayerGrid> {
     testkit::random_layers_with(&mut Rng::new(seed), scene, p)
@@ -111,11 +111,7 @@ fn render_design_equals_reference_for_grid_and_points() {
                 "out.png",
             ],
         );
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ok(&out);
         let lit = reference::physical(&scene, &layers);
         // Shadow PNGs are sRGB-encoded (docs/format.md).
         let want: Vec<u8> = light_levels(
@@ -140,11 +136,7 @@ fn render_design_equals_reference_for_grid_and_points() {
                 "cum",
             ],
         );
-        assert!(
-            frac.status.success(),
-            "{}",
-            String::from_utf8_lossy(&frac.stderr)
-        );
+        ok(&frac);
         assert_eq!(
             read_png(&tmp.path().join("frac.png")),
             light_levels(&reference::fractional(&scene, &layers))
@@ -187,11 +179,7 @@ fn render_scene_with_layer_images() {
         .args(&args)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     assert_eq!(
         read_png(&tmp.path().join("o.png")),
         light_levels(&Renderer::new(&scene).physical(&layers).brightness())
@@ -356,47 +344,44 @@ fn odd_png_kinds_accepted_when_unambiguous() {
         .physical(&random_layers(&scene, 1, 0.3))
         .brightness();
     let want = light_levels(&want);
-    // 16-bit gray.
-    let d16: Vec<u8> = g
-        .blocker
-        .iter()
-        .flat_map(|&b| if b { [0u8, 0] } else { [255, 255] })
-        .collect();
-    write_png(
-        &tmp.path().join("g16.png"),
-        w,
-        h,
-        png::ColorType::Grayscale,
-        png::BitDepth::Sixteen,
-        None,
-        &d16,
-    );
-    // Opaque gray + alpha.
-    let da: Vec<u8> = g
-        .blocker
-        .iter()
-        .flat_map(|&b| if b { [0u8, 255] } else { [255, 255] })
-        .collect();
-    write_png(
-        &tmp.path().join("ga.png"),
-        w,
-        h,
-        png::ColorType::GrayscaleAlpha,
-        png::BitDepth::Eight,
-        None,
-        &da,
-    );
-    // Gray palette.
-    let dp: Vec<u8> = g.blocker.iter().map(|&b| if b { 0u8 } else { 1 }).collect();
-    write_png(
-        &tmp.path().join("pal.png"),
-        w,
-        h,
-        png::ColorType::Indexed,
-        png::BitDepth::Eight,
-        Some(vec![0, 0, 0, 255, 255, 255]),
-        &dp,
-    );
+    // 16-bit gray, opaque gray + alpha, a gray palette: each pixel's bytes for a blocker and a
+    // portal.
+    use png::{BitDepth, ColorType};
+    let kinds: [(&str, ColorType, BitDepth, Option<Vec<u8>>, &[u8], &[u8]); 3] = [
+        (
+            "g16.png",
+            ColorType::Grayscale,
+            BitDepth::Sixteen,
+            None,
+            &[0, 0],
+            &[255, 255],
+        ),
+        (
+            "ga.png",
+            ColorType::GrayscaleAlpha,
+            BitDepth::Eight,
+            None,
+            &[0, 255],
+            &[255, 255],
+        ),
+        (
+            "pal.png",
+            ColorType::Indexed,
+            BitDepth::Eight,
+            Some(vec![0, 0, 0, 255, 255, 255]),
+            &[0],
+            &[1],
+        ),
+    ];
+    for (name, color, depth, palette, blocker, portal) in kinds {
+        let data: Vec<u8> = g
+            .blocker
+            .iter()
+            .flat_map(|&b| if b { blocker } else { portal })
+            .copied()
+            .collect();
+        write_png(&tmp.path().join(name), w, h, color, depth, palette, &data);
+    }
     for f in ["g16.png", "ga.png", "pal.png"] {
         let out = render_with(tmp.path(), "s.json", ["l0.png", f, "l2.png"]);
         assert!(

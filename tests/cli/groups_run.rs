@@ -9,16 +9,7 @@ use softshadow::design::read_lighting_design;
 use softshadow::postprocess::is_one_piece;
 use softshadow::scene::{GridSelect, LightGroup, Scene, Select, preset};
 
-use super::{assert_user_error, fixtures, run_in};
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout)
-}
+use super::{assert_user_error, fixtures, json, ok, run_in};
 
 /// `small` with `groups`, written to `dir/NAME.json`.
 fn scene_file(dir: &Path, name: &str, groups: Vec<(&str, [f64; 3], usize, GridSelect)>) -> String {
@@ -60,10 +51,6 @@ fn rgb(dir: &Path) -> String {
             ("blue", [0.0, 0.0, 1.0], 0, third(2)),
         ],
     )
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 fn picture(name: &str) -> String {
@@ -131,11 +118,7 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
     // The tolerance study gives each lighting's PSNR change per move.
     let out = run_in(tmp.path(), &["tolerance", "--design", "p", "-o", "t.json"]);
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     assert!(
         said.contains("L0 change") && said.contains("L1 change"),
         "{said}"

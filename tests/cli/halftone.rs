@@ -7,7 +7,7 @@ use softshadow::grid::GrayGrid;
 use softshadow::scene::{Build, Film};
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, run_in};
+use crate::{assert_user_error, files_under, ok, run_in};
 
 /// A two-layer film design (the one-page scene on film) whose layer 1 is gray, with a target.
 fn gray_film_design(dir: &Path, build: Option<Build>) {
@@ -36,15 +36,6 @@ fn gray_film_design(dir: &Path, build: Option<Build>) {
 
 fn film() -> Option<Build> {
     Some(Build::Film(Film::new(0.1, 0.05)))
-}
-
-fn ok(out: &std::process::Output) -> String {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 #[test]

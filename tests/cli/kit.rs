@@ -8,7 +8,7 @@ use serde_json::Value;
 use softshadow::scene::preset;
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, run_in};
+use crate::{assert_user_error, files_under, json, ok, run_in};
 
 fn design_of(dir: &Path, scene: softshadow::Scene) {
     let layers = testkit::layers_from(&scene, testkit::comb);
@@ -16,23 +16,11 @@ fn design_of(dir: &Path, scene: softshadow::Scene) {
     design.to_files(&Renderer::new(&scene)).commit(dir).unwrap();
 }
 
-fn json(p: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
-}
-
 fn zip_entry(p: &Path, name: &str) -> String {
     let mut z = zip::ZipArchive::new(std::fs::File::open(p).unwrap()).unwrap();
     let mut s = String::new();
     z.by_name(name).unwrap().read_to_string(&mut s).unwrap();
     s
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]

@@ -11,7 +11,7 @@ use softshadow::rng::Rng;
 use softshadow::scene::{Lights, preset};
 use softshadow::{Renderer, Scene, testkit};
 
-use crate::{assert_user_error, files_under, run_in};
+use crate::{assert_user_error, files_under, json, ok, run_in};
 
 fn make_design(dir: &Path, scene: Scene) {
     let layers = testkit::layers_from(&scene, testkit::comb);
@@ -19,20 +19,12 @@ fn make_design(dir: &Path, scene: Scene) {
     design.to_files(&Renderer::new(&scene)).commit(dir).unwrap();
 }
 
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
 #[test]
 fn export_writes_the_led_files_and_the_supply_follows_the_cap() {
     let tmp = tempfile::tempdir().unwrap();
     make_design(&tmp.path().join("d"), preset("lego-lamp").unwrap());
     let out = run_in(tmp.path(), &["export", "--design", "d", "-o", "x"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let files = files_under(&tmp.path().join("x"));
     for f in ["leds/patterns.json", "leds/lamp/lamp.ino"] {
         assert!(files.contains(&f.to_string()), "{f} missing from {files:?}");
@@ -71,11 +63,7 @@ fn export_writes_the_led_files_and_the_supply_follows_the_cap() {
             "2.5",
         ],
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let p = json(&tmp.path().join("y/leds/patterns.json"));
     assert_eq!(p["wiring"], "serpentine");
     assert_eq!(p["light_of_led"][0], 255);
@@ -120,11 +108,7 @@ fn bad_led_flags_are_one_line_and_write_nothing() {
     );
     assert_user_error(&out, "--serpentine");
     let out = run_in(tmp.path(), &["export", "--design", "p", "-o", "x"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let p = json(&tmp.path().join("x/leds/patterns.json"));
     assert_eq!(p["layout"]["kind"], "strip");
     assert_eq!(p["light_of_led"], serde_json::json!([0, 1]));
@@ -180,11 +164,7 @@ fn sketch_pushes_the_planned_colours_on_the_host() {
         .arg(&exe)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let run = Command::new(&exe).arg("7").output().unwrap();
     assert!(run.status.success());
     let log = tmp.path().join("log");

@@ -34,6 +34,24 @@ pub fn light(path: &Path) -> Vec<f64> {
         .2
 }
 
+/// A gray PNG (a mask, a layer) as values in [0, 1], as encoded.
+pub fn gray(path: &Path) -> Vec<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    softshadow::imageio::decode_gray(&bytes, "test").unwrap().2
+}
+
+/// PSNR over the pixels where `mask` is set.
+pub fn masked_psnr(a: &[f64], b: &[f64], mask: &[bool]) -> f64 {
+    let (mut e, mut n) = (0.0, 0);
+    for i in 0..a.len() {
+        if mask[i] {
+            e += (a[i] - b[i]).powi(2);
+            n += 1;
+        }
+    }
+    10.0 * (n as f64 / e).log10()
+}
+
 /// The built binary.
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_softshadow"))
@@ -51,6 +69,19 @@ pub fn run_in(dir: &Path, args: &[&str]) -> Output {
 /// The repository's fixtures folder.
 pub fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures")
+}
+
+/// Assert a successful run (its stderr in the message otherwise); its stderr then stdout, as
+/// a person would read them.
+pub fn ok(out: &Output) -> String {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "failed: {err}");
+    err.into_owned() + &String::from_utf8_lossy(&out.stdout)
+}
+
+/// A JSON file the binary wrote.
+pub fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
 /// Assert a failed run: non-zero exit, exactly one line on stderr mentioning `needle`, no panic.

@@ -4,7 +4,9 @@ use std::path::Path;
 
 use softshadow::imageio;
 
-use super::{LINEAR, assert_user_error, files_under, fixtures, light, run_in};
+use super::{
+    LINEAR, assert_user_error, files_under, fixtures, gray, light, masked_psnr, ok, run_in,
+};
 
 fn portrait() -> String {
     fixtures().join("astronaut.png").display().to_string()
@@ -20,31 +22,6 @@ fn optimize(dir: &Path, name: &str, extra: &[&str]) -> std::process::Output {
     args.extend(LINEAR);
     args.extend_from_slice(extra);
     run_in(dir, &args)
-}
-
-fn ok(out: &std::process::Output) {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn gray(path: &Path) -> Vec<f64> {
-    let bytes = std::fs::read(path).unwrap();
-    imageio::decode_gray(&bytes, "test").unwrap().2
-}
-
-/// PSNR over the pixels where `mask` is set.
-fn masked_psnr(a: &[f64], b: &[f64], mask: &[bool]) -> f64 {
-    let (mut e, mut n) = (0.0, 0);
-    for i in 0..a.len() {
-        if mask[i] {
-            e += (a[i] - b[i]).powi(2);
-            n += 1;
-        }
-    }
-    10.0 * (n as f64 / e).log10()
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::{LINEAR, fixtures, light, run_in};
+use super::{LINEAR, fixtures, gray, light, masked_psnr, run_in};
 
 fn run(dir: &Path, name: &str, picture: &str, extra: &[&str]) -> serde_json::Value {
     let target = fixtures().join(picture).display().to_string();
@@ -58,23 +58,6 @@ fn fixed_layer_stays_with_the_exact_method() {
         std::fs::read(&layer).unwrap(),
         std::fs::read(tmp.path().join("second/layers/01.png")).unwrap()
     );
-}
-
-/// PSNR over the pixels where `mask` is set.
-fn masked_psnr(a: &[f64], b: &[f64], mask: &[bool]) -> f64 {
-    let (mut e, mut n) = (0.0, 0);
-    for i in 0..a.len() {
-        if mask[i] {
-            e += (a[i] - b[i]).powi(2);
-            n += 1;
-        }
-    }
-    10.0 * (n as f64 / e).log10()
-}
-
-fn gray(path: &Path) -> Vec<f64> {
-    let bytes = std::fs::read(path).unwrap();
-    softshadow::imageio::decode_gray(&bytes, "test").unwrap().2
 }
 
 #[test]

@@ -9,7 +9,7 @@ use softshadow::rng::Rng;
 use softshadow::scene::preset;
 use softshadow::{LayerGrid, Renderer, testkit};
 
-use crate::{assert_user_error, files_under, run_in};
+use crate::{assert_user_error, files_under, ok, run_in};
 
 /// Write a design of the `small` preset with random speckled layers into `dir/name`.
 fn write_design(dir: &Path, name: &str, with_target: bool) -> PathBuf {
@@ -48,11 +48,7 @@ fn writes_a_one_piece_design_folder_with_its_report() {
     let tmp = tempfile::tempdir().unwrap();
     write_design(tmp.path(), "in", true);
     let out = postprocess(tmp.path(), "in/design.json", "out", &["--frame-width", "3"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("indecisive cells filled"), "{stdout}");
     assert!(stdout.contains("joined"), "{stdout}");
@@ -102,11 +98,7 @@ fn a_design_without_target_keeps_its_own_shadow() {
     let tmp = tempfile::tempdir().unwrap();
     write_design(tmp.path(), "in", false);
     let out = postprocess(tmp.path(), "in", "out", &[]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("shadow before post-processing"));
     let d = read_design(&tmp.path().join("out")).unwrap();
     assert!(d.target.is_none());

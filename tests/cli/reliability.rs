@@ -14,7 +14,7 @@ use softshadow::rng::Rng;
 use softshadow::scene::{Lights, Scene, preset};
 use softshadow::{LayerGrid, Renderer};
 
-use crate::{assert_user_error, bin, files_under, fixtures, run_in};
+use crate::{assert_user_error, bin, files_under, fixtures, ok, run_in};
 
 /// Run the binary in `dir` with a wall-clock bound and, when `mb` is given, an address-space
 /// limit (`ulimit -v`; two malloc arenas and two threads keep the reservation honest).
@@ -98,14 +98,6 @@ fn two_layer() -> Scene {
     })
 }
 
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 /// Every file of a folder with its bytes, for "old or new, never a mix".
 type Snapshot = Vec<(String, Vec<u8>)>;
 
@@ -116,6 +108,16 @@ fn snapshot(dir: &Path) -> Snapshot {
             let b = std::fs::read(dir.join(&f)).unwrap();
             (f, b)
         })
+        .collect()
+}
+
+/// What a commit to `dir/NAME` left beside it (its staging and set-aside folders are
+/// `.NAME.*`).
+fn staged(dir: &Path, name: &str) -> Vec<String> {
+    let prefix = format!(".{name}.");
+    siblings(dir)
+        .into_iter()
+        .filter(|n| n.starts_with(&prefix))
         .collect()
 }
 
@@ -182,18 +184,19 @@ fn run_refuses_an_unexportable_scene_before_optimising() {
     assert!(!tmp.path().join("r").exists());
 }
 
+/// `export` in `dir` of a design `d` of `scene` (random layers of `seed`) within 5 s and
+/// 500 MB: the bound every absurd scene's export runs under.
+fn export_bounded(dir: &Path, scene: &Scene, seed: u64) -> Output {
+    write_design(&dir.join("d"), scene, seed);
+    let args = ["export", "--design", "d", "-o", "x"];
+    bounded(dir, &args, 5, Some(500), &[])
+}
+
 #[test]
 fn export_with_a_layer_centred_at_1e9_does_not_hang() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = small_with(|s| s.layers[0].center = [1e9, 1e9]);
-    write_design(&tmp.path().join("d"), &scene, 2);
-    let out = bounded(
-        tmp.path(),
-        &["export", "--design", "d", "-o", "x"],
-        5,
-        Some(500),
-        &[],
-    );
+    let out = export_bounded(tmp.path(), &scene, 2);
     assert_user_error(&out, "layers[0]");
 }
 
@@ -201,14 +204,7 @@ fn export_with_a_layer_centred_at_1e9_does_not_hang() {
 fn a_huge_layer_names_the_field_not_a_negative_cell_width() {
     let tmp = tempfile::tempdir().unwrap();
     let scene = small_with(|s| s.layers[2].size = [1e308, 1e308]);
-    write_design(&tmp.path().join("d"), &scene, 3);
-    let out = bounded(
-        tmp.path(),
-        &["export", "--design", "d", "-o", "x"],
-        5,
-        Some(500),
-        &[],
-    );
+    let out = export_bounded(tmp.path(), &scene, 3);
     assert_user_error(&out, "layers[2]");
     assert!(!String::from_utf8_lossy(&out.stderr).contains("-92233"));
 }
@@ -352,10 +348,7 @@ fn a_kill_at_any_step_of_a_commit_leaves_the_old_folder_or_the_new_one() {
             &["export", "--design", "d3", "-o", "K"],
         ));
         assert_eq!(snapshot(&k), a, "{points}");
-        let left: Vec<String> = siblings(tmp.path())
-            .into_iter()
-            .filter(|n| n.starts_with(".K."))
-            .collect();
+        let left = staged(tmp.path(), "K");
         assert!(left.is_empty(), "{points}: left {left:?}");
     }
 }
@@ -410,10 +403,7 @@ fn concurrent_runs_into_one_folder_leave_one_complete_result() {
         assert!(p.status.success() || q.status.success(), "round {round}");
         let now = snapshot(&tmp.path().join("C"));
         assert!(now == a || now == b, "round {round}: a mix");
-        let left: Vec<String> = siblings(tmp.path())
-            .into_iter()
-            .filter(|n| n.starts_with(".C."))
-            .collect();
+        let left = staged(tmp.path(), "C");
         assert!(left.is_empty(), "round {round}: left {left:?}");
     }
 }
@@ -1297,10 +1287,7 @@ fn a_kill_at_each_rename_into_a_new_folder_leaves_nothing_or_the_new_one() {
             &["export", "--design", "d3", "-o", "N"],
         ));
         assert_eq!(snapshot(&k), a, "{points}");
-        let left: Vec<String> = siblings(tmp.path())
-            .into_iter()
-            .filter(|n| n.starts_with(".N."))
-            .collect();
+        let left = staged(tmp.path(), "N");
         assert!(left.is_empty(), "{points}: left {left:?}");
     }
 }

@@ -2,18 +2,14 @@
 
 use serde_json::Value;
 
-use super::{assert_user_error, files_under, run_in};
+use super::{assert_user_error, files_under, ok, run_in};
 
 #[test]
 fn main_job_writes_every_promised_file_and_its_metrics_are_physical() {
     let tmp = tempfile::tempdir().unwrap();
     // Exactly the README's main-job command (there through `cargo run --release --`).
     let out = run_in(tmp.path(), &["run"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let dir = tmp.path().join("softshadow-out");
     let files = files_under(&dir);
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -146,11 +142,7 @@ fn provenance_names_the_method_and_only_its_own_settings() {
             method,
         ];
         let out = run_in(tmp.path(), &args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ok(&out);
         for stage in ["optimize", "postprocess"] {
             let path = tmp.path().join(method).join(stage).join("design.json");
             let json: Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();

@@ -15,19 +15,11 @@ use std::time::Instant;
 
 use softshadow::scene::Scene;
 
-use crate::{fixtures, run_in};
+use crate::{fixtures, ok, run_in};
 
 /// 1024 point lights, 256² pixels, three 64² layers.
 fn slow_scene() -> Scene {
     softshadow::testkit::points_scene()
-}
-
-fn ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 /// Run `args` in `dir`, returning its wall seconds (it must succeed).

@@ -8,7 +8,7 @@ use softshadow::rng::Rng;
 use softshadow::scene::preset;
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, run_in};
+use crate::{assert_user_error, ok, run_in};
 
 /// A `small` design with random layers, with or without a target, written to `dir/name`.
 fn write_design(dir: &Path, name: &str, with_target: bool) {
@@ -39,11 +39,7 @@ fn prints_the_table_and_writes_the_same_figures_as_json() {
         tmp.path(),
         &["tolerance", "--design", "d/design.json", "-o", "t.json"],
     );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ok(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     let json: Value =
         serde_json::from_slice(&std::fs::read(tmp.path().join("t.json")).unwrap()).unwrap();
