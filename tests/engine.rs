@@ -272,3 +272,52 @@ fn printed_presets_delta_equals_a_fresh_build() {
         }
     }
 }
+
+/// Slabs whose blockers pass light (τ > 0 with several sub-slabs and growth: no build makes
+/// them today, but the tables allow it), under ideal lights (the counted single-flip ΔE) and
+/// under a light model (the weighted one): flip after flip, the single-flip ΔE equals the
+/// change of a fresh engine's energy (its full-image kernel, not the ΔE code).
+#[test]
+fn slabs_that_pass_light_delta_equals_a_fresh_build() {
+    use softshadow::render::{Model, Tables};
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        let mut rng = Rng::new(seed);
+        let scene = common::random_scene(&mut rng, false, &BOUNDS);
+        let scene = if rng.chance(0.5) {
+            common::random_light_model(&mut rng, &scene)
+        } else {
+            scene
+        };
+        let mut layers = random_layers(&mut rng, &scene);
+        let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
+        let model = Model {
+            tau: 0.05 + 0.5 * rng.next_f64(),
+            thickness: 0.5 + rng.next_f64(),
+            growth: 0.1 * rng.next_f64(),
+            slabs: PRINTED_SLABS,
+        };
+        let tables = Tables::new(&scene, model);
+        let fresh = |layers: &[LayerGrid]| {
+            Engine::with_tables(tables.clone(), layers.to_vec(), target.clone(), None)
+        };
+        let mut e = fresh(&layers);
+        for step in 0..6 {
+            let (k, c) = random_cell(&mut rng, &layers);
+            let predicted = e.delta(k, c);
+            layers[k].flip(c);
+            let f = fresh(&layers);
+            let change = f.energy() - e.energy();
+            assert!(
+                close(predicted, change),
+                "seed {seed} step {step}, cell ({k}, {c}): ΔE {predicted} vs {change}"
+            );
+            e.flip(k, c);
+            for (a, b) in e.lit().iter().zip(f.lit()) {
+                assert!(close(*a, *b), "seed {seed} step {step}: image {a} vs {b}");
+            }
+        }
+        Ok(())
+    })
+    .budget_ms(3_000);
+}

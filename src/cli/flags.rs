@@ -19,7 +19,7 @@ use softshadow::optimize::Control;
 use softshadow::optimize::exact::ExactOptions;
 use softshadow::pipeline::{
     self, DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
-    OptimizeOptions, OptimizeRequest, ProblemFiles, default_error_space,
+    OptimizeOptions, OptimizeRequest, ProblemFiles,
 };
 
 use super::common::named;
@@ -94,16 +94,9 @@ impl SearchFlags {
             layers: self.layers,
             exact: ExactOptions::of(self.effort),
             gamma: self.gamma,
-            error_space: self.error_space.unwrap_or(default_error_space(self.method)),
             ..OptimizeOptions::default()
         };
-        OptimizeRequest {
-            files,
-            targets,
-            output,
-            options,
-            error_space: self.error_space,
-        }
+        OptimizeRequest::new(files, targets, output, options, self.error_space)
     }
 
     /// The optimiser's control: the seed, the time limit (checked) and a stop flag set by

@@ -258,6 +258,28 @@ pub enum Prepared {
 }
 
 impl OptimizeRequest {
+    /// The request for these inputs and options, with `error_space` as given (`--error-space`;
+    /// `None`: the method's [`default_error_space`]) set in the options too, so the two agree.
+    pub fn new(
+        files: ProblemFiles,
+        targets: Vec<PathBuf>,
+        output: PathBuf,
+        options: OptimizeOptions,
+        error_space: Option<ErrorSpace>,
+    ) -> OptimizeRequest {
+        let options = OptimizeOptions {
+            error_space: error_space.unwrap_or(default_error_space(options.method)),
+            ..options
+        };
+        OptimizeRequest {
+            files,
+            targets,
+            output,
+            options,
+            error_space,
+        }
+    }
+
     /// Read the scene; then, for a scene with light groups, refuse the flags its optimiser does
     /// not take, check the output and the work and read one target per lighting; else check
     /// the options and read the one target's problem ([`ProblemFiles::prepare`]).

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use serde_json::Value;
 use softshadow::scene::{GridSelect, LightGroup, Scene, Select, preset};
 
 use super::{assert_user_error, fixtures, json, ok, run_in};

@@ -482,42 +482,16 @@ fn ambiguous_pngs_are_refused() {
 #[test]
 fn unwritable_output_and_bad_flags() {
     let (tmp, _) = setup();
-    let out = run_in(
-        tmp.path(),
-        &[
-            "render",
-            "--scene",
-            "s.json",
-            "--layer",
-            "l0.png",
-            "--layer",
-            "l1.png",
-            "--layer",
-            "l2.png",
-            "-o",
-            "no/such/dir/o.png",
-        ],
-    );
-    assert_user_error(&out, "does not exist");
-    let out = run_in(
-        tmp.path(),
-        &[
-            "render",
-            "--scene",
-            "s.json",
-            "--layer",
-            "l0.png",
-            "--layer",
-            "l1.png",
-            "--layer",
-            "l2.png",
-            "-o",
-            "o.png",
-            "--cumulative",
-            "x/y/z",
-        ],
-    );
-    assert_user_error(&out, "does not exist");
+    let layers = [
+        "--layer", "l0.png", "--layer", "l1.png", "--layer", "l2.png",
+    ];
+    for outputs in [
+        &["-o", "no/such/dir/o.png"][..],
+        &["-o", "o.png", "--cumulative", "x/y/z"],
+    ] {
+        let args = [&["render", "--scene", "s.json"][..], &layers, outputs].concat();
+        assert_user_error(&run_in(tmp.path(), &args), "does not exist");
+    }
     assert_user_error(&run_in(tmp.path(), &["render", "--bogus"]), "--bogus");
     assert_user_error(
         &run_in(

@@ -4,7 +4,6 @@
 
 use std::path::Path;
 
-use serde_json::Value;
 use softshadow::design::read_lighting_design;
 use softshadow::postprocess::is_one_piece;
 use softshadow::scene::{GridSelect, LightGroup, Scene, Select, preset};

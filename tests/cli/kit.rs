@@ -4,7 +4,6 @@
 use std::io::Read;
 use std::path::Path;
 
-use serde_json::Value;
 use softshadow::scene::preset;
 use softshadow::{Renderer, testkit};
 

@@ -5,7 +5,6 @@
 use std::path::Path;
 use std::process::Command;
 
-use serde_json::Value;
 use softshadow::export::leds::{self, Corner, LedOptions, Wiring};
 use softshadow::rng::Rng;
 use softshadow::scene::{Lights, preset};

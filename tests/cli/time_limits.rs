@@ -10,7 +10,6 @@
 //! timings. They catch a stage that ignores the clock (a render or more each), not noise.
 
 use std::path::Path;
-use std::process::Output;
 use std::time::Instant;
 
 use softshadow::scene::Scene;

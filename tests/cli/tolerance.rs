@@ -81,32 +81,10 @@ fn refuses_a_design_without_target_and_bad_offsets_writing_nothing() {
         &["tolerance", "--design", "no-target", "-o", "t.json"],
     );
     assert_user_error(&out, "no target");
-    let out = run_in(
-        tmp.path(),
-        &[
-            "tolerance",
-            "--design",
-            "d",
-            "--layer-mm",
-            "0",
-            "-o",
-            "t.json",
-        ],
-    );
-    assert_user_error(&out, "--layer-mm");
-    let out = run_in(
-        tmp.path(),
-        &[
-            "tolerance",
-            "--design",
-            "d",
-            "--panel-mm",
-            "NaN",
-            "-o",
-            "t.json",
-        ],
-    );
-    assert_user_error(&out, "--panel-mm");
+    for (flag, value) in [("--layer-mm", "0"), ("--panel-mm", "NaN")] {
+        let args = ["tolerance", "--design", "d", flag, value, "-o", "t.json"];
+        assert_user_error(&run_in(tmp.path(), &args), flag);
+    }
     let out = run_in(
         tmp.path(),
         &["tolerance", "--design", "d", "-o", "missing/t.json"],
