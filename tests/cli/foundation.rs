@@ -347,30 +347,30 @@ fn odd_png_kinds_accepted_when_unambiguous() {
     // 16-bit gray, opaque gray + alpha, a gray palette: each pixel's bytes for a blocker and a
     // portal.
     use png::{BitDepth, ColorType};
-    let kinds: [(&str, ColorType, BitDepth, Option<Vec<u8>>, &[u8], &[u8]); 3] = [
+    let kinds = [
         (
             "g16.png",
             ColorType::Grayscale,
             BitDepth::Sixteen,
             None,
-            &[0, 0],
-            &[255, 255],
+            &[0u8, 0][..],
+            &[255u8, 255][..],
         ),
         (
             "ga.png",
             ColorType::GrayscaleAlpha,
             BitDepth::Eight,
             None,
-            &[0, 255],
-            &[255, 255],
+            &[0u8, 255][..],
+            &[255u8, 255][..],
         ),
         (
             "pal.png",
             ColorType::Indexed,
             BitDepth::Eight,
             Some(vec![0, 0, 0, 255, 255, 255]),
-            &[0],
-            &[1],
+            &[0u8][..],
+            &[1u8][..],
         ),
     ];
     for (name, color, depth, palette, blocker, portal) in kinds {
