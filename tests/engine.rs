@@ -234,6 +234,43 @@ fn unreached_cells_change_nothing() {
     .budget_ms(1500);
 }
 
+/// Flip `steps` random cells of `layers` one after another on an engine of `tables`: each
+/// single-flip ΔE equals the change of a fresh engine's energy (its full-image kernel, not the
+/// ΔE code), `try_flip` applies that ΔE, and the incremental image equals the fresh one (to
+/// rounding; exactly where the counts are integers, τ = 0).
+fn deltas_equal_fresh_builds(
+    tables: &softshadow::render::Tables,
+    layers: &mut [LayerGrid],
+    target: &[f64],
+    rng: &mut Rng,
+    steps: usize,
+    what: &str,
+) {
+    let fresh = |layers: &[LayerGrid]| {
+        Engine::with_tables(tables.clone(), layers.to_vec(), target.to_vec(), None)
+    };
+    let mut e = fresh(layers);
+    for step in 0..steps {
+        let (k, c) = random_cell(rng, layers);
+        let predicted = e.delta(k, c);
+        layers[k].flip(c);
+        let f = fresh(layers);
+        let change = f.energy() - e.energy();
+        assert!(
+            close(predicted, change),
+            "{what} step {step}, cell ({k}, {c}): ΔE {predicted} vs {change}"
+        );
+        let (d, flipped) = e.try_flip(k, c, |_| true);
+        assert!(flipped && d == predicted, "{what} step {step}: try_flip ΔE");
+        if tables.model.tau == 0.0 {
+            assert_eq!(e.lit(), f.lit(), "{what} step {step}: image after the flip");
+        }
+        for (a, b) in e.lit().iter().zip(f.lit()) {
+            assert!(close(*a, *b), "{what} step {step}: image {a} vs {b}");
+        }
+    }
+}
+
 /// The printed presets' own geometry, which the small random scenes above rarely reach:
 /// paper-fig10 (a cell's pixel columns are one run, most rays read three or four word rows:
 /// the fused path of the slab ΔE) and lego-lamp with ideal lights (sparse pixel columns, steep
@@ -252,24 +289,7 @@ fn printed_presets_delta_equals_a_fresh_build() {
         let mut layers = softshadow::testkit::random_layers_with(&mut rng, &scene, 0.3);
         let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
         let tables = Tables::new(&scene, Model::of(&scene));
-        let fresh = |layers: &[LayerGrid]| {
-            Engine::with_tables(tables.clone(), layers.to_vec(), target.clone(), None)
-        };
-        let mut e = fresh(&layers);
-        for step in 0..12 {
-            let (k, c) = random_cell(&mut rng, &layers);
-            let predicted = e.delta(k, c);
-            layers[k].flip(c);
-            let f = fresh(&layers);
-            let change = f.energy() - e.energy();
-            assert!(
-                close(predicted, change),
-                "{name} step {step}, cell ({k}, {c}): ΔE {predicted} vs {change}"
-            );
-            let (d, flipped) = e.try_flip(k, c, |_| true);
-            assert!(flipped && d == predicted, "{name} step {step}: try_flip ΔE");
-            assert_eq!(e.lit(), f.lit(), "{name} step {step}: image after the flip");
-        }
+        deltas_equal_fresh_builds(&tables, &mut layers, &target, &mut rng, 12, name);
     }
 }
 
@@ -282,10 +302,12 @@ fn weighted_slabs_that_pass_light_delta_equals_a_fresh_build() {
     slabs_that_pass_light(true);
 }
 
-/// The same under ideal lights (the counted single-flip ΔE). It fails, and failed before the
-/// counted and weighted ΔE became one generic routine (the two bodies were the same but for
-/// the weights): the ΔE and a fresh build disagree on layer 0 of some random scenes, at the
-/// first flip. No build makes this model, so no command is affected.
+/// The same under ideal lights (the counted single-flip ΔE). It fails: the ΔE and a fresh
+/// build disagree on layer 0 of some random scenes, often at the first flip. The counted body
+/// before it became the generic routine's `Unweighted` case was the weighted one's line for
+/// line but for the weights (ddbea8c's `grid_cell_rays`), so the mismatch is older than that
+/// merge; whether the ΔE or the full-image kernel is wrong is not known yet. No build makes
+/// this model, so no command is affected.
 #[test]
 #[ignore = "known mismatch in a model no build makes (see the comment)"]
 fn counted_slabs_that_pass_light_delta_equals_a_fresh_build() {
@@ -312,25 +334,8 @@ fn slabs_that_pass_light(light_model: bool) {
             slabs: PRINTED_SLABS,
         };
         let tables = Tables::new(&scene, model);
-        let fresh = |layers: &[LayerGrid]| {
-            Engine::with_tables(tables.clone(), layers.to_vec(), target.clone(), None)
-        };
-        let mut e = fresh(&layers);
-        for step in 0..6 {
-            let (k, c) = random_cell(&mut rng, &layers);
-            let predicted = e.delta(k, c);
-            layers[k].flip(c);
-            let f = fresh(&layers);
-            let change = f.energy() - e.energy();
-            assert!(
-                close(predicted, change),
-                "seed {seed} step {step}, cell ({k}, {c}): ΔE {predicted} vs {change}"
-            );
-            e.flip(k, c);
-            for (a, b) in e.lit().iter().zip(f.lit()) {
-                assert!(close(*a, *b), "seed {seed} step {step}: image {a} vs {b}");
-            }
-        }
+        let what = format!("seed {seed}");
+        deltas_equal_fresh_builds(&tables, &mut layers, &target, &mut rng, 6, &what);
         Ok(())
     })
     .budget_ms(3_000);
