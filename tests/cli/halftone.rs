@@ -258,33 +258,19 @@ fn bad_halftone_input_is_refused_with_one_line() {
     );
 
     // --threshold-gray where it does nothing or means nothing.
-    refused(
-        t,
-        &[
+    for (level, needle) in [("0", "--threshold-gray 0"), ("300", "300")] {
+        let args = [
             "export",
             "--design",
             "g",
             "-o",
             "x",
             "--threshold-gray",
-            "0",
-        ],
-        "--threshold-gray 0",
-    );
+            level,
+        ];
+        refused(t, &args, needle);
+    }
     run(&["--threshold-gray", "128"], "halftoned sheets");
-    refused(
-        t,
-        &[
-            "export",
-            "--design",
-            "g",
-            "-o",
-            "x",
-            "--threshold-gray",
-            "300",
-        ],
-        "300",
-    );
     // `run --dpi` is checked before any work: lego-lamp-film's 2 mm cells need 102 dpi.
     refused(
         t,
