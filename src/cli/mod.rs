@@ -1,5 +1,6 @@
-//! Flag parsing, file reading and writing, progress display. Only this module knows about clap,
-//! paths and terminals; it turns raw flags into validated library values and calls the stages.
+//! Flag parsing, progress display and writing each command's files. Only this module knows
+//! about clap and terminals; it turns raw flags into library requests, whose `prepare` checks
+//! and reads the inputs, and calls the stages.
 
 mod common;
 mod export;
