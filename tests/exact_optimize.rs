@@ -191,14 +191,19 @@ fn every_effort_gives_the_same_layers_and_log_at_any_thread_count() {
         time_limit: None,
         ..control(5, 1.0)
     };
-    for effort in [
-        exact::Effort::Fast,
-        exact::Effort::Default,
-        exact::Effort::Best,
+    // The last case gives the level no work-budget sweeps, so it anneals by `fine_sweeps` at
+    // the low start acceptance, with screened sweeps throughout.
+    for (effort, work) in [
+        (exact::Effort::Fast, None),
+        (exact::Effort::Default, None),
+        (exact::Effort::Best, None),
+        (exact::Effort::Default, Some(0.0)),
     ] {
+        let of = exact::ExactOptions::of(effort);
         let options = exact::ExactOptions {
             reheats: 1,
-            ..exact::ExactOptions::of(effort)
+            level_work: work.unwrap_or(of.level_work),
+            ..of
         };
         let one = on_threads(1, || exact::optimize(&p, &options, &no_limit, &mut |_| {}));
         let two = on_threads(2, || exact::optimize(&p, &options, &no_limit, &mut |_| {}));
@@ -222,6 +227,63 @@ fn every_effort_gives_the_same_layers_and_log_at_any_thread_count() {
             );
         }
     }
+}
+
+/// Least PSNR gain of `default` over `fast` on [`small_paper`]: measured +0.026 dB (camera) and
+/// +0.070 dB (astronaut) through the CLI on the same scene (docs/optimisers.md).
+const MARGIN: f64 = 0.02;
+
+/// `paper-fig10`'s geometry at a sixteenth of its ray work: 128² pixels, 32² lights, 3 × 64²
+/// cells (two levels, 32² then 64²; the finest gets no work-budget sweeps, as on the preset).
+fn small_paper(picture: &str) -> Problem {
+    let mut scene = preset("paper-fig10").unwrap();
+    scene.screen.pixels = [128, 128];
+    if let softshadow::scene::Lights::Grid(g) = &mut scene.lights {
+        g.count = [32, 32];
+    }
+    for l in &mut scene.layers {
+        l.cells = [64, 64];
+    }
+    let scene = Scene::from_json(&scene.to_json()).unwrap();
+    let bytes =
+        std::fs::read(format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let target = load_picture(
+        &bytes,
+        scene.screen.pixels,
+        1.0,
+        softshadow::colour::Transfer::Gamma(1.0),
+        picture,
+    )
+    .unwrap();
+    Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        user_importance: None,
+        target,
+        scene,
+    }
+}
+
+#[test]
+fn default_beats_fast_on_a_reduced_paper_scene() {
+    let no_limit = Control {
+        time_limit: None,
+        ..control(1, 1.0)
+    };
+    let mut gains = Vec::new();
+    for picture in ["astronaut.png", "camera.png"] {
+        let p = small_paper(picture);
+        let run = |effort| {
+            let o = exact::optimize(&p, &exact::ExactOptions::of(effort), &no_limit, &mut |_| {});
+            assert!(!o.stopped_early);
+            physical_psnr(&p.scene, &o, &p.target)
+        };
+        let (fast, default) = (run(exact::Effort::Fast), run(exact::Effort::Default));
+        println!("{picture}: fast {fast:.3} dB, default {default:.3} dB");
+        gains.push(default - fast);
+    }
+    // What the fine level's low-temperature annealing measurably buys (see docs/optimisers.md).
+    assert!(gains.iter().all(|&g| g > MARGIN), "{gains:?}");
 }
 
 #[test]

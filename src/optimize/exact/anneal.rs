@@ -4,8 +4,9 @@
 //! the descent, with the ΔE cache and the parallel ray counts, so they are as cheap as a sweep
 //! that flips as much). The start temperature is solved for from the level's own ΔE at its
 //! local minimum: the τ at which the mean acceptance `exp(−ΔE/τ)` of the uphill flips is
-//! `start_acceptance`, so the schedule does not depend on the picture's contrast or the
-//! scene's size. It cools geometrically to `cool_to` of that over a number of sweeps fixed per
+//! `start_acceptance` (`fine_acceptance` for a finest level that the work budget leaves
+//! without sweeps and that takes `fine_sweeps` instead), so the schedule does not depend on
+//! the picture's contrast or the scene's size. It cools geometrically to `cool_to` of that over a number of sweeps fixed per
 //! level, never by the clock, so the same seed gives the same design and log whatever the
 //! machine (the clock only cuts a run short).
 //!
@@ -38,6 +39,7 @@ pub(super) fn level(
     rng: &mut Rng,
     best: &mut (f64, Vec<LayerGrid>),
     sweeps: usize,
+    acceptance: f64,
     reheat: bool,
     coarse: bool,
 ) -> bool {
@@ -48,7 +50,7 @@ pub(super) fn level(
     let until = (coarse.then_some(run.log.control.time_limit))
         .flatten()
         .map(|t| t.mul_f64(run.log.options.coarse_share));
-    if !anneal(run, state, order, rng, best, sweeps, until)
+    if !anneal(run, state, order, rng, best, sweeps, acceptance, until)
         || !settle(run, state, order, rng, &partners)
     {
         return false;
@@ -65,7 +67,7 @@ pub(super) fn level(
             }
         }
         let sweeps = sweeps.max(options.reheat_sweeps);
-        if !anneal(run, state, order, rng, best, sweeps, None)
+        if !anneal(run, state, order, rng, best, sweeps, acceptance, None)
             || !settle(run, state, order, rng, &partners)
         {
             return false;
@@ -148,6 +150,7 @@ fn anneal(
     rng: &mut Rng,
     best: &mut (f64, Vec<LayerGrid>),
     sweeps: usize,
+    acceptance: f64,
     until: Option<std::time::Duration>,
 ) -> bool {
     let options = run.log.options;
@@ -156,7 +159,7 @@ fn anneal(
         .filter_map(|&(k, c)| run.cache.get(state, k, c))
         .filter(|&d| d > 1e-12)
         .collect();
-    let tau0 = start_temperature(&pos, options.start_acceptance);
+    let tau0 = start_temperature(&pos, acceptance);
     if tau0 <= 0.0 {
         return true;
     }
@@ -166,6 +169,7 @@ fn anneal(
         }
         let tau = tau0 * options.cool_to.powf(s as f64 / (sweeps.max(2) - 1) as f64);
         run.arrange(order, rng);
+        run.full = false;
         if let Sweep::Stopped = run.sweep(state, order, Some(tau), rng) {
             return false;
         }

@@ -62,6 +62,12 @@ impl Cache {
         Some(self.delta[x])
     }
 
+    /// The cell's last counted ΔE, valid or not (None: never counted).
+    pub(super) fn last(&self, k: usize, c: usize) -> Option<f64> {
+        let x = self.offset[k] + c;
+        (self.seen[x] != 0).then_some(self.delta[x])
+    }
+
     pub(super) fn put(&mut self, k: usize, c: usize, d: f64) {
         let x = self.offset[k] + c;
         self.delta[x] = d;

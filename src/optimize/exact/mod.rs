@@ -13,9 +13,19 @@
 //! How far past that first local minimum a level goes is the [`Effort`]: `fast` is the method
 //! as it was before issue 12 (annealing only on levels of at most 4 096 free cells, a schedule
 //! paced by the clock); `default` anneals every level with a schedule counted in sweeps
-//! ([`anneal`]: start temperature from the level's ΔE distribution, geometric cooling) and then
-//! tries swap moves (pairs of flips evaluated exactly as two dependent flips); `best` does the
-//! same and then reheats the finest level from its best design until the time limit.
+//! ([`anneal`]: start temperature from the level's ΔE distribution, geometric cooling; a finest
+//! level too large for the work budget gets `fine_sweeps` sweeps from a low start acceptance
+//! instead of none); `best` does the same with more sweeps, swap moves (pairs of flips evaluated
+//! exactly as two dependent flips) and reheats of the finest level until the time limit.
+//!
+//! `default` and `best` also **screen** their sweeps: on a fine level whose footprints are wide
+//! (`paper-fig10`'s top layer: 69² of 256² pixels) almost every cached ΔE is stale after each
+//! sweep, so every sweep recounted every cell although a late sweep flips a few dozen. A stale
+//! cell whose last count was well uphill (above `screen` × the level's median uphill ΔE, plus
+//! 7 τ at temperature τ) is not recounted in a screened sweep; a descent ends only after a full
+//! sweep finds no gain, so it still ends at the same kind of local minimum, and every flip made
+//! is exact. Which cells are skipped depends only on counts and the seed, never on the clock or
+//! the thread count.
 
 mod anneal;
 mod cache;
@@ -102,13 +112,23 @@ pub struct ExactOptions {
     /// stay valid ([`colour`]).
     pub colour: bool,
     /// Try swap moves after the toggles of a level converge (on for `Best`: on `small` they
-    /// gained 0.01–0.04 dB for about a third more time, so `Default` leaves them out).
+    /// gained 0.01–0.04 dB for about a third more time, on `paper-fig10` 0.035 dB for 2.5×
+    /// the time, so `Default` leaves them out).
     pub swaps: bool,
     /// `Best` without a time limit: reheats of the finest level.
     pub reheats: usize,
     /// `Default`/`Best` with a time limit: a coarse level's annealing starts no sweep past
     /// this share of the limit (without a limit the schedule is the sweeps alone).
     pub coarse_share: f64,
+    /// `Default`/`Best`: Metropolis sweeps of the finest level when `level_work` gives it
+    /// fewer than `min_sweeps` (0: none), from the start acceptance `fine_acceptance`.
+    pub fine_sweeps: usize,
+    /// `Default`/`Best`: start acceptance of the finest level's `fine_sweeps`.
+    pub fine_acceptance: f64,
+    /// `Default`/`Best`: screened sweeps (0: off). A cell whose cached ΔE is stale is not
+    /// recounted while its last count exceeded `screen` × the level's median uphill ΔE (plus
+    /// 7 τ in a Metropolis sweep); a descent ends only after a full sweep.
+    pub screen: f64,
 }
 
 impl Default for ExactOptions {
@@ -135,6 +155,9 @@ impl Default for ExactOptions {
             colour: true,
             reheats: 4,
             coarse_share: 0.1,
+            fine_sweeps: 20,
+            fine_acceptance: 0.1,
+            screen: 0.3,
         }
     }
 }
@@ -145,6 +168,7 @@ impl ExactOptions {
         ExactOptions {
             effort,
             swaps: effort == Effort::Best,
+            fine_sweeps: if effort == Effort::Best { 60 } else { 20 },
             ..ExactOptions::default()
         }
     }
@@ -222,6 +246,8 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
         cache: Cache::new(&state, &problem.init),
         log,
         colouring,
+        screen: None,
+        full: true,
     };
     run.log.report(&state, true);
     let mut order = cells.clone();
@@ -233,10 +259,15 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
             Effort::Default | Effort::Best => {
                 let [nx, ny] = problem.scene.screen.pixels;
                 let share = options.level_work / (cells.len().max(1) * nx * ny) as f64;
-                let sweeps = if share >= options.min_sweeps as f64 {
-                    (share as usize).min(options.max_sweeps)
+                let (sweeps, acceptance) = if share >= options.min_sweeps as f64 {
+                    (
+                        (share as usize).min(options.max_sweeps),
+                        options.start_acceptance,
+                    )
+                } else if depth == 0 {
+                    (options.fine_sweeps, options.fine_acceptance)
                 } else {
-                    0
+                    (0, options.start_acceptance)
                 };
                 let reheat = options.effort == Effort::Best && depth == 0;
                 !anneal::level(
@@ -247,6 +278,7 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
                     rng,
                     &mut best,
                     sweeps,
+                    acceptance,
                     reheat,
                     depth > 0,
                 )
@@ -344,6 +376,10 @@ struct Run<'a, 'b> {
     log: &'a mut Log<'b>,
     /// `Default`/`Best`: sweeps visit cells grouped by footprint class ([`colour`]).
     colouring: Option<Colouring>,
+    /// With `screen` on: the level's screening threshold, set after its first full sweep.
+    screen: Option<f64>,
+    /// The next sweep counts every stale cell (no screening).
+    full: bool,
 }
 
 /// Book-keeping shared by every level of one run: clock, stop checks and step reports.
@@ -428,14 +464,20 @@ impl Run<'_, '_> {
         loop {
             self.arrange(order, rng);
             let before = state.energy();
-            match self.sweep(state, order, None, rng) {
+            let flips = match self.sweep(state, order, None, rng) {
                 Sweep::Stopped => return false,
-                Sweep::Done { flips: 0 } => return true,
-                Sweep::Done { .. } => {}
+                Sweep::Done { flips } => flips,
+            };
+            let done = flips == 0 || before - state.energy() < self.log.options.tolerance * before;
+            if done {
+                // A screened sweep skipped cells: only a full sweep may end the descent.
+                if self.full || self.screen.is_none() {
+                    return true;
+                }
+                self.full = true;
+                continue;
             }
-            if before - state.energy() < self.log.options.tolerance * before {
-                return true;
-            }
+            self.full = false;
             if self
                 .log
                 .options
@@ -494,10 +536,19 @@ impl Run<'_, '_> {
             // Count the rays of every cell whose cached ΔE is stale, in parallel against the
             // same state; a count stays usable while no flip touches that cell's footprint,
             // which the cache checks before each use.
+            let skip = (!self.full)
+                .then_some(self.screen)
+                .flatten()
+                .map(|m| m + 7.0 * tau.unwrap_or(0.0));
+            let screened = |cache: &Cache, k: usize, c: usize| {
+                skip.is_some_and(|m| cache.last(k, c).is_some_and(|d| d > m))
+            };
             let stale: Vec<CellRef> = chunk
                 .iter()
                 .copied()
-                .filter(|&(k, c)| self.cache.get(state, k, c).is_none())
+                .filter(|&(k, c)| {
+                    self.cache.get(state, k, c).is_none() && !screened(&self.cache, k, c)
+                })
                 .collect();
             let counted: Vec<Counted> = {
                 let shared: &Engine = state;
@@ -515,7 +566,11 @@ impl Run<'_, '_> {
                     // would only invalidate its neighbours' cached ΔE, and count as accepted.
                     Some(t) => d < -1e-12 || (d > 1e-12 && rng.next_f64() < (-d / t).exp()),
                 };
-                let (d, flipped) = match self.cache.get(state, k, c) {
+                let cached = self.cache.get(state, k, c);
+                if cached.is_none() && screened(&self.cache, k, c) {
+                    continue;
+                }
+                let (d, flipped) = match cached {
                     Some(d) if !accept(d) => continue,
                     Some(d) => {
                         let rays = stale
@@ -542,6 +597,19 @@ impl Run<'_, '_> {
             }
         }
         self.log.end_sweep(tau.unwrap_or(0.0), flips, order.len());
+        if self.full && self.screen.is_none() && self.log.options.screen > 0.0 && !legacy {
+            // Every cell has a count now: the level's scale of uphill ΔE.
+            let mut pos: Vec<f64> = order
+                .iter()
+                .filter_map(|&(k, c)| self.cache.last(k, c))
+                .filter(|&d| d > 1e-12)
+                .collect();
+            if !pos.is_empty() {
+                let mid = pos.len() / 2;
+                let (_, m, _) = pos.select_nth_unstable_by(mid, f64::total_cmp);
+                self.screen = Some(*m * self.log.options.screen);
+            }
+        }
         Sweep::Done { flips }
     }
 }
