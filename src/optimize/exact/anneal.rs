@@ -6,9 +6,9 @@
 //! local minimum: the τ at which the mean acceptance `exp(−ΔE/τ)` of the uphill flips is
 //! `start_acceptance` (`fine_acceptance` for a finest level that the work budget leaves
 //! without sweeps and that takes `fine_sweeps` instead), so the schedule does not depend on
-//! the picture's contrast or the scene's size. It cools geometrically to `cool_to` of that over a number of sweeps fixed per
-//! level, never by the clock, so the same seed gives the same design and log whatever the
-//! machine (the clock only cuts a run short).
+//! the picture's contrast or the scene's size. It cools geometrically to `cool_to` of that
+//! over a number of sweeps fixed per level, never by the clock, so the same seed gives the
+//! same design and log whatever the machine (the clock only cuts a run short).
 //!
 //! **Swap moves.** After the toggles converge, a blocker/portal pair flips together: each cell
 //! with its right and lower neighbour in its layer and with the cell of the next layer on the
