@@ -1,6 +1,6 @@
 //! The exact optimiser on the `small` preset: it beats the paper's method on the physical image
 //! within the same time limit, is deterministic for a seed, leaves fixed layers alone, and stops
-//! on time.
+//! on time; and on `paper-fig10`'s geometry at reduced size `default` beats `fast`.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
