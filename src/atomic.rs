@@ -24,9 +24,11 @@ pub const MARKER: &str = ".softshadow-output";
 const MARKER_TEXT: &[u8] =
     b"This folder was written by softshadow; a later softshadow run may replace all of it.\n";
 
-/// Comma-separated failpoints: `commit-staged` (the new folder is staged, nothing swapped yet),
-/// `commit-aside` (two-rename path only: the old folder is renamed aside, the new one not yet
-/// in), `commit-swapped` (the new folder is in place, the old one not yet removed) abort the
+/// Comma-separated failpoints: `commit-writing` (in the middle of the staging writes: half the
+/// files written, the next one half), `commit-syncing` (every file written, half of them
+/// synced), `commit-staged` (the new folder is staged, nothing swapped yet), `commit-aside`
+/// (two-rename path only: the old folder is renamed aside, the new one not yet in),
+/// `commit-swapped` (the new folder is in place, the old one not yet removed) abort the
 /// process there; `commit-no-exchange` makes the commit use the two-rename path.
 pub const FAILPOINT_ENV: &str = "SOFTSHADOW_FAILPOINT";
 
@@ -294,8 +296,13 @@ impl FileSet {
             .map(|(r, b)| (r.as_str(), b.as_slice()))
             .collect();
         all.push((MARKER, MARKER_TEXT));
+        // Failpoints inside the writes: the file at which `commit-writing` stops half-way, the
+        // sync at which `commit-syncing` stops.
+        let half = all.len() / 2;
+        let cut_write = failpoint_set("commit-writing").then_some(half);
+        let cut_sync = failpoint_set("commit-syncing").then_some(half);
         let mut written = Vec::with_capacity(all.len());
-        for (rel, bytes) in all {
+        for (n, (rel, bytes)) in all.into_iter().enumerate() {
             // Names come from code, never from input; still, none may leave the folder.
             let rel_path = Path::new(rel);
             if !rel_path
@@ -312,11 +319,19 @@ impl FileSet {
                 fs::create_dir_all(p)?;
             }
             let mut f = fs::File::create(&path)?;
+            if cut_write == Some(n) {
+                // What a kill in the middle of a write leaves: half of this file's bytes.
+                f.write_all(&bytes[..bytes.len() / 2])?;
+                std::process::abort();
+            }
             f.write_all(bytes)?;
             start_writeback(&f);
             written.push(path);
         }
-        for path in &written {
+        for (n, path) in written.iter().enumerate() {
+            if cut_sync == Some(n) {
+                std::process::abort();
+            }
             fs::File::open(path)?.sync_all()?;
         }
         Ok(())

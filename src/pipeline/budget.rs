@@ -112,6 +112,26 @@ impl Budget {
         self.limit.map(|l| l.as_secs_f64())
     }
 
+    /// The warning of a run whose limit is below its fixed part — the work no limit can
+    /// shorten, `fixed` seconds from now, made of `parts` — with the figure on this machine at
+    /// this moment; `optimiser` says what the optimiser then does. None without a limit or
+    /// when the limit is above it.
+    pub(crate) fn fixed_part_warning(
+        &self,
+        fixed: f64,
+        parts: &str,
+        optimiser: &str,
+    ) -> Option<String> {
+        let limit = self.limit_seconds()?;
+        let fixed = self.elapsed() + fixed;
+        (fixed > limit).then(|| {
+            format!(
+                "--time-limit {limit} s is below this run's fixed part, about {fixed:.2} s on \
+                 this machine now ({parts}): {optimiser} and the run takes about that long"
+            )
+        })
+    }
+
     /// `seconds` of work that traces no rays as renders' worth of this budget (0 without a
     /// limit: nothing is reserved then).
     pub(crate) fn renders_of(&self, seconds: f64) -> f64 {

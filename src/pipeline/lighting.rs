@@ -349,6 +349,16 @@ pub fn run(
     let after_post =
         1.0 + LIGHTING_IMAGE_RENDERS + budget.renders_of(finish.export + finish.report) + planned;
     let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
+    // All of it but the tolerance study is the run's fixed part, announced as plain
+    // `pipeline::run` announces its own.
+    if let Some(w) = budget.fixed_part_warning(
+        budget.seconds_of(later - planned),
+        "both designs' images, post-processing's state, the export's renders, the export, \
+         the report and the commit",
+        "the optimiser stops at its first look at the clock",
+    ) {
+        progress(Progress::Warning(&w));
+    }
     let limit = match (budget.left_after(later), options.optimiser_limit) {
         (Some(a), Some(b)) => Some(a.min(b)),
         (a, b) => a.or(b),

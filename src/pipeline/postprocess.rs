@@ -112,7 +112,15 @@ pub(crate) fn postprocess_on(
 }
 
 fn line(q: &StepQuality, what: &str) -> String {
-    format!("  psnr {:6.2} dB  ssim {:.3}  {what}\n", q.psnr_db, q.ssim)
+    let deferred = if q.deferred {
+        " (figures after every layer: out of time, measured once)"
+    } else {
+        ""
+    };
+    format!(
+        "  psnr {:6.2} dB  ssim {:.3}  {what}{deferred}\n",
+        q.psnr_db, q.ssim
+    )
 }
 
 /// A summary for people: per layer the cells filled, components joined (with path lengths) and

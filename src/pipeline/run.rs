@@ -322,20 +322,16 @@ pub fn run(
     // Post-processing's engine and indecisive test (about two renders), and with the extras
     // its images and the optimised design's.
     let later = 2.0 + after_post + if extras { 2.0 * images } else { 0.0 };
-    if let Some(limit) = budget.limit_seconds() {
-        // The part of the run no limit can shorten: post-processing's engine and the run's own
-        // export, report and commit (the optional work above is already left out).
-        let fixed = budget.elapsed()
-            + budget.seconds_of(2.0 + export_render + finish_renders(scene))
+    // The part of the run no limit can shorten: post-processing's engine and the run's own
+    // export, report and commit (the optional work above is already left out).
+    if let Some(w) = budget.fixed_part_warning(
+        budget.seconds_of(2.0 + export_render + finish_renders(scene))
             + finish.export
-            + finish.report;
-        if fixed > limit {
-            progress(Progress::Warning(&format!(
-                "--time-limit {limit} s is below this run's fixed part, about {fixed:.2} s on \
-                 this machine now (post-processing's engine, the export, the report and the \
-                 commit): the optimiser is not started and the run takes about that long"
-            )));
-        }
+            + finish.report,
+        "post-processing's engine, the export, the report and the commit",
+        "the optimiser is not started",
+    ) {
+        progress(Progress::Warning(&w));
     }
     let searched = search(
         problem,

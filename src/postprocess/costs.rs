@@ -28,6 +28,17 @@ pub trait Costs: Sync {
     fn delta_set(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64;
     /// Set every listed cell; returns the exact ΔE.
     fn set_cells(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64;
+    /// Set every listed (layer, cell) to `to_blocker` in one update of the state (the
+    /// wind-down out of time: every layer's unsearched pieces at once).
+    fn set_many(&mut self, cells: &[(usize, usize)], to_blocker: bool) {
+        let mut by_layer: Vec<Vec<usize>> = vec![Vec::new(); self.layers().len()];
+        for &(k, i) in cells {
+            by_layer[k].push(i);
+        }
+        for (k, cells) in by_layer.iter().enumerate() {
+            self.set_cells(k, cells, to_blocker);
+        }
+    }
     /// Whether a ray through the cell carries light past every layer of `sel`.
     fn reached_past(&self, k: usize, cell: usize, sel: &[usize]) -> bool;
     /// The cells flipped since the last call, as (layer, cell).
@@ -60,6 +71,20 @@ impl Costs for Engine {
     }
     fn set_cells(&mut self, k: usize, cells: &[usize], to_blocker: bool) -> f64 {
         Engine::set_cells(self, k, cells, to_blocker)
+    }
+    /// One [`Engine::apply`] of the cells not yet in that state: each pixel of the union of
+    /// their footprints is re-counted once (a layer's [`Engine::set_cells`] re-counts the
+    /// bounding box of its cells under a printed build, the whole screen for pieces spread
+    /// over a layer, and sums every cell's rays otherwise).
+    fn set_many(&mut self, cells: &[(usize, usize)], to_blocker: bool) {
+        let mut todo: Vec<(usize, usize)> = cells
+            .iter()
+            .copied()
+            .filter(|&(k, i)| self.layers()[k].blocker[i] != to_blocker)
+            .collect();
+        todo.sort_unstable();
+        todo.dedup();
+        self.apply(&todo);
     }
     fn reached_past(&self, k: usize, cell: usize, sel: &[usize]) -> bool {
         Engine::reached_past(self, k, cell, sel)

@@ -94,6 +94,11 @@ pub struct StepQuality {
     pub ssim: f64,
     /// Σ (I − T)² of the physical image.
     pub energy: f64,
+    /// Out of time: the figures are those after the last layer, not after this step alone.
+    /// Once the deadline passes, the floating pieces left unsearched in every layer are removed
+    /// together, in one update of the state, and measured once (written only when true).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub deferred: bool,
 }
 
 /// A component joined to the main body.
@@ -291,6 +296,7 @@ fn quality<C: Costs>(st: &C, step: &str, layer: Option<usize>) -> StepQuality {
         psnr_db,
         ssim,
         energy,
+        deferred: false,
     }
 }
 
@@ -308,9 +314,32 @@ fn requality<C: Costs>(
         Some(last) if unchanged => StepQuality {
             step: step.into(),
             layer,
+            deferred: false,
             ..last.clone()
         },
         _ => quality(st, step, layer),
+    }
+}
+
+/// [`requality`], or, from the deadline on (`deferred`), a step whose figures are filled in once
+/// every layer's unsearched pieces are removed ([`StepQuality::deferred`]).
+fn step_after<C: Costs>(
+    steps: &[StepQuality],
+    unchanged: bool,
+    deferred: bool,
+    st: &C,
+    step: &str,
+    layer: Option<usize>,
+) -> StepQuality {
+    if !deferred {
+        return requality(steps, unchanged, st, step, layer);
+    }
+    let last = steps.last().expect("input step");
+    StepQuality {
+        step: step.into(),
+        layer,
+        deferred: true,
+        ..last.clone()
     }
 }
 
@@ -457,20 +486,48 @@ pub(crate) fn stages<C: Costs>(
     let order = scene.layers_top_down();
     let mut steps = vec![quality(st, "input", None)];
     let mut reports = Vec::new();
+    // Out of time, the floating pieces left unsearched, in this layer and every one after it,
+    // are removed together at the end: one update of the state (each removal alone re-counted
+    // its piece's pixels, and a layer's union its whole bounding box) and one quality figure
+    // for the steps from the deadline on (each step's SSIM is a pass over the screen).
+    let mut unsearched: Vec<(usize, usize)> = Vec::new();
     for (n, &k) in order.iter().enumerate() {
         let blockers_before = st.layers()[k].blocker_count();
+        // Past the deadline nothing more is searched or filled, so the state's pending
+        // removals in the layers above cannot change a decision here.
+        let late_now = !unsearched.is_empty();
+        let late: &dyn Fn() -> bool = if late_now { &|| true } else { late };
         // Filling only helps the search (more blockers, fewer pieces): past the deadline the
         // pieces are removed anyway, so it is skipped.
         let filled = fill_indecisive_until(st, k, &order[..n], late);
-        steps.push(requality(&steps, filled == 0, st, "indecisive", Some(k)));
-        let mut rep = connect_layer(st, k, options.epsilon, late);
+        steps.push(step_after(
+            &steps,
+            filled == 0,
+            late_now,
+            st,
+            "indecisive",
+            Some(k),
+        ));
+        let (mut rep, left) = connect_layer(st, k, options.epsilon, late);
         let same = rep.joined.is_empty() && rep.removed.is_empty() && rep.removed_unsearched == 0;
-        steps.push(requality(&steps, same, st, "connect", Some(k)));
+        unsearched.extend(left.into_iter().map(|i| (k, i)));
+        let deferred = !unsearched.is_empty();
+        steps.push(step_after(&steps, same, deferred, st, "connect", Some(k)));
         rep.indecisive_filled = filled;
         rep.blockers_before = blockers_before;
-        rep.blockers_after = st.layers()[k].blocker_count();
         rep.z = scene.layers[k].z;
         reports.push(rep);
+    }
+    if !unsearched.is_empty() {
+        st.set_many(&unsearched, false);
+        let end = quality(st, "connect", None);
+        for s in steps.iter_mut().filter(|s| s.deferred) {
+            (s.psnr_db, s.ssim, s.energy) = (end.psnr_db, end.ssim, end.energy);
+        }
+    }
+    for rep in &mut reports {
+        rep.blockers_after = st.layers()[rep.layer].blocker_count();
+        debug_assert!(is_one_piece(&st.layers()[rep.layer]));
     }
     let changed = st.take_flips();
     let polish = polish(st, &order, options.polish_passes, changed, late);
@@ -504,6 +561,7 @@ fn pass_gray(design: &Design, options: &PostOptions) -> (Design, PostReport) {
         psnr_db: m.psnr_db,
         ssim: m.ssim,
         energy: m.energy,
+        deferred: false,
     };
     let report = PostReport {
         frame_width: options.frame_width,
@@ -602,13 +660,15 @@ fn grid_graph(cols: usize, rows: usize) -> DiGraph<(), ()> {
 }
 
 /// Make layer k one piece with the frame (see the module doc). The report's counters other than
-/// the component lists are filled in by the caller.
+/// the component lists are filled in by the caller. Returns the cells of the pieces left
+/// unsearched, the time limit being reached: the layer is one piece once the caller removes
+/// them (together with those of the other layers, [`Costs::set_many`]).
 fn connect_layer<C: Costs>(
     st: &mut C,
     k: usize,
     epsilon: f64,
     late: &dyn Fn() -> bool,
-) -> LayerReport {
+) -> (LayerReport, Vec<usize>) {
     let (cols, rows) = (st.layers()[k].cols, st.layers()[k].rows);
     let n = cols * rows;
     let comps = components(&st.layers()[k]);
@@ -636,7 +696,7 @@ fn connect_layer<C: Costs>(
         removed_unsearched: 0,
     };
     if floating.is_empty() {
-        return rep;
+        return (rep, Vec::new());
     }
     // Past the deadline not even the graph is built (for a 4096² layer it is gigabytes).
     let graph = (!late()).then(|| grid_graph(cols, rows));
@@ -645,8 +705,8 @@ fn connect_layer<C: Costs>(
     // forgotten when a flip changes pixels in its footprint. (Computing all of them up front
     // in parallel was tried: the searches need fewer than that, so it cost more CPU time.)
     let mut cost = vec![f64::NAN; n];
-    // Out of time: the pieces not yet searched are removed, all in one change of the engine,
-    // which keeps the layer one piece without a search.
+    // Out of time: the pieces not yet searched are removed (by the caller, all in one change
+    // of the state), which keeps the layer one piece without a search.
     let mut unsearched = Vec::new();
     for comp in floating {
         if main[comp.cells[0]] {
@@ -732,9 +792,7 @@ fn connect_layer<C: Costs>(
             }
         }
     }
-    st.set_cells(k, &unsearched, false);
-    debug_assert!(is_one_piece(&st.layers()[k]));
-    rep
+    (rep, unsearched)
 }
 
 /// Single-cell flips that lower the physical error and keep every layer one piece with the

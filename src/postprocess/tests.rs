@@ -420,3 +420,60 @@ fn the_constrained_annealing_keeps_one_piece_and_only_lowers_the_error() {
     let (_, full) = postprocess(&d, &PostOptions::default()).unwrap();
     assert_eq!(full.polish.anneal_sweeps, rep.sweeps);
 }
+
+#[test]
+fn out_of_time_every_layers_pieces_go_in_one_update_with_one_figure() {
+    // A deadline already past: no piece is searched; every layer's floating pieces are removed
+    // together at the end (one update of the engine, also under a printed build, whose update
+    // re-counts pixels rather than adding rays), and the steps from the first removal on carry
+    // the one figure measured then, which is the fresh render's.
+    let mut printed = preset("small").unwrap();
+    printed.build = Some(crate::scene::Build::Printed(crate::scene::Printed {
+        thickness: 1.2,
+        growth: 0.2,
+    }));
+    for scene in [preset("small").unwrap(), printed] {
+        let mut rng = Rng::new(11);
+        let layers = random_layers(&scene, &mut rng, 0.3);
+        let d = design(&scene, layers.clone(), Some(target(&scene)));
+        let opts = PostOptions::default();
+        let (out, rep) = postprocess_until(&d, &opts, Some(Instant::now())).unwrap();
+        assert!(rep.time_limit_reached);
+        // Exactly the floating pieces removed, nothing else changed.
+        for (k, (g, was)) in out.layers.iter().zip(&layers).enumerate() {
+            let mut want = was.clone();
+            for c in components(was).iter().filter(|c| !c.touches_border) {
+                c.cells.iter().for_each(|&i| want.blocker[i] = false);
+            }
+            assert_eq!(g, &want, "layer {k}");
+            assert!(is_one_piece(g));
+            let l = &rep.layers[k];
+            assert_eq!(l.removed_unsearched, l.floating_components, "layer {k}");
+            assert_eq!(l.blockers_after, g.blocker_count(), "layer {k}");
+        }
+        let [w, h] = scene.screen.pixels;
+        let fresh = Renderer::new(&scene).physical(&out.layers).brightness();
+        let m = Metrics::compare(&fresh, d.target.as_ref().unwrap(), w, h);
+        let first = rep
+            .steps
+            .iter()
+            .position(|s| s.deferred)
+            .expect("deferred steps");
+        assert_eq!(rep.steps[first].step, "connect", "the first removal's step");
+        assert!(rep.steps[..first].iter().all(|s| !s.deferred));
+        for s in &rep.steps[first..] {
+            assert!((s.psnr_db - m.psnr_db).abs() < 1e-9, "{s:?}");
+            assert!((s.ssim - m.ssim).abs() < 1e-9 && (s.energy - m.energy).abs() < 1e-6);
+        }
+        assert!(
+            rep.steps.last().is_some_and(|s| !s.deferred),
+            "the polish's own figure"
+        );
+        let json = rep.to_json();
+        assert!(json.contains("\"deferred\": true"));
+        // Without a deadline nothing is deferred and the key is not written.
+        let (_, rep) = postprocess(&d, &opts).unwrap();
+        assert!(rep.steps.iter().all(|s| !s.deferred));
+        assert!(!rep.to_json().contains("deferred"));
+    }
+}

@@ -361,6 +361,77 @@ fn a_kill_at_any_step_of_a_commit_leaves_the_old_folder_or_the_new_one() {
 }
 
 #[test]
+fn a_kill_in_the_middle_of_the_staging_writes_leaves_the_old_folder_and_no_stale_staging() {
+    // Not only at each rename: killed half-way through writing the staging folder (a file cut
+    // in half) or through syncing it, a commit into an existing folder leaves it exactly as it
+    // was, and one into a new folder leaves nothing under the name; the partial staging folder
+    // it leaves beside the destination is removed by the next commit there.
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = references(tmp.path());
+    let staging = |tmp: &Path, name: &str| -> Vec<String> {
+        siblings(tmp)
+            .into_iter()
+            .filter(|n| n.starts_with(&format!(".{name}.")))
+            .collect()
+    };
+    for point in ["commit-writing", "commit-syncing"] {
+        for existing in [true, false] {
+            let what = format!("{point}, existing folder: {existing}");
+            let k = tmp.path().join("K");
+            let _ = std::fs::remove_dir_all(&k);
+            if existing {
+                ok(&run_in(
+                    tmp.path(),
+                    &["export", "--design", "d3", "-o", "K"],
+                ));
+            }
+            let out = bounded(
+                tmp.path(),
+                &["export", "--design", "d2", "-o", "K"],
+                20,
+                None,
+                &[(FAILPOINT_ENV, point)],
+            );
+            assert!(!out.status.success(), "{what}: the failpoint aborts");
+            if existing {
+                assert_eq!(snapshot(&k), a, "{what}: the old folder intact");
+            } else {
+                assert!(!k.exists(), "{what}: nothing under the name");
+            }
+            // The kill left a staging folder: partial when killed writing (fewer files than B,
+            // the last one cut short), complete but not all synced when killed syncing.
+            let left = staging(tmp.path(), "K");
+            assert_eq!(left.len(), 1, "{what}: {left:?}");
+            assert!(left[0].starts_with(".K.staging-"), "{what}: {left:?}");
+            if point == "commit-writing" {
+                let partial = snapshot(&tmp.path().join(&left[0]));
+                assert!(
+                    partial.len() < b.len(),
+                    "{what}: killed before the last file"
+                );
+                for (f, bytes) in &partial {
+                    let whole = b.iter().find(|(g, _)| g == f).map(|(_, c)| c);
+                    assert!(
+                        whole.is_some_and(|c| c.starts_with(bytes)),
+                        "{what}: {f} is not (a prefix of) B's"
+                    );
+                }
+            }
+            // The next commit removes it and commits normally.
+            ok(&run_in(
+                tmp.path(),
+                &["export", "--design", "d2", "-o", "K"],
+            ));
+            assert_eq!(snapshot(&k), b, "{what}");
+            assert!(
+                staging(tmp.path(), "K").is_empty(),
+                "{what}: stale staging left"
+            );
+        }
+    }
+}
+
+#[test]
 fn a_set_aside_folder_of_a_killed_run_is_restored_by_the_next_commit() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, _) = references(tmp.path());

@@ -182,3 +182,53 @@ fn run_keeps_its_export_report_and_commit_inside_the_limit() {
         "run --time-limit {limit} took {wall:.2} s; one render {render:.2} s, bound {bound:.2} s"
     );
 }
+
+#[test]
+fn group_runs_warn_of_a_limit_below_their_fixed_part_as_plain_runs_do() {
+    // A limit far below what a run cannot skip (post-processing's engine or state, the
+    // export, the report, the commit): plain and light-group runs alike say so up front, one
+    // line with the figure, and still write a complete folder.
+    let tmp = tempfile::tempdir().unwrap();
+    let horse = fixtures().join("horse.png");
+    let astronaut = fixtures().join("astronaut.png");
+    let (h, a) = (horse.to_str().unwrap(), astronaut.to_str().unwrap());
+    let plain = [
+        "run",
+        h,
+        "--preset",
+        "small",
+        "-o",
+        "p",
+        "--time-limit",
+        "0.01",
+    ];
+    let groups = [
+        "run",
+        "--preset",
+        "lego-lamp-halves",
+        "--target",
+        h,
+        "--target",
+        a,
+        "-o",
+        "g",
+        "--time-limit",
+        "0.01",
+    ];
+    for (args, out) in [(&plain[..], "p"), (&groups[..], "g")] {
+        let done = run_in(tmp.path(), args);
+        ok(&done);
+        let err = String::from_utf8_lossy(&done.stderr);
+        let warned: Vec<&str> = err
+            .lines()
+            .filter(|l| l.contains("below this run's fixed part"))
+            .collect();
+        assert_eq!(warned.len(), 1, "{out}: {err}");
+        assert!(
+            warned[0].contains("--time-limit 0.01 s") && warned[0].contains(" s on this machine"),
+            "{out}: {}",
+            warned[0]
+        );
+        assert!(tmp.path().join(out).join("report.html").is_file(), "{out}");
+    }
+}
