@@ -276,7 +276,7 @@ fn postprocess_with(
     later: f64,
 ) -> Result<LightingPostProcessed, PostError> {
     let deadline = budget
-        .left_after(LIGHTING_IMAGE_RENDERS + later)
+        .left_after(LIGHTING_IMAGE_RENDERS + crate::postprocess::WIND_DOWN_RENDERS + later)
         .map(|d| Instant::now() + d);
     let (design, report) =
         postprocess_lightings(design, options, deadline, None, budget.stop_flag())?;
@@ -348,11 +348,15 @@ pub fn run(
     // one render of the whole panel in all).
     let after_post =
         1.0 + LIGHTING_IMAGE_RENDERS + budget.renders_of(finish.export + finish.report) + planned;
-    let later = LIGHTING_IMAGE_RENDERS + 1.0 + LIGHTING_IMAGE_RENDERS + after_post;
-    // All of it but the tolerance study is the run's fixed part, announced as plain
-    // `pipeline::run` announces its own.
+    let later = LIGHTING_IMAGE_RENDERS
+        + 1.0
+        + crate::postprocess::WIND_DOWN_RENDERS
+        + LIGHTING_IMAGE_RENDERS
+        + after_post;
+    // All of it but the tolerance study and the wind-down (nothing floats in start layers) is
+    // the run's fixed part, announced as plain `pipeline::run` announces its own.
     if let Some(w) = budget.fixed_part_warning(
-        budget.seconds_of(later - planned),
+        budget.seconds_of(later - planned - crate::postprocess::WIND_DOWN_RENDERS),
         "both designs' images, post-processing's state, the export's renders, the export, \
          the report and the commit",
         "the optimiser stops at its first look at the clock",

@@ -83,8 +83,10 @@ pub(crate) fn postprocess_on(
     } else {
         0.0
     };
+    // The wind-down past the deadline is kept too (about a render; a run cut short always
+    // has one: its optimiser leaves post-processing no search time).
     let deadline = budget
-        .left_after(images + later)
+        .left_after(images + postprocess::WIND_DOWN_RENDERS + later)
         .map(|d| Instant::now() + d);
     let (design, report, lit) =
         postprocess::postprocess_stoppable(design, options, deadline, budget.stop_flag(), engine)?;

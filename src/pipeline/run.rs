@@ -321,7 +321,11 @@ pub fn run(
     let after_post = export_render + budget.renders_of(finish.export) + report_share + planned;
     // Post-processing's engine and indecisive test (about two renders), and with the extras
     // its images and the optimised design's.
-    let later = 2.0 + after_post + if extras { 2.0 * images } else { 0.0 };
+    // Its wind-down past its deadline (one engine update removing the unsearched pieces) too.
+    let later = 2.0
+        + crate::postprocess::WIND_DOWN_RENDERS
+        + after_post
+        + if extras { 2.0 * images } else { 0.0 };
     // The part of the run no limit can shorten: post-processing's engine and the run's own
     // export, report and commit (the optional work above is already left out).
     if let Some(w) = budget.fixed_part_warning(

@@ -67,6 +67,13 @@ impl Default for PostOptions {
     }
 }
 
+/// Full renders' worth of work post-processing does past its deadline, which a time limit
+/// reserves: the one engine update removing every unsearched piece re-counts each pixel of
+/// their footprints at most once (pixel by pixel, about a render when the pieces are spread
+/// over the screen: 0.4 s at `paper-fig10` × 2, whose render took 0.4–0.9 s beside it), and the
+/// one quality figure after it.
+pub const WIND_DOWN_RENDERS: f64 = 1.0;
+
 /// Default [`PostOptions::epsilon`]: far below the error change of one ray at one pixel of any
 /// preset (≥ 1/L² ≈ 6·10⁻⁸ for 4096 lights is the smallest nonzero change; typical cells cost
 /// 10⁻³ or more), so it only breaks ties.
