@@ -12,6 +12,9 @@
 # timed right after the pair. Interleaving keeps a shared machine's changing load out of the
 # comparison as far as it can; the load average is printed before and after.
 #
+# The last column also says when this binary warned up front that the limit is below the
+# command's fixed part ("warned": a documented floor, not a miss of the clock).
+#
 # Usage: scripts/time_limits.sh [LIMIT...]   (seconds; default 0.25 and 2)
 # Environment: SOFTSHADOW (the binary; default target/release/softshadow), OLD (a binary to
 # compare with, optional), SCALES (default "small lego-lamp paper-fig10 fig10x2 points"),
@@ -76,17 +79,20 @@ wall() {
 }
 
 row() { # command scale method limit wall render [old-wall]
-    python3 -c '
-import sys
+    local warned=""
+    grep -q "below this run's fixed part" "$work/err.new" 2>/dev/null && warned=", warned"
+    WARNED=$warned python3 -c '
+import os, sys
+w = os.environ["WARNED"]
 cmd, scale, method, limit, wall, render, *old = sys.argv[1:]
 limit, wall, render = float(limit), float(wall), float(render)
 over = lambda w: (w - limit) / render if render > 0 else float("inf")
 ok = lambda w: "yes" if w <= 1.1 * limit + render else "NO"
 if old:
     o = float(old[0])
-    print(f"| {cmd} | {scale} | {method} | {limit:g} | {o:.2f} | {wall:.2f} | {render:.2f} | {over(o):+.1f} | {over(wall):+.1f} | {ok(o)} → {ok(wall)} |")
+    print(f"| {cmd} | {scale} | {method} | {limit:g} | {o:.2f} | {wall:.2f} | {render:.2f} | {over(o):+.1f} | {over(wall):+.1f} | {ok(o)} → {ok(wall)}{w} |")
 else:
-    print(f"| {cmd} | {scale} | {method} | {limit:g} | {wall:.2f} | {render:.2f} | {over(wall):+.1f} | {ok(wall)} |")
+    print(f"| {cmd} | {scale} | {method} | {limit:g} | {wall:.2f} | {render:.2f} | {over(wall):+.1f} | {ok(wall)}{w} |")
 ' "$@"
 }
 
@@ -116,6 +122,7 @@ for scale in $scales; do
             fi
             w=$(wall "$bin" optimize "$@" --target "$target" --method "$method" \
                 -o "$d/o" --time-limit "$limit")
+            cp "$work/err" "$work/err.new"
             if has optimize; then
                 r=$(wall "$bin" render --design "$d/o" -o "$d/o.png")
                 row optimize "$scale" "$method" "$limit" "$w" "$r" $ow
@@ -127,6 +134,7 @@ for scale in $scales; do
                         --time-limit "$limit")
                 fi
                 w=$(wall "$bin" postprocess --design "$d/o" -o "$d/p" --time-limit "$limit")
+                cp "$work/err" "$work/err.new"
                 r=$(wall "$bin" render --design "$d/p" -o "$d/p.png")
                 row postprocess "$scale" "$method" "$limit" "$w" "$r" $ow
             fi
@@ -138,6 +146,7 @@ for scale in $scales; do
                 fi
                 w=$(wall "$bin" run "$target" "$@" --method "$method" -o "$d/r" \
                     --time-limit "$limit")
+                cp "$work/err" "$work/err.new"
                 r=$(wall "$bin" render --design "$d/r/postprocess" -o "$d/r.png")
                 row run "$scale" "$method" "$limit" "$w" "$r" $ow
             fi

@@ -83,8 +83,8 @@ pub(crate) fn postprocess_on(
     } else {
         0.0
     };
-    // The wind-down past the deadline is kept too (about a render; a run cut short always
-    // has one: its optimiser leaves post-processing no search time).
+    // The wind-down past the deadline is kept too (about a render; a run cut short nearly
+    // always has one: its optimiser leaves post-processing little search time).
     let deadline = budget
         .left_after(images + postprocess::WIND_DOWN_RENDERS + later)
         .map(|d| Instant::now() + d);
