@@ -83,8 +83,10 @@ pub(crate) fn postprocess_on(
     } else {
         0.0
     };
+    // The wind-down past the deadline is kept too (about a render; a run cut short nearly
+    // always has one: its optimiser leaves post-processing little search time).
     let deadline = budget
-        .left_after(images + later)
+        .left_after(images + postprocess::WIND_DOWN_RENDERS + later)
         .map(|d| Instant::now() + d);
     let (design, report, lit) =
         postprocess::postprocess_stoppable(design, options, deadline, budget.stop_flag(), engine)?;
@@ -112,7 +114,15 @@ pub(crate) fn postprocess_on(
 }
 
 fn line(q: &StepQuality, what: &str) -> String {
-    format!("  psnr {:6.2} dB  ssim {:.3}  {what}\n", q.psnr_db, q.ssim)
+    let deferred = if q.deferred {
+        " (figures after every layer: out of time, measured once)"
+    } else {
+        ""
+    };
+    format!(
+        "  psnr {:6.2} dB  ssim {:.3}  {what}{deferred}\n",
+        q.psnr_db, q.ssim
+    )
 }
 
 /// A summary for people: per layer the cells filled, components joined (with path lengths) and
