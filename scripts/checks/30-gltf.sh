@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # glTF scene: export scene.glb for fixture designs (two one-page layers; the `small` preset; the
-# paper-fig10 preset) and run the Khronos glTF validator on each: zero errors required. Also
+# paper-fig10 preset; the light-group presets lego-lamp-halves and lego-lamp-rgb3, whose glTF
+# has one more scene per lighting) and run the Khronos glTF validator on each: zero errors required. Also
 # checks that the same design gives the same bytes. Uses `softshadow export` when that command
 # exists, and always the library through `softshadow-dev glb` (one box per blocker cell as the
 # layer meshes).
@@ -12,11 +13,13 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
 files=()
-for d in one small fig10; do
+for d in one small fig10 halves rgb3; do
   case $d in
     one) "$tool" design "$work/$d" --one-page --seed 3 ;;
     small) "$tool" design "$work/$d" --preset small --seed 4 ;;
     fig10) "$tool" design "$work/$d" --preset paper-fig10 --seed 5 ;;
+    halves) "$tool" design "$work/$d" --preset lego-lamp-halves --seed 6 ;;
+    rgb3) "$tool" design "$work/$d" --preset lego-lamp-rgb3 --seed 7 ;;
   esac
   "$tool" glb "$work/$d" "$work/$d.glb"
   files+=("$work/$d.glb")

@@ -13,6 +13,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use super::{Control, Problem, Step};
+use crate::colour::luminance;
 use crate::grid::LayerGrid;
 use crate::render::lighting::{Lightings, Picture};
 use crate::rng::Rng;
@@ -44,6 +45,17 @@ pub struct LightingOptions {
     pub cool_to: f64,
     /// A descent ends when a sweep gains less than this fraction of the energy.
     pub tolerance: f64,
+    /// Switched images: the weight λ in [0, 1) of the contrastive term. The error minimised is
+    /// `Σ_l ‖I_l − T_l‖² − λ ‖I_l − Ū_l‖²`, `Ū_l` the mean of the other lightings' targets, so
+    /// a shadow is also pushed away from the pictures it is not meant to show, where they
+    /// differ from its own. That error is `(1 − λ) ‖I_l − T'_l‖²` plus a constant, with
+    /// `T'_l = (T_l − λ Ū_l) / (1 − λ)`: the optimiser runs on those targets (equal to `T_l`
+    /// where the pictures agree). 0, or one lighting: the plain error.
+    pub contrast: f64,
+    /// Switched images: after the first descent of every level each lighting's error is
+    /// weighed by `(E_l / mean E)^balance`, `E_l` its squared error against its own target, so
+    /// the lighting that is further from its picture gets more of the layers. 0: unweighted.
+    pub balance: f64,
 }
 
 impl Default for LightingOptions {
@@ -57,6 +69,8 @@ impl Default for LightingOptions {
             start_temperature: 0.5,
             cool_to: 0.05,
             tolerance: 1e-4,
+            contrast: 0.0,
+            balance: 0.0,
         }
     }
 }
@@ -127,7 +141,15 @@ pub fn optimize(
         .iter()
         .map(LayerGrid::open_for)
         .collect();
-    let (layers, stopped_early) = solve(problem, init, options, &mut log, &mut rng);
+    let contrasted = contrast_targets(&problem.targets, options.contrast);
+    let levels = Levels {
+        run: LightingProblem {
+            targets: contrasted,
+            ..problem.clone()
+        },
+        own: problem.targets.clone(),
+    };
+    let (layers, stopped_early, _) = solve(&levels, init, None, options, &mut log, &mut rng);
     LightingOutcome {
         layers,
         iterations: log.iteration,
@@ -135,6 +157,101 @@ pub fn optimize(
         history: log.history,
         stopped_early,
     }
+}
+
+/// The targets the optimiser runs on for a contrast λ ([`LightingOptions::contrast`]):
+/// `T'_l = (T_l − λ Ū_l) / (1 − λ)`, `Ū_l` the mean over the other lightings of their target
+/// in `T_l`'s channels (a colour picture's luminance for a gray lighting, a gray picture on
+/// every channel of a colour one). Unchanged for λ = 0 or one lighting.
+pub fn contrast_targets(targets: &[Picture], lambda: f64) -> Vec<Picture> {
+    if lambda <= 0.0 || targets.len() < 2 {
+        return targets.to_vec();
+    }
+    assert!(lambda < 1.0, "a contrast weight is under 1");
+    let others = (targets.len() - 1) as f64;
+    targets
+        .iter()
+        .enumerate()
+        .map(|(l, t)| {
+            let mut mean = vec![vec![0.0; t.channels[0].len()]; t.channels.len()];
+            for (_, u) in targets.iter().enumerate().filter(|&(m, _)| m != l) {
+                let rgb = u.rgb();
+                for (c, mc) in mean.iter_mut().enumerate() {
+                    for (p, v) in mc.iter_mut().enumerate() {
+                        *v += if u.channels.len() == t.channels.len() {
+                            u.channels[c][p]
+                        } else if t.is_colour() {
+                            u.channels[0][p]
+                        } else {
+                            luminance(rgb[p])
+                        };
+                    }
+                }
+            }
+            Picture {
+                channels: t
+                    .channels
+                    .iter()
+                    .zip(&mean)
+                    .map(|(tc, mc)| {
+                        tc.iter()
+                            .zip(mc)
+                            .map(|(&v, &u)| (v - lambda * u / others) / (1.0 - lambda))
+                            .collect()
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+/// One level's problem: the targets the optimiser runs on (`run`, contrasted) and each
+/// lighting's own picture (`own`, what the balance weighs by).
+struct Levels {
+    run: LightingProblem,
+    own: Vec<Picture>,
+}
+
+impl Levels {
+    fn coarsen(&self, min_cells: usize) -> Option<Levels> {
+        let run = coarsen(&self.run, min_cells)?;
+        let own = coarsen(
+            &LightingProblem {
+                targets: self.own.clone(),
+                ..self.run.clone()
+            },
+            min_cells,
+        )?
+        .targets;
+        Some(Levels { run, own })
+    }
+}
+
+/// The balance weights of [`LightingOptions::balance`] for the state's images.
+fn balance_weights(state: &Lightings, own: &[Picture], balance: f64) -> Vec<f64> {
+    let errors: Vec<f64> = own
+        .iter()
+        .enumerate()
+        .map(|(l, t)| {
+            state
+                .image(l)
+                .iter()
+                .zip(&t.channels)
+                .map(|(i, c)| i.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
+                .sum()
+        })
+        .collect();
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    errors
+        .iter()
+        .map(|&e| {
+            if mean > 0.0 && e > 0.0 {
+                (e / mean).powf(balance).clamp(1e-3, 1e3)
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 /// The same problem at half resolution, when [`super::coarse::coarsen`] allows it (the lights
@@ -188,26 +305,32 @@ fn upsample(g: &LayerGrid) -> LayerGrid {
     fine
 }
 
+/// Solve one level (after the coarser ones); returns the layers, whether stopped, and the
+/// lighting weights it ended with (None when unweighted).
 fn solve(
-    problem: &LightingProblem,
+    levels: &Levels,
     mut init: Vec<LayerGrid>,
+    mut weights: Option<Vec<f64>>,
     options: &LightingOptions,
     log: &mut Log,
     rng: &mut Rng,
-) -> (Vec<LayerGrid>, bool) {
+) -> (Vec<LayerGrid>, bool, Option<Vec<f64>>) {
+    let problem = &levels.run;
     if options.coarse_to_fine
-        && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
+        && let Some(coarse) = levels.coarsen(options.min_coarse_cells)
     {
         let open = coarse
+            .run
             .scene
             .layers
             .iter()
             .map(LayerGrid::open_for)
             .collect();
-        let (layers, stopped) = solve(&coarse, open, options, log, rng);
+        let (layers, stopped, w) = solve(&coarse, open, weights, options, log, rng);
         init = layers.iter().map(upsample).collect();
+        weights = w;
         if stopped {
-            return (init, true);
+            return (init, true, weights);
         }
     }
     let mut state = Lightings::new(
@@ -216,11 +339,22 @@ fn solve(
         &problem.targets,
         problem.weight.clone(),
     );
+    if let Some(w) = &weights {
+        state.set_lighting_weights(w);
+    }
     let mut order: Vec<(usize, usize)> = (0..problem.scene.layers.len())
         .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
         .collect();
     let mut best = (state.energy(), state.layers().to_vec());
     let mut stopped = !descend(&mut state, &mut order, log, rng);
+    let balanced = !stopped && options.balance > 0.0 && levels.own.len() > 1;
+    if balanced {
+        // A new weighing is a new energy: the best so far is measured on it from here.
+        let w = balance_weights(&state, &levels.own, options.balance);
+        state.set_lighting_weights(&w);
+        weights = Some(w);
+        best = (state.energy(), state.layers().to_vec());
+    }
     if !stopped {
         let groups = problem.scene.groups().len();
         let share =
@@ -258,12 +392,14 @@ fn solve(
             if !stopped {
                 stopped = !descend(&mut state, &mut order, log, rng);
             }
+        } else if balanced {
+            stopped = !descend(&mut state, &mut order, log, rng);
         }
     }
     if state.energy() > best.0 {
-        return (best.1, stopped);
+        return (best.1, stopped, weights);
     }
-    (state.into_layers(), stopped)
+    (state.into_layers(), stopped, weights)
 }
 
 /// Greedy sweeps until a sweep gains less than the tolerance; false when stopped.

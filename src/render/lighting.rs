@@ -79,6 +79,9 @@ struct Channel {
     target: Vec<f64>,
     image: Vec<f64>,
     resid: Vec<f64>,
+    /// The weight of this channel's lighting in the energy ([`Lightings::set_lighting_weights`];
+    /// 1 unless set, and a factor of exactly 1 leaves every sum bit for bit as it was).
+    lighting_weight: f64,
 }
 
 /// Per group engine: (its own ΔE, the rays it was counted from).
@@ -158,6 +161,7 @@ impl Lightings {
                     target: t.clone(),
                     image: Vec::new(),
                     resid: Vec::new(),
+                    lighting_weight: 1.0,
                 });
             }
             lightings.push(ids);
@@ -200,16 +204,54 @@ impl Lightings {
                 ch.resid
                     .iter()
                     .enumerate()
-                    .map(|(p, r)| w(&self.weight, p) * r * r)
+                    .map(|(p, r)| ch.lighting_weight * w(&self.weight, p) * r * r)
                     .sum::<f64>()
             })
             .sum();
         self.updates = 0;
     }
 
-    /// The weighted squared error summed over every lighting and channel.
+    /// The weighted squared error summed over every lighting and channel, each lighting's
+    /// share times its weight ([`Lightings::set_lighting_weights`]).
     pub fn energy(&self) -> f64 {
         self.energy
+    }
+
+    /// Weigh lighting l's error by `weights[l]` in [`Lightings::energy`] and every ΔE from now
+    /// on (the optimiser's balance between switched pictures); the energy is re-summed.
+    pub fn set_lighting_weights(&mut self, weights: &[f64]) {
+        assert_eq!(
+            weights.len(),
+            self.lightings.len(),
+            "one weight per lighting"
+        );
+        for (ids, &wl) in self.lightings.iter().zip(weights) {
+            assert!(wl.is_finite() && wl > 0.0, "a lighting weight is positive");
+            for &c in ids {
+                self.channels[c].lighting_weight = wl;
+            }
+        }
+        self.recompute();
+    }
+
+    /// Per lighting the pixel-weighted squared error summed over its channels, without the
+    /// lighting weights.
+    pub fn lighting_errors(&self) -> Vec<f64> {
+        self.lightings
+            .iter()
+            .map(|ids| {
+                ids.iter()
+                    .map(|&c| {
+                        self.channels[c]
+                            .resid
+                            .iter()
+                            .enumerate()
+                            .map(|(p, r)| w(&self.weight, p) * r * r)
+                            .sum::<f64>()
+                    })
+                    .sum()
+            })
+            .collect()
     }
 
     /// The current layers.
@@ -291,7 +333,7 @@ impl Lightings {
                 for &p in touched.iter() {
                     let p = p as usize;
                     let dp = acc[p] / ch.d;
-                    d += w(&self.weight, p) * dp * (2.0 * ch.resid[p] + dp);
+                    d += ch.lighting_weight * w(&self.weight, p) * dp * (2.0 * ch.resid[p] + dp);
                     acc[p] = 0.0;
                 }
                 touched.clear();

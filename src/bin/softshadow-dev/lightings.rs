@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! softshadow-dev lightings colour PRESET PICTURE OUT_DIR
-//! softshadow-dev lightings switched A.png B.png OUT_DIR
+//! softshadow-dev lightings switched A.png B.png OUT_DIR [key=value …]
 //! ```
 //!
 //! `colour`: the colour design (every group's colour, the colour target) and the gray design
@@ -11,8 +11,11 @@
 //! default exact optimiser), both viewed under the preset's coloured lights; prints per-channel
 //! PSNR, CIEDE2000 mean and seconds, writes both shadows and the target as PNG.
 //! `switched`: `lego-lamp-halves` with one target per half, against each target's single-image
-//! optimum on `lego-lamp` (every light); prints each lighting's PSNR against its own and the
-//! other target, and seconds.
+//! optimum on the same lights all on (`lego-lamp`'s geometry with the ideal lights of the
+//! light-group presets); prints each lighting's PSNR against its own and the other target,
+//! and seconds. `contrast=`, `balance=`, `work=` set the optimiser's options of the same
+//! names (`LightingOptions`), `arrangement=` another split of the panel, `single=no` skips
+//! the single-image runs.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -115,9 +118,91 @@ fn colour(name: &str, picture: &Path, out: &Path) {
     write(&out.join("target-colour.png"), &col.images.targets[0].bytes);
 }
 
-fn switched(a: &Path, b: &Path, out: &Path) {
-    let scene = preset("lego-lamp-halves").unwrap();
-    let plain = preset("lego-lamp").unwrap();
+/// The knobs of `switched`, from `key=value` words after OUT_DIR.
+struct SwitchedArgs {
+    options: LightingOptions,
+    /// Which lights form the two lightings: `halves` (the preset), `columns` (even and odd
+    /// columns), `checker` (the two colours of a checkerboard), `rings` (the 8 × 8 centre and
+    /// the ring around it; `ringsN` an N × N centre).
+    arrangement: String,
+    /// Also run the single-image optimum of each target.
+    single: bool,
+}
+
+fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
+    let mut a = SwitchedArgs {
+        options: LightingOptions::default(),
+        arrangement: "halves".into(),
+        single: true,
+    };
+    for w in words {
+        let (k, v) = w
+            .split_once('=')
+            .ok_or_else(|| format!("{w}: expected key=value"))?;
+        let num = || v.parse::<f64>().map_err(|e| format!("{w}: {e}"));
+        match k {
+            "contrast" => a.options.contrast = num()?,
+            "balance" => a.options.balance = num()?,
+            "work" => a.options.level_work = num()?,
+            "arrangement" => a.arrangement = v.into(),
+            "single" => a.single = v != "no",
+            _ => return Err(format!("{w}: unknown key")),
+        }
+    }
+    Ok(a)
+}
+
+/// `lego-lamp-halves` with its two lightings' lights chosen by `arrangement`.
+fn arranged(arrangement: &str) -> Scene {
+    use softshadow::scene::{GridSelect, LightGroup, Select};
+    let halves = preset("lego-lamp-halves").unwrap();
+    let group = |name: &str, lighting: usize, select: GridSelect| LightGroup {
+        name: name.into(),
+        colour: [1.0; 3],
+        lighting,
+        select: Select::Grid(select),
+    };
+    let groups = match arrangement {
+        "halves" => return halves,
+        "columns" => vec![
+            group("even", 0, GridSelect::strided([2, 1], [0, 0])),
+            group("odd", 1, GridSelect::strided([2, 1], [1, 0])),
+        ],
+        "checker" => vec![
+            group("a0", 0, GridSelect::strided([2, 2], [0, 0])),
+            group("a1", 0, GridSelect::strided([2, 2], [1, 1])),
+            group("b0", 1, GridSelect::strided([2, 2], [1, 0])),
+            group("b1", 1, GridSelect::strided([2, 2], [0, 1])),
+        ],
+        ring if ring.starts_with("rings") => {
+            // `rings` or `ringsN`: the centre N × N (8 unless given) and the ring around it.
+            let n: usize = ring[5..].parse().unwrap_or(8).clamp(2, 14);
+            let (a, b) = ((16 - n) / 2, (16 + n) / 2);
+            vec![
+                group("centre", 0, GridSelect::rect([a, b], [a, b])),
+                group("top", 1, GridSelect::rect([0, 16], [0, a])),
+                group("bottom", 1, GridSelect::rect([0, 16], [b, 16])),
+                group("left", 1, GridSelect::rect([0, a], [a, b])),
+                group("right", 1, GridSelect::rect([b, 16], [a, b])),
+            ]
+        }
+        other => panic!("no arrangement {other}"),
+    };
+    Scene::new(Scene {
+        light_groups: groups,
+        ..halves
+    })
+    .expect("a valid arrangement")
+}
+
+fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
+    let scene = arranged(&args.arrangement);
+    // The single-image optimum is on the same lights as the switched design (the
+    // `lego-lamp` geometry with the ideal lights the light-group presets keep), every light on.
+    let plain = Scene {
+        light_groups: Vec::new(),
+        ..scene.clone()
+    };
     let targets: Vec<_> = [a, b]
         .iter()
         .enumerate()
@@ -138,13 +223,7 @@ fn switched(a: &Path, b: &Path, out: &Path) {
         .map(|t| t.picture().channels[0].clone())
         .collect();
     let t = Instant::now();
-    let sw = lighting::optimize(
-        &scene,
-        targets,
-        &LightingOptions::default(),
-        &control(),
-        &mut |_| {},
-    );
+    let sw = lighting::optimize(&scene, targets, &args.options, &control(), &mut |_| {});
     let sw_s = t.elapsed().as_secs_f64();
     let state = sw.design.state();
     std::fs::create_dir_all(out).expect("out dir");
@@ -152,27 +231,26 @@ fn switched(a: &Path, b: &Path, out: &Path) {
         let img = &state.image(l)[0];
         let own = psnr(img, &pictures[l]);
         let other = psnr(img, &pictures[1 - l]);
-        let (layers, single_s) = single(&plain, pictures[l].clone());
-        let best = psnr(
-            &Renderer::new(&plain).physical(&layers).brightness(),
-            &pictures[l],
-        );
         println!(
-            "lighting {l}: PSNR vs own target {own:.2} dB, vs the other {other:.2} dB (margin {:+.2}); single-image optimum {best:.2} dB in {single_s:.1} s (gap {:.2} dB)",
-            own - other,
-            best - own
+            "lighting {l}: PSNR vs own target {own:.2} dB, vs the other {other:.2} dB (margin {:+.2})",
+            own - other
         );
         write(
             &out.join(format!("switched-{l}.png")),
             &sw.images.shadows[l].bytes,
         );
-        let [w, h] = plain.screen.pixels;
-        let single_png = imageio::encode_gray_png(
-            w,
-            h,
-            &softshadow::render::to_gray8(&Renderer::new(&plain).physical(&layers).brightness()),
-        );
-        write(&out.join(format!("single-{l}.png")), &single_png);
+        if args.single {
+            let (layers, single_s) = single(&plain, pictures[l].clone());
+            let image = Renderer::new(&plain).physical(&layers).brightness();
+            let best = psnr(&image, &pictures[l]);
+            println!(
+                "lighting {l}: single-image optimum {best:.2} dB in {single_s:.1} s (gap {:.2} dB)",
+                best - own
+            );
+            let [w, h] = plain.screen.pixels;
+            let single_png = imageio::encode_gray_png(w, h, &softshadow::render::to_gray8(&image));
+            write(&out.join(format!("single-{l}.png")), &single_png);
+        }
     }
     println!("switched: {sw_s:.1} s for both lightings");
 }
@@ -185,10 +263,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .as_slice()
     {
         ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
-        ["switched", a, b, out] => switched(Path::new(a), Path::new(b), Path::new(out)),
+        ["switched", a, b, out, rest @ ..] => switched(
+            Path::new(a),
+            Path::new(b),
+            Path::new(out),
+            &switched_args(rest)?,
+        ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [work=W] [arrangement=halves|columns|checker|rings] [single=no]"
                     .into(),
             );
         }

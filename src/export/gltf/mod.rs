@@ -287,6 +287,117 @@ mod tests {
     }
 
     #[test]
+    fn light_groups_get_one_scene_per_lighting() {
+        use crate::scene::{GridSelect, LightGroup, Scene, Select};
+        let (plain, meshes, shadow) = design();
+        let (one, _) = parse(&scene_glb(&plain, &meshes, &shadow).unwrap());
+        assert_eq!(
+            one["scenes"].as_array().unwrap().len(),
+            1,
+            "no groups: one scene"
+        );
+        // The small preset's 8×8 lights: lighting 0 the red left half, lighting 1 the right
+        // half split into a green and a blue group.
+        let mut scene = plain.scene.clone();
+        let group = |name: &str, colour: [f64; 3], lighting: usize, c: [usize; 2]| LightGroup {
+            name: name.into(),
+            colour,
+            lighting,
+            select: Select::Grid(GridSelect::rect(c, [0, 8])),
+        };
+        scene.light_groups = vec![
+            group("red", [0.5, 0.0, 0.0], 0, [0, 4]),
+            group("green", [0.0, 1.0, 0.0], 1, [4, 6]),
+            group("blue", [0.0, 0.0, 1.0], 1, [6, 8]),
+        ];
+        let scene = Scene::new(scene).unwrap();
+        let d = Design::binary(scene.clone(), plain.layers.clone(), None);
+        let bytes = scene_glb(&d, &meshes, &shadow).unwrap();
+        assert_eq!(
+            bytes,
+            scene_glb(&d, &meshes, &shadow).unwrap(),
+            "deterministic"
+        );
+        let (doc, bin) = parse(&bytes);
+        let scenes = doc["scenes"].as_array().unwrap();
+        assert_eq!(scenes.len(), 3);
+        assert_eq!(doc["scene"], 0, "the default scene is every light at once");
+        let name = |n: &serde_json::Value| {
+            doc["nodes"][n.as_u64().unwrap() as usize]["name"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        };
+        let lights = doc["extensions"]["KHR_lights_punctual"]["lights"]
+            .as_array()
+            .unwrap();
+        for (l, (colours, count)) in [
+            (vec![[1.0, 0.0, 0.0]], 32),
+            (vec![[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 32),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let s = &scenes[l + 1];
+            assert_eq!(s["name"], format!("lighting {l:02}"));
+            let nodes = s["nodes"].as_array().unwrap();
+            // The layer nodes are the default scene's own.
+            assert_eq!(nodes[..3], scenes[0]["nodes"].as_array().unwrap()[..3]);
+            assert!(name(&nodes[3]).starts_with(&format!("screen, lighting {l:02}")));
+            // The LED squares: 4 corners per light of the lighting, one node per group, each
+            // emissive in its group's colour.
+            let mut corners = 0;
+            let mut emissive = Vec::new();
+            let mut points = 0;
+            for n in &nodes[4..] {
+                let node = &doc["nodes"][n.as_u64().unwrap() as usize];
+                if let Some(m) = node["mesh"].as_u64() {
+                    let prim = &doc["meshes"][m as usize]["primitives"][0];
+                    let pos = prim["attributes"]["POSITION"].as_u64().unwrap() as usize;
+                    corners += floats(&bin, &doc, pos).len() / 3;
+                    let mat = &doc["materials"][prim["material"].as_u64().unwrap() as usize];
+                    let e: Vec<f64> = mat["emissiveFactor"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|v| v.as_f64().unwrap())
+                        .collect();
+                    emissive.push(e);
+                } else {
+                    let light = node["extensions"]["KHR_lights_punctual"]["light"]
+                        .as_u64()
+                        .unwrap() as usize;
+                    let c: Vec<f64> = lights[light]["color"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|v| v.as_f64().unwrap())
+                        .collect();
+                    assert!(colours.iter().any(|k| k.to_vec() == c), "{c:?}");
+                    points += 1;
+                }
+            }
+            assert_eq!(corners, 4 * count);
+            let want: Vec<Vec<f64>> = colours.iter().map(|c| c.to_vec()).collect();
+            assert_eq!(emissive, want);
+            assert_eq!(points, 16, "at most max_point_lights per lighting");
+        }
+        // Each lighting's screen shows its own shadow, not every light's.
+        let image_of = |s: &serde_json::Value| {
+            let screen = &doc["nodes"][s["nodes"][3].as_u64().unwrap() as usize];
+            let prim = &doc["meshes"][screen["mesh"].as_u64().unwrap() as usize]["primitives"][0];
+            let mat = &doc["materials"][prim["material"].as_u64().unwrap() as usize];
+            let tex = mat["pbrMetallicRoughness"]["baseColorTexture"]["index"]
+                .as_u64()
+                .unwrap() as usize;
+            doc["textures"][tex]["source"].as_u64().unwrap()
+        };
+        let used: Vec<u64> = scenes.iter().map(image_of).collect();
+        assert_eq!(used.len(), 3);
+        assert!(used[0] != used[1] && used[1] != used[2] && used[0] != used[2]);
+    }
+
+    #[test]
     fn srgb_levels() {
         assert_eq!(srgb8(0.0), 0);
         assert_eq!(srgb8(1.0), 255);

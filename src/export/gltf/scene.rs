@@ -45,6 +45,206 @@ fn chosen_lights(design: &Design, cap: usize) -> Vec<[f64; 3]> {
     }
 }
 
+/// One emissive square per light at `lights` (mm), facing the screen.
+fn light_squares(lights: &[[f64; 3]], side: f64) -> Prim {
+    let mut panel = Prim::default();
+    let down = dir_to_gltf([0.0, 0.0, -1.0]);
+    for l in lights {
+        let h = side / 2.0;
+        let base = panel.positions.len() as u32;
+        // Counter-clockwise seen from below (−z), so the front faces the screen.
+        for [dx, dy] in [[-h, -h], [-h, h], [h, h], [h, -h]] {
+            panel.positions.push(to_gltf([l[0] + dx, l[1] + dy, l[2]]));
+            panel.normals.push(down);
+        }
+        panel
+            .indices
+            .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+    panel
+}
+
+/// The lights' material: black base, emissive in `colour` (its largest channel 1).
+fn glow_material(name: &str, colour: [f32; 3]) -> json::Material {
+    let mut glow = material(name, [0.0, 0.0, 0.0, 1.0], 1.0, true);
+    glow.emissive_factor = json::material::EmissiveFactor(colour);
+    // The update fills extension fields that other gltf-json features may add.
+    #[allow(clippy::needless_update)]
+    let extensions = json::extensions::material::Material {
+        emissive_strength: Some(json::extensions::material::EmissiveStrength {
+            emissive_strength: json::extensions::material::EmissiveStrengthFactor(4.0),
+        }),
+        ..Default::default()
+    };
+    glow.extensions = Some(extensions);
+    glow
+}
+
+/// `KHR_lights_punctual` point lights at the given positions (mm) and colours, which together
+/// give the screen `screen_lux` from their mean height; their nodes, named with `prefix`.
+fn point_lights(
+    b: &mut Builder,
+    chosen: &[([f64; 3], [f32; 3])],
+    screen_lux: f64,
+    prefix: &str,
+) -> Vec<json::Index<json::Node>> {
+    let mean_z_m = chosen.iter().map(|p| p.0[2]).sum::<f64>() / chosen.len() as f64 * 0.001;
+    let each_cd = screen_lux * mean_z_m * mean_z_m / chosen.len() as f64;
+    let mut nodes = Vec::new();
+    for (i, (p, colour)) in chosen.iter().enumerate() {
+        let light = b
+            .root
+            .push(json::extensions::scene::khr_lights_punctual::Light {
+                color: *colour,
+                extensions: None,
+                extras: Default::default(),
+                intensity: each_cd as f32,
+                name: Some(format!("{prefix}point-{i:02}")),
+                range: None,
+                spot: None,
+                type_: Valid(json::extensions::scene::khr_lights_punctual::Type::Point),
+            });
+        let node = b.root.push(json::Node {
+            name: Some(format!("{prefix}point light {i:02}")),
+            translation: Some(to_gltf(*p)),
+            extensions: Some(json::extensions::scene::Node {
+                khr_lights_punctual: Some(
+                    json::extensions::scene::khr_lights_punctual::KhrLightsPunctual { light },
+                ),
+            }),
+            ..Default::default()
+        });
+        nodes.push(node);
+    }
+    nodes
+}
+
+/// A group colour as an emissive colour: scaled so its largest channel is 1 (None when black).
+fn emissive(colour: [f64; 3]) -> Option<[f32; 3]> {
+    let m = colour.iter().copied().fold(0.0, f64::max);
+    (m > 0.0).then(|| colour.map(|c| (c / m) as f32))
+}
+
+/// Per lighting of a scene with light groups, a scene named `lighting NN` holding the layer
+/// nodes (shared with the default scene), a screen textured with that lighting's own shadow
+/// (in colour where a group is coloured, as `shadow-L<k>.png`), one emissive node per group of
+/// its LEDs in the group's colour, and up to `max_point_lights` point lights of its LEDs in
+/// their colours. The default scene stays every light at once.
+fn lighting_scenes(
+    b: &mut Builder,
+    design: &Design,
+    layer_nodes: &[json::Index<json::Node>],
+    sampler: json::Index<json::texture::Sampler>,
+    side: f64,
+    opts: &GltfOptions,
+) {
+    let scene = &design.scene;
+    let shadows = crate::export::leds::lighting_shadows(scene, &design.layers);
+    let groups = scene.groups();
+    let all = scene.light_positions();
+    for (l, (_, png)) in shadows.iter().enumerate() {
+        let mut nodes = layer_nodes.to_vec();
+        let view = b.view(png, None);
+        let image = b.root.push(json::Image {
+            buffer_view: Some(view),
+            mime_type: Some(json::image::MimeType("image/png".into())),
+            name: Some(format!("shadow, lighting {l:02}")),
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let texture = b.root.push(json::Texture {
+            name: Some(format!("shadow, lighting {l:02}")),
+            sampler: Some(sampler),
+            source: image,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let mut screen_mat = material(
+            &format!("screen, lighting {l:02}"),
+            [1.0, 1.0, 1.0, 1.0],
+            1.0,
+            true,
+        );
+        screen_mat.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
+            index: texture,
+            tex_coord: 0,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let screen_mat = b.root.push(screen_mat);
+        let screen_mesh = b.mesh(
+            &format!("screen, lighting {l:02}"),
+            &screen_prim(scene),
+            screen_mat,
+        );
+        nodes.push(b.node(
+            format!("screen, lighting {l:02} (z = 0)"),
+            Some(screen_mesh),
+            [0.0; 3],
+        ));
+        // The lighting's LEDs in their colours, and the point lights that stand in for them.
+        let mut lit: Vec<(usize, [f32; 3])> = Vec::new();
+        for g in groups.iter().filter(|g| g.lighting == l) {
+            let Some(colour) = emissive(g.colour) else {
+                continue;
+            };
+            let positions: Vec<[f64; 3]> = g.lights.iter().map(|&i| all[i]).collect();
+            let glow = b
+                .root
+                .push(glow_material(&format!("light, {}", g.name), colour));
+            let mesh = b.mesh(
+                &format!("lights, lighting {l:02}, {}", g.name),
+                &light_squares(&positions, side),
+                glow,
+            );
+            nodes.push(b.node(
+                format!("lighting {l:02}: {} ({} lights)", g.name, positions.len()),
+                Some(mesh),
+                [0.0; 3],
+            ));
+            lit.extend(g.lights.iter().map(|&i| (i, colour)));
+        }
+        // Evenly spaced over the lighting's LEDs in the scene's light order.
+        lit.sort_by_key(|&(i, _)| i);
+        let n = lit.len().min(opts.max_point_lights);
+        if n > 0 {
+            let chosen: Vec<_> = (0..n)
+                .map(|k| {
+                    let (i, colour) = lit[k * lit.len() / n];
+                    (all[i], colour)
+                })
+                .collect();
+            let prefix = format!("lighting {l:02} ");
+            nodes.extend(point_lights(b, &chosen, opts.screen_lux, &prefix));
+        }
+        b.root.push(json::Scene {
+            extensions: None,
+            extras: Default::default(),
+            name: Some(format!("lighting {l:02}")),
+            nodes,
+        });
+    }
+}
+
+/// The screen quad (z = 0), counter-clockwise seen from above so its front faces the lights,
+/// with image row 0 at the +y edge (glTF's v = 0).
+fn screen_prim(scene: &crate::scene::Scene) -> Prim {
+    let s = &scene.screen;
+    let (x0, x1) = (s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0);
+    let (y0, y1) = (s.center[1] - s.size[1] / 2.0, s.center[1] + s.size[1] / 2.0);
+    let up = dir_to_gltf([0.0, 0.0, 1.0]);
+    Prim {
+        positions: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+            .iter()
+            .map(|&[x, y]| to_gltf([x, y, 0.0]))
+            .collect(),
+        normals: vec![up; 4],
+        uvs: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
+        indices: vec![0, 1, 2, 0, 2, 3],
+    }
+}
+
 /// [`scene_glb_with`] with the default [`GltfOptions`].
 pub fn scene_glb(
     design: &Design,
@@ -167,20 +367,7 @@ pub fn scene_glb_with(
         extras: Default::default(),
     });
     let screen_mat = b.root.push(screen_mat);
-    let s = &scene.screen;
-    let (x0, x1) = (s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0);
-    let (y0, y1) = (s.center[1] - s.size[1] / 2.0, s.center[1] + s.size[1] / 2.0);
-    let up = dir_to_gltf([0.0, 0.0, 1.0]);
-    let screen = Prim {
-        // Counter-clockwise seen from above (+z), so the front faces the lights.
-        positions: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
-            .iter()
-            .map(|&[x, y]| to_gltf([x, y, 0.0]))
-            .collect(),
-        normals: vec![up; 4],
-        uvs: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
-        indices: vec![0, 1, 2, 0, 2, 3],
-    };
+    let screen = screen_prim(scene);
     let screen_mesh = b.mesh("screen", &screen, screen_mat);
     nodes.push(b.node("screen (z = 0)".into(), Some(screen_mesh), [0.0; 3]));
 
@@ -193,33 +380,8 @@ pub fn scene_glb_with(
         }
         Lights::Points(_) => opts.light_square_mm,
     };
-    let mut panel = Prim::default();
-    let down = dir_to_gltf([0.0, 0.0, -1.0]);
-    for l in &lights {
-        let h = side / 2.0;
-        let base = panel.positions.len() as u32;
-        // Counter-clockwise seen from below (−z), so the front faces the screen.
-        for [dx, dy] in [[-h, -h], [-h, h], [h, h], [h, -h]] {
-            panel.positions.push(to_gltf([l[0] + dx, l[1] + dy, l[2]]));
-            panel.normals.push(down);
-        }
-        panel
-            .indices
-            .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
-    }
-    let mut glow = material("light", [0.0, 0.0, 0.0, 1.0], 1.0, true);
-    glow.emissive_factor = json::material::EmissiveFactor([1.0, 1.0, 1.0]);
-    // The update fills extension fields that other gltf-json features may add.
-    #[allow(clippy::needless_update)]
-    let extensions = json::extensions::material::Material {
-        emissive_strength: Some(json::extensions::material::EmissiveStrength {
-            emissive_strength: json::extensions::material::EmissiveStrengthFactor(4.0),
-        }),
-        ..Default::default()
-    };
-    glow.extensions = Some(extensions);
-    let glow = b.root.push(glow);
-    let panel_mesh = b.mesh("lights", &panel, glow);
+    let glow = b.root.push(glow_material("light", [1.0, 1.0, 1.0]));
+    let panel_mesh = b.mesh("lights", &light_squares(&lights, side), glow);
     nodes.push(b.node(
         format!("light array ({} lights)", lights.len()),
         Some(panel_mesh),
@@ -229,39 +391,15 @@ pub fn scene_glb_with(
     // A few point lights that together give the screen `screen_lux`.
     let chosen = chosen_lights(design, opts.max_point_lights);
     if !chosen.is_empty() {
-        let mean_z_m = chosen.iter().map(|p| p[2]).sum::<f64>() / chosen.len() as f64 * 0.001;
-        let each_cd = opts.screen_lux * mean_z_m * mean_z_m / chosen.len() as f64;
-        for (i, p) in chosen.iter().enumerate() {
-            let light = b
-                .root
-                .push(json::extensions::scene::khr_lights_punctual::Light {
-                    color: [1.0, 1.0, 1.0],
-                    extensions: None,
-                    extras: Default::default(),
-                    intensity: each_cd as f32,
-                    name: Some(format!("point-{i:02}")),
-                    range: None,
-                    spot: None,
-                    type_: Valid(json::extensions::scene::khr_lights_punctual::Type::Point),
-                });
-            let node = b.root.push(json::Node {
-                name: Some(format!("point light {i:02}")),
-                translation: Some(to_gltf(*p)),
-                extensions: Some(json::extensions::scene::Node {
-                    khr_lights_punctual: Some(
-                        json::extensions::scene::khr_lights_punctual::KhrLightsPunctual { light },
-                    ),
-                }),
-                ..Default::default()
-            });
-            nodes.push(node);
-        }
+        let white: Vec<([f64; 3], [f32; 3])> = chosen.iter().map(|&p| (p, [1.0; 3])).collect();
+        nodes.extend(point_lights(&mut b, &white, opts.screen_lux, ""));
         b.root.extensions_used.push("KHR_lights_punctual".into());
     }
     b.root
         .extensions_used
         .push("KHR_materials_emissive_strength".into());
 
+    let layer_nodes = nodes[..scene.layers.len()].to_vec();
     let scene_index = b.root.push(json::Scene {
         extensions: None,
         extras: Default::default(),
@@ -269,6 +407,12 @@ pub fn scene_glb_with(
         nodes,
     });
     b.root.scene = Some(scene_index);
+    // Light groups: one more scene per lighting, so a viewer can switch the panel's states.
+    if scene.has_groups() && !design.has_gray() {
+        // (Its point lights exist only when the default scene's do, which declared the
+        // extension.)
+        lighting_scenes(&mut b, design, &layer_nodes, sampler, side, opts);
+    }
     while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);
     }

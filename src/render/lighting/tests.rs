@@ -63,6 +63,16 @@ fn reference_lit(scene: &Scene, lights: &[usize], layers: &[LayerGrid]) -> Vec<f
 }
 
 fn reference_energy(scene: &Scene, layers: &[LayerGrid], targets: &[Picture]) -> f64 {
+    weighted_reference_energy(scene, layers, targets, &vec![1.0; targets.len()])
+}
+
+/// The reference error with lighting l's share weighed by `weights[l]`.
+fn weighted_reference_energy(
+    scene: &Scene,
+    layers: &[LayerGrid],
+    targets: &[Picture],
+    weights: &[f64],
+) -> f64 {
     let groups = scene.groups();
     let lits: Vec<Vec<f64>> = groups
         .iter()
@@ -92,7 +102,7 @@ fn reference_energy(scene: &Scene, layers: &[LayerGrid], targets: &[Picture]) ->
                     .map(|(g, lit)| a(g) * lit[p])
                     .sum::<f64>()
                     / d;
-                e += (v - tc[p]).powi(2);
+                e += weights[l] * (v - tc[p]).powi(2);
             }
         }
     }
@@ -136,6 +146,42 @@ fn combined_delta_is_recompute_is_reference() {
             );
             let fresh = Lightings::new(&scene, state.layers().to_vec(), &targets, None);
             assert!((fresh.energy() - state.energy()).abs() < 1e-9 * (1.0 + now));
+        }
+    }
+}
+
+#[test]
+fn lighting_weights_weigh_the_energy_and_every_delta() {
+    let mut rng = Rng::new(29);
+    for case in 0..8 {
+        let scene = grouped(&mut rng);
+        let n = scene.pixel_count();
+        let targets: Vec<Picture> = (0..scene.lighting_count())
+            .map(|_| Picture::gray((0..n).map(|_| rng.next_f64()).collect()))
+            .collect();
+        let weights: Vec<f64> = targets.iter().map(|_| 0.2 + 3.0 * rng.next_f64()).collect();
+        let layers = random_layers(&mut rng, &scene);
+        let mut state = Lightings::new(&scene, layers, &targets, None);
+        let plain = state.energy();
+        state.set_lighting_weights(&weights);
+        let errors = state.lighting_errors();
+        assert!((errors.iter().sum::<f64>() - plain).abs() < 1e-9 * (1.0 + plain));
+        let weighted: f64 = errors.iter().zip(&weights).map(|(e, w)| e * w).sum();
+        assert!(
+            (state.energy() - weighted).abs() < 1e-9 * (1.0 + weighted),
+            "case {case}"
+        );
+        for _ in 0..6 {
+            let k = rng.below(scene.layers.len());
+            let c = rng.below(state.cells(k));
+            let before = state.energy();
+            let d = state.flip(k, c);
+            let now = weighted_reference_energy(&scene, state.layers(), &targets, &weights);
+            assert!(
+                (before + d - now).abs() < 1e-9 * (1.0 + now),
+                "case {case}: ΔE {d} vs reference {}",
+                now - before
+            );
         }
     }
 }
