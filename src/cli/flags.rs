@@ -33,7 +33,8 @@ pub struct SearchFlags {
     #[arg(long, value_name = "S.json")]
     pub scene: Option<PathBuf>,
     /// A preset scene instead of a file (paper-fig10, small, lego-lamp, paper-fig10-film,
-    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves);
+    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves,
+    /// lego-lamp-rings);
     /// `run` without either takes lego-lamp.
     #[arg(long, value_name = "NAME", conflicts_with = "scene")]
     pub preset: Option<String>,

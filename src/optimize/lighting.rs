@@ -52,10 +52,13 @@ pub struct LightingOptions {
     /// `T'_l = (T_l − λ Ū_l) / (1 − λ)`: the optimiser runs on those targets (equal to `T_l`
     /// where the pictures agree). 0, or one lighting: the plain error.
     pub contrast: f64,
-    /// Switched images: after the first descent of every level each lighting's error is
-    /// weighed by `(E_l / mean E)^balance`, `E_l` its squared error against its own target, so
-    /// the lighting that is further from its picture gets more of the layers. 0: unweighted.
+    /// Switched images: after the first descent of every level each lighting's error weight is
+    /// multiplied by `(r_l / mean r)^balance`, `r_l` the ratio of its squared error against its
+    /// own picture to that against the others' (the goal's margin), so the lighting whose
+    /// shadow is least told apart from the others gets more of the layers. 0: unweighted.
     pub balance: f64,
+    /// Rounds of reweighing per level (each after a descent), at least 1.
+    pub balance_rounds: usize,
 }
 
 impl Default for LightingOptions {
@@ -71,6 +74,7 @@ impl Default for LightingOptions {
             tolerance: 1e-4,
             contrast: 0.0,
             balance: 0.0,
+            balance_rounds: 1,
         }
     }
 }
@@ -175,16 +179,10 @@ pub fn contrast_targets(targets: &[Picture], lambda: f64) -> Vec<Picture> {
         .map(|(l, t)| {
             let mut mean = vec![vec![0.0; t.channels[0].len()]; t.channels.len()];
             for (_, u) in targets.iter().enumerate().filter(|&(m, _)| m != l) {
-                let rgb = u.rgb();
-                for (c, mc) in mean.iter_mut().enumerate() {
-                    for (p, v) in mc.iter_mut().enumerate() {
-                        *v += if u.channels.len() == t.channels.len() {
-                            u.channels[c][p]
-                        } else if t.is_colour() {
-                            u.channels[0][p]
-                        } else {
-                            luminance(rgb[p])
-                        };
+                let u = in_channels(u, t.channels.len());
+                for (mc, uc) in mean.iter_mut().zip(&u.channels) {
+                    for (v, x) in mc.iter_mut().zip(uc) {
+                        *v += x;
                     }
                 }
             }
@@ -227,31 +225,69 @@ impl Levels {
     }
 }
 
-/// The balance weights of [`LightingOptions::balance`] for the state's images.
-fn balance_weights(state: &Lightings, own: &[Picture], balance: f64) -> Vec<f64> {
-    let errors: Vec<f64> = own
-        .iter()
-        .enumerate()
-        .map(|(l, t)| {
-            state
-                .image(l)
-                .iter()
-                .zip(&t.channels)
-                .map(|(i, c)| i.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
-                .sum()
-        })
-        .collect();
-    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
-    errors
-        .iter()
-        .map(|&e| {
-            if mean > 0.0 && e > 0.0 {
-                (e / mean).powf(balance).clamp(1e-3, 1e3)
+/// The balance weights of [`LightingOptions::balance`] for the state's images, on top of the
+/// weights `before` (the coarser level's; None: all 1): each lighting's weight is multiplied
+/// by `(r_l / mean r)^balance`, `r_l = E_l(own) / E_l(others)` the ratio of its squared error
+/// against its own picture to the mean against the other lightings' pictures (the margin of
+/// the goal, in linear terms), then the weights are scaled to mean 1.
+fn balance_weights(
+    state: &Lightings,
+    own: &[Picture],
+    balance: f64,
+    before: Option<&[f64]>,
+) -> Vec<f64> {
+    let error = |l: usize, t: &Picture| -> f64 {
+        state
+            .image(l)
+            .iter()
+            .zip(&t.channels)
+            .map(|(i, c)| i.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
+            .sum()
+    };
+    let n = own.len();
+    let ratios: Vec<f64> = (0..n)
+        .map(|l| {
+            let mine = error(l, &own[l]);
+            // Another lighting's picture in this lighting's channels: the same count, else the
+            // contrast's rule (luminance or a gray repeated).
+            let others: f64 = (0..n)
+                .filter(|&m| m != l)
+                .map(|m| error(l, &in_channels(&own[m], own[l].channels.len())))
+                .sum::<f64>()
+                / (n - 1).max(1) as f64;
+            if mine > 0.0 && others > 0.0 {
+                mine / others
             } else {
                 1.0
             }
         })
-        .collect()
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / n.max(1) as f64;
+    let mut w: Vec<f64> = ratios
+        .iter()
+        .enumerate()
+        .map(|(l, &r)| before.map_or(1.0, |b| b[l]) * (r / mean).powf(balance))
+        .collect();
+    let wm = w.iter().sum::<f64>() / n.max(1) as f64;
+    for v in &mut w {
+        *v = (*v / wm).clamp(1e-3, 1e3);
+    }
+    w
+}
+
+/// `u` with `channels` channels: itself, its luminance, or its gray on every channel.
+fn in_channels(u: &Picture, channels: usize) -> Picture {
+    if u.channels.len() == channels {
+        return u.clone();
+    }
+    let rgb = u.rgb();
+    if channels == 1 {
+        Picture::gray(rgb.into_iter().map(luminance).collect())
+    } else {
+        Picture {
+            channels: vec![u.channels[0].clone(); channels],
+        }
+    }
 }
 
 /// The same problem at half resolution, when [`super::coarse::coarsen`] allows it (the lights
@@ -349,11 +385,19 @@ fn solve(
     let mut stopped = !descend(&mut state, &mut order, log, rng);
     let balanced = !stopped && options.balance > 0.0 && levels.own.len() > 1;
     if balanced {
-        // A new weighing is a new energy: the best so far is measured on it from here.
-        let w = balance_weights(&state, &levels.own, options.balance);
-        state.set_lighting_weights(&w);
-        weights = Some(w);
-        best = (state.energy(), state.layers().to_vec());
+        // Rounds of reweighing and descending: each measures the margins the last weights
+        // gave, so the weights home in on equal margins instead of overshooting in one step.
+        for round in 0..options.balance_rounds.max(1) {
+            if round > 0 && !descend(&mut state, &mut order, log, rng) {
+                stopped = true;
+                break;
+            }
+            let w = balance_weights(&state, &levels.own, options.balance, weights.as_deref());
+            state.set_lighting_weights(&w);
+            weights = Some(w);
+            // A new weighing is a new energy: the best so far is measured on it from here.
+            best = (state.energy(), state.layers().to_vec());
+        }
     }
     if !stopped {
         let groups = problem.scene.groups().len();

@@ -15,6 +15,7 @@ pub const PRESET_NAMES: &[&str] = &[
     "lego-lamp-bayer",
     "lego-lamp-rgb3",
     "lego-lamp-halves",
+    "lego-lamp-rings",
 ];
 
 /// The printed build of the `lego-lamp` and `paper-fig10` presets: the export's defaults
@@ -114,6 +115,20 @@ pub fn preset(name: &str) -> Option<Scene> {
             vec![
                 group("left", [1.0; 3], 0, rect([0, 8], [0, 16])),
                 group("right", [1.0; 3], 1, rect([8, 16], [0, 16])),
+            ],
+        ),
+        // Switched images from the centre and the rim: the panel's middle 8 × 8 LEDs
+        // (lighting 0) and the ring of 192 around them (lighting 1, four strips: the groups
+        // stay grid rectangles). The rim casts each cell's shadow in a ring around the centre's,
+        // so the two pictures are told apart better than the halves' (docs/colour.md).
+        "lego-lamp-rings" => with_groups(
+            lego_lamp(Build::Printed(PRINTED), None),
+            vec![
+                group("centre", [1.0; 3], 0, rect([4, 12], [4, 12])),
+                group("rim-top", [1.0; 3], 1, rect([0, 16], [0, 4])),
+                group("rim-bottom", [1.0; 3], 1, rect([0, 16], [12, 16])),
+                group("rim-left", [1.0; 3], 1, rect([0, 4], [4, 12])),
+                group("rim-right", [1.0; 3], 1, rect([12, 16], [4, 12])),
             ],
         ),
         _ => return None,

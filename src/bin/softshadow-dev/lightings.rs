@@ -13,8 +13,8 @@
 //! `switched`: `lego-lamp-halves` with one target per half, against each target's single-image
 //! optimum on the same lights all on (`lego-lamp`'s geometry with the ideal lights of the
 //! light-group presets); prints each lighting's PSNR against its own and the other target,
-//! and seconds. `contrast=`, `balance=`, `work=` set the optimiser's options of the same
-//! names (`LightingOptions`), `arrangement=` another split of the panel, `single=no` skips
+//! and seconds. `contrast=`, `balance=`, `rounds=` (`balance_rounds`), `work=` (`level_work`)
+//! set the optimiser's options (`LightingOptions`), `arrangement=` another split of the panel, `single=no` skips
 //! the single-image runs.
 
 use std::path::Path;
@@ -143,6 +143,7 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
         match k {
             "contrast" => a.options.contrast = num()?,
             "balance" => a.options.balance = num()?,
+            "rounds" => a.options.balance_rounds = num()? as usize,
             "work" => a.options.level_work = num()?,
             "arrangement" => a.arrangement = v.into(),
             "single" => a.single = v != "no",
@@ -152,7 +153,8 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
     Ok(a)
 }
 
-/// `lego-lamp-halves` with its two lightings' lights chosen by `arrangement`.
+/// `lego-lamp-halves` with its two lightings' lights chosen by `arrangement` (`halves` and
+/// `rings` are the presets `lego-lamp-halves` and `lego-lamp-rings`).
 fn arranged(arrangement: &str) -> Scene {
     use softshadow::scene::{GridSelect, LightGroup, Select};
     let halves = preset("lego-lamp-halves").unwrap();
@@ -164,6 +166,7 @@ fn arranged(arrangement: &str) -> Scene {
     };
     let groups = match arrangement {
         "halves" => return halves,
+        "rings" => return preset("lego-lamp-rings").unwrap(),
         "columns" => vec![
             group("even", 0, GridSelect::strided([2, 1], [0, 0])),
             group("odd", 1, GridSelect::strided([2, 1], [1, 0])),
@@ -271,7 +274,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [work=W] [arrangement=halves|columns|checker|rings] [single=no]"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [arrangement=halves|columns|checker|rings] [single=no]"
                     .into(),
             );
         }
