@@ -72,9 +72,13 @@ impl Default for LightingOptions {
             start_temperature: 0.5,
             cool_to: 0.05,
             tolerance: 1e-4,
+            // Measured on `lego-lamp-halves` and `-rings` with two picture pairs (docs/colour.md):
+            // the contrast cost each shadow more of its own picture than it gained in margin;
+            // balance 0.5 over 4 rounds brings the two margins level (1 and 2 in one round
+            // overshoot: the last reweighing hands the layers to the other picture).
             contrast: 0.0,
-            balance: 0.0,
-            balance_rounds: 1,
+            balance: 0.5,
+            balance_rounds: 4,
         }
     }
 }
@@ -586,6 +590,53 @@ mod tests {
             "{} vs {}",
             done.energy(),
             open.energy()
+        );
+    }
+
+    #[test]
+    fn contrast_targets_push_away_only_where_the_pictures_differ() {
+        let a = Picture::gray(vec![0.5, 0.2, 0.9]);
+        let b = Picture::gray(vec![0.5, 0.8, 0.9]);
+        let t = contrast_targets(&[a.clone(), b.clone()], 0.25);
+        // (T − λU)/(1 − λ): equal pixels stay, others move away from the other picture.
+        assert_eq!(t[0].channels[0][0], 0.5);
+        assert!((t[0].channels[0][1] - (0.2 - 0.25 * 0.8) / 0.75).abs() < 1e-15);
+        assert!(t[0].channels[0][1] < 0.2 && t[1].channels[0][1] > 0.8);
+        assert_eq!(contrast_targets(&[a.clone(), b], 0.0)[0], a);
+        assert_eq!(contrast_targets(std::slice::from_ref(&a), 0.5)[0], a);
+    }
+
+    #[test]
+    fn balance_raises_the_worst_margin() {
+        let p = two_lightings();
+        let margins = |opts: &LightingOptions| {
+            let out = optimize(&p, opts, &control(), &mut |_| {});
+            let state = Lightings::new(&p.scene, out.layers, &p.targets, None);
+            (0..2)
+                .map(|l| {
+                    let img = &state.image(l)[0];
+                    let own = crate::metrics::psnr(img, &p.targets[l].channels[0]);
+                    let other = crate::metrics::psnr(img, &p.targets[1 - l].channels[0]);
+                    own - other
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let base = LightingOptions {
+            level_work: 1e6,
+            min_sweeps: 2,
+            max_sweeps: 4,
+            balance: 0.0,
+            ..LightingOptions::default()
+        };
+        let plain = margins(&base);
+        let balanced = margins(&LightingOptions {
+            balance: 0.5,
+            balance_rounds: 4,
+            ..base.clone()
+        });
+        assert!(
+            balanced > plain,
+            "worst margin {balanced:.3} dB vs {plain:.3} dB"
         );
     }
 }

@@ -497,8 +497,7 @@ mod tests {
                 ("small", None) => {}
                 (
                     "paper-fig10" | "lego-lamp" | "lego-lamp-bayer" | "lego-lamp-rgb3"
-                    | "lego-lamp-halves"
-                    | "lego-lamp-rings",
+                    | "lego-lamp-halves" | "lego-lamp-rings",
                     Some(Build::Printed(p)),
                 ) => {
                     assert_eq!((p.thickness, p.growth), (1.2, 0.2), "{name}")
