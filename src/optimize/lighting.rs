@@ -13,6 +13,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use super::{Control, Problem, Step};
+use crate::colour::luminance;
 use crate::grid::LayerGrid;
 use crate::render::lighting::{Lightings, Picture};
 use crate::rng::Rng;
@@ -44,6 +45,20 @@ pub struct LightingOptions {
     pub cool_to: f64,
     /// A descent ends when a sweep gains less than this fraction of the energy.
     pub tolerance: f64,
+    /// Switched images: the weight λ in [0, 1) of the contrastive term. The error minimised is
+    /// `Σ_l ‖I_l − T_l‖² − λ ‖I_l − Ū_l‖²`, `Ū_l` the mean of the other lightings' targets, so
+    /// a shadow is also pushed away from the pictures it is not meant to show, where they
+    /// differ from its own. That error is `(1 − λ) ‖I_l − T'_l‖²` plus a constant, with
+    /// `T'_l = (T_l − λ Ū_l) / (1 − λ)`: the optimiser runs on those targets (equal to `T_l`
+    /// where the pictures agree). 0, or one lighting: the plain error.
+    pub contrast: f64,
+    /// Switched images: after the first descent of every level each lighting's error weight is
+    /// multiplied by `(r_l / mean r)^balance`, `r_l` the ratio of its squared error against its
+    /// own picture to that against the others' (the goal's margin), so the lighting whose
+    /// shadow is least told apart from the others gets more of the layers. 0: unweighted.
+    pub balance: f64,
+    /// Rounds of reweighing per level (each after a descent), at least 1.
+    pub balance_rounds: usize,
 }
 
 impl Default for LightingOptions {
@@ -57,6 +72,13 @@ impl Default for LightingOptions {
             start_temperature: 0.5,
             cool_to: 0.05,
             tolerance: 1e-4,
+            // Measured on `lego-lamp-halves` and `-rings` with two picture pairs (docs/colour.md):
+            // the contrast cost each shadow more of its own picture than it gained in margin;
+            // balance 0.5 over 4 rounds brings the two margins level (1 and 2 in one round
+            // overshoot: the last reweighing hands the layers to the other picture).
+            contrast: 0.0,
+            balance: 0.5,
+            balance_rounds: 4,
         }
     }
 }
@@ -127,13 +149,148 @@ pub fn optimize(
         .iter()
         .map(LayerGrid::open_for)
         .collect();
-    let (layers, stopped_early) = solve(problem, init, options, &mut log, &mut rng);
+    let contrasted = contrast_targets(&problem.targets, options.contrast);
+    let levels = Levels {
+        run: LightingProblem {
+            targets: contrasted,
+            ..problem.clone()
+        },
+        own: problem.targets.clone(),
+    };
+    let (layers, stopped_early, _) = solve(&levels, init, None, options, &mut log, &mut rng);
     LightingOutcome {
         layers,
         iterations: log.iteration,
         seconds: log.start.elapsed().as_secs_f64(),
         history: log.history,
         stopped_early,
+    }
+}
+
+/// The targets the optimiser runs on for a contrast λ ([`LightingOptions::contrast`]):
+/// `T'_l = (T_l − λ Ū_l) / (1 − λ)`, `Ū_l` the mean over the other lightings of their target
+/// in `T_l`'s channels (a colour picture's luminance for a gray lighting, a gray picture on
+/// every channel of a colour one). Unchanged for λ = 0 or one lighting.
+pub fn contrast_targets(targets: &[Picture], lambda: f64) -> Vec<Picture> {
+    if lambda <= 0.0 || targets.len() < 2 {
+        return targets.to_vec();
+    }
+    assert!(lambda < 1.0, "a contrast weight is under 1");
+    let others = (targets.len() - 1) as f64;
+    targets
+        .iter()
+        .enumerate()
+        .map(|(l, t)| {
+            let mut mean = vec![vec![0.0; t.channels[0].len()]; t.channels.len()];
+            for (_, u) in targets.iter().enumerate().filter(|&(m, _)| m != l) {
+                let u = in_channels(u, t.channels.len());
+                for (mc, uc) in mean.iter_mut().zip(&u.channels) {
+                    for (v, x) in mc.iter_mut().zip(uc) {
+                        *v += x;
+                    }
+                }
+            }
+            Picture {
+                channels: t
+                    .channels
+                    .iter()
+                    .zip(&mean)
+                    .map(|(tc, mc)| {
+                        tc.iter()
+                            .zip(mc)
+                            .map(|(&v, &u)| (v - lambda * u / others) / (1.0 - lambda))
+                            .collect()
+                    })
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+/// One level's problem: the targets the optimiser runs on (`run`, contrasted) and each
+/// lighting's own picture (`own`, what the balance weighs by).
+struct Levels {
+    run: LightingProblem,
+    own: Vec<Picture>,
+}
+
+impl Levels {
+    fn coarsen(&self, min_cells: usize) -> Option<Levels> {
+        let run = coarsen(&self.run, min_cells)?;
+        let own = coarsen(
+            &LightingProblem {
+                targets: self.own.clone(),
+                ..self.run.clone()
+            },
+            min_cells,
+        )?
+        .targets;
+        Some(Levels { run, own })
+    }
+}
+
+/// The balance weights of [`LightingOptions::balance`] for the state's images, on top of the
+/// weights `before` (the coarser level's; None: all 1): each lighting's weight is multiplied
+/// by `(r_l / mean r)^balance`, `r_l = E_l(own) / E_l(others)` the ratio of its squared error
+/// against its own picture to the mean against the other lightings' pictures (the margin of
+/// the goal, in linear terms), then the weights are scaled to mean 1.
+fn balance_weights(
+    state: &Lightings,
+    own: &[Picture],
+    balance: f64,
+    before: Option<&[f64]>,
+) -> Vec<f64> {
+    let error = |l: usize, t: &Picture| -> f64 {
+        state
+            .image(l)
+            .iter()
+            .zip(&t.channels)
+            .map(|(i, c)| i.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
+            .sum()
+    };
+    let n = own.len();
+    let ratios: Vec<f64> = (0..n)
+        .map(|l| {
+            let mine = error(l, &own[l]);
+            // Another lighting's picture in this lighting's channels: the same count, else the
+            // contrast's rule (luminance or a gray repeated).
+            let others: f64 = (0..n)
+                .filter(|&m| m != l)
+                .map(|m| error(l, &in_channels(&own[m], own[l].channels.len())))
+                .sum::<f64>()
+                / (n - 1).max(1) as f64;
+            if mine > 0.0 && others > 0.0 {
+                mine / others
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / n.max(1) as f64;
+    let mut w: Vec<f64> = ratios
+        .iter()
+        .enumerate()
+        .map(|(l, &r)| before.map_or(1.0, |b| b[l]) * (r / mean).powf(balance))
+        .collect();
+    let wm = w.iter().sum::<f64>() / n.max(1) as f64;
+    for v in &mut w {
+        *v = (*v / wm).clamp(1e-3, 1e3);
+    }
+    w
+}
+
+/// `u` with `channels` channels: itself, its luminance, or its gray on every channel.
+fn in_channels(u: &Picture, channels: usize) -> Picture {
+    if u.channels.len() == channels {
+        return u.clone();
+    }
+    let rgb = u.rgb();
+    if channels == 1 {
+        Picture::gray(rgb.into_iter().map(luminance).collect())
+    } else {
+        Picture {
+            channels: vec![u.channels[0].clone(); channels],
+        }
     }
 }
 
@@ -188,26 +345,32 @@ fn upsample(g: &LayerGrid) -> LayerGrid {
     fine
 }
 
+/// Solve one level (after the coarser ones); returns the layers, whether stopped, and the
+/// lighting weights it ended with (None when unweighted).
 fn solve(
-    problem: &LightingProblem,
+    levels: &Levels,
     mut init: Vec<LayerGrid>,
+    mut weights: Option<Vec<f64>>,
     options: &LightingOptions,
     log: &mut Log,
     rng: &mut Rng,
-) -> (Vec<LayerGrid>, bool) {
+) -> (Vec<LayerGrid>, bool, Option<Vec<f64>>) {
+    let problem = &levels.run;
     if options.coarse_to_fine
-        && let Some(coarse) = coarsen(problem, options.min_coarse_cells)
+        && let Some(coarse) = levels.coarsen(options.min_coarse_cells)
     {
         let open = coarse
+            .run
             .scene
             .layers
             .iter()
             .map(LayerGrid::open_for)
             .collect();
-        let (layers, stopped) = solve(&coarse, open, options, log, rng);
+        let (layers, stopped, w) = solve(&coarse, open, weights, options, log, rng);
         init = layers.iter().map(upsample).collect();
+        weights = w;
         if stopped {
-            return (init, true);
+            return (init, true, weights);
         }
     }
     let mut state = Lightings::new(
@@ -216,11 +379,30 @@ fn solve(
         &problem.targets,
         problem.weight.clone(),
     );
+    if let Some(w) = &weights {
+        state.set_lighting_weights(w);
+    }
     let mut order: Vec<(usize, usize)> = (0..problem.scene.layers.len())
         .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
         .collect();
     let mut best = (state.energy(), state.layers().to_vec());
     let mut stopped = !descend(&mut state, &mut order, log, rng);
+    let balanced = !stopped && options.balance > 0.0 && levels.own.len() > 1;
+    if balanced {
+        // Rounds of reweighing and descending: each measures the margins the last weights
+        // gave, so the weights home in on equal margins instead of overshooting in one step.
+        for round in 0..options.balance_rounds.max(1) {
+            if round > 0 && !descend(&mut state, &mut order, log, rng) {
+                stopped = true;
+                break;
+            }
+            let w = balance_weights(&state, &levels.own, options.balance, weights.as_deref());
+            state.set_lighting_weights(&w);
+            weights = Some(w);
+            // A new weighing is a new energy: the best so far is measured on it from here.
+            best = (state.energy(), state.layers().to_vec());
+        }
+    }
     if !stopped {
         let groups = problem.scene.groups().len();
         let share =
@@ -258,12 +440,14 @@ fn solve(
             if !stopped {
                 stopped = !descend(&mut state, &mut order, log, rng);
             }
+        } else if balanced {
+            stopped = !descend(&mut state, &mut order, log, rng);
         }
     }
     if state.energy() > best.0 {
-        return (best.1, stopped);
+        return (best.1, stopped, weights);
     }
-    (state.into_layers(), stopped)
+    (state.into_layers(), stopped, weights)
 }
 
 /// Greedy sweeps until a sweep gains less than the tolerance; false when stopped.
@@ -406,6 +590,53 @@ mod tests {
             "{} vs {}",
             done.energy(),
             open.energy()
+        );
+    }
+
+    #[test]
+    fn contrast_targets_push_away_only_where_the_pictures_differ() {
+        let a = Picture::gray(vec![0.5, 0.2, 0.9]);
+        let b = Picture::gray(vec![0.5, 0.8, 0.9]);
+        let t = contrast_targets(&[a.clone(), b.clone()], 0.25);
+        // (T − λU)/(1 − λ): equal pixels stay, others move away from the other picture.
+        assert_eq!(t[0].channels[0][0], 0.5);
+        assert!((t[0].channels[0][1] - (0.2 - 0.25 * 0.8) / 0.75).abs() < 1e-15);
+        assert!(t[0].channels[0][1] < 0.2 && t[1].channels[0][1] > 0.8);
+        assert_eq!(contrast_targets(&[a.clone(), b], 0.0)[0], a);
+        assert_eq!(contrast_targets(std::slice::from_ref(&a), 0.5)[0], a);
+    }
+
+    #[test]
+    fn balance_raises_the_worst_margin() {
+        let p = two_lightings();
+        let margins = |opts: &LightingOptions| {
+            let out = optimize(&p, opts, &control(), &mut |_| {});
+            let state = Lightings::new(&p.scene, out.layers, &p.targets, None);
+            (0..2)
+                .map(|l| {
+                    let img = &state.image(l)[0];
+                    let own = crate::metrics::psnr(img, &p.targets[l].channels[0]);
+                    let other = crate::metrics::psnr(img, &p.targets[1 - l].channels[0]);
+                    own - other
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let base = LightingOptions {
+            level_work: 1e6,
+            min_sweeps: 2,
+            max_sweeps: 4,
+            balance: 0.0,
+            ..LightingOptions::default()
+        };
+        let plain = margins(&base);
+        let balanced = margins(&LightingOptions {
+            balance: 0.5,
+            balance_rounds: 4,
+            ..base.clone()
+        });
+        assert!(
+            balanced > plain,
+            "worst margin {balanced:.3} dB vs {plain:.3} dB"
         );
     }
 }
