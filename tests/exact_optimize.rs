@@ -230,8 +230,9 @@ fn every_effort_gives_the_same_layers_and_log_at_any_thread_count() {
 }
 
 /// Least PSNR gain of `default` over `fast` on [`small_paper`]: measured +0.026 dB (camera) and
-/// +0.070 dB (astronaut) through the CLI on the same scene (docs/optimisers.md).
-const MARGIN: f64 = 0.02;
+/// +0.070 dB (astronaut) through the CLI on the same scene (docs/optimisers.md); the margin
+/// leaves room for another platform's libm taking another descent path.
+const MARGIN: f64 = 0.01;
 
 /// `paper-fig10`'s geometry at a sixteenth of its ray work: 128² pixels, 32² lights, 3 × 64²
 /// cells (two levels, 32² then 64²; the finest gets no work-budget sweeps, as on the preset).

@@ -274,7 +274,13 @@ fn balance_weights(
         .collect();
     let wm = w.iter().sum::<f64>() / n.max(1) as f64;
     for v in &mut w {
-        *v = (*v / wm).clamp(1e-3, 1e3);
+        // (A huge `balance` overflows to ∞/∞: such a lighting keeps weight 1, not NaN.)
+        let r = *v / wm;
+        *v = if r.is_finite() {
+            r.clamp(1e-3, 1e3)
+        } else {
+            1.0
+        };
     }
     w
 }

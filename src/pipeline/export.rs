@@ -273,10 +273,10 @@ fn export_from(
         imageio::encode_light_png(w, h, &shadow.brightness()),
     );
     // Light groups: `shadow.png` is every light at once; each lighting's own shadow beside it.
-    if scene.has_groups() && !design.has_gray() {
-        for (name, bytes) in leds::lighting_shadows(&scene, &design.layers) {
-            files.add(name, bytes);
-        }
+    let lightings = (scene.has_groups() && !design.has_gray())
+        .then(|| leds::lighting_shadows(&scene, &design.layers));
+    for (name, bytes) in lightings.iter().flatten() {
+        files.add(name.clone(), bytes.clone());
     }
     let metrics = design
         .target
@@ -286,7 +286,15 @@ fn export_from(
     // The glTF shows the meshes as built: slab [z, z + thickness], grown blockers, the frame
     // out to the wall and the tabs (film: sheets of the film's thickness).
     let meshes: Vec<&TriMesh> = layers.iter().map(|l| &l.mesh.mesh).collect();
-    files.add("scene.glb", gltf::scene_glb(&placed, &meshes, &shadow)?);
+    // (The per-lighting scenes reuse the shadows just made: one render of the panel, not two.)
+    let glb = gltf::scene_glb_with(
+        &placed,
+        &meshes,
+        &shadow,
+        &gltf::GltfOptions::default(),
+        lightings.as_deref(),
+    )?;
+    files.add("scene.glb", glb);
 
     // Every layer is on its plate already (checked above): nothing moved, the shadow is the
     // design's own.

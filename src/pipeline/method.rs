@@ -106,8 +106,8 @@ named!(Method {
 
 named!(Effort {
     Fast => "fast", "The exact method's greedy descents as before annealing scaled (annealing only on small coarse levels): the quickest";
-    Default => "default", "Every level annealed on a fixed schedule of sweeps, then swap moves: what a user waits for";
-    Best => "best", "The default, then the finest level reheated from its best design until --time-limit";
+    Default => "default", "Every level annealed on a fixed schedule of sweeps (a finest level the work budget leaves out gets 20 sweeps of its own), screened recounts: what a user waits for";
+    Best => "best", "The default with 60 finest-level sweeps and swap moves, then the finest level reheated from its best design until --time-limit";
 });
 
 named!(LightsChoice {

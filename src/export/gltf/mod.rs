@@ -392,9 +392,29 @@ mod tests {
                 .unwrap() as usize;
             doc["textures"][tex]["source"].as_u64().unwrap()
         };
-        let used: Vec<u64> = scenes.iter().map(image_of).collect();
-        assert_eq!(used.len(), 3);
-        assert!(used[0] != used[1] && used[1] != used[2] && used[0] != used[2]);
+        // The bytes of each scene's screen image: lighting l's are its own shadow PNG.
+        let png_of = |s: &serde_json::Value| {
+            let view = &doc["bufferViews"][doc["images"][image_of(s) as usize]["bufferView"]
+                .as_u64()
+                .unwrap() as usize];
+            let off = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+            let len = view["byteLength"].as_u64().unwrap() as usize;
+            bin[off..off + len].to_vec()
+        };
+        let own = crate::export::leds::lighting_shadows(&scene, &d.layers);
+        assert_eq!(own.len(), 2);
+        for (l, (_, png)) in own.iter().enumerate() {
+            assert_eq!(&png_of(&scenes[l + 1]), png, "lighting {l}'s screen");
+        }
+        assert_ne!(
+            own[0].1, own[1].1,
+            "the two lightings cast different shadows"
+        );
+        assert_ne!(
+            png_of(&scenes[0]),
+            own[0].1,
+            "the default scene shows every light"
+        );
     }
 
     #[test]

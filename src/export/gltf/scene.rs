@@ -137,9 +137,9 @@ fn lighting_scenes(
     sampler: json::Index<json::texture::Sampler>,
     side: f64,
     opts: &GltfOptions,
+    shadows: &[(String, Vec<u8>)],
 ) {
     let scene = &design.scene;
-    let shadows = crate::export::leds::lighting_shadows(scene, &design.layers);
     let groups = scene.groups();
     let all = scene.light_positions();
     for (l, (_, png)) in shadows.iter().enumerate() {
@@ -251,18 +251,23 @@ pub fn scene_glb(
     meshes: &[impl Borrow<TriMesh>],
     shadow: &Shadow,
 ) -> Result<Vec<u8>, ExportError> {
-    scene_glb_with(design, meshes, shadow, &GltfOptions::default())
+    scene_glb_with(design, meshes, shadow, &GltfOptions::default(), None)
 }
 
 /// The installation as a binary glTF: `meshes[k]` is layer k's mesh (installation mm, printed
 /// flat with z ∈ [0, thickness]); it is placed with its bottom face at the layer's height, so it
 /// spans `[z, z + thickness]` as the scene's build section says. The
 /// screen (z = 0) is textured with `shadow`, the physical render of the design.
+///
+/// With light groups, `lightings` are each lighting's shadow PNGs as
+/// [`leds::lighting_shadows`](crate::export::leds::lighting_shadows) makes them, when the
+/// caller has them already (the export writes them beside `scene.glb`); `None` renders them.
 pub fn scene_glb_with(
     design: &Design,
     meshes: &[impl Borrow<TriMesh>],
     shadow: &Shadow,
     opts: &GltfOptions,
+    lightings: Option<&[(String, Vec<u8>)]>,
 ) -> Result<Vec<u8>, ExportError> {
     let scene = &design.scene;
     if meshes.len() != scene.layers.len() {
@@ -411,7 +416,15 @@ pub fn scene_glb_with(
     if scene.has_groups() && !design.has_gray() {
         // (Its point lights exist only when the default scene's do, which declared the
         // extension.)
-        lighting_scenes(&mut b, design, &layer_nodes, sampler, side, opts);
+        let rendered;
+        let shadows = match lightings {
+            Some(s) => s,
+            None => {
+                rendered = crate::export::leds::lighting_shadows(scene, &design.layers);
+                &rendered
+            }
+        };
+        lighting_scenes(&mut b, design, &layer_nodes, sampler, side, opts, shadows);
     }
     while !b.bin.len().is_multiple_of(4) {
         b.bin.push(0);

@@ -52,12 +52,13 @@ pub enum Effort {
     /// The method before annealing scaled: greedy descents, annealing only on levels of at
     /// most `anneal_max_cells` free cells (today's speed).
     Fast,
-    /// Every level annealed on a schedule counted in sweeps, then swap moves: what a user
-    /// waits for.
+    /// Every level annealed on a schedule counted in sweeps (a finest level the work budget
+    /// leaves out gets `fine_sweeps` of its own), recounts screened: what a user waits for.
+    /// No swap moves (they cost 2.5× for +0.035 dB on `paper-fig10`).
     #[default]
     Default,
-    /// `Default`, then the finest level reheated from its best design until the time limit
-    /// (or `reheats` times without one).
+    /// `Default` with more finest-level sweeps and swap moves, then the finest level reheated
+    /// from its best design until the time limit (or `reheats` times without one).
     Best,
 }
 
