@@ -36,6 +36,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let outcome = exact::optimize(&problem, &options, &control, &mut |_step| {});
     let shadow = Renderer::new(&scene).physical(&outcome.layers).brightness();
     let m = Metrics::compare(&shadow, &target, w, h);
-    println!("PSNR {:.2} dB, SSIM {:.3}", m.psnr_db, m.ssim); // PSNR 20.40 dB, SSIM 0.757
+    println!("PSNR {:.2} dB, SSIM {:.3}", m.psnr_db, m.ssim); // PSNR 20.36 dB, SSIM 0.750
     Ok(())
 }
