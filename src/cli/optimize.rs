@@ -10,7 +10,7 @@ use clap::Args as ClapArgs;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
 use softshadow::pipeline::ProblemFiles;
 
-use super::common::{commit, named, prepared, progress, show_step};
+use super::common::{commit, named, prepared, progress, show_step, warn};
 use super::flags::SearchFlags;
 
 #[derive(ClapArgs, Debug)]
@@ -80,7 +80,10 @@ pub fn run(args: Args) -> Result<()> {
     let input = prepared(request.prepare())?;
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
-    let (files, summary) = request.optimize(input, &control, &mut |s| show_step(&bar, s));
+    let (files, summary) =
+        request.optimize(input, &control, &mut |s| show_step(&bar, s), &mut |w| {
+            bar.suspend(|| warn(Some(w.to_string())))
+        });
     bar.finish_and_clear();
     commit(&files, &request.output)?;
     for line in summary.lines() {

@@ -9,7 +9,7 @@ use clap::Args as ClapArgs;
 use softshadow::pipeline::PostprocessRequest;
 use softshadow::postprocess::{DEFAULT_EPSILON, PostOptions};
 
-use super::common::{commit, prepared, say};
+use super::common::{commit, prepared, say, warn};
 
 #[derive(ClapArgs, Debug)]
 pub struct Args {
@@ -48,7 +48,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let input = prepared(request.prepare())?;
     let (files, summary) = request
-        .postprocess(&input)
+        .postprocess(&input, &mut |w| warn(Some(w.to_string())))
         .with_context(|| request.design.display().to_string())?;
     commit(&files, &request.output)?;
     say(&format!("{summary}wrote {}", request.output.display()));

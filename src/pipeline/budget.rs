@@ -116,8 +116,10 @@ impl Budget {
     /// shorten, `fixed` seconds from now, made of `parts` — with the figure on this machine at
     /// this moment; `optimiser` says what the optimiser then does. None without a limit or
     /// when the limit is above it.
+    /// `of` names what the limit bounds ("run", "command").
     pub(crate) fn fixed_part_warning(
         &self,
+        of: &str,
         fixed: f64,
         parts: &str,
         optimiser: &str,
@@ -126,8 +128,8 @@ impl Budget {
         let fixed = self.elapsed() + fixed;
         (fixed > limit).then(|| {
             format!(
-                "--time-limit {limit} s is below this run's fixed part, about {fixed:.2} s on \
-                 this machine now ({parts}): {optimiser} and the run takes about that long"
+                "--time-limit {limit} s is below this {of}'s fixed part, about {fixed:.2} s on \
+                 this machine now ({parts}): {optimiser} and the {of} takes about that long"
             )
         })
     }

@@ -356,6 +356,7 @@ pub fn run(
     // All of it but the tolerance study and the wind-down (nothing floats in start layers) is
     // the run's fixed part, announced as plain `pipeline::run` announces its own.
     if let Some(w) = budget.fixed_part_warning(
+        "run",
         budget.seconds_of(later - planned - crate::postprocess::WIND_DOWN_RENDERS),
         "both designs' images, post-processing's state, the export's renders, the export, \
          the report and the commit",

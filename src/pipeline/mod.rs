@@ -53,9 +53,9 @@ pub use inputs::{
 pub use method::{
     Effort, ErrorSpace, Layers, LightsChoice, Method, Named, UnknownName, parse_named,
 };
-pub use optimize::{OptimizeOptions, Optimized, optimize};
+pub use optimize::{OptimizeOptions, Optimized, optimize, optimize_warned};
 pub(crate) use postprocess::summary as postprocess_summary;
-pub use postprocess::{PostProcessed, postprocess, postprocess_within};
+pub use postprocess::{PostProcessed, postprocess, postprocess_warned, postprocess_within};
 pub use problem::{ProblemBuilder, error_space_weights, layer_spec, weighted};
 pub use provenance::{PaperSettings, Provenance};
 pub use render::{

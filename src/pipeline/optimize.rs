@@ -144,10 +144,34 @@ pub fn optimize(
     control: &Control,
     on_step: &mut dyn FnMut(&Step),
 ) -> Optimized {
+    optimize_warned(problem, options, control, on_step, &mut |_| {})
+}
+
+/// [`optimize`], telling `on_warning` before the optimiser starts when the time limit is below
+/// the stage's fixed part (the probe, the design's shadow and the commit of its folder, with
+/// the figure on this machine now): the optimiser then gets no time and the stage takes about
+/// that long, as `softshadow run` warns of its own fixed part.
+pub fn optimize_warned(
+    problem: &Problem,
+    options: &OptimizeOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+    on_warning: &mut dyn FnMut(&str),
+) -> Optimized {
     let budget = Budget::new(&problem.scene, control.time_limit);
     // The command commits the design folder after this: its file syncs are reserved too.
-    let later = budget.renders_of(super::estimate::design_commit_seconds());
+    let commit = super::estimate::design_commit_seconds();
+    let later = budget.renders_of(commit);
     let (images, planned) = planned_images(&budget, &problem.scene);
+    // (The same test as the search's: its `later` covers the images and the commit.)
+    if let Some(w) = budget.fixed_part_warning(
+        "command",
+        budget.seconds_of(images) + commit,
+        "the design's images and the commit",
+        "the optimiser is not started",
+    ) {
+        on_warning(&w);
+    }
     let searched = search(
         problem,
         options,

@@ -45,10 +45,34 @@ pub fn postprocess_within(
     options: &PostOptions,
     time_limit: Option<Duration>,
 ) -> Result<PostProcessed, PostError> {
+    postprocess_warned(design, options, time_limit, &mut |_| {})
+}
+
+/// [`postprocess_within`], telling `on_warning` before the search starts when the time limit
+/// is below the stage's fixed part (the probe, post-processing's engine and indecisive test,
+/// its wind-down, the design's shadow and the commit, with the figure on this machine now):
+/// the floating pieces are then removed without a search and the stage takes about that long.
+pub fn postprocess_warned(
+    design: &Design,
+    options: &PostOptions,
+    time_limit: Option<Duration>,
+    on_warning: &mut dyn FnMut(&str),
+) -> Result<PostProcessed, PostError> {
     options.check()?;
     let budget = Budget::new(&design.scene, time_limit);
     // The command commits the design folder after this: its file syncs are reserved too.
-    let commit = budget.renders_of(super::estimate::design_commit_seconds());
+    let seconds = super::estimate::design_commit_seconds();
+    let commit = budget.renders_of(seconds);
+    // The engine and indecisive test (about two renders), the wind-down and the shadow.
+    let fixed = 2.0 + crate::postprocess::WIND_DOWN_RENDERS + 1.0;
+    if let Some(w) = budget.fixed_part_warning(
+        "command",
+        budget.seconds_of(fixed) + seconds,
+        "post-processing's engine, its wind-down, the design's shadow and the commit",
+        "floating pieces are removed without a search",
+    ) {
+        on_warning(&w);
+    }
     postprocess_with(design, options, &budget, commit)
 }
 

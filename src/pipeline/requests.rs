@@ -219,10 +219,16 @@ impl PostprocessRequest {
     /// Post-process `input` ([`postprocess_within`](super::postprocess_within), or on the error
     /// over every lighting and channel for a scene with light groups): the output design
     /// folder's files and the summary for people.
-    pub fn postprocess(&self, input: &PostInput) -> Result<(FileSet, String), PostError> {
+    /// `on_warning` hears, before the search, of a time limit below the stage's fixed part
+    /// ([`postprocess_warned`](super::postprocess_warned)).
+    pub fn postprocess(
+        &self,
+        input: &PostInput,
+        on_warning: &mut dyn FnMut(&str),
+    ) -> Result<(FileSet, String), PostError> {
         Ok(match input {
             PostInput::Single(design, limit) => {
-                let done = super::postprocess_within(design, &self.options, *limit)?;
+                let done = super::postprocess_warned(design, &self.options, *limit, on_warning)?;
                 (done.files(), super::postprocess_summary(&done.report))
             }
             PostInput::Lightings(design, limit) => {
@@ -347,10 +353,17 @@ impl OptimizeRequest {
         prepared: Prepared,
         control: &Control,
         on_step: &mut dyn FnMut(&Step),
+        on_warning: &mut dyn FnMut(&str),
     ) -> (FileSet, String) {
         match prepared {
             Prepared::Single(problem) => {
-                let o = super::optimize(&problem, &self.options, control, on_step);
+                let o = super::optimize::optimize_warned(
+                    &problem,
+                    &self.options,
+                    control,
+                    on_step,
+                    on_warning,
+                );
                 (o.files(), o.summary().unwrap_or_default())
             }
             Prepared::Lightings(scene, targets) => {

@@ -329,6 +329,7 @@ pub fn run(
     // The part of the run no limit can shorten: post-processing's engine and the run's own
     // export, report and commit (the optional work above is already left out).
     if let Some(w) = budget.fixed_part_warning(
+        "run",
         budget.seconds_of(2.0 + export_render + finish_renders(scene))
             + finish.export
             + finish.report,

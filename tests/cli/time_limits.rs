@@ -223,3 +223,64 @@ fn group_runs_warn_of_a_limit_below_their_fixed_part_as_plain_runs_do() {
         assert!(tmp.path().join(out).join("report.html").is_file(), "{out}");
     }
 }
+
+#[test]
+fn optimize_and_postprocess_warn_of_a_limit_below_their_fixed_part() {
+    // `optimize` cannot skip the design's shadow and its commit, `postprocess` its engine, its
+    // wind-down, the shadow and the commit: below those each says so up front with the
+    // figure, once, and still writes a complete design (the start layers; the pieces removed).
+    let tmp = tempfile::tempdir().unwrap();
+    let horse = fixtures().join("horse.png");
+    let h = horse.to_str().unwrap();
+    let optimize = [
+        "optimize",
+        "--preset",
+        "small",
+        "--target",
+        h,
+        "-o",
+        "o",
+        "--time-limit",
+        "0.001",
+    ];
+    let post = [
+        "postprocess",
+        "--design",
+        "o",
+        "-o",
+        "p",
+        "--time-limit",
+        "0.001",
+    ];
+    for (args, out) in [(&optimize[..], "o"), (&post[..], "p")] {
+        let done = run_in(tmp.path(), args);
+        ok(&done);
+        let err = String::from_utf8_lossy(&done.stderr);
+        let warned: Vec<&str> = err
+            .lines()
+            .filter(|l| l.contains("below this command's fixed part"))
+            .collect();
+        assert_eq!(warned.len(), 1, "{out}: {err}");
+        assert!(
+            warned[0].contains("--time-limit 0.001 s") && warned[0].contains(" s on this machine"),
+            "{out}: {}",
+            warned[0]
+        );
+        assert!(tmp.path().join(out).join("design.json").is_file(), "{out}");
+    }
+    // With room to spare neither warns.
+    let roomy = [
+        "optimize",
+        "--preset",
+        "small",
+        "--target",
+        h,
+        "-o",
+        "r",
+        "--time-limit",
+        "30",
+    ];
+    let done = run_in(tmp.path(), &roomy);
+    ok(&done);
+    assert!(!String::from_utf8_lossy(&done.stderr).contains("fixed part"));
+}
