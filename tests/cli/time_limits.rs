@@ -207,21 +207,26 @@ fn group_runs_warn_of_a_limit_below_their_fixed_part_as_plain_runs_do() {
         "0.01",
     ];
     for (args, out) in [(&plain[..], "p"), (&groups[..], "g")] {
-        let done = run_in(tmp.path(), args);
-        ok(&done);
-        let err = String::from_utf8_lossy(&done.stderr);
-        let warned: Vec<&str> = err
-            .lines()
-            .filter(|l| l.contains("below this run's fixed part"))
-            .collect();
-        assert_eq!(warned.len(), 1, "{out}: {err}");
-        assert!(
-            warned[0].contains("--time-limit 0.01 s") && warned[0].contains(" s on this machine"),
-            "{out}: {}",
-            warned[0]
-        );
+        warns_once_of_its_fixed_part(tmp.path(), args, "run", "0.01");
         assert!(tmp.path().join(out).join("report.html").is_file(), "{out}");
     }
+}
+
+/// Run `args` in `dir`: it succeeds and says once, with the figure, that `--time-limit
+/// limit` is below this `of`'s fixed part.
+fn warns_once_of_its_fixed_part(dir: &Path, args: &[&str], of: &str, limit: &str) {
+    let done = run_in(dir, args);
+    ok(&done);
+    let err = String::from_utf8_lossy(&done.stderr);
+    let phrase = format!("below this {of}'s fixed part");
+    let warned: Vec<&str> = err.lines().filter(|l| l.contains(&phrase)).collect();
+    assert_eq!(warned.len(), 1, "{args:?}: {err}");
+    assert!(
+        warned[0].contains(&format!("--time-limit {limit} s"))
+            && warned[0].contains(" s on this machine"),
+        "{args:?}: {}",
+        warned[0]
+    );
 }
 
 #[test]
@@ -253,19 +258,7 @@ fn optimize_and_postprocess_warn_of_a_limit_below_their_fixed_part() {
         "0.001",
     ];
     for (args, out) in [(&optimize[..], "o"), (&post[..], "p")] {
-        let done = run_in(tmp.path(), args);
-        ok(&done);
-        let err = String::from_utf8_lossy(&done.stderr);
-        let warned: Vec<&str> = err
-            .lines()
-            .filter(|l| l.contains("below this command's fixed part"))
-            .collect();
-        assert_eq!(warned.len(), 1, "{out}: {err}");
-        assert!(
-            warned[0].contains("--time-limit 0.001 s") && warned[0].contains(" s on this machine"),
-            "{out}: {}",
-            warned[0]
-        );
+        warns_once_of_its_fixed_part(tmp.path(), args, "command", "0.001");
         assert!(tmp.path().join(out).join("design.json").is_file(), "{out}");
     }
     // With room to spare neither warns.
