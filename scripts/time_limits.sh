@@ -80,7 +80,7 @@ wall() {
 
 row() { # command scale method limit wall render [old-wall]
     local warned=""
-    grep -q "below this run's fixed part" "$work/err.new" 2>/dev/null && warned=", warned"
+    grep -qE "below this (run|command)'s fixed part" "$work/err.new" 2>/dev/null && warned=", warned"
     WARNED=$warned python3 -c '
 import os, sys
 w = os.environ["WARNED"]
