@@ -14,7 +14,11 @@ use softshadow::render::Renderer;
 use softshadow::scene::{Scene, preset};
 
 fn problem(picture: &str) -> Problem {
-    let scene = preset("small").unwrap();
+    problem_on(preset("small").unwrap(), picture)
+}
+
+/// `picture` (linear) as the target of `scene`, every layer open and free.
+fn problem_on(scene: Scene, picture: &str) -> Problem {
     let path = format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"));
     let bytes = std::fs::read(path).unwrap();
     let target = load_picture(
@@ -245,24 +249,7 @@ fn small_paper(picture: &str) -> Problem {
     for l in &mut scene.layers {
         l.cells = [64, 64];
     }
-    let scene = Scene::from_json(&scene.to_json()).unwrap();
-    let bytes =
-        std::fs::read(format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let target = load_picture(
-        &bytes,
-        scene.screen.pixels,
-        1.0,
-        softshadow::colour::Transfer::Gamma(1.0),
-        picture,
-    )
-    .unwrap();
-    Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        user_importance: None,
-        target,
-        scene,
-    }
+    problem_on(Scene::from_json(&scene.to_json()).unwrap(), picture)
 }
 
 #[test]

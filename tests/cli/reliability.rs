@@ -268,20 +268,25 @@ fn references(tmp: &Path) -> (Snapshot, Snapshot) {
     (snapshot(&tmp.join("A")), snapshot(&tmp.join("B")))
 }
 
+/// Export design `design` (`d3` or `d2` of [`references`]) into `K`: it succeeds.
+fn export_into_k(dir: &Path, design: &str) {
+    ok(&run_in(dir, &["export", "--design", design, "-o", "K"]));
+}
+
+/// Export `d2` into `K` with the failpoints `points` set (they abort it).
+fn export_d2_into_k_failing_at(dir: &Path, points: &str) -> Output {
+    let args = ["export", "--design", "d2", "-o", "K"];
+    bounded(dir, &args, 20, None, &[(FAILPOINT_ENV, points)])
+}
+
 #[test]
 fn a_new_run_leaves_no_stale_file_of_an_earlier_one() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = references(tmp.path());
     assert!(a.iter().any(|(f, _)| f == "stl/layer-02.stl"));
-    ok(&run_in(
-        tmp.path(),
-        &["export", "--design", "d3", "-o", "K"],
-    ));
+    export_into_k(tmp.path(), "d3");
     assert_eq!(snapshot(&tmp.path().join("K")), a);
-    ok(&run_in(
-        tmp.path(),
-        &["export", "--design", "d2", "-o", "K"],
-    ));
+    export_into_k(tmp.path(), "d2");
     assert_eq!(
         snapshot(&tmp.path().join("K")),
         b,
@@ -307,17 +312,8 @@ fn a_kill_at_any_step_of_a_commit_leaves_the_old_folder_or_the_new_one() {
     ] {
         let k = tmp.path().join("K");
         let _ = std::fs::remove_dir_all(&k);
-        ok(&run_in(
-            tmp.path(),
-            &["export", "--design", "d3", "-o", "K"],
-        ));
-        let out = bounded(
-            tmp.path(),
-            &["export", "--design", "d2", "-o", "K"],
-            20,
-            None,
-            &[(FAILPOINT_ENV, points)],
-        );
+        export_into_k(tmp.path(), "d3");
+        let out = export_d2_into_k_failing_at(tmp.path(), points);
         assert!(!out.status.success(), "{points}: the failpoint aborts");
         // Killed after the swap, the old folder waits beside K under the name the path used:
         // the staging name after the one-call exchange, `.K.old-PID` after two renames.
@@ -343,10 +339,7 @@ fn a_kill_at_any_step_of_a_commit_leaves_the_old_folder_or_the_new_one() {
             assert!(now == a || now == b, "{points}: a mix of old and new");
         }
         // The next run cleans the dead process's staging and commits normally.
-        ok(&run_in(
-            tmp.path(),
-            &["export", "--design", "d3", "-o", "K"],
-        ));
+        export_into_k(tmp.path(), "d3");
         assert_eq!(snapshot(&k), a, "{points}");
         let left = staged(tmp.path(), "K");
         assert!(left.is_empty(), "{points}: left {left:?}");
@@ -361,30 +354,15 @@ fn a_kill_in_the_middle_of_the_staging_writes_leaves_the_old_folder_and_no_stale
     // it leaves beside the destination is removed by the next commit there.
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = references(tmp.path());
-    let staging = |tmp: &Path, name: &str| -> Vec<String> {
-        siblings(tmp)
-            .into_iter()
-            .filter(|n| n.starts_with(&format!(".{name}.")))
-            .collect()
-    };
     for point in ["commit-writing", "commit-syncing"] {
         for existing in [true, false] {
             let what = format!("{point}, existing folder: {existing}");
             let k = tmp.path().join("K");
             let _ = std::fs::remove_dir_all(&k);
             if existing {
-                ok(&run_in(
-                    tmp.path(),
-                    &["export", "--design", "d3", "-o", "K"],
-                ));
+                export_into_k(tmp.path(), "d3");
             }
-            let out = bounded(
-                tmp.path(),
-                &["export", "--design", "d2", "-o", "K"],
-                20,
-                None,
-                &[(FAILPOINT_ENV, point)],
-            );
+            let out = export_d2_into_k_failing_at(tmp.path(), point);
             assert!(!out.status.success(), "{what}: the failpoint aborts");
             if existing {
                 assert_eq!(snapshot(&k), a, "{what}: the old folder intact");
@@ -393,7 +371,7 @@ fn a_kill_in_the_middle_of_the_staging_writes_leaves_the_old_folder_and_no_stale
             }
             // The kill left a staging folder: partial when killed writing (fewer files than B,
             // the last one cut short), complete but not all synced when killed syncing.
-            let left = staging(tmp.path(), "K");
+            let left = staged(tmp.path(), "K");
             assert_eq!(left.len(), 1, "{what}: {left:?}");
             assert!(left[0].starts_with(".K.staging-"), "{what}: {left:?}");
             if point == "commit-writing" {
@@ -411,13 +389,10 @@ fn a_kill_in_the_middle_of_the_staging_writes_leaves_the_old_folder_and_no_stale
                 }
             }
             // The next commit removes it and commits normally.
-            ok(&run_in(
-                tmp.path(),
-                &["export", "--design", "d2", "-o", "K"],
-            ));
+            export_into_k(tmp.path(), "d2");
             assert_eq!(snapshot(&k), b, "{what}");
             assert!(
-                staging(tmp.path(), "K").is_empty(),
+                staged(tmp.path(), "K").is_empty(),
                 "{what}: stale staging left"
             );
         }
@@ -428,18 +403,9 @@ fn a_kill_in_the_middle_of_the_staging_writes_leaves_the_old_folder_and_no_stale
 fn a_set_aside_folder_of_a_killed_run_is_restored_by_the_next_commit() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, _) = references(tmp.path());
-    ok(&run_in(
-        tmp.path(),
-        &["export", "--design", "d3", "-o", "K"],
-    ));
+    export_into_k(tmp.path(), "d3");
     let crash = |points: &str| {
-        let out = bounded(
-            tmp.path(),
-            &["export", "--design", "d2", "-o", "K"],
-            20,
-            None,
-            &[(FAILPOINT_ENV, points)],
-        );
+        let out = export_d2_into_k_failing_at(tmp.path(), points);
         assert!(!out.status.success(), "{points}");
     };
     crash("commit-no-exchange,commit-aside");
