@@ -302,14 +302,10 @@ fn weighted_slabs_that_pass_light_delta_equals_a_fresh_build() {
     slabs_that_pass_light(true);
 }
 
-/// The same under ideal lights (the counted single-flip ΔE). It fails: the ΔE and a fresh
-/// build disagree on layer 0 of some random scenes, often at the first flip. The counted body
-/// before it became the generic routine's `Unweighted` case was the weighted one's line for
-/// line but for the weights (ddbea8c's `grid_cell_rays`), so the mismatch is older than that
-/// merge; whether the ΔE or the full-image kernel is wrong is not known yet. No build makes
-/// this model, so no command is affected.
+/// The same under ideal lights (the counted single-flip ΔE). It once failed on one-layer scenes:
+/// the dispatch took "one slot" for "opaque" and sent them to the τ = 0 slab path, which
+/// drops the (1 − τ) of a blocker that passes light.
 #[test]
-#[ignore = "known mismatch in a model no build makes (see the comment)"]
 fn counted_slabs_that_pass_light_delta_equals_a_fresh_build() {
     slabs_that_pass_light(false);
 }

@@ -896,7 +896,8 @@ impl Engine {
             Some(g) if self.t.model.single_cell() => {
                 self.grid_cell_rays_plane(g, k, c, r, slots, &to_m, out)
             }
-            Some(g) if slots == 1 => self.grid_cell_rays_slab(g, k, c, r, blocker, out),
+            // One layer with τ > 0 has one slot too, but its rays pass (1 − τ): the generic body.
+            Some(g) if tau == 0.0 => self.grid_cell_rays_slab(g, k, c, r, blocker, out),
             Some(g) => self.grid_cell_rays(g, Unweighted, k, c, r, blocker, out),
             None => {
                 let (i0, i1) = self.foot_i[k][c];
