@@ -59,6 +59,10 @@ pub struct LightingOptions {
     pub balance: f64,
     /// Rounds of reweighing per level (each after a descent), at least 1.
     pub balance_rounds: usize,
+    /// Switched images: each reweighing also multiplies lighting l's weight by
+    /// `(E_l(own) / mean E(own))^own_balance`, so the shadow furthest from its own picture
+    /// gets more of the layers even where the margins are level. 0: the margins alone.
+    pub own_balance: f64,
 }
 
 impl Default for LightingOptions {
@@ -75,10 +79,15 @@ impl Default for LightingOptions {
             // Measured on `lego-lamp-halves` and `-rings` with two picture pairs (docs/colour.md):
             // the contrast cost each shadow more of its own picture than it gained in margin;
             // balance 0.5 over 4 rounds brings the two margins level (1 and 2 in one round
-            // overshoot: the last reweighing hands the layers to the other picture).
+            // overshoot: the last reweighing hands the layers to the other picture). Equal
+            // margins leave the harder picture furthest from its own optimum (astronaut beside
+            // the horse on the halves: 6.02 dB); own_balance 0.25 hands it a little more, with
+            // every margin still ≥ 3 dB on both presets and pairs (0.5 leaves one at 3.02 dB,
+            // 1 gives one away on the rings).
             contrast: 0.0,
             balance: 0.5,
             balance_rounds: 4,
+            own_balance: 0.25,
         }
     }
 }
@@ -237,7 +246,7 @@ impl Levels {
 fn balance_weights(
     state: &Lightings,
     own: &[Picture],
-    balance: f64,
+    (balance, own_balance): (f64, f64),
     before: Option<&[f64]>,
 ) -> Vec<f64> {
     let error = |l: usize, t: &Picture| -> f64 {
@@ -249,9 +258,11 @@ fn balance_weights(
             .sum()
     };
     let n = own.len();
+    let mine: Vec<f64> = (0..n).map(|l| error(l, &own[l])).collect();
+    let mine_mean = mine.iter().sum::<f64>() / n.max(1) as f64;
     let ratios: Vec<f64> = (0..n)
         .map(|l| {
-            let mine = error(l, &own[l]);
+            let mine = mine[l];
             // Another lighting's picture in this lighting's channels: the same count, else the
             // contrast's rule (luminance or a gray repeated).
             let others: f64 = (0..n)
@@ -270,7 +281,14 @@ fn balance_weights(
     let mut w: Vec<f64> = ratios
         .iter()
         .enumerate()
-        .map(|(l, &r)| before.map_or(1.0, |b| b[l]) * (r / mean).powf(balance))
+        .map(|(l, &r)| {
+            let own_share = if mine_mean > 0.0 {
+                (mine[l] / mine_mean).powf(own_balance)
+            } else {
+                1.0
+            };
+            before.map_or(1.0, |b| b[l]) * (r / mean).powf(balance) * own_share
+        })
         .collect();
     let wm = w.iter().sum::<f64>() / n.max(1) as f64;
     for v in &mut w {
@@ -402,7 +420,12 @@ fn solve(
                 stopped = true;
                 break;
             }
-            let w = balance_weights(&state, &levels.own, options.balance, weights.as_deref());
+            let w = balance_weights(
+                &state,
+                &levels.own,
+                (options.balance, options.own_balance),
+                weights.as_deref(),
+            );
             state.set_lighting_weights(&w);
             weights = Some(w);
             // A new weighing is a new energy: the best so far is measured on it from here.
@@ -643,6 +666,34 @@ mod tests {
         assert!(
             balanced > plain,
             "worst margin {balanced:.3} dB vs {plain:.3} dB"
+        );
+    }
+
+    #[test]
+    fn own_balance_raises_the_worst_own_picture() {
+        let p = two_lightings();
+        let worst_own = |opts: &LightingOptions| {
+            let out = optimize(&p, opts, &control(), &mut |_| {});
+            let state = Lightings::new(&p.scene, out.layers, &p.targets, None);
+            (0..2)
+                .map(|l| crate::metrics::psnr(&state.image(l)[0], &p.targets[l].channels[0]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let base = LightingOptions {
+            level_work: 1e6,
+            min_sweeps: 2,
+            max_sweeps: 4,
+            own_balance: 0.0,
+            ..LightingOptions::default()
+        };
+        let margins_only = worst_own(&base);
+        let with_own = worst_own(&LightingOptions {
+            own_balance: 1.0,
+            ..base.clone()
+        });
+        assert!(
+            with_own > margins_only,
+            "worst own PSNR {with_own:.3} dB vs {margins_only:.3} dB"
         );
     }
 }

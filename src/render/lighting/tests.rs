@@ -133,20 +133,40 @@ fn combined_delta_is_recompute_is_reference() {
             (state.energy() - e0).abs() < 1e-9 * (1.0 + e0),
             "case {case}"
         );
-        for _ in 0..6 {
-            let k = rng.below(scene.layers.len());
-            let c = rng.below(state.cells(k));
-            let before = state.energy();
-            let d = state.flip(k, c);
-            let now = reference_energy(&scene, state.layers(), &targets);
-            assert!(
-                (before + d - now).abs() < 1e-9 * (1.0 + now),
-                "case {case}: ΔE {d} vs reference {}",
-                now - before
-            );
-            let fresh = Lightings::new(&scene, state.layers().to_vec(), &targets, None);
-            assert!((fresh.energy() - state.energy()).abs() < 1e-9 * (1.0 + now));
-        }
+        flips_match_reference(
+            &mut rng,
+            &mut state,
+            case,
+            |layers| reference_energy(&scene, layers, &targets),
+            |state, now| {
+                let fresh = Lightings::new(&scene, state.layers().to_vec(), &targets, None);
+                assert!((fresh.energy() - state.energy()).abs() < 1e-9 * (1.0 + now));
+            },
+        );
+    }
+}
+
+/// Six random flips of `state`, each one's ΔE checked against the change of `reference` (the
+/// ray-by-ray error of the layers); `after` then checks more with the state and that error.
+fn flips_match_reference(
+    rng: &mut Rng,
+    state: &mut Lightings,
+    case: usize,
+    reference: impl Fn(&[LayerGrid]) -> f64,
+    after: impl Fn(&Lightings, f64),
+) {
+    for _ in 0..6 {
+        let k = rng.below(state.layers().len());
+        let c = rng.below(state.cells(k));
+        let before = state.energy();
+        let d = state.flip(k, c);
+        let now = reference(state.layers());
+        assert!(
+            (before + d - now).abs() < 1e-9 * (1.0 + now),
+            "case {case}: ΔE {d} vs reference {}",
+            now - before
+        );
+        after(state, now);
     }
 }
 
@@ -171,18 +191,13 @@ fn lighting_weights_weigh_the_energy_and_every_delta() {
             (state.energy() - weighted).abs() < 1e-9 * (1.0 + weighted),
             "case {case}"
         );
-        for _ in 0..6 {
-            let k = rng.below(scene.layers.len());
-            let c = rng.below(state.cells(k));
-            let before = state.energy();
-            let d = state.flip(k, c);
-            let now = weighted_reference_energy(&scene, state.layers(), &targets, &weights);
-            assert!(
-                (before + d - now).abs() < 1e-9 * (1.0 + now),
-                "case {case}: ΔE {d} vs reference {}",
-                now - before
-            );
-        }
+        flips_match_reference(
+            &mut rng,
+            &mut state,
+            case,
+            |layers| weighted_reference_energy(&scene, layers, &targets, &weights),
+            |_, _| {},
+        );
     }
 }
 
