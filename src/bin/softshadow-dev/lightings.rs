@@ -6,21 +6,22 @@
 //! softshadow-dev lightings switched A.png B.png OUT_DIR [key=value …]
 //! ```
 //!
-//! `colour`: the colour design (every group's colour, the colour target) and the gray design
-//! (the same layers' scene with every light white, optimised on the target's luminance by the
-//! default exact optimiser), both viewed under the preset's coloured lights; prints per-channel
-//! PSNR, CIEDE2000 mean and seconds, writes both shadows and the target as PNG.
+//! `colour`: the colour design (every group's colour, the colour target) and two gray designs
+//! optimised on the target's luminance: under the preset's own coloured lights (the lightings
+//! optimiser on a gray target: like for like) and, as before, on the same scene with every
+//! light white (the default exact optimiser); all viewed under the preset's coloured lights;
+//! prints per-channel PSNR, CIEDE2000 mean and CPU seconds, writes the shadows and the target.
 //! `switched`: `lego-lamp-halves` with one target per half, against each target's single-image
 //! optimum on the same lights all on (`lego-lamp`'s geometry with the ideal lights of the
 //! light-group presets); prints each lighting's PSNR against its own and the other target,
-//! and seconds. `contrast=`, `balance=`, `rounds=` (`balance_rounds`), `work=` (`level_work`)
+//! and CPU seconds. `contrast=`, `balance=`, `rounds=` (`balance_rounds`), `own=` (`own_balance`),
+//! `work=` (`level_work`)
 //! set the optimiser's options (`LightingOptions`), `arrangement=` another split of the panel, `single=no` skips
-//! the single-image runs.
+//! the single-image runs, `seed=` the switched design's seed (1).
 
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::time::Instant;
 
 use softshadow::colour::luminance;
 use softshadow::design::{Design, LightingDesign};
@@ -33,15 +34,32 @@ use softshadow::render::Renderer;
 use softshadow::scene::{Scene, preset};
 use softshadow::{LayerGrid, imageio};
 
+/// This process's CPU seconds (user and system, every thread) from `/proc/self/stat` (0 where
+/// it cannot be read): the machine is shared, so wall time says more about the neighbours'
+/// builds than about the work, and every time this tool prints is CPU time.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // After the command name's closing parenthesis come the fields from the 3rd on: utime and
+    // stime are the 14th and 15th, in clock ticks (100 per second on Linux).
+    let rest = stat.rsplit_once(')').map_or("", |r| r.1);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok());
+    (tick(11).unwrap_or(0.0) + tick(12).unwrap_or(0.0)) / 100.0
+}
+
 fn control() -> Control {
+    control_seeded(1)
+}
+
+fn control_seeded(seed: u64) -> Control {
     Control {
-        seed: 1,
+        seed,
         time_limit: None,
         stop: Arc::new(AtomicBool::new(false)),
     }
 }
 
-/// The best single-image design of `scene` (no groups) for `target`, and its seconds.
+/// The best single-image design of `scene` (no groups) for `target`, and its CPU seconds.
 fn single(scene: &Scene, target: Vec<f64>) -> (Vec<LayerGrid>, f64) {
     let problem = Problem {
         init: scene.layers.iter().map(LayerGrid::open_for).collect(),
@@ -50,9 +68,9 @@ fn single(scene: &Scene, target: Vec<f64>) -> (Vec<LayerGrid>, f64) {
         target,
         user_importance: None,
     };
-    let t = Instant::now();
+    let t = cpu_seconds();
     let out = exact::optimize(&problem, &ExactOptions::default(), &control(), &mut |_| {});
-    (out.layers, t.elapsed().as_secs_f64())
+    (out.layers, cpu_seconds() - t)
 }
 
 fn write(path: &Path, bytes: &[u8]) {
@@ -70,7 +88,7 @@ fn colour(name: &str, picture: &Path, out: &Path) {
         "picture",
     )
     .expect("target");
-    let t = Instant::now();
+    let t = cpu_seconds();
     let col = lighting::optimize(
         &scene,
         vec![target.clone()],
@@ -78,7 +96,7 @@ fn colour(name: &str, picture: &Path, out: &Path) {
         &control(),
         &mut |_| {},
     );
-    let colour_s = t.elapsed().as_secs_f64();
+    let colour_s = cpu_seconds() - t;
     let lum: Vec<f64> = target.picture().rgb().into_iter().map(luminance).collect();
     let plain = Scene {
         light_groups: Vec::new(),
@@ -91,23 +109,53 @@ fn colour(name: &str, picture: &Path, out: &Path) {
     );
     let gray = LightingDesign {
         design: Design::binary(scene.clone(), gray_layers, None),
-        targets: vec![target],
+        targets: vec![target.clone()],
     };
     let gi = gray.images();
+    // Like for like: the gray design optimised on the luminance under the preset's own
+    // coloured lights (each group weighs in by its colour's luminance), viewed in colour.
+    let t = cpu_seconds();
+    let same = softshadow::optimize::lighting::optimize(
+        &softshadow::optimize::lighting::LightingProblem {
+            scene: scene.clone(),
+            targets: vec![softshadow::render::lighting::Picture::gray(lum.clone())],
+            weight: None,
+        },
+        &LightingOptions::default(),
+        &control(),
+        &mut |_| {},
+    );
+    let same_s = cpu_seconds() - t;
+    let same_gray = LightingDesign {
+        design: Design::binary(scene.clone(), same.layers, None),
+        targets: vec![target],
+    };
+    let si = same_gray.images();
+    let s = si.metrics[0];
     let (c, g) = (col.images.metrics[0], gi.metrics[0]);
     println!(
-        "{name}: colour design  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {colour_s:.1} s",
+        "{name}: colour design  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {colour_s:.1} CPU s",
         c.psnr_db[0], c.psnr_db[1], c.psnr_db[2], c.mean_psnr_db, c.ciede2000
     );
     println!(
-        "{name}: gray design    PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {gray_s:.1} s (under white light: {white_psnr:.2} dB vs luminance)",
+        "{name}: gray design    PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {gray_s:.1} CPU s (under white light: {white_psnr:.2} dB vs luminance)",
         g.psnr_db[0], g.psnr_db[1], g.psnr_db[2], g.mean_psnr_db, g.ciede2000
     );
     println!(
-        "{name}: colour − gray: {:+.2} dB mean PSNR, {:+.2} CIEDE2000; time ratio colour/gray {:.2}",
+        "{name}: gray design, same lights  PSNR R/G/B {:.2}/{:.2}/{:.2} mean {:.2} dB, CIEDE2000 {:.2}, {same_s:.1} CPU s",
+        s.psnr_db[0], s.psnr_db[1], s.psnr_db[2], s.mean_psnr_db, s.ciede2000
+    );
+    println!(
+        "{name}: colour − gray (white lights): {:+.2} dB mean PSNR, {:+.2} CIEDE2000; time ratio colour/gray {:.2}",
         c.mean_psnr_db - g.mean_psnr_db,
         c.ciede2000 - g.ciede2000,
         colour_s / gray_s
+    );
+    println!(
+        "{name}: colour − gray (same lights): {:+.2} dB mean PSNR, {:+.2} CIEDE2000; time ratio {:.2}",
+        c.mean_psnr_db - s.mean_psnr_db,
+        c.ciede2000 - s.ciede2000,
+        colour_s / same_s
     );
     std::fs::create_dir_all(out).expect("out dir");
     write(
@@ -115,6 +163,10 @@ fn colour(name: &str, picture: &Path, out: &Path) {
         &col.images.shadows[0].bytes,
     );
     write(&out.join(format!("{name}-gray.png")), &gi.shadows[0].bytes);
+    write(
+        &out.join(format!("{name}-gray-same.png")),
+        &si.shadows[0].bytes,
+    );
     write(&out.join("target-colour.png"), &col.images.targets[0].bytes);
 }
 
@@ -127,6 +179,8 @@ struct SwitchedArgs {
     arrangement: String,
     /// Also run the single-image optimum of each target.
     single: bool,
+    /// The switched design's seed (the single-image optimum keeps seed 1).
+    seed: u64,
 }
 
 fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
@@ -134,6 +188,7 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
         options: LightingOptions::default(),
         arrangement: "halves".into(),
         single: true,
+        seed: 1,
     };
     for w in words {
         let (k, v) = w
@@ -144,9 +199,11 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
             "contrast" => a.options.contrast = num()?,
             "balance" => a.options.balance = num()?,
             "rounds" => a.options.balance_rounds = num()? as usize,
+            "own" => a.options.own_balance = num()?,
             "work" => a.options.level_work = num()?,
             "arrangement" => a.arrangement = v.into(),
             "single" => a.single = v != "no",
+            "seed" => a.seed = v.parse().map_err(|e| format!("{w}: {e}"))?,
             _ => return Err(format!("{w}: unknown key")),
         }
     }
@@ -225,9 +282,15 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
         .iter()
         .map(|t| t.picture().channels[0].clone())
         .collect();
-    let t = Instant::now();
-    let sw = lighting::optimize(&scene, targets, &args.options, &control(), &mut |_| {});
-    let sw_s = t.elapsed().as_secs_f64();
+    let t = cpu_seconds();
+    let sw = lighting::optimize(
+        &scene,
+        targets,
+        &args.options,
+        &control_seeded(args.seed),
+        &mut |_| {},
+    );
+    let sw_s = cpu_seconds() - t;
     let state = sw.design.state();
     std::fs::create_dir_all(out).expect("out dir");
     for l in 0..2 {
@@ -247,7 +310,7 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
             let image = Renderer::new(&plain).physical(&layers).brightness();
             let best = psnr(&image, &pictures[l]);
             println!(
-                "lighting {l}: single-image optimum {best:.2} dB in {single_s:.1} s (gap {:.2} dB)",
+                "lighting {l}: single-image optimum {best:.2} dB in {single_s:.1} CPU s (gap {:.2} dB)",
                 best - own
             );
             let [w, h] = plain.screen.pixels;
@@ -255,7 +318,7 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
             write(&out.join(format!("single-{l}.png")), &single_png);
         }
     }
-    println!("switched: {sw_s:.1} s for both lightings");
+    println!("switched: {sw_s:.1} CPU s for both lightings");
 }
 
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -274,7 +337,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [arrangement=halves|columns|checker|rings] [single=no]"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [arrangement=halves|columns|checker|rings] [single=no] [seed=s]"
                     .into(),
             );
         }

@@ -10,7 +10,9 @@
 //! - `lights compare PICTURE PRESET SECONDS [flatten]`: optimise on the ideal lights and view
 //!   under the real ones, against optimising on the real ones; one TSV line (picture, PSNR
 //!   ideal→real, PSNR real, gain, seconds and iterations of each). With `flatten` both match
-//!   the target times the real lamp's vignette map. `scripts/lights` checks the gain.
+//!   the target times the real lamp's vignette map. `scripts/lights` checks the gain. With
+//!   `ceiling` also the best continuous design (gray cells in [0, 1] on the layers' planes)
+//!   under the real lights: the bound of what the real model can gain over binary cells.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -30,7 +32,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         Some("samples") => samples(&args[1..]),
         Some("truth") => truth(&args[1..]),
         Some("compare") => compare(&args[1..]),
-        _ => Err("usage: softshadow-dev lights samples PRESET [NMAX] | truth PRESET [DENSE] [MIN_DB] | compare PICTURE PRESET SECONDS [flatten]".into()),
+        _ => Err("usage: softshadow-dev lights samples PRESET [NMAX] | truth PRESET [DENSE] [MIN_DB] | compare PICTURE PRESET SECONDS [flatten] [ceiling]".into()),
     }
 }
 
@@ -139,7 +141,10 @@ fn truth(args: &[String]) -> Result<(), String> {
 
 fn compare(args: &[String]) -> Result<(), String> {
     let [picture, name, seconds, ..] = args else {
-        return Err("usage: softshadow-dev lights compare PICTURE PRESET SECONDS".into());
+        return Err(
+            "usage: softshadow-dev lights compare PICTURE PRESET SECONDS [flatten] [ceiling]"
+                .into(),
+        );
     };
     let seconds: f64 = seconds.parse().map_err(|_| "SECONDS is not a number")?;
     let real = modelled(name)?;
@@ -194,5 +199,52 @@ fn compare(args: &[String]) -> Result<(), String> {
         a.iterations,
         b.iterations
     );
+    if args[3..].iter().any(|a| a == "ceiling") {
+        let (db, seconds, iterations) = continuous_ceiling(&real, &target, seconds);
+        println!(
+            "{stem}\t{name}\tceiling (gray cells in [0, 1] on ideal planes, real lights)\t{db:.2}\tover ideal-viewed-real {:+.2}\t{seconds:.2} s\t{iterations} iterations",
+            db - db_a
+        );
+    }
     Ok(())
+}
+
+/// The best continuous design under `real`'s light model: every cell a transmittance in
+/// [0, 1] (gray layers on the layers' planes, no printed build, so τ_min is 0), by the gray
+/// optimiser (its default start and effort, the same time limit); its PSNR against `target`
+/// under the same lights, with its seconds and iterations. A binary design on the same planes
+/// is one point of the continuous problem, so its optimum (as far as the descent finds it: the
+/// problem is not convex) is the ceiling of what binary cells can reach under these lights;
+/// the printed build's slabs are another, close geometry (docs/lights.md says so beside it).
+fn continuous_ceiling(real: &Scene, target: &[f64], seconds: f64) -> (f64, f64, usize) {
+    use softshadow::design::Design;
+    use softshadow::optimize::gray::{self, GrayOptions};
+    let planes = real.ideal();
+    let problem = Problem {
+        init: planes.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; planes.layers.len()],
+        scene: planes.clone(),
+        target: target.to_vec(),
+        user_importance: None,
+    };
+    let control = Control {
+        seed: 1,
+        time_limit: Some(Duration::from_secs_f64(seconds)),
+        stop: Arc::new(AtomicBool::new(false)),
+    };
+    let out = gray::optimize(&problem, &GrayOptions::default(), &control, &mut |_| {});
+    let mut d = Design::binary(
+        planes.clone(),
+        out.outcome.layers.clone(),
+        Some(target.to_vec()),
+    );
+    for (k, g) in out.gray.iter().enumerate() {
+        if let Some(g) = g {
+            d.set_gray(k, g.clone());
+        }
+    }
+    let m = d
+        .metrics(&Renderer::new(&planes))
+        .expect("a design with a target has metrics");
+    (m.psnr_db, out.outcome.seconds, out.outcome.iterations)
 }
