@@ -174,10 +174,7 @@ impl LightModel {
         let weights = match self.emitter {
             None => vec![1.0],
             Some(e) => match e.shape {
-                Shape::Square => {
-                    let w = axis_weights(n);
-                    (0..n * n).map(|i| w[i / n] * w[i % n]).collect()
-                }
+                Shape::Square => vec![1.0 / (n * n) as f64; n * n],
                 Shape::Disc => disc_weights(e.size, n),
             },
         };
@@ -326,81 +323,11 @@ pub fn weight_bytes(scene: &Scene) -> f64 {
     }
 }
 
-/// EXPERIMENT (not to keep): the pattern from SOFTSHADOW_SAMPLE_PATTERN.
-fn pattern() -> String {
-    std::env::var("SOFTSHADOW_SAMPLE_PATTERN").unwrap_or_else(|_| "mid".into())
-}
-
-fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut x = vec![0.0; n];
-    let mut w = vec![0.0; n];
-    for i in 0..n {
-        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-        let mut dp = 1.0;
-        for _ in 0..100 {
-            let (mut p0, mut p1) = (1.0, z);
-            for k in 2..=n {
-                let p2 = ((2 * k - 1) as f64 * z * p1 - (k - 1) as f64 * p0) / k as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            if n == 1 {
-                p1 = z;
-                p0 = 1.0;
-            }
-            dp = n as f64 * (z * p1 - p0) / (z * z - 1.0);
-            let dz = p1 / dp;
-            z -= dz;
-            if dz.abs() < 1e-15 {
-                break;
-            }
-        }
-        x[n - 1 - i] = z / 2.0;
-        w[n - 1 - i] = 1.0 / ((1.0 - z * z) * dp * dp);
-    }
-    (x, w)
-}
-
-fn axis_weights(n: usize) -> Vec<f64> {
-    let p = pattern();
-    if p == "gl" && n > 1 {
-        gauss_legendre(n).1
-    } else {
-        vec![1.0 / n as f64; n]
-    }
-}
-
 /// `n` sample offsets over `[−size/2, size/2]`: the centres of n equal sub-intervals.
 fn sample_axis(size: f64, n: usize) -> Vec<f64> {
-    let p = pattern();
-    let mid = |s: usize| (s as f64 + 0.5) / n as f64 - 0.5;
-    let v: Vec<f64> = if p == "gl" && n > 1 {
-        gauss_legendre(n).0
-    } else if let Some(j) = p.strip_prefix("mgold:") {
-        let j: f64 = j.parse().unwrap();
-        let phi = (1.0 + 5f64.sqrt()) / 2.0;
-        (0..n)
-            .map(|s| {
-                let m = s.min(n - 1 - s);
-                if 2 * m + 1 == n {
-                    return 0.0;
-                }
-                let d = j * (((m + 1) as f64 / phi).fract() - 0.5) / n as f64;
-                let lower = mid(m) + d;
-                if s == m { lower } else { -lower }
-            })
-            .collect()
-    } else if p == "mm" && n > 1 {
-        // Midpoints spread so each axis's second moment is the emitter's, size²/12.
-        let a = 1.0 / (1.0 - 1.0 / (n * n) as f64).sqrt();
-        (0..n).map(|s| a * mid(s)).collect()
-    } else if let Some(a) = p.strip_prefix("spread:") {
-        let a: f64 = a.parse().unwrap();
-        (0..n).map(|s| a * mid(s)).collect()
-    } else {
-        (0..n).map(mid).collect()
-    };
-    v.into_iter().map(|o| size * o).collect()
+    (0..n)
+        .map(|s| size * ((s as f64 + 0.5) / n as f64 - 0.5))
+        .collect()
 }
 
 /// Per sample cell of an `n × n` grid over the disc's bounding square: the share of
