@@ -48,6 +48,24 @@ fn err(kind: io::ErrorKind, msg: impl Into<String>) -> io::Error {
     io::Error::new(kind, msg.into())
 }
 
+/// A [`FileSet::commit`] or [`write_file`] that failed: the folder or file it was for, and why
+/// (`DIR: cannot write: …`), so that every caller's message names it without wrapping it.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot write: {error}", path.display())]
+pub struct WriteError {
+    pub path: PathBuf,
+    pub error: io::Error,
+}
+
+impl WriteError {
+    fn at(path: &Path) -> impl FnOnce(io::Error) -> WriteError + '_ {
+        move |error| WriteError {
+            path: path.to_path_buf(),
+            error,
+        }
+    }
+}
+
 /// Files to write, by path relative to the destination folder.
 #[derive(Debug, Default, Clone)]
 pub struct FileSet {
@@ -242,7 +260,11 @@ impl FileSet {
     /// Make `dir` hold exactly these files (plus the [`MARKER`]), all or nothing: the folder is
     /// staged beside `dir` and swapped in whole, so a failure or kill at any point leaves the old
     /// folder (or none) or the new one, never a mix. See [`check_out_dir`] for what is refused.
-    pub fn commit(&self, dir: &Path) -> io::Result<()> {
+    pub fn commit(&self, dir: &Path) -> Result<(), WriteError> {
+        self.commit_io(dir).map_err(WriteError::at(dir))
+    }
+
+    fn commit_io(&self, dir: &Path) -> io::Result<()> {
         let out = check_out_dir(dir)?;
         out.clean_stale();
         let pid = std::process::id();
@@ -406,7 +428,11 @@ fn exchange(_: &Path, _: &Path) -> io::Result<bool> {
 /// planted at a predictable name is never followed and two writers in one process never share
 /// one; removed if anything fails. Its mode is asked as 0666 (less the umask), like a file
 /// `fs::write` creates, not tempfile's private 0600, so an output reads like any other file.
-pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_file_io(path, bytes).map_err(WriteError::at(path))
+}
+
+fn write_file_io(path: &Path, bytes: &[u8]) -> io::Result<()> {
     use std::os::unix::fs::PermissionsExt;
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -511,6 +537,14 @@ mod tests {
         fs::write(dir.join("photo.jpg"), b"x").unwrap();
         let e = set(&[("a.txt", "a")]).commit(&dir).unwrap_err();
         assert!(e.to_string().contains(MARKER), "{e}");
+        // The message names the folder, once.
+        let named = format!("{}: cannot write: ", dir.display());
+        assert!(e.to_string().starts_with(&named), "{e}");
+        assert_eq!(
+            e.to_string().matches(&*dir.to_string_lossy()).count(),
+            1,
+            "{e}"
+        );
         assert_eq!(fs::read(dir.join("photo.jpg")).unwrap(), b"x");
         // An empty folder is fine.
         let empty = tmp.path().join("empty");
@@ -522,6 +556,17 @@ mod tests {
             .commit(&tmp.path().join("link"))
             .unwrap_err();
         assert!(e.to_string().contains("symbolic link"), "{e}");
+    }
+
+    #[test]
+    fn write_file_errors_name_the_file() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("no/such/o.png");
+        let e = write_file(&path, b"png").unwrap_err();
+        assert_eq!(e.path, path);
+        assert_eq!(e.error.kind(), io::ErrorKind::NotFound);
+        let named = format!("{}: cannot write: ", path.display());
+        assert!(e.to_string().starts_with(&named), "{e}");
     }
 
     #[test]

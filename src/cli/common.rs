@@ -1,15 +1,12 @@
 //! Helpers shared by the commands: clap parsers for library enums, the progress display,
-//! the commit and writes with the path in every message, and warnings on stderr.
+//! warnings on stderr and lines on stdout.
 
 use std::ffi::OsStr;
-use std::path::Path;
 
-use anyhow::{Context, Result};
 use clap::builder::{PossibleValue, TypedValueParser};
 use clap::{Arg, Command};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
-use softshadow::atomic::FileSet;
 use softshadow::optimize::Step;
 use softshadow::pipeline::{Named, UnknownName, parse_named};
 
@@ -56,13 +53,6 @@ pub fn show_step(bar: &ProgressBar, s: &Step) {
     bar.set_message(softshadow::format::step(s));
 }
 
-/// Write `files` under `dir` all or nothing, naming `dir` in the error.
-pub fn commit(files: &FileSet, dir: &Path) -> Result<()> {
-    files
-        .commit(dir)
-        .with_context(|| format!("{}: cannot write", dir.display()))
-}
-
 /// A request's prepared input (every `prepare` returns it with the up-front estimate's
 /// warning), the warning, if there is one, shown first.
 pub fn prepared<T, E>(prepared: Result<(T, Option<String>), E>) -> Result<T, E> {
@@ -82,10 +72,4 @@ pub fn warn(warning: Option<String>) {
 pub fn say(text: &str) {
     use std::io::Write;
     let _ = writeln!(std::io::stdout().lock(), "{text}");
-}
-
-/// Write one output file atomically (see `atomic::write_file`), naming it in the error.
-pub fn write_out(path: &Path, bytes: &[u8]) -> Result<()> {
-    softshadow::atomic::write_file(path, bytes)
-        .with_context(|| format!("{}: cannot write", path.display()))
 }

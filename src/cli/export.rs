@@ -5,32 +5,24 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::Result;
-use clap::Args as ClapArgs;
-
 use softshadow::format::wrote;
 use softshadow::pipeline::{self, ExportRequest, Exported};
 
-use super::common::{commit, prepared, say, warn};
-use super::flags::ExportFlags;
+use super::common::{prepared, say, warn};
+use super::flags::{DesignFolders, ExportFlags};
 
-#[derive(ClapArgs, Debug)]
+#[derive(clap::Args, Debug)]
+#[command(mut_arg("output",
+    |a| a.help("Output folder (every file it writes: docs/fabrication.md#what-it-writes)")))]
 pub struct Args {
-    /// A design folder or its design.json (usually post-processed).
-    #[arg(long, value_name = "D.json")]
-    design: PathBuf,
-    /// Output folder: STL layers, sheets, scene.glb, print/, lego/, leds/, shadow.png and
-    /// export.json (every file: docs/fabrication.md#what-it-writes).
-    #[arg(short, long, value_name = "DIR")]
-    output: PathBuf,
+    #[command(flatten)]
+    folders: DesignFolders,
     #[command(flatten)]
     export: ExportFlags,
-    /// Build in the LEGO body: a design whose layers are not on plate multiples (3.2 mm) is
-    /// refused (snap before optimising: `optimize --lego`, `run --lego`).
+    /// Build in the LEGO body: refuse layers off plate multiples (snap first: `optimize --lego`).
     #[arg(long)]
     lego: bool,
-    /// A measured tone curve of the film, CSV lines `coverage,transmittance`, to halftone with
-    /// (docs/halftone.md#the-tone-curve).
+    /// A measured film tone curve, CSV `coverage,transmittance` (docs/halftone.md#the-tone-curve).
     #[arg(long, value_name = "CURVE.csv")]
     film_curve: Option<PathBuf>,
 }
@@ -43,18 +35,18 @@ pub fn print(exported: &Exported) {
     }
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let request = ExportRequest {
         settings: args.export.settings(args.lego),
-        design: args.design,
-        output: args.output,
+        design: args.folders.design,
+        output: args.folders.output,
         film_curve: args.film_curve,
     };
     let (design, settings) = prepared(request.prepare())?;
     let exported = pipeline::export(&design, &settings)?;
     print(&exported);
-    commit(&exported.files, &request.output)?;
+    exported.files.commit(&request.output)?;
     let seconds = start.elapsed().as_secs_f64();
     say(&wrote(exported.files.files.len(), &request.output, seconds));
     Ok(())

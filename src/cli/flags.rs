@@ -1,7 +1,7 @@
 //! The flag groups that more than one command takes, each flattened into its commands so a
 //! flag has one name, default and help everywhere: the optimiser's ([`SearchFlags`]: `optimize`,
-//! `run`) and the export's ([`ExportFlags`] with [`LedFlags`]: `export`, `run`). Each builds its
-//! library options.
+//! `run`), the export's ([`ExportFlags`]: `export`, `run`) and the design read and folder
+//! written ([`DesignFolders`]: `postprocess`, `export`). Each builds its library options.
 
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
@@ -21,8 +21,17 @@ use softshadow::pipeline::{
     self, DEFAULT_PRESET, Effort, ErrorSpace, ExportSettings, Layers, LightsChoice, Method,
     OptimizeOptions, OptimizeRequest, ProblemFiles,
 };
+use softshadow::scene::PRESET_NAMES;
 
 use super::common::named;
+
+/// `--preset`'s help: `what`, then the library's presets by name, so the list cannot go stale.
+pub fn presets_help(what: &str) -> String {
+    format!(
+        "{what}: {} (docs/format.md#presets)",
+        PRESET_NAMES.join(", ")
+    )
+}
 
 /// The scene and the optimiser's flags (`run` words `--time-limit` its own way: `mut_arg`
 /// there; `optimize` requires a scene or a preset).
@@ -31,11 +40,8 @@ pub struct SearchFlags {
     /// Scene file.
     #[arg(long, value_name = "S.json")]
     pub scene: Option<PathBuf>,
-    /// A preset scene instead of a file (paper-fig10, small, lego-lamp, paper-fig10-film,
-    /// lego-lamp-film; with light groups lego-lamp-bayer, lego-lamp-rgb3, lego-lamp-halves,
-    /// lego-lamp-rings);
-    /// `run` without either takes lego-lamp.
-    #[arg(long, value_name = "NAME", conflicts_with = "scene")]
+    #[arg(long, value_name = "NAME", conflicts_with = "scene",
+        help = presets_help("A preset instead of a scene file (`run` without either: lego-lamp)"))]
     pub preset: Option<String>,
     /// Optimiser.
     #[arg(long, value_name = "METHOD", value_parser = named::<Method>(), default_value = "exact")]
@@ -49,29 +55,23 @@ pub struct SearchFlags {
     /// Random seed; the same seed and inputs give byte-identical layer and shadow images.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Stop after this many seconds, keeping the best design so far; the design's images are
-    /// made within the limit too.
+    /// Stop after this many seconds, keeping the best design so far, its images made within it.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
-    /// How the target's values decode to linear light: srgb, or a number G (value^G; 1: as
-    /// linear light) (docs/colour-management.md).
+    /// How the target decodes to linear light: srgb, or G: value^G (docs/colour-management.md).
     #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb",
         allow_negative_numbers = true)]
     pub gamma: Transfer,
-    /// The space the error is minimised in. Default srgb; linear with --method paper, which
-    /// takes no other (docs/colour-management.md#error-spaces).
+    /// The space of the minimised error [default: srgb; --method paper: linear, its only one]
     #[arg(long, value_parser = named::<ErrorSpace>())]
     pub error_space: Option<ErrorSpace>,
-    /// Snap the scene's layer heights to LEGO plates (3.2 mm) before optimising, as the LEGO
-    /// body holds them (`export --lego` needs it; `run --lego` exports for the body too).
+    /// Snap layer heights to LEGO plates (3.2 mm) first, for the body (docs/fabrication.md#lego).
     #[arg(long)]
     pub lego: bool,
-    /// The lights: the scene's light_model (emitter area, profile, falloff; the lego-lamp
-    /// presets have one) or ideal points, for comparison.
+    /// The lights: the scene's light_model, or ideal points for comparison (docs/lights.md).
     #[arg(long, value_parser = named::<LightsChoice>(), default_value = "model")]
     pub lights: LightsChoice,
-    /// Multiply the target by the light model's vignette map (the brightest image over its
-    /// maximum), so the corners the lights cannot reach are not fought.
+    /// Multiply the target by the light model's vignette map, so unlit corners are not fought.
     #[arg(long)]
     pub flatten: bool,
 }
@@ -111,19 +111,28 @@ impl SearchFlags {
     }
 }
 
-/// The export's flags (`export`, `run`): build, frame and tabs, sheets, bed, LEDs, halftone.
+/// The design a command reads and the folder it writes (`postprocess`, `export`: each words
+/// `-o` its own way, `mut_arg`).
+#[derive(Args, Debug)]
+pub struct DesignFolders {
+    /// A design folder or its design.json.
+    #[arg(long, value_name = "D.json")]
+    pub design: PathBuf,
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+}
+
+/// The export's flags (`export`, `run`): build, frame and tabs, sheets, bed, halftone, and the
+/// LED panel's (wiring, current cap, white balance, cycle).
 #[derive(Args, Debug)]
 pub struct ExportFlags {
-    /// Printed thickness of each layer in mm: the design's build fixes it (another value is
-    /// refused); 1.2 for a design without one (docs/fabrication.md#the-export-command).
+    /// Layer thickness in mm: the design's build fixes it, 1.2 without one (docs/fabrication.md).
     #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     thickness: Option<f64>,
-    /// Growth of every blocker square per side in mm (0 < g < half a cell), so diagonal
-    /// neighbours overlap; follows the build like --thickness, 0.2 without one.
+    /// Blocker growth per side in mm (< half a cell); follows the build like --thickness, 0.2 else.
     #[arg(long, value_name = "MM", allow_negative_numbers = true)]
     growth: Option<f64>,
-    /// Least width in mm of the solid frame around the largest layer's cells (more than
-    /// --growth); every frame is solid out to the LEGO body's wall.
+    /// Least width in mm of the solid frame around the largest layer's cells (more than --growth).
     #[arg(long, value_name = "MM", default_value_t = 6.0)]
     frame_width: f64,
     /// Width of each of the four tabs that hold a layer in the LEGO body, in studs (8 mm each).
@@ -138,19 +147,29 @@ pub struct ExportFlags {
     /// Mirror the sheets left-right (for film printed with the ink facing the screen).
     #[arg(long)]
     mirror: bool,
-    /// The printer's bed, WIDTHxDEPTH in mm (default 250x210), a plate of print/ per bed
-    /// (docs/fabrication.md#the-3mf-print-project).
+    /// The printer's bed in mm, WxD (default 250x210; docs/fabrication.md#the-3mf-print-project).
     #[arg(long, value_name = "WxD", value_parser = str::parse::<Bed>)]
     bed: Option<Bed>,
-    #[command(flatten)]
-    leds: LedFlags,
-    /// Printer resolution of the halftoned gray film layers and the calibration page, in dots
-    /// per inch; every cell needs at least 8 dots a side.
+    /// The LED panel is wired serpentine (every other row backwards), not row-major (docs/leds.md).
+    #[arg(long)]
+    serpentine: bool,
+    /// The corner of LED 0 (the data input) seen from above, +y at the top: top-left, top-right,
+    /// bottom-left or bottom-right; rows run along x. Grid lights only.
+    #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
+    led_first: Corner,
+    /// The most the LEDs may draw together, in A (docs/leds.md) [default: 4 A per started 256 LEDs]
+    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    max_current: Option<f64>,
+    /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
+    #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = leds::parse_white_balance)]
+    white_balance: [f64; 3],
+    /// Seconds the sketch shows each lighting before the next.
+    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
+    cycle_seconds: f64,
+    /// Dots per inch of halftoned gray film layers, at least 8 a cell side (docs/halftone.md).
     #[arg(long, value_name = "DPI", default_value_t = halftone::DEFAULT_DPI)]
     dpi: u32,
-    /// Write STL slabs of a design's gray layers: a cell whose level (0 darkest, 255 clear) is
-    /// below LEVEL is a blocker, the rest portals; without it a gray layer in an STL export is
-    /// refused. Film designs halftone their gray layers.
+    /// Gray layers to STL: cells below LEVEL (0 darkest, 255 clear) are blockers (docs/halftone.md)
     #[arg(long, value_name = "LEVEL")]
     threshold_gray: Option<u8>,
 }
@@ -174,42 +193,19 @@ impl ExportFlags {
             page: self.page,
             mirror: self.mirror,
             leds: LedOptions {
-                wiring: if self.leds.serpentine {
+                wiring: if self.serpentine {
                     Wiring::Serpentine
                 } else {
                     Wiring::RowMajor
                 },
-                first: self.leds.led_first,
-                max_current_a: self.leds.max_current,
-                white_balance: self.leds.white_balance,
-                cycle_seconds: self.leds.cycle_seconds,
+                first: self.led_first,
+                max_current_a: self.max_current,
+                white_balance: self.white_balance,
+                cycle_seconds: self.cycle_seconds,
             },
             lego,
             bed: self.bed,
             threshold_gray: self.threshold_gray,
         }
     }
-}
-
-/// The LED panel's flags (`export`, `run`): wiring, current cap, white balance, cycle.
-#[derive(Args, Debug)]
-pub struct LedFlags {
-    /// The panel is wired serpentine (every other row backwards), as most WS2812B matrix
-    /// panels are; without it, row-major (every row from the same side). Grid lights only.
-    #[arg(long)]
-    serpentine: bool,
-    /// The corner of LED 0 (the data input), seen from above the lamp with +y at the top:
-    /// top-left, top-right, bottom-left or bottom-right; rows run along x. Grid lights only.
-    #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
-    led_first: Corner,
-    /// The most the LEDs may draw together, in A; the supply is sized from it (docs/leds.md)
-    /// [default: 4 A per started 256 LEDs]
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
-    max_current: Option<f64>,
-    /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
-    #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = leds::parse_white_balance)]
-    white_balance: [f64; 3],
-    /// Seconds the sketch shows each lighting before the next.
-    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
-    cycle_seconds: f64,
 }

@@ -14,19 +14,13 @@ mod tolerance;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
 
 /// Soft shadow art: layers of blocker/portal cells that cast a grayscale picture as a soft
 /// shadow under an array of point lights.
 #[derive(Parser, Debug)]
 #[command(name = "softshadow", version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand, Debug)]
-enum Command {
+enum Cli {
     /// Print a preset scene, or check and print a scene file with its defaults filled in.
     Scene(scene::Args),
     /// Render the shadow of a design, or of a scene and layer images.
@@ -46,24 +40,20 @@ enum Command {
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
 /// bad flags).
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
+    let result = match Cli::try_parse() {
         Err(e) => return flag_error(e),
+        Ok(Cli::Scene(a)) => scene::run(a),
+        Ok(Cli::Render(a)) => render::run(a),
+        Ok(Cli::Optimize(a)) => optimize::run(a),
+        Ok(Cli::Postprocess(a)) => postprocess::run(a),
+        Ok(Cli::Export(a)) => export::run(a),
+        Ok(Cli::Run(a)) => run::run(a),
+        Ok(Cli::Tolerance(a)) => tolerance::run(a),
     };
-    let result = match cli.command {
-        Command::Scene(a) => scene::run(a),
-        Command::Render(a) => render::run(a),
-        Command::Optimize(a) => optimize::run(a),
-        Command::Postprocess(a) => postprocess::run(a),
-        Command::Export(a) => export::run(a),
-        Command::Run(a) => run::run(a),
-        Command::Tolerance(a) => tolerance::run(a),
-    };
-    if let Err(e) = result {
-        eprintln!("softshadow: error: {}", format!("{e:#}").replace('\n', " "));
-        return ExitCode::FAILURE;
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(&format!("{e:#}"), 1),
     }
-    ExitCode::SUCCESS
 }
 
 /// Help and version go to stdout as clap writes them; a bad flag is one line on stderr.
@@ -76,10 +66,15 @@ fn flag_error(e: clap::Error) -> ExitCode {
             // Its first paragraph, so that a list of missing flags on the next lines is named.
             let line = softshadow::format::first_paragraph(&e.to_string());
             let line = line.as_deref().unwrap_or("invalid arguments");
-            eprintln!("softshadow: error: {line} (see softshadow --help)");
-            return ExitCode::from(2);
+            return fail(&format!("{line} (see softshadow --help)"), 2);
         }
     };
     let _ = e.print();
+    ExitCode::from(code)
+}
+
+/// The one way a command fails: `message` as one line on stderr, exit status `code`.
+fn fail(message: &str, code: u8) -> ExitCode {
+    eprintln!("softshadow: error: {}", message.replace('\n', " "));
     ExitCode::from(code)
 }

@@ -4,21 +4,17 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
-use clap::Args as ClapArgs;
-
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
 use softshadow::pipeline::ProblemFiles;
 
-use super::common::{commit, named, prepared, progress, show_step, warn};
+use super::common::{named, prepared, progress, show_step, warn};
 use super::flags::SearchFlags;
 
-#[derive(ClapArgs, Debug)]
+#[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("setup").required(true).args(["scene", "preset"])))]
 pub struct Args {
-    /// Target picture (any common format; gray or colour, any size). A scene with light
-    /// groups takes one per lighting, in lighting order (repeat the flag); a coloured lighting
-    /// takes a colour picture (sRGB).
+    /// Target picture, any common format (docs/format.md#target-pictures); a scene with light
+    /// groups takes one per lighting, in lighting order (repeat the flag; docs/colour.md).
     #[arg(long, value_name = "T.png", required = true)]
     target: Vec<PathBuf>,
     /// Output design folder.
@@ -58,7 +54,7 @@ pub struct Args {
     patience: usize,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let mut request = args.search.request(args.target, args.output);
     request.files = ProblemFiles {
         importance: args.importance,
@@ -85,7 +81,7 @@ pub fn run(args: Args) -> Result<()> {
             bar.suspend(|| warn(Some(w.to_string())))
         });
     bar.finish_and_clear();
-    commit(&files, &request.output)?;
+    files.commit(&request.output)?;
     for line in summary.lines() {
         eprintln!("{}: {line}", request.output.display());
     }

@@ -3,14 +3,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
-use clap::Args as ClapArgs;
-
+use softshadow::atomic::write_file;
 use softshadow::pipeline::{LightsChoice, Model, RenderFiles, RenderRequest};
 
-use super::common::{commit, named, prepared, write_out};
+use super::common::{named, prepared};
 
-#[derive(ClapArgs, Debug)]
+#[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["design", "scene"])))]
 pub struct Args {
     /// A design folder or its design.json.
@@ -28,24 +26,21 @@ pub struct Args {
     /// Which image to render.
     #[arg(long, value_parser = named::<Model>(), default_value = "physical")]
     model: Model,
-    /// Also write DIR/NN.png: the physical image with the layers engaged one by one from the
-    /// lights down (Fig. 12 of the paper).
+    /// Also write DIR/NN.png: the physical image, layers engaged one by one from the lights down.
     #[arg(long, value_name = "DIR")]
     cumulative: Option<PathBuf>,
-    /// Render what the exported sheets print (a design on film), gray layers halftoned at DPI,
-    /// with its figures (docs/halftone.md#the-render-of-what-is-printed).
+    /// Render what the sheets print, at DPI (docs/halftone.md#the-render-of-what-is-printed).
     #[arg(long, value_name = "DPI", requires = "design", conflicts_with_all = ["model", "cumulative"])]
     halftone: Option<u32>,
     /// Sub-pixels per pixel side of the --halftone render (beams per pixel = this squared).
     #[arg(long, value_name = "N", default_value_t = 1, requires = "halftone")]
     subpixels: usize,
-    /// The lights: the scene's light_model, or ideal points (to compare a design's shadow
-    /// under both).
+    /// The lights: the scene's light_model, or ideal points for comparison (docs/lights.md).
     #[arg(long, value_parser = named::<LightsChoice>(), default_value = "model")]
     lights: LightsChoice,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let request = RenderRequest {
         files: RenderFiles {
             design: args.design,
@@ -62,10 +57,10 @@ pub fn run(args: Args) -> Result<()> {
     let out = request.render(&input)?;
     // The folder first: when it cannot be written the images are left as they were.
     if let Some((dir, files)) = &out.cumulative {
-        commit(files, dir)?;
+        files.commit(dir)?;
     }
     for image in &out.images {
-        write_out(&image.path, &image.bytes)?;
+        write_file(&image.path, &image.bytes)?;
         print!("{}", image.text);
     }
     Ok(())

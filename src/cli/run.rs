@@ -1,25 +1,19 @@
 //! `softshadow run`: flags → a [`RunRequest`] (optimize, post-process, export, report; plain or
-//! with light groups) with one progress display → every stage's files under one folder,
-//! written in a single atomic commit.
-//!
-//! Layout: `DIR/optimize/` (the optimised design), `DIR/postprocess/` (the fabrication-ready
-//! design and `postprocess.json`), `DIR/export/` (STL, sheets, glTF, LEGO plan) and
-//! `DIR/report.html`.
+//! with light groups) with one progress display → every stage's files under one folder (laid
+//! out as docs/report.md says), written in a single atomic commit.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
-use clap::Args as ClapArgs;
 use indicatif::ProgressBar;
 
 use softshadow::pipeline::{Progress, RunRequest};
 
-use super::common::{commit, prepared, progress, say, show_step, warn};
+use super::common::{prepared, progress, say, show_step, warn};
 use super::flags::{ExportFlags, SearchFlags};
 
 // Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
-#[derive(ClapArgs, Debug)]
+#[derive(clap::Args, Debug)]
 #[command(mut_arg("time_limit", |a| a.help("Seconds the whole run may take, post-processing \
     included (without it: none, but 40 s for the optimiser with the default lego-lamp preset)")))]
 pub struct Args {
@@ -27,8 +21,7 @@ pub struct Args {
     #[arg(value_name = "TARGET")]
     target: Option<PathBuf>,
     /// A target picture per lighting of a scene with light groups, in lighting order (repeat
-    /// the flag; a coloured lighting takes a colour picture). For a plain scene, the same as
-    /// TARGET.
+    /// the flag; docs/colour.md). For a plain scene, the same as TARGET.
     #[arg(long = "target", value_name = "T.png")]
     targets: Vec<PathBuf>,
     /// Output folder.
@@ -47,7 +40,7 @@ fn stage(bar: &ProgressBar, n: usize, what: &str) {
     bar.tick();
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let search = &args.search;
     // TARGET and --target name the targets alike, in order.
@@ -70,7 +63,7 @@ pub fn run(args: Args) -> Result<()> {
     })?;
     super::export::print(done.exported());
     stage(&bar, 4, "writing");
-    let committed = commit(done.files(), &request.optimize.output);
+    let committed = done.files().commit(&request.optimize.output);
     bar.finish_and_clear();
     committed?;
     let seconds = start.elapsed().as_secs_f64();

@@ -4,15 +4,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
-use clap::Args as ClapArgs;
-
+use softshadow::atomic::write_file;
 use softshadow::pipeline::ToleranceRequest;
 use softshadow::tolerance::ToleranceOptions;
 
-use super::common::{prepared, say, write_out};
+use super::common::{prepared, say};
 
-#[derive(ClapArgs, Debug)]
+#[derive(clap::Args, Debug)]
 pub struct Args {
     /// A design folder or its design.json (it must have a target, or one per lighting).
     #[arg(long, value_name = "D.json")]
@@ -28,7 +26,7 @@ pub struct Args {
     panel_mm: f64,
 }
 
-pub fn run(args: Args) -> Result<()> {
+pub fn run(args: Args) -> anyhow::Result<()> {
     let request = ToleranceRequest {
         design: args.design,
         output: args.output,
@@ -40,7 +38,7 @@ pub fn run(args: Args) -> Result<()> {
     let design = prepared(request.prepare())?;
     let (json, table) = request.run(&design);
     if let Some(p) = &request.output {
-        write_out(p, &json)?;
+        write_file(p, &json)?;
     }
     say(table.trim_end());
     Ok(())

@@ -541,3 +541,85 @@ fn inconsistent_design_is_refused() {
     let _ = FileSet::new();
     let _ = read_design;
 }
+
+/// Every command's flags, `FLAG=DEFAULT` where `--help` shows a default, as it named them before
+/// its texts were shortened; each must stay named, with its default, in an entry of its own.
+const FLAGS: &[(&str, &str)] = &[
+    ("scene", "--preset, --check"),
+    (
+        "render",
+        "--design, --scene, --layer, --output, --model=physical, --cumulative, --halftone, \
+         --subpixels=1, --lights=model",
+    ),
+    (
+        "optimize",
+        "--target, --output, --scene, --preset, --method=exact, --effort=default, \
+         --layers=binary, --seed=1, --time-limit, --gamma=srgb, --error-space, --lego, \
+         --lights=model, --flatten, --importance, --importance-max=8, --edges, --fixed-layer, \
+         --init-layer, --accept=physical, --sigma=1, --weighting=merit, --top-down-only, \
+         --patience=1",
+    ),
+    (
+        "postprocess",
+        "--design, --output, --frame-width=2, --epsilon=0.000000001, --polish=4, --time-limit",
+    ),
+    ("export", "--design, --output, --lego, --film-curve"),
+    (
+        "run",
+        "--target, --output=softshadow-out, --scene, --preset, --method=exact, \
+         --effort=default, --layers=binary, --seed=1, --time-limit, --gamma=srgb, \
+         --error-space, --lego, --lights=model, --flatten",
+    ),
+    (
+        "tolerance",
+        "--design, --output, --layer-mm=0.5, --panel-mm=1",
+    ),
+];
+
+/// The export's flags, which `export` and `run` both take.
+const EXPORT_FLAGS: &str = "--thickness, --growth, --frame-width=6, --tab-size=2, \
+    --clearance=0.15, --page=a4, --mirror, --bed, --serpentine, --led-first=top-left, \
+    --max-current=4 A per started 256 LEDs, --white-balance=1,1,1, --cycle-seconds=5, \
+    --dpi=600, --threshold-gray";
+
+#[test]
+fn help_names_every_flag_with_its_default() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (command, own) in FLAGS {
+        let help = ok(&run_in(tmp.path(), &[command, "--help"]));
+        // One entry per flag: the lines from its name to the next flag's.
+        let mut entries: Vec<String> = Vec::new();
+        for line in help.lines() {
+            let t = line.trim_start();
+            if t.starts_with("--") || t.starts_with("-o, ") || t.starts_with("-h, ") {
+                entries.push(String::new());
+            }
+            if let Some(e) = entries.last_mut() {
+                e.push_str(line);
+                e.push('\n');
+            }
+        }
+        let export = matches!(*command, "export" | "run").then_some(EXPORT_FLAGS);
+        let flags: Vec<&str> = [*own]
+            .into_iter()
+            .chain(export)
+            .flat_map(|l| l.split(", "))
+            .collect();
+        // Every flag is listed, and nothing else but --help.
+        assert_eq!(entries.len(), flags.len() + 1, "{command} --help:\n{help}");
+        for flag in flags {
+            let (name, default) = match flag.split_once('=') {
+                Some((name, default)) => (name, Some(default)),
+                None => (flag, None),
+            };
+            let entry = entries
+                .iter()
+                .find(|e| e.split_whitespace().find(|w| w.starts_with("--")) == Some(name))
+                .unwrap_or_else(|| panic!("{command} --help does not name {name}:\n{help}"));
+            let shown = entry
+                .split_once("[default: ")
+                .map(|(_, rest)| rest.split(']').next().unwrap());
+            assert_eq!(shown, default, "{command} {name}:\n{entry}");
+        }
+    }
+}

@@ -186,7 +186,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
         }
         write_file(std::path::Path::new(out), &encode_gray_png(w, h, &pix))
-            .map_err(|e| format!("{out}: {e}"))?;
+            .map_err(|e| e.to_string())?;
     }
     Ok(())
 }

@@ -125,9 +125,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ("Technic beam 1 × 8 (sample)".into(), 4),
     ];
     files.add("report.html", report::html(&input).into_bytes());
-    files
-        .commit(&out)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    files.commit(&out).map_err(|e| e.to_string())?;
     if let Some(m) = input.metrics {
         println!(
             "{}: PSNR {:.2} dB, SSIM {:.3}, {iterations} flips in {seconds:.2} s",

@@ -151,7 +151,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             };
             d.to_files(&Renderer::new(&scene))
                 .commit(Path::new(pos[0]))
-                .map_err(|e| format!("{}: {e}", pos[0]))
+                .map_err(|e| e.to_string())
         }
         "sheets" => {
             need(2)?;
@@ -187,9 +187,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 files.files.len(),
                 t.elapsed().as_secs_f64()
             );
-            files
-                .commit(Path::new(pos[1]))
-                .map_err(|e| format!("{}: {e}", pos[1]))
+            files.commit(Path::new(pos[1])).map_err(|e| e.to_string())
         }
         "glb" => {
             need(2)?;
@@ -203,7 +201,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 bytes.len(),
                 t.elapsed().as_secs_f64()
             );
-            write_file(Path::new(pos[1]), &bytes).map_err(|e| format!("{}: {e}", pos[1]))
+            write_file(Path::new(pos[1]), &bytes).map_err(|e| e.to_string())
         }
         "check" => {
             need(4)?;
