@@ -30,9 +30,7 @@ pub struct Args {
 /// The warning (stderr) and summary lines (stdout) of an export.
 pub fn print(exported: &Exported) {
     warn(exported.summary.floating_warning());
-    for line in exported.summary.lines() {
-        say(&line);
-    }
+    say(&exported.summary.lines().join("\n"));
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {

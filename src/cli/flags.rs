@@ -27,10 +27,8 @@ use super::common::named;
 
 /// `--preset`'s help: `what`, then the library's presets by name, so the list cannot go stale.
 pub fn presets_help(what: &str) -> String {
-    format!(
-        "{what}: {} (docs/format.md#presets)",
-        PRESET_NAMES.join(", ")
-    )
+    let names = PRESET_NAMES.join(", ");
+    format!("{what}: {names} (docs/format.md#presets)")
 }
 
 /// The scene and the optimiser's flags (`run` words `--time-limit` its own way: `mut_arg`
@@ -62,7 +60,7 @@ pub struct SearchFlags {
     #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb",
         allow_negative_numbers = true)]
     pub gamma: Transfer,
-    /// The space of the minimised error [default: srgb; --method paper: linear, its only one]
+    /// The space of the minimised error [default: srgb; --method paper takes only linear]
     #[arg(long, value_parser = named::<ErrorSpace>())]
     pub error_space: Option<ErrorSpace>,
     /// Snap layer heights to LEGO plates (3.2 mm) first, for the body (docs/fabrication.md#lego).
@@ -94,7 +92,6 @@ impl SearchFlags {
             method: self.method,
             layers: self.layers,
             exact: ExactOptions::of(self.effort),
-            gamma: self.gamma,
             ..OptimizeOptions::default()
         };
         OptimizeRequest::new(files, targets, output, options, self.error_space)

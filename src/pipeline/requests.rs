@@ -265,7 +265,9 @@ pub enum Prepared {
 
 impl OptimizeRequest {
     /// The request for these inputs and options, with `error_space` as given (`--error-space`;
-    /// `None`: the method's [`default_error_space`]) set in the options too, so the two agree.
+    /// `None`: the method's [`default_error_space`]) set in the options too, and the options'
+    /// `gamma` the target's decode (`files.gamma`, which the provenance records), so each pair
+    /// agrees.
     pub fn new(
         files: ProblemFiles,
         targets: Vec<PathBuf>,
@@ -275,6 +277,7 @@ impl OptimizeRequest {
     ) -> OptimizeRequest {
         let options = OptimizeOptions {
             error_space: error_space.unwrap_or(default_error_space(options.method)),
+            gamma: files.gamma,
             ..options
         };
         OptimizeRequest {

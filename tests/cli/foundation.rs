@@ -542,8 +542,10 @@ fn inconsistent_design_is_refused() {
     let _ = read_design;
 }
 
-/// Every command's flags, `FLAG=DEFAULT` where `--help` shows a default, as it named them before
-/// its texts were shortened; each must stay named, with its default, in an entry of its own.
+/// Every command's flags, `FLAG=DEFAULT` where `--help` shows a default (`[default: …]`, clap's
+/// or the help's own words for one the library works out), as it named them before its texts
+/// were shortened (`--error-space` then said its default without the brackets); each must stay
+/// named, with its default, in an entry of its own.
 const FLAGS: &[(&str, &str)] = &[
     ("scene", "--preset, --check"),
     (
@@ -554,8 +556,9 @@ const FLAGS: &[(&str, &str)] = &[
     (
         "optimize",
         "--target, --output, --scene, --preset, --method=exact, --effort=default, \
-         --layers=binary, --seed=1, --time-limit, --gamma=srgb, --error-space, --lego, \
-         --lights=model, --flatten, --importance, --importance-max=8, --edges, --fixed-layer, \
+         --layers=binary, --seed=1, --time-limit, --gamma=srgb, \
+         --error-space=srgb; --method paper takes only linear, --lego, --lights=model, \
+         --flatten, --importance, --importance-max=8, --edges, --fixed-layer, \
          --init-layer, --accept=physical, --sigma=1, --weighting=merit, --top-down-only, \
          --patience=1",
     ),
@@ -568,7 +571,8 @@ const FLAGS: &[(&str, &str)] = &[
         "run",
         "--target, --output=softshadow-out, --scene, --preset, --method=exact, \
          --effort=default, --layers=binary, --seed=1, --time-limit, --gamma=srgb, \
-         --error-space, --lego, --lights=model, --flatten",
+         --error-space=srgb; --method paper takes only linear, --lego, --lights=model, \
+         --flatten",
     ),
     (
         "tolerance",

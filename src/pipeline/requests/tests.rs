@@ -22,6 +22,34 @@ fn error_space_follows_the_method() {
 }
 
 #[test]
+fn new_keeps_the_options_in_step_with_the_inputs() {
+    let files = ProblemFiles {
+        gamma: Transfer::Gamma(1.0),
+        ..ProblemFiles::default()
+    };
+    let paper = OptimizeOptions {
+        method: Method::Paper,
+        ..OptimizeOptions::default()
+    };
+    let r = OptimizeRequest::new(files.clone(), Vec::new(), "out".into(), paper, None);
+    assert_eq!(r.options.gamma, Transfer::Gamma(1.0));
+    assert_eq!(r.options.error_space, ErrorSpace::Linear);
+    assert_eq!(r.error_space, None);
+    let given = Some(ErrorSpace::Lstar);
+    let r = OptimizeRequest::new(
+        files,
+        Vec::new(),
+        "out".into(),
+        OptimizeOptions::default(),
+        given,
+    );
+    assert_eq!(
+        (r.options.error_space, r.error_space),
+        (ErrorSpace::Lstar, given)
+    );
+}
+
+#[test]
 fn groups_refuse_the_single_image_flags_in_order() {
     let r = request();
     assert_eq!(r.refused_with_groups(), None);
