@@ -48,6 +48,24 @@ fn err(kind: io::ErrorKind, msg: impl Into<String>) -> io::Error {
     io::Error::new(kind, msg.into())
 }
 
+/// A [`FileSet::commit`] or [`write_file`] that failed: the folder or file it was for, and why
+/// (`DIR: cannot write: …`), so that every caller's message names it without wrapping it.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot write: {error}", path.display())]
+pub struct WriteError {
+    pub path: PathBuf,
+    pub error: io::Error,
+}
+
+impl WriteError {
+    fn at(path: &Path) -> impl FnOnce(io::Error) -> WriteError + '_ {
+        move |error| WriteError {
+            path: path.to_path_buf(),
+            error,
+        }
+    }
+}
+
 /// Files to write, by path relative to the destination folder.
 #[derive(Debug, Default, Clone)]
 pub struct FileSet {
@@ -242,7 +260,11 @@ impl FileSet {
     /// Make `dir` hold exactly these files (plus the [`MARKER`]), all or nothing: the folder is
     /// staged beside `dir` and swapped in whole, so a failure or kill at any point leaves the old
     /// folder (or none) or the new one, never a mix. See [`check_out_dir`] for what is refused.
-    pub fn commit(&self, dir: &Path) -> io::Result<()> {
+    pub fn commit(&self, dir: &Path) -> Result<(), WriteError> {
+        self.commit_io(dir).map_err(WriteError::at(dir))
+    }
+
+    fn commit_io(&self, dir: &Path) -> io::Result<()> {
         let out = check_out_dir(dir)?;
         out.clean_stale();
         let pid = std::process::id();
@@ -406,7 +428,11 @@ fn exchange(_: &Path, _: &Path) -> io::Result<bool> {
 /// planted at a predictable name is never followed and two writers in one process never share
 /// one; removed if anything fails. Its mode is asked as 0666 (less the umask), like a file
 /// `fs::write` creates, not tempfile's private 0600, so an output reads like any other file.
-pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_file_io(path, bytes).map_err(WriteError::at(path))
+}
+
+fn write_file_io(path: &Path, bytes: &[u8]) -> io::Result<()> {
     use std::os::unix::fs::PermissionsExt;
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -443,130 +469,4 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn set(files: &[(&str, &str)]) -> FileSet {
-        let mut s = FileSet::new();
-        for (p, b) in files {
-            s.add(*p, b.as_bytes().to_vec());
-        }
-        s
-    }
-
-    #[test]
-    fn commit_writes_all_files() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("out");
-        set(&[("a.txt", "a"), ("sub/b.txt", "b")])
-            .commit(&dir)
-            .unwrap();
-        assert_eq!(fs::read(dir.join("sub/b.txt")).unwrap(), b"b");
-        assert!(dir.join(MARKER).is_file());
-        assert_eq!(
-            fs::read_dir(tmp.path()).unwrap().count(),
-            1,
-            "no staging folder left"
-        );
-    }
-
-    #[test]
-    fn commit_into_missing_parent_fails_cleanly() {
-        let tmp = tempfile::tempdir().unwrap();
-        assert!(
-            set(&[("a.txt", "a")])
-                .commit(&tmp.path().join("no/such/out"))
-                .is_err()
-        );
-        assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 0);
-    }
-
-    #[test]
-    fn recommit_leaves_no_stale_file_on_either_path() {
-        for forced in [false, true] {
-            let tmp = tempfile::tempdir().unwrap();
-            let dir = tmp.path().join("out");
-            set(&[("a.txt", "1"), ("sub/old.txt", "1")])
-                .commit(&dir)
-                .unwrap();
-            let second = set(&[("a.txt", "2")]);
-            let out = check_out_dir(&dir).unwrap();
-            let staging = out.sibling("staging", 7);
-            second.stage(&staging).unwrap();
-            swap(&out, &staging, &out.path(), 7, !forced).unwrap();
-            assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"2");
-            assert!(
-                !dir.join("sub").exists(),
-                "stale folder of the first commit"
-            );
-            assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
-        }
-    }
-
-    #[test]
-    fn foreign_folders_are_refused_and_untouched() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("mine");
-        fs::create_dir(&dir).unwrap();
-        fs::write(dir.join("photo.jpg"), b"x").unwrap();
-        let e = set(&[("a.txt", "a")]).commit(&dir).unwrap_err();
-        assert!(e.to_string().contains(MARKER), "{e}");
-        assert_eq!(fs::read(dir.join("photo.jpg")).unwrap(), b"x");
-        // An empty folder is fine.
-        let empty = tmp.path().join("empty");
-        fs::create_dir(&empty).unwrap();
-        set(&[("a.txt", "a")]).commit(&empty).unwrap();
-        // A symbolic link, dangling or not, is refused.
-        std::os::unix::fs::symlink(tmp.path().join("nowhere"), tmp.path().join("link")).unwrap();
-        let e = set(&[("a.txt", "a")])
-            .commit(&tmp.path().join("link"))
-            .unwrap_err();
-        assert!(e.to_string().contains("symbolic link"), "{e}");
-    }
-
-    #[test]
-    fn write_file_removes_temporary_files_of_dead_processes() {
-        let tmp = tempfile::tempdir().unwrap();
-        // Both the old name and tempfile's `PID-random` one are cleaned.
-        let stale = tmp.path().join(".o.png.tmp-4999999");
-        let stale2 = tmp.path().join(".o.png.tmp-4999999-Ab3dE9");
-        fs::write(&stale, b"half").unwrap();
-        fs::write(&stale2, b"half").unwrap();
-        write_file(&tmp.path().join("o.png"), b"png").unwrap();
-        assert!(!stale.exists() && !stale2.exists());
-        assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
-        assert_eq!(fs::read(tmp.path().join("o.png")).unwrap(), b"png");
-    }
-
-    #[test]
-    fn write_file_gives_the_mode_of_an_ordinary_file() {
-        use std::os::unix::fs::PermissionsExt;
-        let tmp = tempfile::tempdir().unwrap();
-        let (ours, plain) = (tmp.path().join("a"), tmp.path().join("b"));
-        write_file(&ours, b"x").unwrap();
-        fs::write(&plain, b"x").unwrap();
-        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
-        assert_eq!(mode(&ours), mode(&plain));
-    }
-
-    #[test]
-    fn stale_staging_of_dead_processes_is_cleaned_and_old_folders_restored() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("out");
-        set(&[("a.txt", "1")]).commit(&dir).unwrap();
-        // A pid above the kernel's pid_max (4 194 304) is never alive.
-        let dead = 4_999_999;
-        let out = check_out_dir(&dir).unwrap();
-        fs::create_dir(out.sibling("staging", dead)).unwrap();
-        fs::write(out.sibling("staging", dead).join("x"), b"x").unwrap();
-        set(&[("a.txt", "2")]).commit(&dir).unwrap();
-        assert_eq!(fs::read_dir(tmp.path()).unwrap().count(), 1);
-        // A dead process's set-aside old folder with nothing in its place comes back.
-        fs::rename(&dir, out.sibling("old", dead)).unwrap();
-        let other = tmp.path().join("other");
-        set(&[("b.txt", "b")]).commit(&other).unwrap();
-        assert!(!dir.exists(), "only commits to the same folder restore it");
-        check_out_dir(&dir).unwrap().clean_stale();
-        assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"2");
-    }
-}
+mod tests;
