@@ -373,54 +373,27 @@ mod tests {
     #[test]
     fn each_rule_is_refused_naming_its_field() {
         // small: cells of 9.375 mm (half 4.6875), layers at 100, 200, 300 mm, lights at 1200.
-        for (build, field, rule) in [
-            (
-                r#"{"printed": {"thickness": 1.2, "growth": -0.1}}"#,
-                "build.printed.growth",
-                "at least 0",
-            ),
-            (
-                r#"{"printed": {"thickness": 1.2, "growth": 4.6875}}"#,
-                "build.printed.growth",
-                "half the smallest cell",
-            ),
-            (
-                r#"{"printed": {"thickness": 0, "growth": 0.2}}"#,
-                "build.printed.thickness",
-                "positive",
-            ),
-            (
-                r#"{"printed": {"thickness": -1, "growth": 0.2}}"#,
-                "build.printed.thickness",
-                "positive",
-            ),
-            (
-                r#"{"printed": {"thickness": 100, "growth": 0.2}}"#,
-                "build.printed.thickness",
-                "thicker than the gap",
-            ),
-            (
-                r#"{"film": {"thickness": 0, "blocker_transmittance": 0.05}}"#,
-                "build.film.thickness",
-                "positive",
-            ),
-            (
-                r#"{"film": {"thickness": 100, "blocker_transmittance": 0.05}}"#,
-                "build.film.thickness",
-                "thicker than the gap",
-            ),
-            (
-                r#"{"film": {"thickness": 0.1, "blocker_transmittance": 1}}"#,
-                "build.film.blocker_transmittance",
-                "less than 1",
-            ),
-            (
-                r#"{"film": {"thickness": 0.1, "blocker_transmittance": -0.01}}"#,
-                "build.film.blocker_transmittance",
-                "at least 0",
-            ),
+        // Printed: (thickness, growth, the field refused, the rule its message names).
+        for (t, g, field, rule) in [
+            (1.2, -0.1, "growth", "at least 0"),
+            (1.2, 4.6875, "growth", "half the smallest cell"),
+            (0.0, 0.2, "thickness", "positive"),
+            (-1.0, 0.2, "thickness", "positive"),
+            (100.0, 0.2, "thickness", "thicker than the gap"),
         ] {
-            refused(build, field, rule);
+            let build = format!(r#"{{"printed": {{"thickness": {t}, "growth": {g}}}}}"#);
+            refused(&build, &format!("build.printed.{field}"), rule);
+        }
+        // Film: (thickness, blocker transmittance, the field refused, its rule).
+        for (t, tau, field, rule) in [
+            (0.0, 0.05, "thickness", "positive"),
+            (100.0, 0.05, "thickness", "thicker than the gap"),
+            (0.1, 1.0, "blocker_transmittance", "less than 1"),
+            (0.1, -0.01, "blocker_transmittance", "at least 0"),
+        ] {
+            let build =
+                format!(r#"{{"film": {{"thickness": {t}, "blocker_transmittance": {tau}}}}}"#);
+            refused(&build, &format!("build.film.{field}"), rule);
         }
     }
 
