@@ -69,6 +69,20 @@ struct GridLayer {
     mrow_list: Vec<u32>,
 }
 
+impl GridLayer {
+    /// Cell (c, r)'s entries (`ct_start[c]..ct_start[c + 1]`) and its `(j, b, sub-slab mask)`
+    /// rows, or `None` when no ray meets column c: the lookup both hot ΔE paths start with,
+    /// written once. Always inlined, so those paths compile as they did with it written out.
+    #[inline(always)]
+    fn cell(&self, c: usize, r: usize) -> Option<(std::ops::Range<usize>, &[(u32, u32, u32)])> {
+        let ents = self.ct_start[c]..self.ct_start[c + 1];
+        if ents.is_empty() {
+            return None;
+        }
+        Some((ents, &self.rt[self.rt_start[r]..self.rt_start[r + 1]]))
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Grid {
     layers: Vec<GridLayer>,
@@ -1092,16 +1106,14 @@ impl Engine {
         blocker: bool,
         out: &mut Vec<(u32, f64)>,
     ) {
+        let lt = &g.layers[k];
+        let Some((ents, rts)) = lt.cell(c, r) else {
+            return;
+        };
         let t = &self.t;
         let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
-        let lt = &g.layers[k];
-        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
-        if ents.is_empty() {
-            return;
-        }
         let n_e = ents.len();
         let is = &lt.ct_i[ents.clone()];
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
         let rows1 = layer.rows + 1;
@@ -1303,12 +1315,10 @@ impl Engine {
         let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
         let single = t.model.single_cell();
         let lt = &g.layers[k];
-        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
-        if ents.is_empty() {
+        let Some((ents, rts)) = lt.cell(c, r) else {
             return;
-        }
+        };
         let n_e = ents.len();
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
         let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
         let tau = t.model.tau;
         let slots = if tau > 0.0 { self.layers.len() } else { 1 };
