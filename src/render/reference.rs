@@ -60,32 +60,42 @@ pub fn built_sampled(
     n: usize,
     cover: usize,
 ) -> Vec<f64> {
-    let (xs, ys) = scene.pixel_centers();
-    let lights = ray_lights(scene, n, cover);
     let (tau, thickness, growth) = match scene.build {
         None => (0.0, 0.0, 0.0),
         Some(Build::Film(f)) => (f.blocker_transmittance, 0.0, 0.0),
         Some(Build::Printed(p)) => (0.0, p.thickness, p.growth),
     };
-    // Rows in parallel (each pixel is still traced alone, light by light).
+    per_ray(scene, &ray_lights(scene, n, cover), |mut t, [px, py], l| {
+        for k in 0..layers.len() {
+            let blocked = if thickness == 0.0 {
+                !ray_open(scene, layers, k, px, py, l)
+            } else {
+                slab_blocked(scene, layers, k, [px, py], l, thickness, growth, slab)
+            };
+            if blocked {
+                t *= tau;
+            }
+        }
+        t
+    })
+}
+
+/// Light per pixel, the sum over `lights` (each ray's light and sample weight) of
+/// `through(radiometry × sample weight, pixel, light)`: what is left of the ray past the
+/// layers. Rows in parallel; each pixel is still traced alone, light by light.
+fn per_ray(
+    scene: &Scene,
+    lights: &[([f64; 3], f64)],
+    through: impl Fn(f64, [f64; 2], &[f64; 3]) -> f64 + Sync,
+) -> Vec<f64> {
+    let (xs, ys) = scene.pixel_centers();
+    let through = &through;
     ys.par_iter()
         .flat_map_iter(|&py| {
-            let lights = &lights;
             xs.iter().map(move |&px| {
                 let mut v = 0.0;
                 for (l, sw) in lights {
-                    let mut t = radiometry(scene, [px, py], l) * sw;
-                    for k in 0..layers.len() {
-                        let blocked = if thickness == 0.0 {
-                            !ray_open(scene, layers, k, px, py, l)
-                        } else {
-                            slab_blocked(scene, layers, k, [px, py], l, thickness, growth, slab)
-                        };
-                        if blocked {
-                            t *= tau;
-                        }
-                    }
-                    v += t;
+                    v += through(radiometry(scene, [px, py], l) * sw, [px, py], l);
                 }
                 v
             })
@@ -330,9 +340,7 @@ fn ray_open(scene: &Scene, layers: &[LayerGrid], k: usize, px: f64, py: f64, l: 
 /// rays are the emitters' samples, each weighted as in [`built`] (sample weight × radiometry
 /// from the ray's own vectors). The reference for `render::gray`.
 pub fn gray(scene: &Scene, trans: &[Vec<f64>]) -> Vec<f64> {
-    let (xs, ys) = scene.pixel_centers();
     let n = scene.light_model.map_or(1, |m| m.per_axis());
-    let lights = ray_lights(scene, n, COVERAGE);
     let tau = match scene.build {
         None => 0.0,
         Some(Build::Film(f)) => f.blocker_transmittance,
@@ -343,25 +351,19 @@ pub fn gray(scene: &Scene, trans: &[Vec<f64>]) -> Vec<f64> {
     } else {
         tau
     };
-    ys.par_iter()
-        .flat_map_iter(|&py| {
-            let lights = &lights;
-            xs.iter().map(move |&px| {
-                let mut v = 0.0;
-                for (l, sw) in lights {
-                    let mut t = radiometry(scene, [px, py], l) * sw;
-                    for (k, layer) in scene.layers.iter().enumerate() {
-                        let x = crossing(px, l[0], layer.z, l[2]);
-                        let y = crossing(py, l[1], layer.z, l[2]);
-                        t *= match layer.cell_at(x, y) {
-                            Some((c, r)) => trans[k][r * layer.cells[0] + c],
-                            None => housing,
-                        };
-                    }
-                    v += t;
-                }
-                v
-            })
-        })
-        .collect()
+    per_ray(
+        scene,
+        &ray_lights(scene, n, COVERAGE),
+        |mut t, [px, py], l| {
+            for (k, layer) in scene.layers.iter().enumerate() {
+                let x = crossing(px, l[0], layer.z, l[2]);
+                let y = crossing(py, l[1], layer.z, l[2]);
+                t *= match layer.cell_at(x, y) {
+                    Some((c, r)) => trans[k][r * layer.cells[0] + c],
+                    None => housing,
+                };
+            }
+            t
+        },
+    )
 }
