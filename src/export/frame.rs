@@ -235,13 +235,7 @@ mod tests {
 
     /// Twice the signed area of a loop (positive counter-clockwise), in µm².
     fn area2(l: &LoopUm) -> i128 {
-        let n = l.len();
-        (0..n)
-            .map(|i| {
-                let (a, b) = (l[i], l[(i + 1) % n]);
-                a[0] as i128 * b[1] as i128 - b[0] as i128 * a[1] as i128
-            })
-            .sum()
+        crate::export::sheets::outline::signed_area2(l)
     }
 
     #[test]

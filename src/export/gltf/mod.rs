@@ -138,6 +138,21 @@ mod tests {
         )
     }
 
+    /// The scene's glTF parsed, once a second export has given the same bytes.
+    fn deterministic_glb(
+        d: &Design,
+        meshes: &[TriMesh],
+        shadow: &Shadow,
+    ) -> (serde_json::Value, Vec<u8>) {
+        let bytes = scene_glb(d, meshes, shadow).unwrap();
+        assert_eq!(
+            bytes,
+            scene_glb(d, meshes, shadow).unwrap(),
+            "deterministic"
+        );
+        parse(&bytes)
+    }
+
     fn floats(bin: &[u8], doc: &serde_json::Value, accessor: usize) -> Vec<f32> {
         let a = &doc["accessors"][accessor];
         let v = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
@@ -152,13 +167,7 @@ mod tests {
     #[test]
     fn the_scene_has_layers_screen_lights_and_a_texture() {
         let (d, meshes, shadow) = design();
-        let bytes = scene_glb(&d, &meshes, &shadow).unwrap();
-        assert_eq!(
-            bytes,
-            scene_glb(&d, &meshes, &shadow).unwrap(),
-            "deterministic"
-        );
-        let (doc, bin) = parse(&bytes);
+        let (doc, bin) = deterministic_glb(&d, &meshes, &shadow);
         assert_eq!(doc["extensionsUsed"][0], "KHR_lights_punctual");
         // 8×8 lights, at most 16 point lights: a 4×4 sub-grid.
         assert_eq!(
@@ -312,13 +321,7 @@ mod tests {
         ];
         let scene = Scene::new(scene).unwrap();
         let d = Design::binary(scene.clone(), plain.layers.clone(), None);
-        let bytes = scene_glb(&d, &meshes, &shadow).unwrap();
-        assert_eq!(
-            bytes,
-            scene_glb(&d, &meshes, &shadow).unwrap(),
-            "deterministic"
-        );
-        let (doc, bin) = parse(&bytes);
+        let (doc, bin) = deterministic_glb(&d, &meshes, &shadow);
         let scenes = doc["scenes"].as_array().unwrap();
         assert_eq!(scenes.len(), 3);
         assert_eq!(doc["scene"], 0, "the default scene is every light at once");

@@ -145,43 +145,12 @@ fn lighting_scenes(
     for (l, (_, png)) in shadows.iter().enumerate() {
         let mut nodes = layer_nodes.to_vec();
         let view = b.view(png, None);
-        let image = b.root.push(json::Image {
-            buffer_view: Some(view),
-            mime_type: Some(json::image::MimeType("image/png".into())),
-            name: Some(format!("shadow, lighting {l:02}")),
-            uri: None,
-            extensions: None,
-            extras: Default::default(),
-        });
-        let texture = b.root.push(json::Texture {
-            name: Some(format!("shadow, lighting {l:02}")),
-            sampler: Some(sampler),
-            source: image,
-            extensions: None,
-            extras: Default::default(),
-        });
-        let mut screen_mat = material(
-            &format!("screen, lighting {l:02}"),
-            [1.0, 1.0, 1.0, 1.0],
-            1.0,
-            true,
-        );
-        screen_mat.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
-            index: texture,
-            tex_coord: 0,
-            extensions: None,
-            extras: Default::default(),
-        });
-        let screen_mat = b.root.push(screen_mat);
-        let screen_mesh = b.mesh(
-            &format!("screen, lighting {l:02}"),
-            &screen_prim(scene),
-            screen_mat,
-        );
-        nodes.push(b.node(
-            format!("screen, lighting {l:02} (z = 0)"),
-            Some(screen_mesh),
-            [0.0; 3],
+        nodes.push(screen_node(
+            b,
+            scene,
+            view,
+            sampler,
+            &format!(", lighting {l:02}"),
         ));
         // The lighting's LEDs in their colours, and the point lights that stand in for them.
         let mut lit: Vec<(usize, [f32; 3])> = Vec::new();
@@ -229,6 +198,47 @@ fn lighting_scenes(
 
 /// The screen quad (z = 0), counter-clockwise seen from above so its front faces the lights,
 /// with image row 0 at the +y edge (glTF's v = 0).
+/// The screen at z = 0 textured with the PNG in buffer view `png`: its image and texture named
+/// `shadow{label}`, its material and mesh `screen{label}`, its node `screen{label} (z = 0)`.
+/// The default scene's screen has no label, each lighting's is `, lighting NN`.
+fn screen_node(
+    b: &mut Builder,
+    scene: &crate::scene::Scene,
+    png: json::Index<json::buffer::View>,
+    sampler: json::Index<json::texture::Sampler>,
+    label: &str,
+) -> json::Index<json::Node> {
+    let image = b.root.push(json::Image {
+        buffer_view: Some(png),
+        mime_type: Some(json::image::MimeType("image/png".into())),
+        name: Some(format!("shadow{label}")),
+        uri: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let texture = b.root.push(json::Texture {
+        name: Some(format!("shadow{label}")),
+        sampler: Some(sampler),
+        source: image,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let mut screen_mat = material(&format!("screen{label}"), [1.0; 4], 1.0, true);
+    screen_mat.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
+        index: texture,
+        tex_coord: 0,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let screen_mat = b.root.push(screen_mat);
+    let screen_mesh = b.mesh(&format!("screen{label}"), &screen_prim(scene), screen_mat);
+    b.node(
+        format!("screen{label} (z = 0)"),
+        Some(screen_mesh),
+        [0.0; 3],
+    )
+}
+
 fn screen_prim(scene: &crate::scene::Scene) -> Prim {
     let s = &scene.screen;
     let (x0, x1) = (s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0);
@@ -342,14 +352,6 @@ pub fn scene_glb_with(
     let gray: Vec<u8> = shadow.brightness().into_iter().map(srgb8).collect();
     let png = encode_gray_png(sw, sh, &gray);
     let png_view = b.view(&png, None);
-    let image = b.root.push(json::Image {
-        buffer_view: Some(png_view),
-        mime_type: Some(json::image::MimeType("image/png".into())),
-        name: Some("shadow".into()),
-        uri: None,
-        extensions: None,
-        extras: Default::default(),
-    });
     let sampler = b.root.push(json::texture::Sampler {
         mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
         min_filter: Some(Valid(json::texture::MinFilter::Linear)),
@@ -357,24 +359,7 @@ pub fn scene_glb_with(
         wrap_t: Valid(json::texture::WrappingMode::ClampToEdge),
         ..Default::default()
     });
-    let texture = b.root.push(json::Texture {
-        name: Some("shadow".into()),
-        sampler: Some(sampler),
-        source: image,
-        extensions: None,
-        extras: Default::default(),
-    });
-    let mut screen_mat = material("screen", [1.0, 1.0, 1.0, 1.0], 1.0, true);
-    screen_mat.pbr_metallic_roughness.base_color_texture = Some(json::texture::Info {
-        index: texture,
-        tex_coord: 0,
-        extensions: None,
-        extras: Default::default(),
-    });
-    let screen_mat = b.root.push(screen_mat);
-    let screen = screen_prim(scene);
-    let screen_mesh = b.mesh("screen", &screen, screen_mat);
-    nodes.push(b.node("screen (z = 0)".into(), Some(screen_mesh), [0.0; 3]));
+    nodes.push(screen_node(&mut b, scene, png_view, sampler, ""));
 
     // The light array: one emissive square per light, facing the screen.
     let lights = scene.light_positions();

@@ -106,15 +106,17 @@ fn direction(a: [u32; 2], b: [u32; 2]) -> Option<usize> {
     }
 }
 
-/// Twice the signed area of a loop in lattice units, positive for loops that run clockwise in
-/// grid coordinates (y down), i.e. counter-clockwise in installation coordinates.
+/// Twice the signed area of a loop of lattice points (a [`Loop`], or the frame's µm loops),
+/// positive for loops that run counter-clockwise with y up: here clockwise in grid coordinates
+/// (y down), i.e. counter-clockwise in installation coordinates. Exact: the shoelace sum in
+/// `i128`, which neither lattice overflows.
 #[cfg(test)]
-pub fn signed_area2(l: &Loop) -> i64 {
+pub fn signed_area2<T: Copy + Into<i128>>(l: &[[T; 2]]) -> i128 {
     let n = l.len();
     (0..n)
         .map(|i| {
             let (a, b) = (l[i], l[(i + 1) % n]);
-            a[0] as i64 * b[1] as i64 - b[0] as i64 * a[1] as i64
+            a[0].into() * b[1].into() - b[0].into() * a[1].into()
         })
         .sum()
 }
@@ -196,7 +198,7 @@ mod tests {
         let g = grid(&["###", "#.#", "###"]);
         let loops = trace(&g);
         assert_eq!(loops.len(), 2);
-        let areas: Vec<i64> = loops.iter().map(signed_area2).collect();
+        let areas: Vec<i128> = loops.iter().map(|l| signed_area2(l)).collect();
         assert_eq!(areas, vec![18, -2]);
         check_fill(&g, &loops);
     }
@@ -227,8 +229,8 @@ mod tests {
             let g = crate::testkit::arb_grid(u, [12, 12])?;
             let loops = trace(&g);
             check_fill(&g, &loops);
-            let area: i64 = loops.iter().map(signed_area2).sum();
-            assert_eq!(area, 2 * g.blocker_count() as i64);
+            let area: i128 = loops.iter().map(|l| signed_area2(l)).sum();
+            assert_eq!(area, 2 * g.blocker_count() as i128);
             Ok(())
         })
         .budget_ms(300);
