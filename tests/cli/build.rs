@@ -8,7 +8,7 @@ use serde_json::Value;
 use softshadow::scene::{Build, Film, PRESET_NAMES, Printed, Scene, preset};
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, fixtures, json, ok, run_in};
+use crate::{argv, assert_user_error, files_under, fixtures, json, ok, run_in};
 
 /// Write a design of `scene` whose layers are frame-joined combs (one piece each).
 fn make_design(dir: &Path, scene: &Scene) {
@@ -76,68 +76,37 @@ fn scene_refused(build: &str, field: &str) {
     let target = fixtures().join("horse.png");
     let out = run_in(
         tmp.path(),
-        &[
-            "optimize",
-            "--scene",
-            "s.json",
-            "--target",
-            target.to_str().unwrap(),
-            "-o",
-            "d",
-        ],
+        &argv(
+            "optimize --scene s.json --target {} -o d",
+            &[target.to_str().unwrap()],
+        ),
     );
     assert_user_error(&out, field);
     assert!(written(tmp.path(), &["s.json"]).is_empty(), "{build}");
 }
 
 #[test]
-fn growth_of_half_a_cell_is_refused() {
-    // small: the finest cells are 9.375 mm, so growth must stay below 4.6875 mm.
-    scene_refused(
-        r#"{"printed": {"thickness": 1.2, "growth": 4.7}}"#,
-        "build.printed.growth",
-    );
-}
-
-#[test]
-fn negative_growth_is_refused() {
-    scene_refused(
-        r#"{"printed": {"thickness": 1.2, "growth": -0.1}}"#,
-        "build.printed.growth",
-    );
-}
-
-#[test]
-fn zero_or_negative_thickness_is_refused() {
-    scene_refused(
-        r#"{"printed": {"thickness": 0, "growth": 0.2}}"#,
-        "build.printed.thickness",
-    );
-    scene_refused(
-        r#"{"film": {"thickness": -0.1, "blocker_transmittance": 0.05}}"#,
-        "build.film.thickness",
-    );
-}
-
-#[test]
-fn thickness_beyond_the_gap_to_the_next_layer_is_refused() {
-    // small: layers 100 mm apart.
-    scene_refused(
-        r#"{"printed": {"thickness": 100, "growth": 0.2}}"#,
-        "build.printed.thickness",
-    );
-}
-
-#[test]
-fn transmittance_outside_zero_to_one_is_refused() {
-    scene_refused(
-        r#"{"film": {"thickness": 0.1, "blocker_transmittance": 1.0}}"#,
-        "build.film.blocker_transmittance",
-    );
-    scene_refused(
-        r#"{"film": {"thickness": 0.1, "blocker_transmittance": -0.05}}"#,
-        "build.film.blocker_transmittance",
-    );
+fn each_build_rule_is_refused_naming_its_field() {
+    // small: the finest cells are 9.375 mm, so growth must stay below 4.6875 mm; layers are
+    // 100 mm apart. Printed: (thickness, growth, the field refused).
+    for (t, g, field) in [
+        (1.2, 4.7, "growth"),
+        (1.2, -0.1, "growth"),
+        (0.0, 0.2, "thickness"),
+        (100.0, 0.2, "thickness"),
+    ] {
+        let build = format!(r#"{{"printed": {{"thickness": {t}, "growth": {g}}}}}"#);
+        scene_refused(&build, &format!("build.printed.{field}"));
+    }
+    // Film: (thickness, blocker transmittance, the field refused).
+    for (t, tau, field) in [
+        (-0.1, 0.05, "thickness"),
+        (0.1, 1.0, "blocker_transmittance"),
+        (0.1, -0.05, "blocker_transmittance"),
+    ] {
+        let build = format!(r#"{{"film": {{"thickness": {t}, "blocker_transmittance": {tau}}}}}"#);
+        scene_refused(&build, &format!("build.film.{field}"));
+    }
 }
 
 /// `export` of `scene`'s design with `flags` is refused naming `needle`; nothing is written.
@@ -168,17 +137,7 @@ fn export_takes_thickness_and_growth_from_the_design() {
     ok(&run_in(tmp.path(), &["export", "--design", "d", "-o", "a"]));
     ok(&run_in(
         tmp.path(),
-        &[
-            "export",
-            "--design",
-            "d",
-            "-o",
-            "b",
-            "--thickness",
-            "1.5",
-            "--growth",
-            "0.25",
-        ],
+        &argv("export --design d -o b --thickness 1.5 --growth 0.25", &[]),
     ));
     for f in files_under(&tmp.path().join("a")) {
         assert_eq!(
@@ -276,15 +235,7 @@ fn designs_are_written_as_version_2_and_version_1_still_renders() {
     // Same layers, same scene: d's ideal image is exactly the version-1 design's image.
     ok(&run_in(
         tmp.path(),
-        &[
-            "render",
-            "--design",
-            "d",
-            "--model",
-            "ideal",
-            "-o",
-            "ideal.png",
-        ],
+        &argv("render --design d --model ideal -o ideal.png", &[]),
     ));
     assert_eq!(
         std::fs::read(tmp.path().join("v1.png")).unwrap(),
@@ -317,18 +268,10 @@ fn lego_heights_are_snapped_before_optimising() {
     let target = target.to_str().unwrap();
     ok(&run_in(
         tmp.path(),
-        &[
-            "optimize",
-            "--preset",
-            "small",
-            "--target",
-            target,
-            "-o",
-            "d",
-            "--lego",
-            "--time-limit",
-            "1",
-        ],
+        &argv(
+            "optimize --preset small --target {} -o d --lego --time-limit 1",
+            &[target],
+        ),
     ));
     let d = softshadow::design::read_design(&tmp.path().join("d")).unwrap();
     for l in &d.scene.layers {

@@ -7,7 +7,7 @@ use softshadow::grid::GrayGrid;
 use softshadow::scene::{Build, Film};
 use softshadow::{Renderer, testkit};
 
-use crate::{assert_user_error, files_under, ok, run_in};
+use crate::{argv, assert_user_error, files_under, ok, run_in};
 
 /// A two-layer film design (the one-page scene on film) whose layer 1 is gray, with a target.
 fn gray_film_design(dir: &Path, build: Option<Build>) {
@@ -113,15 +113,7 @@ fn a_gray_film_layer_prints_as_a_halftone_with_a_calibration_page() {
     // The render of what is printed: close to the continuous cells.
     let out = ok(&run_in(
         tmp.path(),
-        &[
-            "render",
-            "--design",
-            "d",
-            "--halftone",
-            "600",
-            "-o",
-            "p.png",
-        ],
+        &argv("render --design d --halftone 600 -o p.png", &[]),
     ));
     let get = |k: &str| -> f64 {
         out.lines()
@@ -145,15 +137,7 @@ fn a_measured_film_curve_is_written_into_the_exported_scene() {
     .unwrap();
     ok(&run_in(
         tmp.path(),
-        &[
-            "export",
-            "--design",
-            "d",
-            "-o",
-            "x",
-            "--film-curve",
-            "c.csv",
-        ],
+        &argv("export --design d -o x --film-curve c.csv", &[]),
     ));
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(tmp.path().join("x/export.json")).unwrap()).unwrap();
@@ -259,32 +243,17 @@ fn bad_halftone_input_is_refused_with_one_line() {
 
     // --threshold-gray where it does nothing or means nothing.
     for (level, needle) in [("0", "--threshold-gray 0"), ("300", "300")] {
-        let args = [
-            "export",
-            "--design",
-            "g",
-            "-o",
-            "x",
-            "--threshold-gray",
-            level,
-        ];
+        let args = argv("export --design g -o x --threshold-gray {}", &[level]);
         refused(t, &args, needle);
     }
     run(&["--threshold-gray", "128"], "halftoned sheets");
     // `run --dpi` is checked before any work: lego-lamp-film's 2 mm cells need 102 dpi.
     refused(
         t,
-        &[
-            "run",
-            "--preset",
-            "lego-lamp-film",
-            "--layers",
-            "gray",
-            "--dpi",
-            "40",
-            "-o",
-            "x",
-        ],
+        &argv(
+            "run --preset lego-lamp-film --layers gray --dpi 40 -o x",
+            &[],
+        ),
         "--dpi 102",
     );
     // `run --layers gray` on a scene whose export writes STL needs --threshold-gray.
@@ -299,15 +268,7 @@ fn bad_halftone_input_is_refused_with_one_line() {
     let started = std::time::Instant::now();
     refused(
         t,
-        &[
-            "run",
-            "--preset",
-            "lego-lamp",
-            "--threshold-gray",
-            "128",
-            "-o",
-            "x",
-        ],
+        &argv("run --preset lego-lamp --threshold-gray 128 -o x", &[]),
         "no gray layer",
     );
     assert!(

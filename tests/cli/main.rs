@@ -66,6 +66,21 @@ pub fn run_in(dir: &Path, args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// A command line written as one string: `line` split at spaces, each `{}` in it replaced by
+/// the next of `values` (passed whole, so a path holding a space stays one argument).
+pub fn argv<'a>(line: &'a str, values: &[&'a str]) -> Vec<&'a str> {
+    let mut values = values.iter();
+    let args = line
+        .split(' ')
+        .map(|w| match w {
+            "{}" => *values.next().expect("a value for each {}"),
+            _ => w,
+        })
+        .collect();
+    assert!(values.next().is_none(), "a {{}} for each value");
+    args
+}
+
 /// The repository's fixtures folder.
 pub fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures")

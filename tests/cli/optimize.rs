@@ -5,7 +5,7 @@ use std::path::Path;
 use softshadow::imageio;
 
 use super::{
-    LINEAR, assert_user_error, files_under, fixtures, gray, light, masked_psnr, ok, run_in,
+    LINEAR, argv, assert_user_error, files_under, fixtures, gray, light, masked_psnr, ok, run_in,
 };
 
 fn portrait() -> String {
@@ -294,15 +294,7 @@ fn unreadable_target_is_refused() {
     assert!(!tmp.path().join("out").exists());
     let out = run_in(
         tmp.path(),
-        &[
-            "optimize",
-            "--preset",
-            "small",
-            "--target",
-            "missing.png",
-            "-o",
-            "out",
-        ],
+        &argv("optimize --preset small --target missing.png -o out", &[]),
     );
     assert_user_error(&out, "missing.png");
     assert!(!tmp.path().join("out").exists());

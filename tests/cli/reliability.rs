@@ -12,9 +12,9 @@ use softshadow::atomic::{FAILPOINT_ENV, MARKER};
 use softshadow::design::Design;
 use softshadow::rng::Rng;
 use softshadow::scene::{Lights, Scene, preset};
-use softshadow::{LayerGrid, Renderer};
+use softshadow::{LayerGrid, Renderer, testkit};
 
-use crate::{assert_user_error, bin, files_under, fixtures, ok, run_in};
+use crate::{argv, assert_user_error, bin, files_under, fixtures, ok, run_in};
 
 /// Run the binary in `dir` with a wall-clock bound and, when `mb` is given, an address-space
 /// limit (`ulimit -v`; two malloc arenas and two threads keep the reservation honest).
@@ -165,20 +165,8 @@ fn run_refuses_an_unexportable_scene_before_optimising() {
     std::fs::write(tmp.path().join("s.json"), scene.to_json()).unwrap();
     let horse = fixtures().join("horse.png");
     let t0 = Instant::now();
-    let out = bounded(
-        tmp.path(),
-        &[
-            "run",
-            horse.to_str().unwrap(),
-            "--scene",
-            "s.json",
-            "-o",
-            "r",
-        ],
-        5,
-        Some(500),
-        &[],
-    );
+    let args = argv("run {} --scene s.json -o r", &[horse.to_str().unwrap()]);
+    let out = bounded(tmp.path(), &args, 5, Some(500), &[]);
     assert_user_error(&out, "10000 mm");
     assert!(t0.elapsed() < Duration::from_secs(2), "refused up front");
     assert!(!tmp.path().join("r").exists());
@@ -460,17 +448,11 @@ fn foreign_folders_links_and_mount_points_are_refused_up_front() {
     std::os::unix::fs::symlink(tmp.path().join("nowhere"), tmp.path().join("dangling")).unwrap();
     let horse = fixtures().join("horse.png");
     let t0 = Instant::now();
-    let out = run_in(
-        tmp.path(),
-        &[
-            "run",
-            horse.to_str().unwrap(),
-            "--preset",
-            "small",
-            "-o",
-            "dangling",
-        ],
+    let args = argv(
+        "run {} --preset small -o dangling",
+        &[horse.to_str().unwrap()],
     );
+    let out = run_in(tmp.path(), &args);
     assert_user_error(&out, "symbolic link");
     assert!(
         t0.elapsed() < Duration::from_secs(2),
@@ -490,29 +472,19 @@ fn a_failed_cumulative_folder_leaves_the_image_alone() {
     // /proc accepts no new folder, even from root (a read-only folder would not stop root).
     let out = run_in(
         tmp.path(),
-        &[
-            "render",
-            "--design",
-            "d",
-            "-o",
-            "rc.png",
-            "--cumulative",
-            "/proc/softshadow-cum",
-        ],
+        &argv(
+            "render --design d -o rc.png --cumulative /proc/softshadow-cum",
+            &[],
+        ),
     );
     assert_user_error(&out, "/proc/softshadow-cum");
     assert_eq!(std::fs::read(tmp.path().join("rc.png")).unwrap(), b"old");
     let out = run_in(
         tmp.path(),
-        &[
-            "render",
-            "--design",
-            "d",
-            "-o",
-            "new.png",
-            "--cumulative",
-            "/proc/softshadow-cum",
-        ],
+        &argv(
+            "render --design d -o new.png --cumulative /proc/softshadow-cum",
+            &[],
+        ),
     );
     assert!(!out.status.success());
     assert!(!tmp.path().join("new.png").exists());
@@ -525,6 +497,22 @@ fn edit_design(dir: &Path, edit: impl Fn(&mut serde_json::Value)) {
     let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
     edit(&mut v);
     std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
+}
+
+/// `render`, `postprocess` and `export` of the design `d` in `dir` are each refused within
+/// the bounds with one line naming `needle`, and none of the three outputs is written.
+fn design_readers_refuse(dir: &Path, needle: &str) {
+    for args in [
+        vec!["render", "--design", "d", "-o", "o.png"],
+        vec!["postprocess", "--design", "d", "-o", "p"],
+        vec!["export", "--design", "d", "-o", "e"],
+    ] {
+        let out = bounded(dir, &args, 5, Some(500), &[]);
+        assert_user_error(&out, needle);
+        for o in ["o.png", "p", "e"] {
+            assert!(!dir.join(o).exists(), "{args:?} wrote {o}");
+        }
+    }
 }
 
 #[test]
@@ -552,17 +540,7 @@ fn design_paths_must_stay_inside_the_design_folder() {
                 v["target"] = path.into();
             }
         });
-        for args in [
-            vec!["render", "--design", "d", "-o", "o.png"],
-            vec!["postprocess", "--design", "d", "-o", "p"],
-            vec!["export", "--design", "d", "-o", "e"],
-        ] {
-            let out = bounded(tmp.path(), &args, 5, Some(500), &[]);
-            assert_user_error(&out, needle);
-            for o in ["o.png", "p", "e"] {
-                assert!(!tmp.path().join(o).exists(), "{args:?} wrote {o}");
-            }
-        }
+        design_readers_refuse(tmp.path(), needle);
     }
 }
 
@@ -574,15 +552,7 @@ fn special_files_and_oversized_inputs_are_refused_quickly() {
     let horse = fixtures().join("horse.png");
     let h = horse.to_str().unwrap();
     let mut cases: Vec<Vec<&str>> = vec![
-        vec![
-            "optimize",
-            "--preset",
-            "small",
-            "--target",
-            "/dev/zero",
-            "-o",
-            "o",
-        ],
+        argv("optimize --preset small --target /dev/zero -o o", &[]),
         vec!["scene", "--check", "/dev/zero"],
     ];
     let made = match made {
@@ -629,28 +599,12 @@ fn outputs_may_not_replace_inputs() {
     let before = snapshot(&tmp.path().join("d"));
     for args in [
         vec!["render", "--design", "d", "-o", "d/layers/00.png"],
-        vec![
-            "render",
-            "--design",
-            "d",
-            "-o",
-            "x.png",
-            "--cumulative",
-            "d",
-        ],
+        argv("render --design d -o x.png --cumulative d", &[]),
         vec!["postprocess", "--design", "d", "-o", "d"],
         vec!["export", "--design", "d/design.json", "-o", "d"],
         vec!["tolerance", "--design", "d", "-o", "d/design.json"],
         vec!["run", "d/target.png", "--preset", "small", "-o", "d"],
-        vec![
-            "optimize",
-            "--preset",
-            "small",
-            "--target",
-            "d/target.png",
-            "-o",
-            "d",
-        ],
+        argv("optimize --preset small --target d/target.png -o d", &[]),
     ] {
         let out = run_in(tmp.path(), &args);
         assert_user_error(&out, "input");
@@ -703,17 +657,10 @@ fn phone_portraits_are_used_as_viewed() {
     std::fs::write(tmp.path().join("portrait.jpg"), portrait_jpeg()).unwrap();
     let out = run_in(
         tmp.path(),
-        &[
-            "optimize",
-            "--preset",
-            "small",
-            "--target",
-            "portrait.jpg",
-            "-o",
-            "o",
-            "--time-limit",
-            "0.2",
-        ],
+        &argv(
+            "optimize --preset small --target portrait.jpg -o o --time-limit 0.2",
+            &[],
+        ),
     );
     ok(&out);
     let t = image::open(tmp.path().join("o/target.png"))
@@ -798,15 +745,10 @@ fn identical_runs_at_different_thread_counts_differ_only_in_timing_fields() {
     for (dir, threads) in [("t1", "1"), ("t2", "2")] {
         let out = bounded(
             tmp.path(),
-            &[
-                "optimize",
-                "--preset",
-                "small",
-                "--target",
-                horse.to_str().unwrap(),
-                "-o",
-                dir,
-            ],
+            &argv(
+                "optimize --preset small --target {} -o {}",
+                &[horse.to_str().unwrap(), dir],
+            ),
             60,
             None,
             &[("RAYON_NUM_THREADS", threads)],
@@ -997,15 +939,7 @@ fn edited_design_folders_get_one_line_each() {
         let _ = std::fs::remove_dir_all(&d);
         write_design(&d, &scene, 11);
         edit(&d);
-        for args in [
-            vec!["render", "--design", "d", "-o", "o.png"],
-            vec!["postprocess", "--design", "d", "-o", "p"],
-            vec!["export", "--design", "d", "-o", "e"],
-        ] {
-            let out = bounded(tmp.path(), &args, 5, Some(500), &[]);
-            assert_user_error(&out, needle);
-        }
-        assert!(!tmp.path().join("o.png").exists() && !tmp.path().join("p").exists());
+        design_readers_refuse(tmp.path(), needle);
     }
 }
 
@@ -1055,13 +989,10 @@ fn optimize_holds_its_time_limit_with_the_designs_images_at_scale() {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::write(tmp.path().join("s.json"), point_scene(2048, 256).to_json()).unwrap();
     let horse = fixtures().join("horse.png");
-    let args = [
-        "optimize",
-        "--scene",
-        "s.json",
-        "--target",
-        horse.to_str().unwrap(),
-    ];
+    let args = argv(
+        "optimize --scene s.json --target {}",
+        &[horse.to_str().unwrap()],
+    );
     let (out, wall) = timed(
         tmp.path(),
         &[&args[..], &["-o", "o", "--time-limit", "0.5"]].concat(),
@@ -1083,16 +1014,10 @@ fn run_holds_its_time_limit_post_processing_included() {
     let horse = fixtures().join("horse.png");
     let (out, wall) = timed(
         tmp.path(),
-        &[
-            "run",
-            horse.to_str().unwrap(),
-            "--scene",
-            "s.json",
-            "-o",
-            "r",
-            "--time-limit",
-            "1",
-        ],
+        &argv(
+            "run {} --scene s.json -o r --time-limit 1",
+            &[horse.to_str().unwrap()],
+        ),
     );
     ok(&out);
     let render = render_seconds(tmp.path(), "r/postprocess");
@@ -1135,15 +1060,7 @@ fn postprocess_of_a_4096_cell_layer_holds_its_time_limit_and_stays_valid() {
     let render = render_seconds(tmp.path(), "d");
     let (out, wall) = timed(
         tmp.path(),
-        &[
-            "postprocess",
-            "--design",
-            "d",
-            "-o",
-            "p",
-            "--time-limit",
-            "2",
-        ],
+        &argv("postprocess --design d -o p --time-limit 2", &[]),
     );
     ok(&out);
     // The passes over every cell before the search (the engine, finding the pieces) are not
@@ -1180,28 +1097,15 @@ fn a_scene_beyond_the_memory_cap_is_refused_before_any_work() {
                 .map(|i| [(i % 256) as f64 - 128.0, (i / 256) as f64 - 128.0, 1200.0])
                 .collect(),
         );
-        let base = s.layers[0].clone();
-        s.layers = (0..40)
-            .map(|k| {
-                let mut l = base.clone();
-                l.z = 100.0 + 20.0 * k as f64;
-                l.cells = [4, 4];
-                l
-            })
-            .collect();
+        s.layers = testkit::layer_stack(&s.layers[0], 40, [100.0, 20.0], [4, 4]);
     });
     std::fs::write(tmp.path().join("s.json"), scene.to_json()).unwrap();
     let horse = fixtures().join("horse.png");
     let t0 = Instant::now();
-    let args = [
-        "optimize",
-        "--scene",
-        "s.json",
-        "--target",
-        horse.to_str().unwrap(),
-        "-o",
-        "o",
-    ];
+    let args = argv(
+        "optimize --scene s.json --target {} -o o",
+        &[horse.to_str().unwrap()],
+    );
     let out = bounded(tmp.path(), &args, 20, None, &[]);
     assert_user_error(&out, "GiB of memory");
     assert!(t0.elapsed() < Duration::from_secs(10), "refused up front");
@@ -1255,39 +1159,15 @@ fn every_refused_reproducer_leaves_an_earlier_output_folder_intact() {
             "relative path inside",
         ),
         (
-            vec![
-                "export",
-                "--design",
-                "good",
-                "-o",
-                "K",
-                "--thickness",
-                "1e308",
-            ],
+            argv("export --design good -o K --thickness 1e308", &[]),
             "--thickness",
         ),
         (
-            vec![
-                "export",
-                "--design",
-                "good",
-                "-o",
-                "K",
-                "--page",
-                "1e308x1e308",
-            ],
+            argv("export --design good -o K --page 1e308x1e308", &[]),
             "--page",
         ),
         (
-            vec![
-                "export",
-                "--design",
-                "good",
-                "-o",
-                "K",
-                "--frame-width",
-                "1e308",
-            ],
+            argv("export --design good -o K --frame-width 1e308", &[]),
             "--frame-width",
         ),
     ] {
@@ -1365,16 +1245,10 @@ fn identical_run_folders_at_different_thread_counts_differ_only_in_timing_fields
     let tmp = tempfile::tempdir().unwrap();
     let horse = fixtures().join("horse.png");
     for (dir, threads) in [("t1", "1"), ("t2", "2")] {
-        let args = [
-            "run",
-            horse.to_str().unwrap(),
-            "--preset",
-            "small",
-            "--seed",
-            "3",
-            "-o",
-            dir,
-        ];
+        let args = argv(
+            "run {} --preset small --seed 3 -o {}",
+            &[horse.to_str().unwrap(), dir],
+        );
         ok(&bounded(
             tmp.path(),
             &args,

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use softshadow::scene::Scene;
 
-use crate::{fixtures, ok, run_in};
+use crate::{argv, fixtures, ok, run_in};
 
 /// 1024 point lights, 256² pixels, three 64² layers.
 fn slow_scene() -> Scene {
@@ -54,19 +54,10 @@ fn optimize(dir: &Path, method: &str, limit: &str) -> f64 {
     let horse = fixtures().join("horse.png");
     timed(
         dir,
-        &[
-            "optimize",
-            "--scene",
-            "s.json",
-            "--target",
-            horse.to_str().unwrap(),
-            "--method",
-            method,
-            "-o",
-            "o",
-            "--time-limit",
-            limit,
-        ],
+        &argv(
+            "optimize --scene s.json --target {} --method {} -o o --time-limit {}",
+            &[horse.to_str().unwrap(), method, limit],
+        ),
     )
 }
 
@@ -86,15 +77,7 @@ fn postprocess_holds_its_time_limit_when_a_render_is_slow() {
     optimize(tmp.path(), "exact", "0.25");
     let wall = timed(
         tmp.path(),
-        &[
-            "postprocess",
-            "--design",
-            "o",
-            "-o",
-            "p",
-            "--time-limit",
-            "0.25",
-        ],
+        &argv("postprocess --design o -o p --time-limit 0.25", &[]),
     );
     let render = render_seconds(tmp.path(), "p");
     within("postprocess", 0.25, wall, render);
@@ -111,18 +94,10 @@ fn run_holds_its_time_limit_with_either_method_when_a_render_is_slow() {
         let tmp = setup();
         let wall = timed(
             tmp.path(),
-            &[
-                "run",
-                horse.to_str().unwrap(),
-                "--scene",
-                "s.json",
-                "--method",
-                method,
-                "-o",
-                "r",
-                "--time-limit",
-                "0.5",
-            ],
+            &argv(
+                "run {} --scene s.json --method {} -o r --time-limit 0.5",
+                &[horse.to_str().unwrap(), method],
+            ),
         );
         let render = render_seconds(tmp.path(), "r/postprocess");
         within(&format!("run --method {method}"), 0.5, wall, render);
@@ -153,18 +128,10 @@ fn run_keeps_its_export_report_and_commit_inside_the_limit() {
     let limit = 2.0;
     let wall = timed(
         tmp.path(),
-        &[
-            "run",
-            horse.to_str().unwrap(),
-            "--preset",
-            "small",
-            "--effort",
-            "best",
-            "-o",
-            "r",
-            "--time-limit",
-            "2",
-        ],
+        &argv(
+            "run {} --preset small --effort best -o r --time-limit 2",
+            &[horse.to_str().unwrap()],
+        ),
     );
     let render = render_seconds(tmp.path(), "r/postprocess");
     let bound = 1.1 * limit + render;
@@ -183,29 +150,11 @@ fn group_runs_warn_of_a_limit_below_their_fixed_part_as_plain_runs_do() {
     let horse = fixtures().join("horse.png");
     let astronaut = fixtures().join("astronaut.png");
     let (h, a) = (horse.to_str().unwrap(), astronaut.to_str().unwrap());
-    let plain = [
-        "run",
-        h,
-        "--preset",
-        "small",
-        "-o",
-        "p",
-        "--time-limit",
-        "0.01",
-    ];
-    let groups = [
-        "run",
-        "--preset",
-        "lego-lamp-halves",
-        "--target",
-        h,
-        "--target",
-        a,
-        "-o",
-        "g",
-        "--time-limit",
-        "0.01",
-    ];
+    let plain = argv("run {} --preset small -o p --time-limit 0.01", &[h]);
+    let groups = argv(
+        "run --preset lego-lamp-halves --target {} --target {} -o g --time-limit 0.01",
+        &[h, a],
+    );
     for (args, out) in [(&plain[..], "p"), (&groups[..], "g")] {
         warns_once_of_its_fixed_part(tmp.path(), args, "run", "0.01");
         assert!(tmp.path().join(out).join("report.html").is_file(), "{out}");
@@ -237,42 +186,20 @@ fn optimize_and_postprocess_warn_of_a_limit_below_their_fixed_part() {
     let tmp = tempfile::tempdir().unwrap();
     let horse = fixtures().join("horse.png");
     let h = horse.to_str().unwrap();
-    let optimize = [
-        "optimize",
-        "--preset",
-        "small",
-        "--target",
-        h,
-        "-o",
-        "o",
-        "--time-limit",
-        "0.001",
-    ];
-    let post = [
-        "postprocess",
-        "--design",
-        "o",
-        "-o",
-        "p",
-        "--time-limit",
-        "0.001",
-    ];
+    let optimize = argv(
+        "optimize --preset small --target {} -o o --time-limit 0.001",
+        &[h],
+    );
+    let post = argv("postprocess --design o -o p --time-limit 0.001", &[]);
     for (args, out) in [(&optimize[..], "o"), (&post[..], "p")] {
         warns_once_of_its_fixed_part(tmp.path(), args, "command", "0.001");
         assert!(tmp.path().join(out).join("design.json").is_file(), "{out}");
     }
     // With room to spare neither warns.
-    let roomy = [
-        "optimize",
-        "--preset",
-        "small",
-        "--target",
-        h,
-        "-o",
-        "r",
-        "--time-limit",
-        "30",
-    ];
+    let roomy = argv(
+        "optimize --preset small --target {} -o r --time-limit 30",
+        &[h],
+    );
     let done = run_in(tmp.path(), &roomy);
     ok(&done);
     assert!(!String::from_utf8_lossy(&done.stderr).contains("fixed part"));
