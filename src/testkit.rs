@@ -12,6 +12,7 @@ use arbtest::arbitrary::{Result, Unstructured};
 
 use crate::design::Design;
 use crate::grid::LayerGrid;
+use crate::optimize::{Control, Problem};
 use crate::rng::Rng;
 use crate::scene::{Layer, LightGrid, Lights, Outside, Scene, Screen};
 
@@ -213,16 +214,20 @@ pub fn points_scene() -> Scene {
     let at = |i: usize| -150.0 + 300.0 * (i as f64 + 0.5) / n as f64;
     s.lights = Lights::Points((0..n * n).map(|i| [at(i % n), at(i / n), 1200.0]).collect());
     s.screen.pixels = [256, 256];
-    let base = s.layers[0].clone();
-    s.layers = (0..3)
-        .map(|k| {
-            let mut l = base.clone();
-            l.z = 300.0 + 200.0 * k as f64;
-            l.cells = [64, 64];
-            l
-        })
-        .collect();
+    s.layers = layer_stack(&s.layers[0], 3, [300.0, 200.0], [64, 64]);
     Scene::new(s).expect("a valid scene")
+}
+
+/// `count` copies of `base` with `cells` cells each, the k-th at height `z[0] + z[1]·k`: the
+/// stacks of many alike layers that the scale and the memory-cap tests build.
+pub fn layer_stack(base: &Layer, count: usize, z: [f64; 2], cells: [usize; 2]) -> Vec<Layer> {
+    (0..count)
+        .map(|k| Layer {
+            z: z[0] + z[1] * k as f64,
+            cells,
+            ..base.clone()
+        })
+        .collect()
 }
 
 /// Two layers of different size and centre that each fit one A4 sheet, under a 6 × 6 grid: the
@@ -234,28 +239,51 @@ pub fn one_page_scene() -> Scene {
         cells,
         center,
     };
-    Scene::new(Scene {
-        screen: Screen {
-            size: [150.0, 150.0],
-            pixels: [64, 64],
-            center: [0.0, 0.0],
-        },
-        lights: Lights::Grid(LightGrid {
-            z: 600.0,
-            size: [100.0, 100.0],
-            count: [6, 6],
-            center: [0.0, 0.0],
-        }),
-        layers: vec![
-            layer(100.0, [120.0, 90.0], [24, 18], [5.0, -3.0]),
-            layer(50.0, [140.0, 140.0], [35, 35], [0.0, 0.0]),
-        ],
-        outside: Outside::Blocked,
-        build: None,
-        light_groups: Vec::new(),
-        light_model: None,
+    // `small` with a 150 mm screen of 64² pixels and the lights 600 mm up, 6 × 6 over 100 mm.
+    let mut s = crate::scene::preset("small").expect("the small preset");
+    s.screen.size = [150.0, 150.0];
+    s.screen.pixels = [64, 64];
+    if let Lights::Grid(g) = &mut s.lights {
+        (g.z, g.size, g.count) = (600.0, [100.0, 100.0], [6, 6]);
+    }
+    s.layers = vec![
+        layer(100.0, [120.0, 90.0], [24, 18], [5.0, -3.0]),
+        layer(50.0, [140.0, 140.0], [35, 35], [0.0, 0.0]),
+    ];
+    Scene::new(s).expect("a valid scene")
+}
+
+/// The problem of `target` on `scene` from open layers, none fixed and no importance map: what
+/// the tests, benches and tools that run an optimiser directly start from.
+pub fn open_problem(scene: &Scene, target: Vec<f64>) -> Problem {
+    Problem {
+        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
+        fixed: vec![false; scene.layers.len()],
+        scene: scene.clone(),
+        target,
+        user_importance: None,
+    }
+}
+
+/// An optimiser's [`Control`] of `seed` with an optional time limit in seconds and a stop flag
+/// that nothing sets.
+pub fn control(seed: u64, seconds: Option<f64>) -> Control {
+    Control {
+        seed,
+        time_limit: seconds.map(std::time::Duration::from_secs_f64),
+        stop: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    }
+}
+
+/// A property test over seeds: arbtest draws seeds for `budget_ms` milliseconds (and prints the
+/// one that fails, to rerun it); `check` gets each seed, for its messages, and the crate's
+/// generator seeded with it.
+pub fn for_seeds(budget_ms: u64, mut check: impl FnMut(u64, &mut Rng) -> Result<()>) {
+    arbtest::arbtest(|u| {
+        let seed: u64 = u.arbitrary()?;
+        check(seed, &mut Rng::new(seed))
     })
-    .expect("a valid scene")
+    .budget_ms(budget_ms);
 }
 
 /// A grid as rows of `#` (blocker) and `.` (portal), top row first: property tests put it in

@@ -107,10 +107,8 @@ fn random_cell(rng: &mut Rng, layers: &[LayerGrid]) -> CellRef {
 
 #[test]
 fn engine_equals_the_ray_by_ray_reference_flip_by_flip() {
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
-        let case = Case::random(&mut rng);
+    common::for_seeds(3000, |seed, rng| {
+        let case = Case::random(rng);
         let what = |s: &str| {
             format!(
                 "seed {seed}, build {:?}, light model {:?}: {s}",
@@ -131,7 +129,7 @@ fn engine_equals_the_ray_by_ray_reference_flip_by_flip() {
             match step % 3 {
                 // One flip: the predicted ΔE, then the flip itself.
                 0 => {
-                    let (k, c) = random_cell(&mut rng, &layers);
+                    let (k, c) = random_cell(rng, &layers);
                     let predicted = e.delta(k, c);
                     layers[k].flip(c);
                     let change = case.energy(&layers) - before;
@@ -146,7 +144,7 @@ fn engine_equals_the_ray_by_ray_reference_flip_by_flip() {
                 // A batch over any layers: energy_if, then apply.
                 1 => {
                     let mut batch: Vec<CellRef> = (0..1 + rng.below(12))
-                        .map(|_| random_cell(&mut rng, &layers))
+                        .map(|_| random_cell(rng, &layers))
                         .collect();
                     batch.sort_unstable();
                     batch.dedup();
@@ -200,18 +198,15 @@ fn engine_equals_the_ray_by_ray_reference_flip_by_flip() {
             }
         }
         Ok(())
-    })
-    .budget_ms(3000);
+    });
 }
 
 /// The indecisive test: a portal that no ray reaches past the layers above can become a
 /// blocker without changing the image; a reached one is never reported unreached.
 #[test]
 fn unreached_cells_change_nothing() {
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
-        let case = Case::random(&mut rng);
+    common::for_seeds(1500, |seed, rng| {
+        let case = Case::random(rng);
         let mut e = case.engine(&case.layers);
         let order = case.scene.layers_top_down();
         for (n, &k) in order.iter().enumerate() {
@@ -230,8 +225,7 @@ fn unreached_cells_change_nothing() {
             }
         }
         Ok(())
-    })
-    .budget_ms(1500);
+    });
 }
 
 /// Flip `steps` random cells of `layers` one after another on an engine of `tables`: each
@@ -316,16 +310,14 @@ fn counted_slabs_that_pass_light_delta_equals_a_fresh_build() {
 
 fn slabs_that_pass_light(light_model: bool) {
     use softshadow::render::{Model, Tables};
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
-        let scene = common::random_scene(&mut rng, false, &BOUNDS);
+    common::for_seeds(3_000, |seed, rng| {
+        let scene = common::random_scene(rng, false, &BOUNDS);
         let scene = if light_model {
-            common::random_light_model(&mut rng, &scene)
+            common::random_light_model(rng, &scene)
         } else {
             scene
         };
-        let mut layers = random_layers(&mut rng, &scene);
+        let mut layers = random_layers(rng, &scene);
         let target: Vec<f64> = (0..scene.pixel_count()).map(|_| rng.next_f64()).collect();
         let model = Model {
             tau: 0.05 + 0.5 * rng.next_f64(),
@@ -335,8 +327,7 @@ fn slabs_that_pass_light(light_model: bool) {
         };
         let tables = Tables::new(&scene, model);
         let what = format!("seed {seed}");
-        deltas_equal_fresh_builds(&tables, &mut layers, &target, &mut rng, 6, &what);
+        deltas_equal_fresh_builds(&tables, &mut layers, &target, rng, 6, &what);
         Ok(())
-    })
-    .budget_ms(3_000);
+    });
 }

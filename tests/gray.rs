@@ -9,7 +9,7 @@ use softshadow::scene::{Build, Scene};
 use softshadow::{LayerGrid, rng::Rng};
 mod common;
 
-use common::{Bounds, random_layers};
+use common::{Bounds, random_layers, same};
 
 const BOUNDS: Bounds = Bounds {
     cells: 30,
@@ -17,16 +17,6 @@ const BOUNDS: Bounds = Bounds {
     grid: [40, 10],
     pixels: 20,
 };
-
-fn same(a: &[f64], b: &[f64], what: &str) {
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(b) {
-        assert!(
-            (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
-            "{what}: {x} vs {y}"
-        );
-    }
-}
 
 /// A random scene whose build is film or none (the builds that hold gray layers), half of
 /// them with a random light model (emitter or point, any profile, falloff or not).
@@ -74,12 +64,10 @@ fn random_gray(rng: &mut Rng, layers: &[LayerGrid]) -> Vec<Option<GrayGrid>> {
 /// τ = 0; the cumulative images end with the physical one.
 #[test]
 fn mixed_stacks_render_as_the_reference() {
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
-        let scene = film_scene(&mut rng);
-        let layers = random_layers(&mut rng, &scene);
-        let gray = random_gray(&mut rng, &layers);
+    common::for_seeds(3_000, |seed, rng| {
+        let scene = film_scene(rng);
+        let layers = random_layers(rng, &scene);
+        let gray = random_gray(rng, &layers);
         let tau = tau_min(&scene);
         let trans = stack_transmittances(&layers, &gray, tau);
         let want = reference::gray(&scene, &trans);
@@ -105,19 +93,16 @@ fn mixed_stacks_render_as_the_reference() {
         let cumulative = Renderer::new(&scene).cumulative_mixed(&layers, &gray);
         assert_eq!(cumulative.last(), Some(&fast), "cumulative, seed {seed}");
         Ok(())
-    })
-    .budget_ms(3_000);
+    });
 }
 
 /// A binary stack through the gray kernel is the binary engine's image; with no gray layer
 /// `physical_mixed` is `physical` bit for bit.
 #[test]
 fn binary_layers_in_gray_render_as_binary() {
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
-        let scene = film_scene(&mut rng);
-        let layers = random_layers(&mut rng, &scene);
+    common::for_seeds(2_000, |seed, rng| {
+        let scene = film_scene(rng);
+        let layers = random_layers(rng, &scene);
         let r = Renderer::new(&scene);
         let binary = r.physical(&layers);
         assert_eq!(r.physical_mixed(&layers, &[]), binary);
@@ -131,8 +116,7 @@ fn binary_layers_in_gray_render_as_binary() {
             &format!("seed {seed}"),
         );
         Ok(())
-    })
-    .budget_ms(2_000);
+    });
 }
 
 /// The gradient of the weighted squared error is the derivative: central differences agree.
@@ -201,9 +185,8 @@ fn gradient_matches_finite_differences() {
 /// their finest level and end it below where it began.
 #[test]
 fn gray_optimiser_is_the_same_on_any_thread_count() {
-    use softshadow::optimize::{Control, Problem, gray};
-    use std::sync::Arc;
-    use std::sync::atomic::AtomicBool;
+    use softshadow::optimize::gray;
+    use softshadow::testkit::{control, open_problem};
     let mut s = softshadow::scene::preset("small").unwrap();
     s.build = Some(Build::Film(softshadow::scene::Film::new(0.1, 0.05)));
     let scene = Scene::new(s).unwrap();
@@ -213,18 +196,8 @@ fn gray_optimiser_is_the_same_on_any_thread_count() {
     let target: Vec<f64> = (0..nx * ny)
         .map(|p| 0.2 + 0.6 * (p % nx) as f64 / nx as f64 + 0.1 * rng.next_f64())
         .collect();
-    let problem = Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        scene: scene.clone(),
-        target,
-        user_importance: None,
-    };
-    let control = Control {
-        seed: 2,
-        time_limit: None,
-        stop: Arc::new(AtomicBool::new(false)),
-    };
+    let problem = open_problem(&scene, target);
+    let control = control(2, None);
     let run = |start: gray::Start, threads: usize| {
         let options = gray::GrayOptions {
             start,

@@ -7,7 +7,7 @@ use softshadow::render::reference::{self, Slab};
 use softshadow::render::tables::PRINTED_SLABS;
 mod common;
 
-use common::{Bounds, random_layers};
+use common::{Bounds, random_layers, same};
 use softshadow::scene::{Build, Outside, Scene};
 use softshadow::{LayerGrid, rng::Rng};
 
@@ -22,34 +22,22 @@ fn random_scene(rng: &mut Rng, points: bool) -> Scene {
     common::random_scene(rng, points, &BOUNDS)
 }
 
-fn same(a: &[f64], b: &[f64], what: &str) {
-    assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(b) {
-        assert!(
-            (x - y).abs() <= 1e-9 * (1.0 + y.abs()),
-            "{what}: {x} vs {y}"
-        );
-    }
-}
-
 /// Grid path, point path and the ray-by-ray reference agree on random scenes, layers and
 /// builds (none, printed, film); the engine's printed slabs block at least what the exact
 /// segment test blocks; the ideal image and the fractional potential ignore the build.
 #[test]
 fn grid_point_and_reference_paths_agree() {
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
+    common::for_seeds(3000, |seed, rng| {
         let points = rng.chance(0.4);
-        let scene = random_scene(&mut rng, points);
-        let scene = common::random_build(&mut rng, &scene);
+        let scene = random_scene(rng, points);
+        let scene = common::random_build(rng, &scene);
         let scene = if rng.chance(0.4) {
-            common::random_light_model(&mut rng, &scene)
+            common::random_light_model(rng, &scene)
         } else {
             scene
         };
         let model = scene.light_model.is_some();
-        let layers = random_layers(&mut rng, &scene);
+        let layers = random_layers(rng, &scene);
         let boxes = reference::built(&scene, &layers, Slab::Boxes(PRINTED_SLABS));
         let fast = Renderer::new(&scene).physical(&layers);
         let general = Renderer::new_point_path(&scene).physical(&layers);
@@ -115,8 +103,7 @@ fn grid_point_and_reference_paths_agree() {
             assert!((a - b).abs() < 1e-12, "fractional {a} vs {b}, seed {seed}");
         }
         Ok(())
-    })
-    .budget_ms(3000);
+    });
 }
 
 /// Gray layers (film or no build; printed scenes cannot hold them): the grid path and the
@@ -127,16 +114,14 @@ fn grid_point_and_reference_paths_agree() {
 fn gray_layers_agree_on_every_path() {
     use softshadow::grid::GrayGrid;
     use softshadow::render::gray::{stack_transmittances, tau_min};
-    arbtest::arbtest(|u| {
-        let seed: u64 = u.arbitrary()?;
-        let mut rng = Rng::new(seed);
+    common::for_seeds(2000, |seed, rng| {
         let points = rng.chance(0.4);
-        let base = random_scene(&mut rng, points);
-        let scene = common::random_build(&mut rng, &base);
+        let base = random_scene(rng, points);
+        let scene = common::random_build(rng, &base);
         if matches!(scene.build, Some(Build::Printed(_))) {
             return Ok(());
         }
-        let layers = random_layers(&mut rng, &scene);
+        let layers = random_layers(rng, &scene);
         let gray: Vec<Option<GrayGrid>> = layers
             .iter()
             .map(|g| {
@@ -171,8 +156,7 @@ fn gray_layers_agree_on_every_path() {
             &format!("binary drawn in gray, seed {seed}"),
         );
         Ok(())
-    })
-    .budget_ms(2000);
+    });
 }
 
 #[test]
