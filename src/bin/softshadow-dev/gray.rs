@@ -8,18 +8,16 @@
 //! softshadow-dev gray ref64 PICTURE SECONDS [SEEDS]        binary vs continuous on 64² pixels
 //! ```
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use softshadow::LayerGrid;
 use softshadow::imageio::load_picture;
 use softshadow::metrics::Metrics;
-use softshadow::optimize::{Control, Problem, exact, gray, paper};
+use softshadow::optimize::{Outcome, Problem, exact, gray, paper};
 use softshadow::render::Renderer;
 use softshadow::render::gray::GrayModel;
 use softshadow::rng::Rng;
 use softshadow::scene::{Lights, Scene, preset};
+use softshadow::testkit::{control, open_problem};
 
 pub fn run(args: &[String]) -> Result<(), String> {
     match args.first().map(String::as_str) {
@@ -46,24 +44,6 @@ pub(crate) fn target_of(picture: &str, scene: &Scene) -> Result<Vec<f64>, String
         picture,
     )
     .map_err(|e| e.to_string())
-}
-
-fn problem(scene: &Scene, target: Vec<f64>) -> Problem {
-    Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        scene: scene.clone(),
-        target,
-        user_importance: None,
-    }
-}
-
-fn control(seed: u64, seconds: f64) -> Control {
-    Control {
-        seed,
-        time_limit: Some(Duration::from_secs_f64(seconds)),
-        stop: Arc::new(AtomicBool::new(false)),
-    }
 }
 
 /// Times of `REPS` images and gradients of random transmittances on the preset.
@@ -104,6 +84,15 @@ fn grad(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// The metrics of a gray run's physical image against its problem's target.
+fn gray_metrics(p: &Problem, out: &gray::GrayOutcome) -> Metrics {
+    let img = Renderer::new(&p.scene)
+        .physical_mixed(&out.outcome.layers, &out.gray)
+        .brightness();
+    let [nx, ny] = p.scene.screen.pixels;
+    Metrics::compare(&img, &p.target, nx, ny)
+}
+
 /// A gray run: from the flat start, or (`binary`) the default start done in two visible
 /// phases, the binary method for half the time and the gray descent from its design, so the
 /// gray phase's own history is known. Returns the outcome of the gray phase, its metrics and
@@ -118,7 +107,7 @@ fn gray_run(
         let b = exact::optimize(
             p,
             &exact::ExactOptions::default(),
-            &control(seed, seconds * 0.5),
+            &control(seed, Some(seconds * 0.5)),
             &mut |_| {},
         );
         let warm = Problem {
@@ -141,15 +130,10 @@ fn gray_run(
     let out = gray::optimize(
         &warm,
         &options,
-        &control(seed, seconds - before),
+        &control(seed, Some(seconds - before)),
         &mut |_| {},
     );
-    let r = Renderer::new(&p.scene);
-    let img = r
-        .physical_mixed(&out.outcome.layers, &out.gray)
-        .brightness();
-    let [nx, ny] = p.scene.screen.pixels;
-    let m = Metrics::compare(&img, &p.target, nx, ny);
+    let m = gray_metrics(p, &out);
     (out, m, before)
 }
 
@@ -207,18 +191,10 @@ fn one_run(args: &[String]) -> Result<(), String> {
         }
     }
     let scene = scene_of(name)?;
-    let p = problem(&scene, target_of(picture, &scene)?);
-    let c = Control {
-        time_limit: (seconds > 0.0).then(|| Duration::from_secs_f64(seconds)),
-        ..control(seed, 1.0)
-    };
+    let p = open_problem(&scene, target_of(picture, &scene)?);
+    let c = control(seed, (seconds > 0.0).then_some(seconds));
     let out = gray::optimize(&p, &options, &c, &mut |_| {});
-    let r = Renderer::new(&p.scene);
-    let img = r
-        .physical_mixed(&out.outcome.layers, &out.gray)
-        .brightness();
-    let [nx, ny] = p.scene.screen.pixels;
-    let m = Metrics::compare(&img, &p.target, nx, ny);
+    let m = gray_metrics(&p, &out);
     // The curve: the checkpoints of the coarser levels, then every step of the finest.
     let h = &out.outcome.history;
     let mut curve: Vec<(f64, f64)> = out.checkpoints.clone();
@@ -288,30 +264,26 @@ fn ref64(args: &[String]) -> Result<(), String> {
         }
         let s = Scene::new(s).map_err(|e| e.to_string())?;
         let label = if film { "film" } else { "ideal" };
-        let p = problem(&s, target_of(picture, &s)?);
+        let p = open_problem(&s, target_of(picture, &s)?);
         let r = Renderer::new(&s);
         let [nx, ny] = s.screen.pixels;
-        let b = exact::optimize(
-            &p,
-            &exact::ExactOptions::default(),
-            &control(1, seconds),
-            &mut |_| {},
+        // Each binary method from open layers: its line, and its metrics for the gray runs'.
+        let binary = |method: &str, o: Outcome| {
+            let m = Metrics::compare(&r.physical(&o.layers).brightness(), &p.target, nx, ny);
+            println!(
+                "{picture}\t64² {label}\tbinary ({method})\tPSNR {:.3}\tSSIM {:.3}\t{:.2} s",
+                m.psnr_db, m.ssim, o.seconds
+            );
+            m
+        };
+        let c = control(1, Some(seconds));
+        let mb = binary(
+            "exact",
+            exact::optimize(&p, &exact::ExactOptions::default(), &c, &mut |_| {}),
         );
-        let mb = Metrics::compare(&r.physical(&b.layers).brightness(), &p.target, nx, ny);
-        println!(
-            "{picture}\t64² {label}\tbinary (exact)\tPSNR {:.3}\tSSIM {:.3}\t{:.2} s",
-            mb.psnr_db, mb.ssim, b.seconds
-        );
-        let pb = paper::optimize(
-            &p,
-            &paper::PaperOptions::default(),
-            &control(1, seconds),
-            &mut |_| {},
-        );
-        let mp = Metrics::compare(&r.physical(&pb.layers).brightness(), &p.target, nx, ny);
-        println!(
-            "{picture}\t64² {label}\tbinary (paper)\tPSNR {:.3}\tSSIM {:.3}\t{:.2} s",
-            mp.psnr_db, mp.ssim, pb.seconds
+        binary(
+            "paper",
+            paper::optimize(&p, &paper::PaperOptions::default(), &c, &mut |_| {}),
         );
         let (_, mg, _) = gray_run(&p, true, 1, seconds);
         println!(

@@ -18,38 +18,26 @@
 //! the single-image runs.
 
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use softshadow::colour::luminance;
 use softshadow::design::{Design, LightingDesign};
 use softshadow::metrics::psnr;
+use softshadow::optimize::Control;
 use softshadow::optimize::exact::{self, ExactOptions};
 use softshadow::optimize::lighting::LightingOptions;
-use softshadow::optimize::{Control, Problem};
 use softshadow::pipeline::lighting;
 use softshadow::render::Renderer;
 use softshadow::scene::{Scene, preset};
-use softshadow::{LayerGrid, imageio};
+use softshadow::{LayerGrid, imageio, testkit};
 
 fn control() -> Control {
-    Control {
-        seed: 1,
-        time_limit: None,
-        stop: Arc::new(AtomicBool::new(false)),
-    }
+    testkit::control(1, None)
 }
 
 /// The best single-image design of `scene` (no groups) for `target`, and its seconds.
 fn single(scene: &Scene, target: Vec<f64>) -> (Vec<LayerGrid>, f64) {
-    let problem = Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        scene: scene.clone(),
-        target,
-        user_importance: None,
-    };
+    let problem = testkit::open_problem(scene, target);
     let t = Instant::now();
     let out = exact::optimize(&problem, &ExactOptions::default(), &control(), &mut |_| {});
     (out.layers, t.elapsed().as_secs_f64())
