@@ -7,8 +7,7 @@
 set -euo pipefail
 : "${SOFTSHADOW:?}" "${PY:?}" "${REPO:?}"
 source "$REPO/scripts/checks/lib.bash"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+scratch
 cd "$work"
 for p in small paper-fig10 lego-lamp; do "$SOFTSHADOW" scene --preset "$p" > "$p.json"; done
 

@@ -15,8 +15,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib.bash"
 command -v pdftoppm >/dev/null || { echo "20-sheets: pdftoppm missing (run scripts/setup)"; exit 1; }
 tool=$(dev_tool)
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+scratch
 
 proof() { # DESIGN SHEETS_DIR DPI [--min-db X]
   local r="$work/p-$(basename "$2")"

@@ -9,8 +9,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib.bash"
 [ -d node_modules/gltf-validator ] || { echo "30-gltf: node_modules/gltf-validator missing (run scripts/setup)"; exit 1; }
 tool=$(dev_tool)
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+scratch
 
 files=()
 for d in one small fig10 halves rgb3; do

@@ -12,8 +12,7 @@ PY="${PY:-python3}"
 cd "$REPO"
 source "$REPO/scripts/checks/lib.bash"
 
-work="$(mktemp -d)"
-trap 'rm -rf "$work"' EXIT
+scratch
 
 # Every href of the page's file list must name a file beside the report.
 check_links() {

@@ -30,6 +30,7 @@
 #   BUILT_MAX_MEAN_REL     lego-lamp |Δ mean| / mean render  (goal 0.02)
 set -euo pipefail
 : "${SOFTSHADOW:?}" "${PY:?}" "${REPO:?}"
+source "$REPO/scripts/checks/lib.bash"
 if [ "${BUILT_GOALS:-0}" = 1 ]; then
   min_render=${BUILT_MIN_PSNR_RENDER:-35}
   max_gap=${BUILT_MAX_TARGET_GAP:-0.5}
@@ -41,11 +42,8 @@ else
 fi
 limit=${BUILT_TIME_LIMIT:-10}
 command -v prusa-slicer >/dev/null || { echo "50-built: prusa-slicer missing (run scripts/setup)"; exit 1; }
-keep="$REPO/target/checks/built"
-rm -rf "$keep"
-mkdir -p "$keep"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+kept built
+scratch
 cd "$work"
 start=$(date +%s)
 

@@ -20,11 +20,8 @@ max_gap=${HALFTONE_MAX_GAP:-0.5}
 max_export=${HALFTONE_MAX_EXPORT_S:-10}
 limit=${HALFTONE_TIME_LIMIT:-20}
 picture=${HALFTONE_PICTURE:-$REPO/fixtures/astronaut.png}
-keep="$REPO/target/checks/halftone"
-rm -rf "$keep"
-mkdir -p "$keep"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+kept halftone
+scratch
 cd "$work"
 
 "$SOFTSHADOW" scene --preset lego-lamp-film > lego-lamp-film.json

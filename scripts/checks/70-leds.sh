@@ -16,8 +16,7 @@ if ! command -v g++ > /dev/null; then
   exit 0
 fi
 standins="$REPO/scripts/checks/arduino"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+scratch
 cd "$work"
 
 "$SOFTSHADOW" scene --preset lego-lamp > lego-lamp.json

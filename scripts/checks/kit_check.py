@@ -29,13 +29,12 @@ import json
 import os
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from slice_stl import gcode_layers  # noqa: E402
+from slice_stl import gcode_layers, layer_problems, slice_gcode  # noqa: E402
 
 # The plan's part names → numbers (the same table as src/export/lego/parts.rs; the test
 # compares counts by number, so a wrong table here fails rather than passes).
@@ -130,26 +129,15 @@ def minutes(text):
 def slice_plate(path, plate, pp, work, a):
     bed = pp["bed_mm"]
     gcode = os.path.join(work, os.path.basename(path).replace(".3mf", ".gcode"))
-    r = subprocess.run(["prusa-slicer", "--loglevel", "2", "--export-gcode", "-o", gcode, path],
-                       capture_output=True, text=True, timeout=a.timeout)
-    problems = []
-    noise = [l for l in (r.stdout + r.stderr).splitlines()
-             if re.search(r"\b(error|warning|fatal)\b", l, re.I) or "terminate" in l]
-    if r.returncode != 0:
-        problems.append(f"exit {r.returncode}")
-    if noise:
-        problems.append("; ".join(noise[:3]))
+    r, problems = slice_gcode(
+        ["prusa-slicer", "--loglevel", "2", "--export-gcode", "-o", gcode, path], a.timeout)
     line = path
     if os.path.exists(gcode):
         heights, extrusions, (x0, y0, x1, y1) = gcode_layers(gcode)
         n, lh = pp["layers_per_part"], pp["layer_height_mm"]
-        want = [round(lh * (k + 1), 6) for k in range(n)]
-        if [round(h, 6) for h in heights] != want:
-            problems.append(f"{len(heights)} layers at {heights}, expected {n} at {want}")
+        problems += layer_problems(heights, extrusions, n, lh)
         if abs(n * lh - pp["thickness_mm"]) > 0.01 * pp["thickness_mm"]:
             problems.append(f"{n} × {lh} mm is not the thickness {pp['thickness_mm']} mm")
-        if any(e == 0 for e in extrusions):
-            problems.append(f"a layer without extrusion: {extrusions}")
         if not (x0 >= 0 and y0 >= 0 and x1 <= bed[0] and y1 <= bed[1]):
             problems.append(f"moves reach ({x0:.1f}, {y0:.1f})–({x1:.1f}, {y1:.1f}), outside "
                             f"the {bed[0]}×{bed[1]} bed")

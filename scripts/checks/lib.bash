@@ -22,3 +22,17 @@ dev_tool() {
   cargo build --release --quiet --features testkit --bin softshadow-dev >&2 || return 1
   echo "$TARGET/release/softshadow-dev"
 }
+
+# A scratch folder for the check's files, removed when the check exits: sets `work`.
+scratch() {
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+}
+
+# The folder under target/checks/ where a check keeps its figures and pictures for a person to
+# look at afterwards, emptied first: sets `keep`.
+kept() {
+  keep="$REPO/target/checks/$1"
+  rm -rf "$keep"
+  mkdir -p "$keep"
+}

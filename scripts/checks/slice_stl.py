@@ -84,6 +84,32 @@ def gcode_layers(path):
     return heights, extrusions, (lo[0], lo[1], hi[0], hi[1])
 
 
+def slice_gcode(cmd, timeout):
+    """Run the slicer command line `cmd`: its result, and the problems it reported (a non-zero
+    exit; up to three of its error, warning, fatal or terminate lines)."""
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    noise = [l for l in (r.stdout + r.stderr).splitlines()
+             if re.search(r"\b(error|warning|fatal)\b", l, re.I) or "terminate" in l]
+    problems = []
+    if r.returncode != 0:
+        problems.append(f"exit {r.returncode}")
+    if noise:
+        problems.append("; ".join(noise[:3]))
+    return r, problems
+
+
+def layer_problems(heights, extrusions, n, lh):
+    """What is wrong with a slice meant to be `n` layers of `lh` mm (from `gcode_layers`): a
+    count or a height off k × lh, or a layer that extrudes nothing."""
+    want = [round(lh * (k + 1), 6) for k in range(n)]
+    problems = []
+    if len(extrusions) != n or [round(h, 6) for h in heights] != want:
+        problems.append(f"{len(extrusions)} layers at {heights}, expected {n} at {want}")
+    if any(e == 0 for e in extrusions):
+        problems.append(f"a layer without extrusion: {extrusions}")
+    return problems
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("export_dir")
@@ -134,23 +160,14 @@ def main():
                "--first-layer-height", f"{lh:g}", "--layer-height", f"{lh:g}",
                "-o", gcode, stl]
         t0 = time.time()
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=a.timeout)
+        r, said = slice_gcode(cmd, a.timeout)
         secs = time.time() - t0
-        noise = [l for l in (r.stdout + r.stderr).splitlines()
-                 if re.search(r"\b(error|warning|fatal)\b", l, re.I) or "terminate" in l]
-        if r.returncode != 0:
-            problems.append(f"exit {r.returncode}")
-        if noise:
-            problems.append("; ".join(noise[:3]))
+        problems += said
         layers = 0
         if os.path.exists(gcode):
             heights, extrusions, (x0, y0, x1, y1) = gcode_layers(gcode)
             layers = len(heights)
-            want = [round(lh * (k + 1), 6) for k in range(n)]
-            if len(extrusions) != n or [round(h, 6) for h in heights] != want:
-                problems.append(f"{len(extrusions)} layers at {heights}, expected {n} at {want}")
-            if any(e == 0 for e in extrusions):
-                problems.append(f"a layer without extrusion: {extrusions}")
+            problems += layer_problems(heights, extrusions, n, lh)
             if not (x0 >= 0 and y0 >= 0 and x1 <= bed[0] and y1 <= bed[1]):
                 problems.append(f"moves reach ({x0:.1f}, {y0:.1f})–({x1:.1f}, {y1:.1f}), "
                                 f"outside the {bed[0]}×{bed[1]} bed")
