@@ -11,16 +11,15 @@ mod common;
 
 use common::{Bounds, random_layers, same};
 
-const BOUNDS: Bounds = Bounds {
-    cells: 30,
-    points: 60,
-    grid: [40, 10],
-    pixels: 20,
-};
-
 /// A random scene whose build is film or none (the builds that hold gray layers), half of
 /// them with a random light model (emitter or point, any profile, falloff or not).
 fn film_scene(rng: &mut Rng) -> Scene {
+    const BOUNDS: Bounds = Bounds {
+        cells: 30,
+        points: 60,
+        grid: [40, 10],
+        pixels: 20,
+    };
     let points = rng.chance(0.4);
     let scene = common::random_scene(rng, points, &BOUNDS);
     let s = loop {

@@ -46,6 +46,10 @@ use crate::scene::Scene;
 /// One cell: (layer index, cell index = row·cols + col).
 pub type CellRef = (usize, usize);
 
+/// A cell row's entry in [`GridLayer::rt`]: (pixel row j, light row b, mask of the sub-slabs
+/// whose span holds the row).
+type RowRay = (u32, u32, u32);
+
 /// Per-layer cell touch lists of the grid path.
 #[derive(Debug, Clone)]
 struct GridLayer {
@@ -61,7 +65,7 @@ struct GridLayer {
     /// Per cell row r: `(pixel row j, light row b, mask of the sub-slabs whose span holds r)`,
     /// ascending in j then b.
     rt_start: Vec<usize>,
-    rt: Vec<(u32, u32, u32)>,
+    rt: Vec<RowRay>,
     /// The same word rows merged across sub-slabs ([`merged_rows`]): a cell row that every
     /// sub-slab of the ray covers is one row of the all-sub-slab plane. Equal to `row_start` /
     /// `row_list` on single-cell models. The layer's verdict for a ray is the AND of these.
@@ -74,7 +78,7 @@ impl GridLayer {
     /// rows, or `None` when no ray meets column c: the lookup both hot ΔE paths start with,
     /// written once. Always inlined, so those paths compile as they did with it written out.
     #[inline(always)]
-    fn cell(&self, c: usize, r: usize) -> Option<(std::ops::Range<usize>, &[(u32, u32, u32)])> {
+    fn cell(&self, c: usize, r: usize) -> Option<(std::ops::Range<usize>, &[RowRay])> {
         let ents = self.ct_start[c]..self.ct_start[c + 1];
         if ents.is_empty() {
             return None;
