@@ -46,6 +46,10 @@ use crate::scene::Scene;
 /// One cell: (layer index, cell index = row·cols + col).
 pub type CellRef = (usize, usize);
 
+/// A cell row's entry in [`GridLayer::rt`]: (pixel row j, light row b, mask of the sub-slabs
+/// whose span holds the row).
+type RowRay = (u32, u32, u32);
+
 /// Per-layer cell touch lists of the grid path.
 #[derive(Debug, Clone)]
 struct GridLayer {
@@ -61,12 +65,26 @@ struct GridLayer {
     /// Per cell row r: `(pixel row j, light row b, mask of the sub-slabs whose span holds r)`,
     /// ascending in j then b.
     rt_start: Vec<usize>,
-    rt: Vec<(u32, u32, u32)>,
+    rt: Vec<RowRay>,
     /// The same word rows merged across sub-slabs ([`merged_rows`]): a cell row that every
     /// sub-slab of the ray covers is one row of the all-sub-slab plane. Equal to `row_start` /
     /// `row_list` on single-cell models. The layer's verdict for a ray is the AND of these.
     mrow_start: Vec<u32>,
     mrow_list: Vec<u32>,
+}
+
+impl GridLayer {
+    /// Cell (c, r)'s entries (`ct_start[c]..ct_start[c + 1]`) and its `(j, b, sub-slab mask)`
+    /// rows, or `None` when no ray meets column c: the lookup both hot ΔE paths start with,
+    /// written once. Always inlined, so those paths compile as they did with it written out.
+    #[inline(always)]
+    fn cell(&self, c: usize, r: usize) -> Option<(std::ops::Range<usize>, &[RowRay])> {
+        let ents = self.ct_start[c]..self.ct_start[c + 1];
+        if ents.is_empty() {
+            return None;
+        }
+        Some((ents, &self.rt[self.rt_start[r]..self.rt_start[r + 1]]))
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -1093,16 +1111,14 @@ impl Engine {
         blocker: bool,
         out: &mut Vec<(u32, f64)>,
     ) {
+        let lt = &g.layers[k];
+        let Some((ents, rts)) = lt.cell(c, r) else {
+            return;
+        };
         let t = &self.t;
         let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
-        let lt = &g.layers[k];
-        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
-        if ents.is_empty() {
-            return;
-        }
         let n_e = ents.len();
         let is = &lt.ct_i[ents.clone()];
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
         let layer = &self.layers[k];
         let cell = r * layer.cols + c;
         let rows1 = layer.rows + 1;
@@ -1304,12 +1320,10 @@ impl Engine {
         let (nx, nb, nw, slabs) = (t.nx, t.nb, t.words(), t.slabs());
         let single = t.model.single_cell();
         let lt = &g.layers[k];
-        let ents = lt.ct_start[c]..lt.ct_start[c + 1];
-        if ents.is_empty() {
+        let Some((ents, rts)) = lt.cell(c, r) else {
             return;
-        }
+        };
         let n_e = ents.len();
-        let rts = &lt.rt[lt.rt_start[r]..lt.rt_start[r + 1]];
         let others: Vec<usize> = (0..self.layers.len()).filter(|&q| q != k).collect();
         let tau = t.model.tau;
         let slots = if tau > 0.0 { self.layers.len() } else { 1 };

@@ -20,19 +20,17 @@
 //! the single-image runs, `seed=` the switched design's seed (1).
 
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use softshadow::colour::luminance;
 use softshadow::design::{Design, LightingDesign};
 use softshadow::metrics::psnr;
+use softshadow::optimize::Control;
 use softshadow::optimize::exact::{self, ExactOptions};
 use softshadow::optimize::lighting::LightingOptions;
-use softshadow::optimize::{Control, Problem};
 use softshadow::pipeline::lighting;
 use softshadow::render::Renderer;
 use softshadow::scene::{Scene, preset};
-use softshadow::{LayerGrid, imageio};
+use softshadow::{LayerGrid, imageio, testkit};
 
 /// This process's CPU seconds (user and system, every thread) from `/proc/self/stat` (0 where
 /// it cannot be read): the machine is shared, so wall time says more about the neighbours'
@@ -48,26 +46,12 @@ fn cpu_seconds() -> f64 {
 }
 
 fn control() -> Control {
-    control_seeded(1)
-}
-
-fn control_seeded(seed: u64) -> Control {
-    Control {
-        seed,
-        time_limit: None,
-        stop: Arc::new(AtomicBool::new(false)),
-    }
+    testkit::control(1, None)
 }
 
 /// The best single-image design of `scene` (no groups) for `target`, and its CPU seconds.
 fn single(scene: &Scene, target: Vec<f64>) -> (Vec<LayerGrid>, f64) {
-    let problem = Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        scene: scene.clone(),
-        target,
-        user_importance: None,
-    };
+    let problem = testkit::open_problem(scene, target);
     let t = cpu_seconds();
     let out = exact::optimize(&problem, &ExactOptions::default(), &control(), &mut |_| {});
     (out.layers, cpu_seconds() - t)
@@ -287,7 +271,7 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
         &scene,
         targets,
         &args.options,
-        &control_seeded(args.seed),
+        &testkit::control(args.seed, None),
         &mut |_| {},
     );
     let sw_s = cpu_seconds() - t;
