@@ -56,3 +56,14 @@ pub(crate) fn coarsen(problem: &Problem, min_cells: usize, halve_lights: bool) -
         scene: coarse,
     })
 }
+
+/// Each coarse cell becomes the 2×2 fine cells that cover the same area.
+pub(crate) fn upsample(g: &LayerGrid) -> LayerGrid {
+    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
+    for r in 0..fine.rows {
+        for c in 0..fine.cols {
+            fine.set(c, r, g.get(c / 2, r / 2));
+        }
+    }
+    fine
+}

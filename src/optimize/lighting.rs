@@ -341,16 +341,6 @@ fn coarsen(problem: &LightingProblem, min_cells: usize) -> Option<LightingProble
     })
 }
 
-fn upsample(g: &LayerGrid) -> LayerGrid {
-    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
-    for r in 0..fine.rows {
-        for c in 0..fine.cols {
-            fine.set(c, r, g.get(c / 2, r / 2));
-        }
-    }
-    fine
-}
-
 /// Solve one level (after the coarser ones); returns the layers, whether stopped, and the
 /// lighting weights it ended with (None when unweighted).
 fn solve(
@@ -373,7 +363,7 @@ fn solve(
             .map(LayerGrid::open_for)
             .collect();
         let (layers, stopped, w) = solve(&coarse, open, weights, options, log, rng);
-        init = layers.iter().map(upsample).collect();
+        init = layers.iter().map(super::coarse::upsample).collect();
         weights = w;
         if stopped {
             return (init, true, weights);

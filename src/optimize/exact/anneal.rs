@@ -20,7 +20,7 @@
 //! **Reheats** (`best`, finest level): from the best design so far, anneal again from the
 //! temperature solved for at that design, descend, swap, until the time limit.
 
-use super::{Cache, CellRef, Engine, Run, Sweep};
+use super::{Cache, CellRef, Engine, ExactOptions, Run, Sweep};
 use crate::grid::LayerGrid;
 use crate::optimize::Problem;
 use crate::rng::Rng;
@@ -28,61 +28,110 @@ use crate::scene::Scene;
 
 use rayon::prelude::*;
 
+/// What a level's search moves: the design, the visiting order, the seeded generator, and the
+/// best design seen so far on this level (its energy and layers).
+pub(super) struct Walk<'a> {
+    pub(super) state: &'a mut Engine,
+    pub(super) order: &'a mut [CellRef],
+    pub(super) rng: &'a mut Rng,
+    pub(super) best: &'a mut (f64, Vec<LayerGrid>),
+}
+
 /// Run one level's annealing, swaps and (with `reheat`) reheats, from a local minimum.
-/// `best` is the best design seen so far on this level. False when stopped first.
-#[allow(clippy::too_many_arguments)]
+/// False when stopped first.
 pub(super) fn level(
     run: &mut Run,
     problem: &Problem,
-    state: &mut Engine,
-    order: &mut [CellRef],
-    rng: &mut Rng,
-    best: &mut (f64, Vec<LayerGrid>),
+    mut walk: Walk,
     sweeps: usize,
     acceptance: f64,
     reheat: bool,
     coarse: bool,
 ) -> bool {
-    let partners = Partners::new(&problem.scene, &problem.fixed, state);
+    let partners = Partners::new(&problem.scene, &problem.fixed, walk.state, run.log.options);
     // With a time limit a coarse level's annealing ends at its share of the limit, so that the
     // finer levels, where the picture is made, are reached in time (issue 12: on `lego-lamp`
     // under its panel model a 20 s run spent all of it annealing the 48² level).
     let until = (coarse.then_some(run.log.control.time_limit))
         .flatten()
         .map(|t| t.mul_f64(run.log.options.coarse_share));
-    if !anneal(run, state, order, rng, best, sweeps, acceptance, until)
-        || !settle(run, state, order, rng, &partners)
-    {
+    if !anneal(run, &mut walk, sweeps, acceptance, until) || !settle(run, &mut walk, &partners) {
         return false;
     }
-    keep_best(state, best);
+    keep_best(walk.state, walk.best);
     let options = run.log.options;
     let mut cycle = 0;
     while reheat && (run.log.control.time_limit.is_some() || cycle < options.reheats) {
-        if state.energy() > best.0 {
-            restore(run, problem, state, best);
+        if walk.state.energy() > walk.best.0 {
+            restore(run, problem, walk.state, walk.best);
             // The ΔE the start temperature is solved from, counted on the restored design.
-            if !run.descend(state, order, rng) {
+            if !run.descend(walk.state, walk.order, walk.rng) {
                 return false;
             }
         }
         let sweeps = sweeps.max(options.reheat_sweeps);
-        if !anneal(run, state, order, rng, best, sweeps, acceptance, None)
-            || !settle(run, state, order, rng, &partners)
-        {
+        if !anneal(run, &mut walk, sweeps, acceptance, None) || !settle(run, &mut walk, &partners) {
             return false;
         }
-        keep_best(state, best);
+        keep_best(walk.state, walk.best);
         cycle += 1;
     }
-    if state.energy() > best.0 {
+    if walk.state.energy() > walk.best.0 {
         // The best design was passed mid-annealing: return to it and descend from there, so
         // the level still ends at a local minimum of single flips.
-        restore(run, problem, state, best);
-        if !run.descend(state, order, rng) {
+        restore(run, problem, walk.state, walk.best);
+        if !run.descend(walk.state, walk.order, walk.rng) {
             return false;
         }
-        keep_best(state, best);
+        keep_best(walk.state, walk.best);
+    }
+    if !coarse {
+        for _ in 0..options.restarts {
+            if !restart(run, problem, &mut walk) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// One restart from the best design: flip `restart_fraction` of the free cells (drawn by the
+/// seed), descend, and keep the result when it is better; else return to the best design.
+/// False when stopped first.
+fn restart(run: &mut Run, problem: &Problem, walk: &mut Walk) -> bool {
+    if walk.state.energy() > walk.best.0 {
+        restore(run, problem, walk.state, walk.best);
+    }
+    let n = ((walk.order.len() as f64 * run.log.options.restart_fraction).round() as usize)
+        .min(walk.order.len());
+    let mut pick: Vec<CellRef> = walk.order.to_vec();
+    pick.sort_unstable();
+    super::shuffle(&mut pick, walk.rng);
+    let layers = walk.state.layers().len();
+    for k in 0..layers {
+        let (mut block, mut open) = (Vec::new(), Vec::new());
+        for &(_, c) in pick[..n].iter().filter(|x| x.0 == k) {
+            if walk.state.layers()[k].blocker[c] {
+                open.push(c)
+            } else {
+                block.push(c)
+            }
+        }
+        for (cells, to_blocker) in [(block, true), (open, false)] {
+            if !cells.is_empty() {
+                walk.state.set_cells(k, &cells, to_blocker);
+            }
+        }
+    }
+    run.cache = Cache::new(walk.state, &problem.init);
+    run.full = true;
+    if !run.descend(walk.state, walk.order, walk.rng) {
+        return false;
+    }
+    if walk.state.energy() < walk.best.0 {
+        keep_best(walk.state, walk.best);
+    } else {
+        restore(run, problem, walk.state, walk.best);
     }
     true
 }
@@ -145,14 +194,17 @@ pub(crate) fn start_temperature(pos: &[f64], a0: f64) -> f64 {
 /// False when stopped first.
 fn anneal(
     run: &mut Run,
-    state: &mut Engine,
-    order: &mut [CellRef],
-    rng: &mut Rng,
-    best: &mut (f64, Vec<LayerGrid>),
+    walk: &mut Walk,
     sweeps: usize,
     acceptance: f64,
     until: Option<std::time::Duration>,
 ) -> bool {
+    let Walk {
+        state,
+        order,
+        rng,
+        best,
+    } = walk;
     let options = run.log.options;
     let pos: Vec<f64> = order
         .iter()
@@ -180,17 +232,14 @@ fn anneal(
 
 /// Descend; then, with swaps on, swap passes each followed by a descent while they gain at
 /// least the tolerance. False when stopped first.
-fn settle(
-    run: &mut Run,
-    state: &mut Engine,
-    order: &mut [CellRef],
-    rng: &mut Rng,
-    partners: &Partners,
-) -> bool {
+fn settle(run: &mut Run, walk: &mut Walk, partners: &Partners) -> bool {
+    let Walk {
+        state, order, rng, ..
+    } = walk;
     if !run.descend(state, order, rng) {
         return false;
     }
-    if !run.log.options.swaps {
+    if !run.log.options.swaps && !run.log.options.clusters {
         return true;
     }
     // A few rounds at most: each pass costs about two sweeps of ray counts.
@@ -219,10 +268,13 @@ pub(super) struct Partners {
     free: Vec<bool>,
     /// Per layer k < last, per cell: the aligned cell of layer k + 1, if the ray meets it.
     below: Vec<Vec<Option<usize>>>,
+    /// Which partners a move pairs: of the other state (swaps), of the same (clusters).
+    swaps: bool,
+    clusters: bool,
 }
 
 impl Partners {
-    fn new(scene: &Scene, fixed: &[bool], state: &Engine) -> Partners {
+    fn new(scene: &Scene, fixed: &[bool], state: &Engine, options: &ExactOptions) -> Partners {
         let lights = scene.light_positions();
         let n = lights.len().max(1) as f64;
         let centre = lights.iter().fold([0.0; 3], |a, l| {
@@ -252,11 +304,14 @@ impl Partners {
                 .map(|k| !fixed.get(k).copied().unwrap_or(false))
                 .collect(),
             below,
+            swaps: options.swaps,
+            clusters: options.clusters,
         }
     }
 
-    /// The partners of `(k, cell)` whose state differs from it (a swap of equal cells is no
-    /// move), in a fixed order.
+    /// The partners of `(k, cell)` that a move pairs it with, in a fixed order: those whose
+    /// state differs from it (a swap; with `swaps`), those of its state (a cluster flipped
+    /// together; with `clusters`).
     fn of(&self, state: &Engine, (k, cell): CellRef) -> Vec<CellRef> {
         let g = state.layers();
         let here = g[k].blocker[cell];
@@ -273,7 +328,13 @@ impl Partners {
         {
             out.push((k + 1, b));
         }
-        out.retain(|&(q, x)| g[q].blocker[x] != here);
+        out.retain(|&(q, x)| {
+            if g[q].blocker[x] != here {
+                self.swaps
+            } else {
+                self.clusters
+            }
+        });
         out
     }
 }

@@ -28,22 +28,20 @@ impl Colouring {
         let mut first = vec![0];
         for (k, g) in layers.iter().enumerate() {
             let (cr, rr) = (g.cols / 2, g.rows / 2);
-            let w = (0..g.cols)
-                .map(|c| {
-                    let (cs, _) = state.neighbourhood(k, c, rr);
-                    cs.1 - cs.0
-                })
-                .max()
-                .unwrap_or(1)
-                .max(1);
-            let h = (0..g.rows)
-                .map(|r| {
-                    let (_, rs) = state.neighbourhood(k, cr, r);
-                    rs.1 - rs.0
-                })
-                .max()
-                .unwrap_or(1)
-                .max(1);
+            // The widest overlap range along one axis: columns on the middle row, rows on the
+            // middle column.
+            let widest = |n: usize, span: &dyn Fn(usize) -> (usize, usize)| {
+                (0..n)
+                    .map(|i| {
+                        let (lo, hi) = span(i);
+                        hi - lo
+                    })
+                    .max()
+                    .unwrap_or(1)
+                    .max(1)
+            };
+            let w = widest(g.cols, &|c| state.neighbourhood(k, c, rr).0);
+            let h = widest(g.rows, &|r| state.neighbourhood(k, cr, r).1);
             period.push((w, h));
             first.push(first.last().unwrap() + w * h);
         }

@@ -130,6 +130,16 @@ pub struct ExactOptions {
     /// recounted while its last count exceeded `screen` × the level's median uphill ΔE (plus
     /// 7 τ in a Metropolis sweep); a descent ends only after a full sweep.
     pub screen: f64,
+    /// `Default`/`Best`, finest level: restarts after the level's search (0: none). Each
+    /// flips `restart_fraction` of the free cells of the best design, drawn by the seed, and
+    /// descends again; the better design is kept.
+    pub restarts: usize,
+    /// Share of the free cells a restart flips.
+    pub restart_fraction: f64,
+    /// `Default`/`Best`: cluster moves, tried where swaps are: a cell flipped together with a
+    /// partner (right, lower, or the cell below on the ray from the centre of the lights) of
+    /// the *same* state, evaluated exactly as two dependent flips; with `swaps` off only these.
+    pub clusters: bool,
 }
 
 impl Default for ExactOptions {
@@ -159,6 +169,9 @@ impl Default for ExactOptions {
             fine_sweeps: 20,
             fine_acceptance: 0.1,
             screen: 0.3,
+            restarts: 0,
+            restart_fraction: 0.01,
+            clusters: false,
         }
     }
 }
@@ -221,7 +234,7 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
         && let Some(coarse) = super::coarse::coarsen(problem, options.min_coarse_cells, false)
     {
         let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
-        init = layers.iter().map(upsample).collect();
+        init = layers.iter().map(super::coarse::upsample).collect();
         // A level's engine costs about 4 times the coarser one's (4 times the pixels): one
         // that would not be built before the time limit is not started (issue 15).
         let next = log.start.elapsed() + log.build * 4;
@@ -271,13 +284,16 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
                     (0, options.start_acceptance)
                 };
                 let reheat = options.effort == Effort::Best && depth == 0;
+                let walk = anneal::Walk {
+                    state: &mut state,
+                    order: &mut order,
+                    rng,
+                    best: &mut best,
+                };
                 !anneal::level(
                     &mut run,
                     problem,
-                    &mut state,
-                    &mut order,
-                    rng,
-                    &mut best,
+                    walk,
                     sweeps,
                     acceptance,
                     reheat,
@@ -298,17 +314,6 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     }
     run.log.report(&state, true);
     (state.layers().to_vec(), stopped_early)
-}
-
-/// Each coarse cell becomes the 2×2 fine cells that cover the same area.
-fn upsample(g: &LayerGrid) -> LayerGrid {
-    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
-    for r in 0..fine.rows {
-        for c in 0..fine.cols {
-            fine.set(c, r, g.get(c / 2, r / 2));
-        }
-    }
-    fine
 }
 
 impl Run<'_, '_> {
