@@ -140,6 +140,13 @@ pub struct ExactOptions {
     /// partner (right, lower, or the cell below on the ray from the centre of the lights) of
     /// the *same* state, evaluated exactly as two dependent flips; with `swaps` off only these.
     pub clusters: bool,
+    /// A coarse level of a problem with more lights than this gets its light grid halved per
+    /// axis (the gray optimiser's `halve_lights`; at least 8 a side are kept): a coarse level
+    /// only finds the finer level's start, and at 512² pixels and 128² lights (16 times the
+    /// ray work of `paper-fig10`) the coarse levels under all the lights used the whole of a
+    /// 400 s limit before the finest level was reached (`docs/optimisers.md`). 4 096 (64²)
+    /// leaves every preset as it was.
+    pub coarse_max_lights: usize,
 }
 
 impl Default for ExactOptions {
@@ -172,6 +179,7 @@ impl Default for ExactOptions {
             restarts: 0,
             restart_fraction: 0.01,
             clusters: false,
+            coarse_max_lights: 4096,
         }
     }
 }
@@ -231,7 +239,11 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     let options = log.options;
     let mut init = problem.init.clone();
     if options.coarse_to_fine
-        && let Some(coarse) = super::coarse::coarsen(problem, options.min_coarse_cells, false)
+        && let Some(coarse) = super::coarse::coarsen(
+            problem,
+            options.min_coarse_cells,
+            problem.scene.light_count() > options.coarse_max_lights,
+        )
     {
         let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
         init = layers.iter().map(super::coarse::upsample).collect();
