@@ -356,3 +356,38 @@ fn footprint_overlap_per_layer() {
         }
     }
 }
+
+/// `coarse_max_lights`: on [`small_paper`] (32² lights) a cap of 256 gives its 32²-cell level
+/// 16² lights. The finest level still descends under all the lights to a local minimum, as
+/// good as from the all-lights start to within `COARSE_LIGHTS_MARGIN`, and the run is the same
+/// at any thread count.
+#[test]
+fn coarse_levels_under_fewer_lights_end_as_well_and_thread_independent() {
+    let no_limit = Control {
+        time_limit: None,
+        ..control(1, 1.0)
+    };
+    let p = small_paper("astronaut.png");
+    let all = exact::ExactOptions::of(exact::Effort::Fast);
+    let fewer = exact::ExactOptions {
+        coarse_max_lights: 256,
+        ..all.clone()
+    };
+    let a = exact::optimize(&p, &all, &no_limit, &mut |_| {});
+    let one = on_threads(1, || exact::optimize(&p, &fewer, &no_limit, &mut |_| {}));
+    let two = on_threads(2, || exact::optimize(&p, &fewer, &no_limit, &mut |_| {}));
+    assert_eq!(one.layers, two.layers);
+    assert_eq!(rows(&one), rows(&two));
+    assert!(!one.stopped_early && !a.stopped_early);
+    // The coarse level was solved under other lights: its first row (all portals) differs.
+    assert_ne!(one.history[0].energy, a.history[0].energy);
+    let (pa, pf) = (
+        physical_psnr(&p.scene, &a, &p.target),
+        physical_psnr(&p.scene, &one, &p.target),
+    );
+    println!("all lights {pa:.3} dB, coarse level under 16² lights {pf:.3} dB");
+    assert!(pf > pa - COARSE_LIGHTS_MARGIN, "{pf} vs {pa}");
+}
+
+/// Measured: see the test's printed line (docs/optimisers.md, "At 512² pixels").
+const COARSE_LIGHTS_MARGIN: f64 = 0.1;

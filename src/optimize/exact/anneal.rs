@@ -19,6 +19,11 @@
 //!
 //! **Reheats** (`best`, finest level): from the best design so far, anneal again from the
 //! temperature solved for at that design, descend, swap, until the time limit.
+//!
+//! **Restarts and cluster moves** (off at every effort level: measured on `paper-fig10`, neither
+//! gained, `docs/optimisers.md`): a restart flips a share of the finest level's best design and
+//! descends again, keeping the better; a cluster move flips a cell together with a partner of
+//! the same state, through the swap pass.
 
 use super::{Cache, CellRef, Engine, ExactOptions, Run, Sweep};
 use crate::grid::LayerGrid;
