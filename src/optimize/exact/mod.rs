@@ -130,6 +130,23 @@ pub struct ExactOptions {
     /// recounted while its last count exceeded `screen` × the level's median uphill ΔE (plus
     /// 7 τ in a Metropolis sweep); a descent ends only after a full sweep.
     pub screen: f64,
+    /// `Default`/`Best`, finest level: restarts after the level's search (0: none). Each
+    /// flips `restart_fraction` of the free cells of the best design, drawn by the seed, and
+    /// descends again; the better design is kept.
+    pub restarts: usize,
+    /// Share of the free cells a restart flips.
+    pub restart_fraction: f64,
+    /// `Default`/`Best`: cluster moves, tried where swaps are: a cell flipped together with a
+    /// partner (right, lower, or the cell below on the ray from the centre of the lights) of
+    /// the *same* state, evaluated exactly as two dependent flips; with `swaps` off only these.
+    pub clusters: bool,
+    /// A coarse level of a problem with more lights than this gets its light grid halved per
+    /// axis (the gray optimiser's `halve_lights`; at least 8 a side are kept): a coarse level
+    /// only finds the finer level's start, and at 512² pixels and 128² lights (16 times the
+    /// ray work of `paper-fig10`) the coarse levels under all the lights used the whole of a
+    /// 400 s limit before the finest level was reached (`docs/optimisers.md`). 4 096 (64²)
+    /// leaves every preset as it was.
+    pub coarse_max_lights: usize,
 }
 
 impl Default for ExactOptions {
@@ -159,6 +176,10 @@ impl Default for ExactOptions {
             fine_sweeps: 20,
             fine_acceptance: 0.1,
             screen: 0.3,
+            restarts: 0,
+            restart_fraction: 0.01,
+            clusters: false,
+            coarse_max_lights: 4096,
         }
     }
 }
@@ -218,10 +239,14 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     let options = log.options;
     let mut init = problem.init.clone();
     if options.coarse_to_fine
-        && let Some(coarse) = super::coarse::coarsen(problem, options.min_coarse_cells, false)
+        && let Some(coarse) = super::coarse::coarsen(
+            problem,
+            options.min_coarse_cells,
+            problem.scene.light_count() > options.coarse_max_lights,
+        )
     {
         let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
-        init = layers.iter().map(upsample).collect();
+        init = layers.iter().map(super::coarse::upsample).collect();
         // A level's engine costs about 4 times the coarser one's (4 times the pixels): one
         // that would not be built before the time limit is not started (issue 15).
         let next = log.start.elapsed() + log.build * 4;
@@ -271,13 +296,16 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
                     (0, options.start_acceptance)
                 };
                 let reheat = options.effort == Effort::Best && depth == 0;
+                let walk = anneal::Walk {
+                    state: &mut state,
+                    order: &mut order,
+                    rng,
+                    best: &mut best,
+                };
                 !anneal::level(
                     &mut run,
                     problem,
-                    &mut state,
-                    &mut order,
-                    rng,
-                    &mut best,
+                    walk,
                     sweeps,
                     acceptance,
                     reheat,
@@ -298,17 +326,6 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
     }
     run.log.report(&state, true);
     (state.layers().to_vec(), stopped_early)
-}
-
-/// Each coarse cell becomes the 2×2 fine cells that cover the same area.
-fn upsample(g: &LayerGrid) -> LayerGrid {
-    let mut fine = LayerGrid::open(g.cols * 2, g.rows * 2);
-    for r in 0..fine.rows {
-        for c in 0..fine.cols {
-            fine.set(c, r, g.get(c / 2, r / 2));
-        }
-    }
-    fine
 }
 
 impl Run<'_, '_> {
