@@ -46,6 +46,41 @@ pub struct Control {
     pub stop: Arc<AtomicBool>,
 }
 
+impl Control {
+    /// Run `f` under this control with `cap` as a hard stop: after `cap` the stop flag `f`
+    /// sees is set, as Ctrl-C sets it (the optimiser keeps its best design), while
+    /// `time_limit` is left as it is. The optimisers pace their levels by `time_limit`, so a
+    /// cap given as a time limit would make a run depend on the machine's speed even when it
+    /// ends well inside the cap; as a stop it only cuts a run that reaches it. Ctrl-C on this
+    /// control still stops `f` (within a few milliseconds).
+    pub fn capped<T>(&self, cap: Option<Duration>, f: impl FnOnce(&Control) -> T) -> T {
+        use std::sync::atomic::Ordering::Relaxed;
+        let Some(cap) = cap else {
+            return f(self);
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let capped = Control {
+            stop: stop.clone(),
+            ..self.clone()
+        };
+        let done = AtomicBool::new(false);
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let start = std::time::Instant::now();
+                while !done.load(Relaxed) {
+                    if self.stop.load(Relaxed) || start.elapsed() >= cap {
+                        stop.store(true, Relaxed);
+                    }
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+            });
+            let out = f(&capped);
+            done.store(true, Relaxed);
+            out
+        })
+    }
+}
+
 /// One row of the convergence log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
@@ -71,4 +106,62 @@ pub struct Outcome {
     pub seconds: f64,
     /// True when the time limit or a stop request ended the run before convergence.
     pub stopped_early: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::Ordering::Relaxed;
+    use std::time::Instant;
+
+    use super::*;
+
+    fn control(time_limit: Option<Duration>) -> Control {
+        Control {
+            seed: 1,
+            time_limit,
+            stop: Arc::new(AtomicBool::new(false)),
+        }
+    }
+
+    /// Spin until the stop flag `f` sees is set, at most `most`; the time it took.
+    fn until_stopped(c: &Control, most: Duration) -> Duration {
+        let start = Instant::now();
+        while !c.stop.load(Relaxed) && start.elapsed() < most {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        start.elapsed()
+    }
+
+    #[test]
+    fn a_cap_stops_without_becoming_a_time_limit() {
+        for limit in [None, Some(Duration::from_secs(7))] {
+            let c = control(limit);
+            // The time limit the optimiser paces itself by is the control's own, cap or not.
+            assert_eq!(
+                c.capped(Some(Duration::from_secs(100)), |c| c.time_limit),
+                limit
+            );
+            // The cap sets the stop `f` sees, and not the caller's flag.
+            let took = c.capped(Some(Duration::from_millis(30)), |c| {
+                until_stopped(c, Duration::from_secs(5))
+            });
+            assert!(took >= Duration::from_millis(30) && took < Duration::from_secs(5));
+            assert!(!c.stop.load(Relaxed), "the caller's stop flag stays clear");
+        }
+    }
+
+    #[test]
+    fn without_a_cap_f_runs_under_the_control_itself_and_a_stop_reaches_a_capped_run() {
+        let c = control(None);
+        assert!(c.capped(None, |inner| Arc::ptr_eq(&inner.stop, &c.stop)));
+        let stop = c.stop.clone();
+        let took = c.capped(Some(Duration::from_secs(60)), |inner| {
+            stop.store(true, Relaxed);
+            until_stopped(inner, Duration::from_secs(5))
+        });
+        assert!(
+            took < Duration::from_secs(5),
+            "Ctrl-C on the caller stops the capped run"
+        );
+    }
 }

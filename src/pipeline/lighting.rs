@@ -364,25 +364,20 @@ pub fn run(
     ) {
         progress(Progress::Warning(&w));
     }
-    let limit = match (budget.left_after(later), options.optimiser_limit) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    };
+    // The budget paces the optimiser; the cap only stops it (`Control::capped`).
     let opt_control = Control {
-        time_limit: limit,
+        time_limit: budget.left_after(later),
         ..control.clone()
     };
     progress(Progress::Stage {
         number: 1,
         name: "optimize",
     });
-    let optimized = optimize(
-        scene,
-        targets,
-        &LightingOptions::default(),
-        &opt_control,
-        &mut |s| progress(Progress::Step(s)),
-    );
+    let optimized = opt_control.capped(options.optimiser_limit, |c| {
+        optimize(scene, targets, &LightingOptions::default(), c, &mut |s| {
+            progress(Progress::Step(s))
+        })
+    });
     let mut files = crate::atomic::FileSet::new();
     files.merge("optimize", optimized.files());
     progress(Progress::Stage {

@@ -251,7 +251,8 @@ impl Searched {
 
 /// The optimiser's part of [`optimize`] and of a run within `budget`: the design, without its
 /// images. `later` is every render's worth of work after the optimiser (its design's images
-/// included); `cap` limits the optimiser's loop alone on top of that.
+/// included); `cap` stops the optimiser's loop alone on top of that (a stop, not a time limit:
+/// [`Control::capped`]).
 pub(crate) fn search(
     problem: &Problem,
     options: &OptimizeOptions,
@@ -261,15 +262,26 @@ pub(crate) fn search(
     later: f64,
     cap: Option<Duration>,
 ) -> Searched {
-    let limit = match (budget.left_after(later), cap) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    };
+    // The budget paces the optimiser (its time limit); the cap only stops it (see
+    // `Control::capped`), so a plain run that ends inside its cap does not depend on the clock.
     let limited = Control {
-        time_limit: limit,
+        time_limit: budget.left_after(later),
         ..control.clone()
     };
-    let control = &limited;
+    limited.capped(cap, |control| {
+        search_under(problem, options, control, on_step, budget, later)
+    })
+}
+
+/// [`search`] under one control.
+fn search_under(
+    problem: &Problem,
+    options: &OptimizeOptions,
+    control: &Control,
+    on_step: &mut dyn FnMut(&Step),
+    budget: &Budget,
+    later: f64,
+) -> Searched {
     // When the later stages alone use up the limit, even the optimiser's first engine (a
     // render of its coarsest level) is not built: the design is the start layers. (Giving it a
     // minimum share of the limit anyway was tried: at `paper-fig10` a tenth of a 1 s limit

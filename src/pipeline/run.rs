@@ -67,8 +67,10 @@ pub struct RunOptions {
     pub export: ExportSettings,
     /// The report's heading.
     pub title: String,
-    /// A limit for the optimiser's loop alone, on top of `control.time_limit` (which covers the
-    /// whole run): what a plain `softshadow run` on the default preset uses.
+    /// A hard stop for the optimiser's loop alone, on top of `control.time_limit` (which covers
+    /// the whole run): what a plain `softshadow run` on the default preset uses. It stops the
+    /// loop and does not pace it ([`Control::capped`](crate::optimize::Control::capped)), so a
+    /// run that ends inside it is the same run after run.
     pub optimiser_limit: Option<std::time::Duration>,
 }
 
