@@ -282,7 +282,8 @@ fn balance_weights(
         .iter()
         .enumerate()
         .map(|(l, &r)| {
-            let own_share = if mine_mean > 0.0 {
+            // (A lighting already at its own picture keeps its weight, as `ratios` does.)
+            let own_share = if mine_mean > 0.0 && mine[l] > 0.0 {
                 (mine[l] / mine_mean).powf(own_balance)
             } else {
                 1.0

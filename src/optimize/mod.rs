@@ -55,10 +55,18 @@ impl Control {
     /// control still stops `f` (within a few milliseconds).
     pub fn capped<T>(&self, cap: Option<Duration>, f: impl FnOnce(&Control) -> T) -> T {
         use std::sync::atomic::Ordering::Relaxed;
+        /// Ends the watcher however `f` ends: a panic in `f` must not leave the scope waiting.
+        struct Done<'a>(&'a AtomicBool);
+        impl Drop for Done<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, Relaxed);
+            }
+        }
         let Some(cap) = cap else {
             return f(self);
         };
-        let stop = Arc::new(AtomicBool::new(false));
+        let start = std::time::Instant::now();
+        let stop = Arc::new(AtomicBool::new(self.stop.load(Relaxed)));
         let capped = Control {
             stop: stop.clone(),
             ..self.clone()
@@ -66,7 +74,6 @@ impl Control {
         let done = AtomicBool::new(false);
         std::thread::scope(|s| {
             s.spawn(|| {
-                let start = std::time::Instant::now();
                 while !done.load(Relaxed) {
                     if self.stop.load(Relaxed) || start.elapsed() >= cap {
                         stop.store(true, Relaxed);
@@ -74,9 +81,8 @@ impl Control {
                     std::thread::sleep(Duration::from_millis(5));
                 }
             });
-            let out = f(&capped);
-            done.store(true, Relaxed);
-            out
+            let _done = Done(&done);
+            f(&capped)
         })
     }
 }
@@ -142,9 +148,11 @@ mod tests {
                 limit
             );
             // The cap sets the stop `f` sees, and not the caller's flag.
-            let took = c.capped(Some(Duration::from_millis(30)), |c| {
+            let start = Instant::now();
+            c.capped(Some(Duration::from_millis(30)), |c| {
                 until_stopped(c, Duration::from_secs(5))
             });
+            let took = start.elapsed();
             assert!(took >= Duration::from_millis(30) && took < Duration::from_secs(5));
             assert!(!c.stop.load(Relaxed), "the caller's stop flag stays clear");
         }
@@ -163,5 +171,26 @@ mod tests {
             took < Duration::from_secs(5),
             "Ctrl-C on the caller stops the capped run"
         );
+    }
+
+    #[test]
+    fn a_panic_in_a_capped_run_comes_out_as_a_panic() {
+        let c = control(None);
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            c.capped(Some(Duration::from_secs(60)), |_| panic!("inside"))
+        }));
+        assert!(
+            r.is_err(),
+            "the panic reaches the caller (no hang, no swallowed panic)"
+        );
+    }
+
+    #[test]
+    fn a_stop_set_before_a_capped_run_is_seen_at_once() {
+        let c = control(None);
+        c.stop.store(true, Relaxed);
+        assert!(c.capped(Some(Duration::from_secs(60)), |inner| {
+            inner.stop.load(Relaxed)
+        }));
     }
 }

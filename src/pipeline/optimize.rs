@@ -268,20 +268,7 @@ pub(crate) fn search(
         time_limit: budget.left_after(later),
         ..control.clone()
     };
-    limited.capped(cap, |control| {
-        search_under(problem, options, control, on_step, budget, later)
-    })
-}
-
-/// [`search`] under one control.
-fn search_under(
-    problem: &Problem,
-    options: &OptimizeOptions,
-    control: &Control,
-    on_step: &mut dyn FnMut(&Step),
-    budget: &Budget,
-    later: f64,
-) -> Searched {
+    let control = &limited;
     // When the later stages alone use up the limit, even the optimiser's first engine (a
     // render of its coarsest level) is not built: the design is the start layers. (Giving it a
     // minimum share of the limit anyway was tried: at `paper-fig10` a tenth of a 1 s limit
@@ -296,30 +283,31 @@ fn search_under(
     let skipped = !budget.affords(later + setup);
     let target = problem;
     let problem = &*weighted(problem, options.error_space);
-    let (outcome, gray_layers) = match (options.layers, options.method) {
-        _ if skipped => (
-            Outcome {
-                layers: problem.init.clone(),
-                history: Vec::new(),
-                iterations: 0,
-                seconds: 0.0,
-                stopped_early: true,
-            },
-            Vec::new(),
-        ),
-        (Layers::Gray, _) => {
-            let g = gray::optimize(problem, &options.gray, control, on_step);
-            (g.outcome, g.gray)
-        }
-        (Layers::Binary, Method::Paper) => (
-            paper::optimize(problem, &options.paper, control, on_step),
-            Vec::new(),
-        ),
-        (Layers::Binary, Method::Exact) => (
-            exact::optimize(problem, &options.exact, control, on_step),
-            Vec::new(),
-        ),
-    };
+    let (outcome, gray_layers) =
+        control.capped(cap, |control| match (options.layers, options.method) {
+            _ if skipped => (
+                Outcome {
+                    layers: problem.init.clone(),
+                    history: Vec::new(),
+                    iterations: 0,
+                    seconds: 0.0,
+                    stopped_early: true,
+                },
+                Vec::new(),
+            ),
+            (Layers::Gray, _) => {
+                let g = gray::optimize(problem, &options.gray, control, on_step);
+                (g.outcome, g.gray)
+            }
+            (Layers::Binary, Method::Paper) => (
+                paper::optimize(problem, &options.paper, control, on_step),
+                Vec::new(),
+            ),
+            (Layers::Binary, Method::Exact) => (
+                exact::optimize(problem, &options.exact, control, on_step),
+                Vec::new(),
+            ),
+        });
     let mut provenance = match options.layers {
         Layers::Gray => Provenance::of_gray(control.seed, problem, &outcome),
         Layers::Binary => Provenance::of(

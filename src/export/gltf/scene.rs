@@ -196,8 +196,6 @@ fn lighting_scenes(
     }
 }
 
-/// The screen quad (z = 0), counter-clockwise seen from above so its front faces the lights,
-/// with image row 0 at the +y edge (glTF's v = 0).
 /// The screen at z = 0 textured with the PNG in buffer view `png`: its image and texture named
 /// `shadow{label}`, its material and mesh `screen{label}`, its node `screen{label} (z = 0)`.
 /// The default scene's screen has no label, each lighting's is `, lighting NN`.
@@ -239,6 +237,8 @@ fn screen_node(
     )
 }
 
+/// The screen quad (z = 0), counter-clockwise seen from above so its front faces the lights,
+/// with image row 0 at the +y edge (glTF's v = 0).
 fn screen_prim(scene: &crate::scene::Scene) -> Prim {
     let s = &scene.screen;
     let (x0, x1) = (s.center[0] - s.size[0] / 2.0, s.center[0] + s.size[0] / 2.0);
