@@ -121,13 +121,7 @@ mod tests {
 
     use super::*;
 
-    fn control(time_limit: Option<Duration>) -> Control {
-        Control {
-            seed: 1,
-            time_limit,
-            stop: Arc::new(AtomicBool::new(false)),
-        }
-    }
+    use crate::testkit::control;
 
     /// Spin until the stop flag `f` sees is set, at most `most`; the time it took.
     fn until_stopped(c: &Control, most: Duration) -> Duration {
@@ -140,8 +134,9 @@ mod tests {
 
     #[test]
     fn a_cap_stops_without_becoming_a_time_limit() {
-        for limit in [None, Some(Duration::from_secs(7))] {
-            let c = control(limit);
+        for seconds in [None, Some(7.0)] {
+            let c = control(1, seconds);
+            let limit = seconds.map(Duration::from_secs_f64);
             // The time limit the optimiser paces itself by is the control's own, cap or not.
             assert_eq!(
                 c.capped(Some(Duration::from_secs(100)), |c| c.time_limit),
@@ -160,7 +155,7 @@ mod tests {
 
     #[test]
     fn without_a_cap_f_runs_under_the_control_itself_and_a_stop_reaches_a_capped_run() {
-        let c = control(None);
+        let c = control(1, None);
         assert!(c.capped(None, |inner| Arc::ptr_eq(&inner.stop, &c.stop)));
         let stop = c.stop.clone();
         let took = c.capped(Some(Duration::from_secs(60)), |inner| {
@@ -175,7 +170,7 @@ mod tests {
 
     #[test]
     fn a_panic_in_a_capped_run_comes_out_as_a_panic() {
-        let c = control(None);
+        let c = control(1, None);
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             c.capped(Some(Duration::from_secs(60)), |_| panic!("inside"))
         }));
@@ -187,7 +182,7 @@ mod tests {
 
     #[test]
     fn a_stop_set_before_a_capped_run_is_seen_at_once() {
-        let c = control(None);
+        let c = control(1, None);
         c.stop.store(true, Relaxed);
         assert!(c.capped(Some(Duration::from_secs(60)), |inner| {
             inner.stop.load(Relaxed)
