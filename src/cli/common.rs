@@ -7,8 +7,7 @@ use clap::builder::{PossibleValue, TypedValueParser};
 use clap::{Arg, Command};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressFinish, ProgressStyle};
 
-use softshadow::optimize::Step;
-use softshadow::pipeline::{Named, UnknownName, parse_named};
+use softshadow::pipeline::{Named, Progress, UnknownName, parse_named};
 
 /// A clap parser for a library enum: its names, each with its one-line help in `--help`, and a
 /// wrong one refused with the library's own message (`"x" is not one of a, b`).
@@ -47,10 +46,21 @@ pub fn progress(template: &str) -> ProgressBar {
     bar
 }
 
-/// Show an optimiser step on `bar`.
-pub fn show_step(bar: &ProgressBar, s: &Step) {
-    bar.set_position(s.iteration as u64);
-    bar.set_message(softshadow::format::step(s));
+/// Show what a run or an optimiser reports on `bar`: a stage as its prefix, a step as its
+/// position and message, a warning above the bar.
+pub fn show(bar: &ProgressBar, progress: Progress) {
+    match progress {
+        Progress::Stage { number, name } => {
+            bar.set_prefix(format!("[{number}/4] {name}"));
+            bar.set_message("");
+            bar.tick();
+        }
+        Progress::Step(s) => {
+            bar.set_position(s.iteration as u64);
+            bar.set_message(softshadow::format::step(s));
+        }
+        Progress::Warning(w) => bar.suspend(|| warn(Some(w))),
+    }
 }
 
 /// A request's prepared input (every `prepare` returns it with the up-front estimate's
@@ -62,7 +72,7 @@ pub fn prepared<T, E>(prepared: Result<(T, Option<String>), E>) -> Result<T, E> 
 }
 
 /// A warning (the up-front estimate's, `pipeline::estimate`), if there is one, on stderr.
-pub fn warn(warning: Option<String>) {
+pub fn warn(warning: Option<impl std::fmt::Display>) {
     if let Some(w) = warning {
         eprintln!("softshadow: warning: {w}");
     }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use softshadow::optimize::paper::{Accept, PaperOptions, Weighting};
 use softshadow::pipeline::ProblemFiles;
 
-use super::common::{named, prepared, progress, show_step, warn};
+use super::common::{named, prepared, progress, show};
 use super::flags::SearchFlags;
 
 #[derive(clap::Args, Debug)]
@@ -76,10 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let input = prepared(request.prepare())?;
     // No known length: the run ends when the batch has halved down to 0, so show the batch.
     let bar = progress("{spinner} {elapsed_precise} iteration {pos} {msg}");
-    let (files, summary) =
-        request.optimize(input, &control, &mut |s| show_step(&bar, s), &mut |w| {
-            bar.suspend(|| warn(Some(w.to_string())))
-        });
+    let (files, summary) = request.optimize(input, &control, &mut |p| show(&bar, p));
     bar.finish_and_clear();
     files.commit(&request.output)?;
     for line in summary.lines() {

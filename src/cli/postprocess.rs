@@ -42,7 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let input = prepared(request.prepare())?;
     let (files, summary) = request
-        .postprocess(&input, &mut |w| warn(Some(w.to_string())))
+        .postprocess(&input, &mut |w| warn(Some(w)))
         .with_context(|| request.design.display().to_string())?;
     files.commit(&request.output)?;
     say(&format!("{summary}wrote {}", request.output.display()));

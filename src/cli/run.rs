@@ -5,11 +5,9 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use indicatif::ProgressBar;
-
 use softshadow::pipeline::{Progress, RunRequest};
 
-use super::common::{prepared, progress, say, show_step, warn};
+use super::common::{prepared, progress, say, show};
 use super::flags::{ExportFlags, SearchFlags};
 
 // Where `run` differs from `optimize` in the shared flags: its limit covers every stage.
@@ -33,13 +31,6 @@ pub struct Args {
     export: ExportFlags,
 }
 
-/// Show which stage is running on the run's one progress display.
-fn stage(bar: &ProgressBar, n: usize, what: &str) {
-    bar.set_prefix(format!("[{n}/4] {what}"));
-    bar.set_message("");
-    bar.tick();
-}
-
 pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let search = &args.search;
@@ -56,13 +47,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // lines and the commit.
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
     bar.enable_steady_tick(Duration::from_millis(200));
-    let done = request.run(input, &control, &mut |p| match p {
-        Progress::Stage { number, name } => stage(&bar, number, name),
-        Progress::Step(s) => show_step(&bar, s),
-        Progress::Warning(w) => bar.suspend(|| warn(Some(w.to_string()))),
-    })?;
+    let done = request.run(input, &control, &mut |p| show(&bar, p))?;
     super::export::print(done.exported());
-    stage(&bar, 4, "writing");
+    let writing = Progress::Stage {
+        number: 4,
+        name: "writing",
+    };
+    show(&bar, writing);
     let committed = done.files().commit(&request.optimize.output);
     bar.finish_and_clear();
     committed?;

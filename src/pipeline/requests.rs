@@ -9,6 +9,7 @@
 //! (through [`ProblemFiles`], [`RenderFiles`] and [`crate::design`]) and estimates the work,
 //! returning the estimate's warning; nothing else here reads a file, and nothing writes one.
 
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -31,6 +32,7 @@ use super::lighting::{self, is_colour_lighting};
 use super::method::{Effort, ErrorSpace, Layers, LightsChoice, Method};
 use super::optimize::OptimizeOptions;
 use super::render::{Model, render_design};
+use super::run::Progress;
 
 /// The error space of `method` when none is asked for: sRGB for the exact method, linear (the
 /// only one it takes) for the paper method.
@@ -349,28 +351,33 @@ impl OptimizeRequest {
         Ok((Prepared::Single(problem), warning))
     }
 
-    /// Run the optimiser that `prepared` needs, reporting each step to `on_step`: the design
-    /// folder's files (with the convergence log) and the summary, a line per lighting.
+    /// Run the optimiser that `prepared` needs, reporting to `progress` as a run does
+    /// ([`RunRequest::run`](super::RunRequest::run)): each step, and before the search a time
+    /// limit below the stage's fixed part. Returns the design folder's files (with the
+    /// convergence log) and the summary, a line per lighting.
     pub fn optimize(
         &self,
         prepared: Prepared,
         control: &Control,
-        on_step: &mut dyn FnMut(&Step),
-        on_warning: &mut dyn FnMut(&str),
+        progress: &mut dyn FnMut(Progress),
     ) -> (FileSet, String) {
         match prepared {
             Prepared::Single(problem) => {
+                // One listener behind both callbacks: each borrow lasts one call, and neither
+                // callback calls the other.
+                let progress = RefCell::new(progress);
                 let o = super::optimize::optimize_warned(
                     &problem,
                     &self.options,
                     control,
-                    on_step,
-                    on_warning,
+                    &mut |s| (*progress.borrow_mut())(Progress::Step(s)),
+                    &mut |w| (*progress.borrow_mut())(Progress::Warning(w)),
                 );
                 (o.files(), o.summary().unwrap_or_default())
             }
             Prepared::Lightings(scene, targets) => {
                 let options = LightingOptions::default();
+                let on_step = &mut |s: &Step| progress(Progress::Step(s));
                 let o = lighting::optimize(&scene, targets, &options, control, on_step);
                 (o.files(), o.summary())
             }

@@ -74,7 +74,8 @@ pub struct RunOptions {
     pub optimiser_limit: Option<std::time::Duration>,
 }
 
-/// What a run reports while it works.
+/// What a run ([`RunRequest::run`]) or an optimiser ([`OptimizeRequest::optimize`]: steps and
+/// warnings) reports while it works.
 #[derive(Debug, Clone, Copy)]
 pub enum Progress<'a> {
     /// Stage `number` of 4 starts.
