@@ -120,32 +120,34 @@ pub fn axis(lo: f64, hi: f64) -> (f64, f64, f64) {
 /// An inline SVG line chart with a grid, nice ticks and one series, for an HTML page. It has no
 /// `xmlns`: HTML parses inline SVG without it, and the page then names no URL at all.
 pub fn line_chart(title: &'static str, x_label: &'static str, pts: &[(f64, f64)]) -> String {
-    const W: f64 = 520.0;
-    const H: f64 = 280.0;
-    const L: f64 = 62.0;
-    const R: f64 = 16.0;
-    const T: f64 = 30.0;
-    const B: f64 = 44.0;
+    // Its size, and the plot's margins: the y labels left, the title above, the x labels and
+    // the axis label below.
+    let (w, h) = (520.0, 280.0);
+    let (left, right, top, bottom) = (62.0, 16.0, 30.0, 44.0);
     let mut doc = el(
         "svg",
         &[
             ("class", "chart".into()),
-            ("viewBox", format!("0 0 {W} {H}")),
-            ("width", s(W)),
-            ("height", s(H)),
+            ("viewBox", format!("0 0 {w} {h}")),
+            ("width", s(w)),
+            ("height", s(h)),
             ("role", "img".into()),
             ("aria-label", title.into()),
         ],
     );
     doc.append(text(
-        &[("class", "title".into()), ("x", s(L)), ("y", "18".into())],
+        &[
+            ("class", "title".into()),
+            ("x", s(left)),
+            ("y", "18".into()),
+        ],
         title,
     ));
     if pts.is_empty() {
         doc.append(text(
             &[
-                ("x", s(W / 2.0)),
-                ("y", s(H / 2.0)),
+                ("x", s(w / 2.0)),
+                ("y", s(h / 2.0)),
                 ("text-anchor", "middle".into()),
             ],
             "no data",
@@ -156,18 +158,18 @@ pub fn line_chart(title: &'static str, x_label: &'static str, pts: &[(f64, f64)]
     let (ymin, ymax) = range(pts.iter().map(|p| p.1));
     let (x0, x1, xs) = axis(xmin.min(0.0), xmax);
     let (y0, y1, ys) = axis(ymin, ymax);
-    let px = |x: f64| L + (x - x0) / (x1 - x0) * (W - L - R);
-    let py = |y: f64| H - B - (y - y0) / (y1 - y0) * (H - T - B);
+    let px = |x: f64| left + (x - x0) / (x1 - x0) * (w - left - right);
+    let py = |y: f64| h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom);
     for y in ticks(y0, y1, ys) {
         let v = f1(py(y));
-        let line = [s(L), f1(W - R), v.clone(), v];
-        let label = [f1(L - 6.0), f1(py(y) + 4.0)];
+        let line = [s(left), f1(w - right), v.clone(), v];
+        let label = [f1(left - 6.0), f1(py(y) + 4.0)];
         mark(&mut doc, "grid", line, label, "end", &format::tick(y, ys));
     }
     for x in ticks(x0, x1, xs) {
         let v = f1(px(x));
-        let line = [v.clone(), v.clone(), f1(H - B), f1(H - B + 4.0)];
-        let label = [v, f1(H - B + 18.0)];
+        let line = [v.clone(), v.clone(), f1(h - bottom), f1(h - bottom + 4.0)];
+        let label = [v, f1(h - bottom + 18.0)];
         mark(
             &mut doc,
             "axis",
@@ -177,13 +179,13 @@ pub fn line_chart(title: &'static str, x_label: &'static str, pts: &[(f64, f64)]
             &format::tick(x, xs),
         );
     }
-    let b = f1(H - B);
-    for (x2, y1) in [(f1(W - R), b.clone()), (s(L), s(T))] {
+    let b = f1(h - bottom);
+    for (x2, y1) in [(f1(w - right), b.clone()), (s(left), s(top))] {
         doc.append(el(
             "line",
             &[
                 ("class", "axis".into()),
-                ("x1", s(L)),
+                ("x1", s(left)),
                 ("x2", x2),
                 ("y1", y1),
                 ("y2", b.clone()),
@@ -192,8 +194,8 @@ pub fn line_chart(title: &'static str, x_label: &'static str, pts: &[(f64, f64)]
     }
     doc.append(text(
         &[
-            ("x", f1((L + W - R) / 2.0)),
-            ("y", f1(H - 8.0)),
+            ("x", f1((left + w - right) / 2.0)),
+            ("y", f1(h - 8.0)),
             ("text-anchor", "middle".into()),
         ],
         x_label,
