@@ -49,11 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.enable_steady_tick(Duration::from_millis(200));
     let done = request.run(input, &control, &mut |p| show(&bar, p))?;
     super::export::print(done.exported());
-    let writing = Progress::Stage {
-        number: 4,
-        name: "writing",
-    };
-    show(&bar, writing);
+    show(&bar, Progress::WRITING);
     let committed = done.files().commit(&request.optimize.output);
     bar.finish_and_clear();
     committed?;

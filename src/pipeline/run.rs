@@ -87,6 +87,15 @@ pub enum Progress<'a> {
     Warning(&'a str),
 }
 
+impl Progress<'static> {
+    /// The last part of stage 4, which the caller does: writing the run's files
+    /// ([`FileSet::commit`]).
+    pub const WRITING: Progress<'static> = Progress::Stage {
+        number: 4,
+        name: "writing",
+    };
+}
+
 /// Why a run stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
