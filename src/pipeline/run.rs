@@ -74,7 +74,8 @@ pub struct RunOptions {
     pub optimiser_limit: Option<std::time::Duration>,
 }
 
-/// What a run reports while it works.
+/// What a run ([`RunRequest::run`]) or an optimiser ([`OptimizeRequest::optimize`]: steps and
+/// warnings) reports while it works.
 #[derive(Debug, Clone, Copy)]
 pub enum Progress<'a> {
     /// Stage `number` of 4 starts.
@@ -84,6 +85,15 @@ pub enum Progress<'a> {
     /// Something the user should know before the run goes on (one line, no `warning:`
     /// prefix): a time limit below the run's fixed part.
     Warning(&'a str),
+}
+
+impl Progress<'static> {
+    /// The last part of stage 4, which the caller does: writing the run's files
+    /// ([`FileSet::commit`]).
+    pub const WRITING: Progress<'static> = Progress::Stage {
+        number: 4,
+        name: "writing",
+    };
 }
 
 /// Why a run stopped.
