@@ -9,8 +9,8 @@ mod lighting;
 pub(crate) use lighting::encode as encode_channels;
 
 pub use lighting::{
-    LightingDesign, LightingImages, LightingMetrics, LightingTarget, lighting_design_of,
-    read_lighting_design, shadow_path, target_path,
+    LIGHTING_WEIGHTS_KEY, LightingDesign, LightingImages, LightingMetrics, LightingTarget,
+    lighting_design_of, read_lighting_design, shadow_path, target_path,
 };
 
 use std::path::{Path, PathBuf};

@@ -19,6 +19,12 @@ use crate::colour::{Transfer, mean_ciede2000};
 use crate::imageio;
 use crate::render::lighting::{Lightings, Picture};
 
+/// The provenance key of the light-group optimiser's final lighting weights (one positive
+/// number per lighting, mean 1): the error the design was optimised for weighs lighting l's
+/// squared error by the l-th. Absent in a design of one lighting, of an unbalanced optimiser,
+/// or written before it was recorded: every weight 1.
+pub const LIGHTING_WEIGHTS_KEY: &str = "lighting_weights";
+
 /// One lighting's target as stored: the 8-bit encoded values and how they decode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightingTarget {
@@ -182,6 +188,30 @@ impl LightingDesign {
     /// The linear targets, one per lighting.
     pub fn pictures(&self) -> Vec<Picture> {
         self.targets.iter().map(LightingTarget::picture).collect()
+    }
+
+    /// The optimiser's final lighting weights from the provenance's [`LIGHTING_WEIGHTS_KEY`]:
+    /// `Ok(None)` when absent, else one finite positive number per lighting or why not.
+    pub fn lighting_weights(&self) -> Result<Option<Vec<f64>>, String> {
+        let Some(v) = self.design.provenance.get(LIGHTING_WEIGHTS_KEY) else {
+            return Ok(None);
+        };
+        let bad = || {
+            format!(
+                "provenance.{LIGHTING_WEIGHTS_KEY} must list one positive number per lighting ({})",
+                self.targets.len()
+            )
+        };
+        let list = v.as_array().ok_or_else(bad)?;
+        let w: Vec<f64> = list
+            .iter()
+            .map(|x| x.as_f64().filter(|x| x.is_finite() && *x > 0.0))
+            .collect::<Option<_>>()
+            .ok_or_else(bad)?;
+        if w.len() != self.targets.len() {
+            return Err(bad());
+        }
+        Ok(Some(w))
     }
 
     /// The combined physical state of the layers against the targets.

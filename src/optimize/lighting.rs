@@ -63,6 +63,13 @@ pub struct LightingOptions {
     /// `(E_l(own) / mean E(own))^own_balance`, so the shadow furthest from its own picture
     /// gets more of the layers even where the margins are level. 0: the margins alone.
     pub own_balance: f64,
+    /// Switched images: `own_balance` weighs each lighting by its error relative to what its
+    /// picture alone would reach (`E_l(own) / E*_l`, the goal's gap to the single-image
+    /// optimum in linear terms) instead of by its error alone. `E*_l` is the error of a greedy
+    /// descent of lighting l's picture on every light of the scene (no groups) at the
+    /// coarsest level: a cheap stand-in for the single-image optimum, whose ratios between
+    /// the pictures are what the normalised weights use.
+    pub gap_balance: bool,
 }
 
 impl Default for LightingOptions {
@@ -88,6 +95,7 @@ impl Default for LightingOptions {
             balance: 0.5,
             balance_rounds: 4,
             own_balance: 0.25,
+            gap_balance: false,
         }
     }
 }
@@ -100,6 +108,10 @@ pub struct LightingOutcome {
     pub iterations: usize,
     pub seconds: f64,
     pub stopped_early: bool,
+    /// The lighting weights the finest level ended with ([`LightingOptions::balance`]; `None`
+    /// when unweighted: one lighting, balance 0, or stopped before the first reweighing). The
+    /// design's error is this weighted sum, so post-processing weighs its costs by them too.
+    pub weights: Option<Vec<f64>>,
 }
 
 /// Cells counted in parallel before being visited in order.
@@ -166,9 +178,18 @@ pub fn optimize(
         },
         own: problem.targets.clone(),
     };
-    let (layers, stopped_early, _) = solve(&levels, init, None, options, &mut log, &mut rng);
+    let mut references = None;
+    let (layers, stopped_early, weights) = solve(
+        &levels,
+        (init, None),
+        &mut references,
+        options,
+        &mut log,
+        &mut rng,
+    );
     LightingOutcome {
         layers,
+        weights,
         iterations: log.iteration,
         seconds: log.start.elapsed().as_secs_f64(),
         history: log.history,
@@ -223,6 +244,43 @@ struct Levels {
     own: Vec<Picture>,
 }
 
+/// Per lighting the error `E*_l` of [`LightingOptions::gap_balance`] on this level's problem:
+/// a greedy descent of the lighting's own picture with every light of the scene on, from open
+/// layers, in an order of its own seed (so the group solve's random sequence is untouched).
+fn reference_errors(levels: &Levels, control: &Control, seed: u64) -> Option<Vec<f64>> {
+    let plain = Scene {
+        light_groups: Vec::new(),
+        ..levels.run.scene.clone()
+    };
+    let open: Vec<LayerGrid> = plain.layers.iter().map(LayerGrid::open_for).collect();
+    let mut rng = Rng::new(seed ^ 0x9e37_79b9_7f4a_7c15);
+    let mut log = Log {
+        start: Instant::now(),
+        control,
+        history: Vec::new(),
+        iteration: 0,
+        on_step: &mut |_| {},
+    };
+    levels
+        .own
+        .iter()
+        .map(|t| {
+            // A colour lighting's picture is matched by its luminance: all lights are white.
+            let gray = in_channels(t, 1);
+            let mut st = Lightings::new(
+                &plain,
+                open.clone(),
+                std::slice::from_ref(&gray),
+                levels.run.weight.clone(),
+            );
+            let mut order: Vec<(usize, usize)> = (0..plain.layers.len())
+                .flat_map(|k| (0..st.cells(k)).map(move |c| (k, c)))
+                .collect();
+            descend(&mut st, &mut order, &mut log, &mut rng).then(|| st.energy().max(1e-300))
+        })
+        .collect()
+}
+
 impl Levels {
     fn coarsen(&self, min_cells: usize) -> Option<Levels> {
         let run = coarsen(&self.run, min_cells)?;
@@ -248,6 +306,7 @@ fn balance_weights(
     own: &[Picture],
     (balance, own_balance): (f64, f64),
     before: Option<&[f64]>,
+    references: Option<&[f64]>,
 ) -> Vec<f64> {
     let error = |l: usize, t: &Picture| -> f64 {
         state
@@ -259,7 +318,12 @@ fn balance_weights(
     };
     let n = own.len();
     let mine: Vec<f64> = (0..n).map(|l| error(l, &own[l])).collect();
-    let mine_mean = mine.iter().sum::<f64>() / n.max(1) as f64;
+    // The own share's measure: the error, or the error over the picture's reference.
+    let share: Vec<f64> = match references {
+        Some(r) => mine.iter().zip(r).map(|(e, r)| e / r).collect(),
+        None => mine.clone(),
+    };
+    let share_mean = share.iter().sum::<f64>() / n.max(1) as f64;
     let ratios: Vec<f64> = (0..n)
         .map(|l| {
             let mine = mine[l];
@@ -283,8 +347,8 @@ fn balance_weights(
         .enumerate()
         .map(|(l, &r)| {
             // (A lighting already at its own picture keeps its weight, as `ratios` does.)
-            let own_share = if mine_mean > 0.0 && mine[l] > 0.0 {
-                (mine[l] / mine_mean).powf(own_balance)
+            let own_share = if share_mean > 0.0 && share[l] > 0.0 {
+                (share[l] / share_mean).powf(own_balance)
             } else {
                 1.0
             };
@@ -360,12 +424,14 @@ fn coarsen(problem: &LightingProblem, min_cells: usize) -> Option<LightingProble
     })
 }
 
-/// Solve one level (after the coarser ones); returns the layers, whether stopped, and the
-/// lighting weights it ended with (None when unweighted).
+/// Solve one level (after the coarser ones) from the start layers and lighting weights
+/// `start`; returns the layers, whether stopped, and the lighting weights it ended with (None
+/// when unweighted). `references`: [`LightingOptions::gap_balance`]'s errors, computed at the
+/// coarsest level and used by every finer one.
 fn solve(
     levels: &Levels,
-    mut init: Vec<LayerGrid>,
-    mut weights: Option<Vec<f64>>,
+    (mut init, mut weights): (Vec<LayerGrid>, Option<Vec<f64>>),
+    references: &mut Option<Vec<f64>>,
     options: &LightingOptions,
     log: &mut Log,
     rng: &mut Rng,
@@ -381,12 +447,16 @@ fn solve(
             .iter()
             .map(LayerGrid::open_for)
             .collect();
-        let (layers, stopped, w) = solve(&coarse, open, weights, options, log, rng);
+        let (layers, stopped, w) = solve(&coarse, (open, weights), references, options, log, rng);
         init = layers.iter().map(super::coarse::upsample).collect();
         weights = w;
         if stopped {
             return (init, true, weights);
         }
+    }
+    let balanced = options.balance > 0.0 && levels.own.len() > 1;
+    if balanced && options.gap_balance && references.is_none() {
+        *references = reference_errors(levels, log.control, log.control.seed);
     }
     let mut state = Lightings::new(
         &problem.scene,
@@ -402,7 +472,7 @@ fn solve(
         .collect();
     let mut best = (state.energy(), state.layers().to_vec());
     let mut stopped = !descend(&mut state, &mut order, log, rng);
-    let balanced = !stopped && options.balance > 0.0 && levels.own.len() > 1;
+    let balanced = !stopped && balanced;
     if balanced {
         // Rounds of reweighing and descending: each measures the margins the last weights
         // gave, so the weights home in on equal margins instead of overshooting in one step.
@@ -416,6 +486,7 @@ fn solve(
                 &levels.own,
                 (options.balance, options.own_balance),
                 weights.as_deref(),
+                references.as_deref(),
             );
             state.set_lighting_weights(&w);
             weights = Some(w);

@@ -180,6 +180,11 @@ pub fn optimize(
         Value::from((outcome.seconds * 1000.0).round() / 1000.0),
     );
     provenance.insert("stopped_early".into(), outcome.stopped_early.into());
+    if let Some(w) = &outcome.weights {
+        // What the balance ended on: `postprocess` (in `run`, or alone on the saved design)
+        // weighs its costs by them, so it does not undo the balance.
+        provenance.insert(crate::design::LIGHTING_WEIGHTS_KEY.into(), w.clone().into());
+    }
     let mut design = Design::binary(scene.clone(), outcome.layers, None);
     design.provenance = provenance;
     let design = LightingDesign { design, targets };

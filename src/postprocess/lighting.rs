@@ -6,6 +6,14 @@
 //! other. A cell is indecisive when no ray of any group reaches it past the layers above: it
 //! changes no lighting's image, so filling it leaves every lighting bit for bit unchanged.
 //!
+//! **The optimiser's balance is kept.** A switched-image design is optimised for a weighted
+//! error, lighting l's squared error times the weight the optimiser's balance ended on
+//! ([`LightingDesign::lighting_weights`], recorded in the provenance); the unweighted sum
+//! would let the easier picture take back cells at every join and polish flip. So every cost
+//! here is the exact change of that same weighted error; a design without weights (one
+//! lighting, or written before they were recorded) is weighed 1 everywhere, as before. The
+//! figures reported stay unweighted.
+//!
 //! No I/O. The report's quality figures are the pooled ones ([`super::Costs::quality`]: PSNR
 //! of the squared error over every lighting and channel, mean SSIM); each lighting's own
 //! metrics come with the design's images ([`LightingDesign::images`]).
@@ -54,11 +62,20 @@ pub fn postprocess_lightings(
     };
     let started = Instant::now();
     let scene = &design.design.scene;
+    let weights = design
+        .lighting_weights()
+        .map_err(PostError::Inconsistent)?;
     let mut st = state.unwrap_or_else(|| design.state());
     debug_assert_eq!(st.layers(), &design.design.layers[..]);
+    // Set either way: a handed-over state may carry other weights.
+    st.set_lighting_weights(&weights.clone().unwrap_or_else(|| vec![1.0; design.targets.len()]));
     let order = scene.layers_top_down();
     let staged = stages(&mut st, scene, options, &late);
-    let target = "every lighting's target, every channel";
+    let target = if weights.is_some() {
+        "every lighting's target, every channel, weighted by the optimiser's lighting weights"
+    } else {
+        "every lighting's target, every channel"
+    };
     let seconds = started.elapsed().as_secs_f64();
     let report = PostReport::of(options, target, order, staged, seconds, late());
     let mut out = design.clone();
@@ -144,6 +161,67 @@ mod tests {
             }
             assert!(out.design.provenance.contains_key("postprocess"));
             assert!(out.design.extra.contains_key("frame"));
+        }
+    }
+
+    /// `d` with the optimiser's lighting weights `w` recorded.
+    fn weighed(d: &LightingDesign, w: &[f64]) -> LightingDesign {
+        let mut d = d.clone();
+        d.design.provenance.insert(
+            crate::design::LIGHTING_WEIGHTS_KEY.into(),
+            serde_json::json!(w),
+        );
+        d
+    }
+
+    #[test]
+    fn the_costs_are_weighted_by_the_optimisers_lighting_weights() {
+        let d = random("lego-lamp-halves", 3);
+        let post = |d: &LightingDesign| {
+            postprocess_lightings(d, &PostOptions::default(), None, None, None)
+                .unwrap()
+                .0
+        };
+        let errors = |d: &LightingDesign| d.state().lighting_errors();
+        let plain = post(&d);
+        // Weights of exactly 1 are the unweighted design, bit for bit.
+        assert_eq!(post(&weighed(&d, &[1.0, 1.0])).design.layers, plain.design.layers);
+        let to0 = post(&weighed(&d, &[1.9, 0.1]));
+        let to1 = post(&weighed(&d, &[0.1, 1.9]));
+        assert!(to0.design.layers.iter().all(is_one_piece));
+        assert!(to1.design.layers.iter().all(is_one_piece));
+        // The lighting weighed more keeps more of its picture: the joins, removals and polish
+        // flips were chosen by the weighted error (unweighted, all three would be `plain`).
+        let (e0, e1, ep) = (errors(&to0), errors(&to1), errors(&plain));
+        assert!(e0[0] < ep[0] && ep[0] < e1[0], "{e0:?} {ep:?} {e1:?}");
+        assert!(e1[1] < ep[1] && ep[1] < e0[1], "{e0:?} {ep:?} {e1:?}");
+        // Under its weights the weighted run ends lower than the unweighted one does.
+        let weighted = |d: &LightingDesign, w: &[f64]| {
+            let mut st = d.state();
+            st.set_lighting_weights(w);
+            st.energy()
+        };
+        assert!(weighted(&to0, &[1.9, 0.1]) < weighted(&plain, &[1.9, 0.1]));
+        // The weights stay in the provenance, so a second post-processing uses them too.
+        assert_eq!(
+            to0.lighting_weights().unwrap(),
+            Some(vec![1.9, 0.1]),
+            "kept in the provenance"
+        );
+        // Weights that are not one positive number per lighting are refused in one line.
+        for bad in [
+            serde_json::json!([1.0]),
+            serde_json::json!([1.0, -1.0]),
+            serde_json::json!("x"),
+        ] {
+            let mut b = d.clone();
+            b.design
+                .provenance
+                .insert(crate::design::LIGHTING_WEIGHTS_KEY.into(), bad);
+            let e = postprocess_lightings(&b, &PostOptions::default(), None, None, None)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("lighting_weights") && !e.contains('\n'), "{e}");
         }
     }
 

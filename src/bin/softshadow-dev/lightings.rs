@@ -16,8 +16,18 @@
 //! light-group presets); prints each lighting's PSNR against its own and the other target,
 //! and CPU seconds. `contrast=`, `balance=`, `rounds=` (`balance_rounds`), `own=` (`own_balance`),
 //! `work=` (`level_work`)
-//! set the optimiser's options (`LightingOptions`), `arrangement=` another split of the panel, `single=no` skips
-//! the single-image runs, `seed=` the switched design's seed (1).
+//! `gap=yes` (`gap_balance`) set the optimiser's options (`LightingOptions`), `arrangement=`
+//! another split of the panel, `single=no` skips the single-image runs, `seed=` the switched
+//! design's seed (1).
+//!
+//! ```text
+//! softshadow-dev lightings margins DESIGN_DIR…
+//! ```
+//!
+//! `margins`: per design folder with light groups (`softshadow-design/4`, e.g. a `run`'s
+//! `optimize/` and `postprocess/`), each lighting's PSNR against its own target and against
+//! every other lighting's, from the design's layers rendered afresh (not its 8-bit PNGs), and
+//! the lighting weights its provenance records.
 
 use std::path::Path;
 
@@ -185,6 +195,7 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
             "rounds" => a.options.balance_rounds = num()? as usize,
             "own" => a.options.own_balance = num()?,
             "work" => a.options.level_work = num()?,
+            "gap" => a.options.gap_balance = v == "yes",
             "arrangement" => a.arrangement = v.into(),
             "single" => a.single = v != "no",
             "seed" => a.seed = v.parse().map_err(|e| format!("{w}: {e}"))?,
@@ -276,6 +287,9 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
     );
     let sw_s = cpu_seconds() - t;
     let state = sw.design.state();
+    if let Ok(Some(w)) = sw.design.lighting_weights() {
+        println!("lighting weights {w:.4?}");
+    }
     std::fs::create_dir_all(out).expect("out dir");
     for l in 0..2 {
         let img = &state.image(l)[0];
@@ -305,6 +319,32 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
     println!("switched: {sw_s:.1} CPU s for both lightings");
 }
 
+/// `margins`: see the module documentation.
+fn margins(dirs: &[&str]) -> Result<(), String> {
+    for dir in dirs {
+        let d = softshadow::design::read_lighting_design(Path::new(dir))
+            .map_err(|e| format!("{dir}: {e}"))?;
+        let state = d.state();
+        let pictures = d.pictures();
+        let weights = d.lighting_weights()?;
+        println!("{dir}: lighting weights {weights:.4?}");
+        let n = pictures.len();
+        for l in 0..n {
+            let img = &state.image(l)[0];
+            let own = psnr(img, &pictures[l].channels[0]);
+            let others: Vec<String> = (0..n)
+                .filter(|&m| m != l)
+                .map(|m| {
+                    let other = psnr(img, &pictures[m].channels[0]);
+                    format!("vs {m} {other:.2} dB (margin {:+.2})", own - other)
+                })
+                .collect();
+            println!("  lighting {l}: own {own:.2} dB, {}", others.join(", "));
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: &[String]) -> Result<(), String> {
     match args
         .iter()
@@ -313,6 +353,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .as_slice()
     {
         ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
+        ["margins", dirs @ ..] if !dirs.is_empty() => margins(dirs)?,
         ["switched", a, b, out, rest @ ..] => switched(
             Path::new(a),
             Path::new(b),
@@ -321,7 +362,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [arrangement=halves|columns|checker|rings] [single=no] [seed=s]"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [gap=yes] [arrangement=halves|columns|checker|rings] [single=no] [seed=s] | margins DESIGN_DIR…"
                     .into(),
             );
         }

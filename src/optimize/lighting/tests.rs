@@ -146,3 +146,24 @@ fn own_balance_raises_the_worst_own_picture() {
         "worst own PSNR {with_own:.3} dB vs {margins_only:.3} dB"
     );
 }
+
+#[test]
+fn the_outcome_carries_the_final_lighting_weights() {
+    let p = two_lightings();
+    let base = LightingOptions {
+        level_work: 1e6,
+        min_sweeps: 2,
+        max_sweeps: 4,
+        ..LightingOptions::default()
+    };
+    let out = optimize(&p, &base, &control(), &mut |_| {});
+    let w = out.weights.expect("a balanced run of two lightings is weighted");
+    assert_eq!(w.len(), 2);
+    assert!((w.iter().sum::<f64>() / 2.0 - 1.0).abs() < 1e-12, "{w:?}");
+    assert!(w[0] != w[1], "the balance moved them: {w:?}");
+    let plain = LightingOptions {
+        balance: 0.0,
+        ..base
+    };
+    assert_eq!(optimize(&p, &plain, &control(), &mut |_| {}).weights, None);
+}
