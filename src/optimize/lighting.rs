@@ -63,13 +63,23 @@ pub struct LightingOptions {
     /// `(E_l(own) / mean E(own))^own_balance`, so the shadow furthest from its own picture
     /// gets more of the layers even where the margins are level. 0: the margins alone.
     pub own_balance: f64,
-    /// Switched images: `own_balance` weighs each lighting by its error relative to what its
-    /// picture alone would reach (`E_l(own) / E*_l`, the goal's gap to the single-image
-    /// optimum in linear terms) instead of by its error alone. `E*_l` is the error of a greedy
-    /// descent of lighting l's picture on every light of the scene (no groups) at the
-    /// coarsest level: a cheap stand-in for the single-image optimum, whose ratios between
-    /// the pictures are what the normalised weights use.
-    pub gap_balance: bool,
+    /// Switched images: each reweighing also multiplies lighting l's weight by
+    /// `(g_l / mean g)^(gap_balance·t)`, `g_l = E_l(own) / E*_l` its error relative to what its
+    /// picture alone would reach (the goal's gap to the single-image optimum, in linear
+    /// terms), with `t` in [0, 1] the room the margins have: 0 while the worst margin is at
+    /// most [`LightingOptions::margin_goal_db`], 1 from [`LightingOptions::gap_margin_db`] on,
+    /// linear between; `own_balance`'s factor is taken to the power `1 − t`, and margins past
+    /// `gap_margin_db` count as that margin in the margin balance (so it levels only margins
+    /// that are short). So the lighting furthest from its own optimum gets more of the layers
+    /// only while every margin has room to give. `E*_l` is the error of a greedy descent of
+    /// lighting l's picture on every light of the scene (no groups) at the coarsest level, a
+    /// cheap stand-in for the single-image optimum whose ratios between the pictures are what
+    /// the weights use. 0: off (the rule before, bit for bit).
+    pub gap_balance: f64,
+    /// The worst margin (dB) from which [`LightingOptions::gap_balance`] acts in full.
+    pub gap_margin_db: f64,
+    /// The worst margin (dB) at or below which [`LightingOptions::gap_balance`] does not act.
+    pub margin_goal_db: f64,
 }
 
 impl Default for LightingOptions {
@@ -95,7 +105,9 @@ impl Default for LightingOptions {
             balance: 0.5,
             balance_rounds: 4,
             own_balance: 0.25,
-            gap_balance: false,
+            gap_balance: 0.0,
+            gap_margin_db: 4.5,
+            margin_goal_db: 3.0,
         }
     }
 }
@@ -112,6 +124,9 @@ pub struct LightingOutcome {
     /// when unweighted: one lighting, balance 0, or stopped before the first reweighing). The
     /// design's error is this weighted sum, so post-processing weighs its costs by them too.
     pub weights: Option<Vec<f64>>,
+    /// [`LightingOptions::gap_balance`]'s reference errors `E*_l` (at the coarsest level),
+    /// when it ran.
+    pub references: Option<Vec<f64>>,
 }
 
 /// Cells counted in parallel before being visited in order.
@@ -190,6 +205,7 @@ pub fn optimize(
     LightingOutcome {
         layers,
         weights,
+        references,
         iterations: log.iteration,
         seconds: log.start.elapsed().as_secs_f64(),
         history: log.history,
@@ -300,11 +316,13 @@ impl Levels {
 /// weights `before` (the coarser level's; None: all 1): each lighting's weight is multiplied
 /// by `(r_l / mean r)^balance`, `r_l = E_l(own) / E_l(others)` the ratio of its squared error
 /// against its own picture to the mean against the other lightings' pictures (the margin of
-/// the goal, in linear terms), then the weights are scaled to mean 1.
+/// the goal, in linear terms), and by `own_balance`'s factor, which `gap_balance` (given
+/// `references`) shares with its own as the margins have room; then the weights are scaled to
+/// mean 1.
 fn balance_weights(
     state: &Lightings,
     own: &[Picture],
-    (balance, own_balance): (f64, f64),
+    options: &LightingOptions,
     before: Option<&[f64]>,
     references: Option<&[f64]>,
 ) -> Vec<f64> {
@@ -318,12 +336,12 @@ fn balance_weights(
     };
     let n = own.len();
     let mine: Vec<f64> = (0..n).map(|l| error(l, &own[l])).collect();
-    // The own share's measure: the error, or the error over the picture's reference.
-    let share: Vec<f64> = match references {
+    let mine_mean = mine.iter().sum::<f64>() / n.max(1) as f64;
+    let gaps: Vec<f64> = match references {
         Some(r) => mine.iter().zip(r).map(|(e, r)| e / r).collect(),
-        None => mine.clone(),
+        None => vec![1.0; n],
     };
-    let share_mean = share.iter().sum::<f64>() / n.max(1) as f64;
+    let gaps_mean = gaps.iter().sum::<f64>() / n.max(1) as f64;
     let ratios: Vec<f64> = (0..n)
         .map(|l| {
             let mine = mine[l];
@@ -341,18 +359,45 @@ fn balance_weights(
             }
         })
         .collect();
+    // The room `t` of the margins (see `gap_balance`), and the margin balance's ratios with
+    // margins past `gap_margin_db` counted as that one.
+    let (t, ratios) = match references {
+        Some(_) if options.gap_balance > 0.0 => {
+            let worst = ratios.iter().fold(0.0f64, |a, &r| a.max(r));
+            let worst_db = -10.0 * worst.log10();
+            let span = options.gap_margin_db - options.margin_goal_db;
+            let t = if span > 0.0 {
+                ((worst_db - options.margin_goal_db) / span).clamp(0.0, 1.0)
+            } else {
+                f64::from(worst_db >= options.gap_margin_db)
+            };
+            let floor = 10f64.powf(-options.gap_margin_db / 10.0);
+            let clamped = ratios.iter().map(|&r| r.max(floor)).collect();
+            (t, clamped)
+        }
+        _ => (0.0, ratios),
+    };
     let mean = ratios.iter().sum::<f64>() / n.max(1) as f64;
     let mut w: Vec<f64> = ratios
         .iter()
         .enumerate()
         .map(|(l, &r)| {
+            let before = before.map_or(1.0, |b| b[l]);
             // (A lighting already at its own picture keeps its weight, as `ratios` does.)
-            let own_share = if share_mean > 0.0 && share[l] > 0.0 {
-                (share[l] / share_mean).powf(own_balance)
+            let mut own_share = if mine_mean > 0.0 && mine[l] > 0.0 {
+                (mine[l] / mine_mean).powf(options.own_balance)
             } else {
                 1.0
             };
-            before.map_or(1.0, |b| b[l]) * (r / mean).powf(balance) * own_share
+            if t > 0.0 {
+                let gap_share = if gaps_mean > 0.0 && gaps[l] > 0.0 {
+                    (gaps[l] / gaps_mean).powf(options.gap_balance * t)
+                } else {
+                    1.0
+                };
+                own_share = own_share.powf(1.0 - t) * gap_share;
+            }
+            before * (r / mean).powf(options.balance) * own_share
         })
         .collect();
     let wm = w.iter().sum::<f64>() / n.max(1) as f64;
@@ -455,7 +500,7 @@ fn solve(
         }
     }
     let balanced = options.balance > 0.0 && levels.own.len() > 1;
-    if balanced && options.gap_balance && references.is_none() {
+    if balanced && options.gap_balance > 0.0 && references.is_none() {
         *references = reference_errors(levels, log.control, log.control.seed);
     }
     let mut state = Lightings::new(
@@ -484,7 +529,7 @@ fn solve(
             let w = balance_weights(
                 &state,
                 &levels.own,
-                (options.balance, options.own_balance),
+                options,
                 weights.as_deref(),
                 references.as_deref(),
             );

@@ -185,6 +185,10 @@ pub fn optimize(
         // weighs its costs by them, so it does not undo the balance.
         provenance.insert(crate::design::LIGHTING_WEIGHTS_KEY.into(), w.clone().into());
     }
+    if let Some(r) = &outcome.references {
+        // `gap_balance`'s stand-ins for each picture's single-image error (coarsest level).
+        provenance.insert("gap_reference_errors".into(), r.clone().into());
+    }
     let mut design = Design::binary(scene.clone(), outcome.layers, None);
     design.provenance = provenance;
     let design = LightingDesign { design, targets };

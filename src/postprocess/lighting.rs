@@ -62,13 +62,15 @@ pub fn postprocess_lightings(
     };
     let started = Instant::now();
     let scene = &design.design.scene;
-    let weights = design
-        .lighting_weights()
-        .map_err(PostError::Inconsistent)?;
+    let weights = design.lighting_weights().map_err(PostError::Inconsistent)?;
     let mut st = state.unwrap_or_else(|| design.state());
     debug_assert_eq!(st.layers(), &design.design.layers[..]);
     // Set either way: a handed-over state may carry other weights.
-    st.set_lighting_weights(&weights.clone().unwrap_or_else(|| vec![1.0; design.targets.len()]));
+    st.set_lighting_weights(
+        &weights
+            .clone()
+            .unwrap_or_else(|| vec![1.0; design.targets.len()]),
+    );
     let order = scene.layers_top_down();
     let staged = stages(&mut st, scene, options, &late);
     let target = if weights.is_some() {
@@ -185,7 +187,10 @@ mod tests {
         let errors = |d: &LightingDesign| d.state().lighting_errors();
         let plain = post(&d);
         // Weights of exactly 1 are the unweighted design, bit for bit.
-        assert_eq!(post(&weighed(&d, &[1.0, 1.0])).design.layers, plain.design.layers);
+        assert_eq!(
+            post(&weighed(&d, &[1.0, 1.0])).design.layers,
+            plain.design.layers
+        );
         let to0 = post(&weighed(&d, &[1.9, 0.1]));
         let to1 = post(&weighed(&d, &[0.1, 1.9]));
         assert!(to0.design.layers.iter().all(is_one_piece));

@@ -100,7 +100,19 @@ fn postprocess_of_two_lightings_makes_one_piece_layers_and_keeps_every_lighting(
         assert!(m["ssim"].is_number(), "{m}");
     }
     let r = json(&tmp.path().join("p/postprocess.json"));
-    assert_eq!(r["target"], "every lighting's target, every channel");
+    // The optimiser's balance weighed the two lightings; post-processing weighs its costs by
+    // the same weights, which the design keeps in its provenance.
+    assert_eq!(
+        r["target"],
+        "every lighting's target, every channel, weighted by the optimiser's lighting weights"
+    );
+    let w = d["provenance"]["lighting_weights"].as_array().unwrap();
+    assert_eq!(w.len(), 2);
+    assert!(w.iter().all(|v| v.as_f64().unwrap() > 0.0), "{w:?}");
+    assert_eq!(
+        json(&tmp.path().join("d/design.json"))["provenance"]["lighting_weights"],
+        d["provenance"]["lighting_weights"]
+    );
     // Deterministic: the same design twice gives the same bytes.
     for f in [
         "layers/00.png",
@@ -220,6 +232,19 @@ fn run_with_two_targets_shows_both_lightings_and_refuses_what_it_does_not_take()
         );
     }
     assert!(tmp.path().join("r/export/shadow.png").is_file());
+    // `postprocess` alone on the run's optimised design reads the same lighting weights from
+    // its provenance and gives the run's post-processed layers.
+    ok(&run_in(
+        tmp.path(),
+        &["postprocess", "--design", "r/optimize", "-o", "alone"],
+    ));
+    for f in ["layers/00.png", "layers/01.png"] {
+        assert_eq!(
+            std::fs::read(tmp.path().join("alone").join(f)).unwrap(),
+            std::fs::read(tmp.path().join("r/postprocess").join(f)).unwrap(),
+            "{f}"
+        );
+    }
     for (args, needle) in [
         (vec!["--method", "paper"], "--method paper"),
         (vec!["--layers", "gray"], "--layers gray"),

@@ -16,7 +16,7 @@
 //! light-group presets); prints each lighting's PSNR against its own and the other target,
 //! and CPU seconds. `contrast=`, `balance=`, `rounds=` (`balance_rounds`), `own=` (`own_balance`),
 //! `work=` (`level_work`)
-//! `gap=yes` (`gap_balance`) set the optimiser's options (`LightingOptions`), `arrangement=`
+//! `gap=` (`gap_balance`), `gapmargin=` (`gap_margin_db`), `goal=` (`margin_goal_db`) set the optimiser's options (`LightingOptions`), `arrangement=`
 //! another split of the panel, `single=no` skips the single-image runs, `seed=` the switched
 //! design's seed (1).
 //!
@@ -167,7 +167,8 @@ fn colour(name: &str, picture: &Path, out: &Path) {
 /// The knobs of `switched`, from `key=value` words after OUT_DIR.
 struct SwitchedArgs {
     options: LightingOptions,
-    /// Which lights form the two lightings: `halves` (the preset), `columns` (even and odd
+    /// Which lights form the two lightings: `halves` (the preset), `topbottom` (top and bottom
+    /// halves), `quadrants` (two diagonal quadrants each), `columns` (even and odd
     /// columns), `checker` (the two colours of a checkerboard), `rings` (the 8 × 8 centre and
     /// the ring around it; `ringsN` an N × N centre).
     arrangement: String,
@@ -195,7 +196,9 @@ fn switched_args(words: &[&str]) -> Result<SwitchedArgs, String> {
             "rounds" => a.options.balance_rounds = num()? as usize,
             "own" => a.options.own_balance = num()?,
             "work" => a.options.level_work = num()?,
-            "gap" => a.options.gap_balance = v == "yes",
+            "gap" => a.options.gap_balance = num()?,
+            "gapmargin" => a.options.gap_margin_db = num()?,
+            "goal" => a.options.margin_goal_db = num()?,
             "arrangement" => a.arrangement = v.into(),
             "single" => a.single = v != "no",
             "seed" => a.seed = v.parse().map_err(|e| format!("{w}: {e}"))?,
@@ -222,6 +225,17 @@ fn arranged(arrangement: &str) -> Scene {
         "columns" => vec![
             group("even", 0, GridSelect::strided([2, 1], [0, 0])),
             group("odd", 1, GridSelect::strided([2, 1], [1, 0])),
+        ],
+        "topbottom" => vec![
+            group("top", 0, GridSelect::rect([0, 16], [0, 8])),
+            group("bottom", 1, GridSelect::rect([0, 16], [8, 16])),
+        ],
+        // Diagonal quadrants: each lighting lights from two opposite corners.
+        "quadrants" => vec![
+            group("top-left", 0, GridSelect::rect([0, 8], [0, 8])),
+            group("bottom-right", 0, GridSelect::rect([8, 16], [8, 16])),
+            group("top-right", 1, GridSelect::rect([8, 16], [0, 8])),
+            group("bottom-left", 1, GridSelect::rect([0, 8], [8, 16])),
         ],
         "checker" => vec![
             group("a0", 0, GridSelect::strided([2, 2], [0, 0])),
@@ -289,6 +303,9 @@ fn switched(a: &Path, b: &Path, out: &Path, args: &SwitchedArgs) {
     let state = sw.design.state();
     if let Ok(Some(w)) = sw.design.lighting_weights() {
         println!("lighting weights {w:.4?}");
+    }
+    if let Some(r) = sw.design.design.provenance.get("gap_reference_errors") {
+        println!("gap reference errors {r}");
     }
     std::fs::create_dir_all(out).expect("out dir");
     for l in 0..2 {
@@ -362,7 +379,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [gap=yes] [arrangement=halves|columns|checker|rings] [single=no] [seed=s] | margins DESIGN_DIR…"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [gap=q] [gapmargin=dB] [goal=dB] [arrangement=halves|topbottom|quadrants|columns|checker|rings] [single=no] [seed=s] | margins DESIGN_DIR…"
                     .into(),
             );
         }

@@ -157,7 +157,9 @@ fn the_outcome_carries_the_final_lighting_weights() {
         ..LightingOptions::default()
     };
     let out = optimize(&p, &base, &control(), &mut |_| {});
-    let w = out.weights.expect("a balanced run of two lightings is weighted");
+    let w = out
+        .weights
+        .expect("a balanced run of two lightings is weighted");
     assert_eq!(w.len(), 2);
     assert!((w.iter().sum::<f64>() / 2.0 - 1.0).abs() < 1e-12, "{w:?}");
     assert!(w[0] != w[1], "the balance moved them: {w:?}");
@@ -166,4 +168,94 @@ fn the_outcome_carries_the_final_lighting_weights() {
         ..base
     };
     assert_eq!(optimize(&p, &plain, &control(), &mut |_| {}).weights, None);
+}
+
+#[test]
+fn gap_balance_gives_the_lighting_furthest_from_its_reference_more_weight() {
+    let p = two_lightings();
+    let state = Lightings::new(
+        &p.scene,
+        p.scene.layers.iter().map(LayerGrid::open_for).collect(),
+        &p.targets,
+        None,
+    );
+    // Margins count as roomy from −99 dB: the gap factor acts in full (t = 1).
+    let opts = LightingOptions {
+        gap_balance: 1.0,
+        margin_goal_db: -100.0,
+        gap_margin_db: -99.0,
+        ..LightingOptions::default()
+    };
+    let w =
+        |o: &LightingOptions, r: Option<&[f64]>| balance_weights(&state, &p.targets, o, None, r);
+    // Lighting 0's picture alone reaches a far lower error: it is further from its optimum.
+    let to0 = w(&opts, Some(&[1e-3, 1e3]));
+    let to1 = w(&opts, Some(&[1e3, 1e-3]));
+    assert!(to0[0] > to0[1] && to1[1] > to1[0], "{to0:?} {to1:?}");
+    // Equal references: the gap factor is 1, and with t = 1 the own-error factor is gone.
+    let same = w(&opts, Some(&[1.0, 1.0]));
+    let no_own = w(
+        &LightingOptions {
+            own_balance: 0.0,
+            ..opts.clone()
+        },
+        Some(&[1.0, 1.0]),
+    );
+    for (a, b) in same.iter().zip(&no_own) {
+        assert!((a - b).abs() < 1e-12, "{same:?} {no_own:?}");
+    }
+    // Off, or no references: the rule without it, bit for bit.
+    let off = LightingOptions {
+        gap_balance: 0.0,
+        ..opts.clone()
+    };
+    assert_eq!(w(&off, Some(&[1e-3, 1e3])), w(&off, None));
+    assert_eq!(w(&opts, None), w(&off, None));
+    // Margins short of the goal (every margin is under 100 dB): the gap factor does not act.
+    let tight = LightingOptions {
+        margin_goal_db: 100.0,
+        gap_margin_db: 101.0,
+        ..opts.clone()
+    };
+    let plain = LightingOptions {
+        gap_margin_db: 101.0,
+        ..off
+    };
+    assert_eq!(w(&tight, Some(&[1e-3, 1e3])), w(&plain, None));
+}
+
+#[test]
+fn gap_balance_computes_its_references_once() {
+    let p = two_lightings();
+    let base = LightingOptions {
+        level_work: 1e6,
+        min_sweeps: 2,
+        max_sweeps: 4,
+        ..LightingOptions::default()
+    };
+    assert_eq!(
+        optimize(
+            &p,
+            &LightingOptions {
+                gap_balance: 0.0,
+                ..base.clone()
+            },
+            &control(),
+            &mut |_| {}
+        )
+        .references,
+        None
+    );
+    let on = optimize(
+        &p,
+        &LightingOptions {
+            gap_balance: 1.0,
+            ..base
+        },
+        &control(),
+        &mut |_| {},
+    );
+    let r = on.references.expect("computed");
+    assert_eq!(r.len(), 2);
+    assert!(r.iter().all(|&e| e.is_finite() && e > 0.0), "{r:?}");
 }
