@@ -469,8 +469,8 @@ fn coarsen(problem: &LightingProblem, min_cells: usize) -> Option<LightingProble
     })
 }
 
-/// Solve one level (after the coarser ones) from the start layers and lighting weights
-/// `start`; returns the layers, whether stopped, and the lighting weights it ended with (None
+/// Solve one level (after the coarser ones) from its start layers and lighting weights (None:
+/// all 1); returns the layers, whether stopped, and the lighting weights it ended with (None
 /// when unweighted). `references`: [`LightingOptions::gap_balance`]'s errors, computed at the
 /// coarsest level and used by every finer one.
 fn solve(
