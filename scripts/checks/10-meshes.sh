@@ -3,10 +3,9 @@
 # random layers, post-processed-like designs, optimised designs where the optimizer runs,
 # and edge cases (all blockers, a single portal, checkerboards, floating islands); LEGO
 # snapping; option extremes; and a ray-cast of the meshes against the physical render.
-# Needs SOFTSHADOW (release binary), PY (venv python), REPO.
+# Uses SOFTSHADOW (release binary), PY (venv python) and REPO; lib.bash fills in those unset.
 set -euo pipefail
-: "${SOFTSHADOW:?}" "${PY:?}" "${REPO:?}"
-source "$REPO/scripts/checks/lib.bash"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
 scratch
 cd "$work"
 for p in small paper-fig10 lego-lamp; do "$SOFTSHADOW" scene --preset "$p" > "$p.json"; done

@@ -20,7 +20,7 @@
 # and lego-lamp, for the goal "every picture on both presets". A table of all figures ends the
 # output.
 # Figures and pictures (ideal | render | cast | target) are kept under target/checks/built/.
-# Needs SOFTSHADOW (release binary), PY (venv python), REPO.
+# Uses SOFTSHADOW (release binary), PY (venv python) and REPO; lib.bash fills in those unset.
 #
 # Pass thresholds are parameters. The defaults are floors that today's ideal-model engine meets,
 # so the check catches a broken export or ray-cast; BUILT_GOALS=1 switches to issue 10's goals,
@@ -29,8 +29,7 @@
 #   BUILT_MAX_TARGET_GAP   |ray-cast's PSNR vs target − the design's|, dB (goal 0.5)
 #   BUILT_MAX_MEAN_REL     lego-lamp |Δ mean| / mean render  (goal 0.02)
 set -euo pipefail
-: "${SOFTSHADOW:?}" "${PY:?}" "${REPO:?}"
-source "$REPO/scripts/checks/lib.bash"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
 if [ "${BUILT_GOALS:-0}" = 1 ]; then
   min_render=${BUILT_MIN_PSNR_RENDER:-35}
   max_gap=${BUILT_MAX_TARGET_GAP:-0.5}

@@ -12,10 +12,9 @@
 #   HALFTONE_MAX_GAP      |printed PSNR − continuous PSNR| vs target, dB (goal 0.5)
 #   HALFTONE_MAX_EXPORT_S export wall time, s (goal 10)
 # Figures, pictures (target, printed) and calibration pages are kept under target/checks/halftone/.
-# Needs SOFTSHADOW (release binary), REPO.
+# Uses SOFTSHADOW (release binary) and REPO; lib.bash fills in those unset.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
-: "${SOFTSHADOW:?}"
 max_gap=${HALFTONE_MAX_GAP:-0.5}
 max_export=${HALFTONE_MAX_EXPORT_S:-10}
 limit=${HALFTONE_TIME_LIMIT:-20}

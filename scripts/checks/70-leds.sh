@@ -7,10 +7,9 @@
 # (after white balance and the cap), each lighting is held for the plan's cycle, and every
 # frame's estimated draw stays under the cap; then the same with the sketch's MAX_CURRENT_MA
 # edited by hand, which the sketch must honour by itself. The exports must be byte-identical.
-# Needs SOFTSHADOW (release binary), PY (venv python, for make_designs.py), REPO.
+# Uses SOFTSHADOW (release binary), PY (venv python, for make_designs.py) and REPO; lib.bash fills in those unset.
 set -euo pipefail
-: "${SOFTSHADOW:?}" "${PY:?}" "${REPO:?}"
-source "$REPO/scripts/checks/lib.bash"
+source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
 if ! command -v g++ > /dev/null; then
   skip "70-leds: g++ not found: the sketch is not compiled (apt-get install g++)"
   exit 0

@@ -1,10 +1,12 @@
-# Sourced by the checks (not a check itself: scripts/test runs only *.sh). Sets REPO, TARGET and
-# SOFTSHADOW where the caller has not (scripts/test sets them) and works from the repository.
+# Sourced by the checks (not a check itself: scripts/test runs only *.sh). Sets REPO, TARGET,
+# SOFTSHADOW and PY where the caller has not (scripts/test sets them), so a check also runs alone
+# once scripts/test has built the binary and the venv, and works from the repository.
 
 REPO=${REPO:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)}
 cd "$REPO"
 TARGET=${CARGO_TARGET_DIR:-$REPO/target}
 SOFTSHADOW=${SOFTSHADOW:-$TARGET/release/softshadow}
+PY=${PY:-$REPO/.venv/bin/python}
 
 # A check that is skipped in CI proves nothing: when CI is set (as CI services set it), a part
 # of a check that would be skipped fails the check instead. Run by hand, it says what it skipped.

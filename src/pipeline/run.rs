@@ -44,15 +44,19 @@ pub(crate) fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
         .filter(|(path, _)| {
             stl || !(path.starts_with("export/stl/") || path.starts_with("export/print/"))
         })
-        .map(
-            |&(path, what)| match (stl, path.starts_with("export/lego/")) {
-                (false, true) => (
-                    path,
-                    "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml",
-                ),
-                _ => (path, what),
-            },
-        )
+        .map(|&(path, what)| match (stl, path.trim_end()) {
+            (false, "export/lego/") => (
+                path,
+                "LEGO build plan and bill (plan.md, plan.json), body.ldr, bricklink.xml",
+            ),
+            // A build without STL files is film: its export adds the tone-calibration page.
+            (false, "export/sheets.pdf") => (
+                path,
+                "transparency sheets at 1:1 (also sheets.svg, sheets/NN.svg) and the \
+                 tone-calibration page (calibration.pdf, calibration.svg)",
+            ),
+            _ => (path, what),
+        })
         .collect()
 }
 

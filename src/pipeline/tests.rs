@@ -177,3 +177,20 @@ fn a_wrong_layer_spec_says_what_is_wrong() {
         assert!(e.contains(needle), "{text}: {e}");
     }
 }
+
+#[test]
+fn a_film_run_lists_the_calibration_page_and_no_stl() {
+    let film = super::run_outputs(false);
+    let sheets = film
+        .iter()
+        .find(|(p, _)| p.starts_with("export/sheets.pdf"));
+    assert!(sheets.unwrap().1.contains("calibration.pdf"), "{film:?}");
+    assert!(!film.iter().any(|(p, _)| p.starts_with("export/stl/")));
+    let printed = super::run_outputs(true);
+    assert!(
+        printed
+            .iter()
+            .all(|(_, what)| !what.contains("calibration"))
+    );
+    assert_eq!(printed.len(), 9);
+}

@@ -34,9 +34,9 @@ usage: softshadow-dev COMMAND ...
   proof DESIGN SHEETS_DIR RASTER_DIR DPI [--min-db X]  the lamp rebuilt from the rasters, rendered
   bench PICTURE PRESET METHOD SECONDS [SHADOW.png]     one optimiser run, one TSV line
   report-fixture OUT_DIR [ITERATIONS]                  a complete report from fixture data
-  lights samples PRESET                                emitter samples n vs 2n per axis, PSNR
+  lights samples PRESET [NMAX]                         emitter samples n vs 2n per axis, PSNR
   lights truth PRESET [DENSE] [MIN_DB]                 engine vs brute-force reference, PSNR
-  lights compare PICTURE PRESET SECONDS                optimise ideal vs real lights, view real
+  lights compare PICTURE PRESET SECONDS [flatten] [ceiling]  optimise ideal vs real lights, view real
   gray grad PRESET [REPS]                              one gray image and gradient, seconds
   gray run PICTURE PRESET SECONDS [flat|binary] [SEED] one gray run, time to 95 % of the gain
   gray ref64 PICTURE SECONDS [SEEDS]                   binary vs continuous on the 64² scene
