@@ -135,9 +135,10 @@ fn process_alive(pid: u32) -> bool {
     Path::new(&format!("/proc/{pid}")).exists()
 }
 
-/// Check that `dir` can receive a folder commit, before any work: its parent exists; `dir` is
-/// missing, or an empty folder, or a folder that carries the [`MARKER`]; it is not a symbolic
-/// link (dangling or not) and not a mount point. The messages do not repeat the path.
+/// Check that `dir` can receive a folder commit, before any work: its parent exists and may be
+/// written; `dir` is missing, or an empty folder, or a folder that carries the [`MARKER`] and
+/// is not read-only; it is not a symbolic link (dangling or not) and not a mount point. The
+/// messages do not repeat the path.
 pub fn check_out_dir(dir: &Path) -> io::Result<OutDir> {
     use std::os::unix::fs::MetadataExt;
     let (parent, name) = match (dir.parent(), dir.file_name()) {
@@ -172,6 +173,7 @@ pub fn check_out_dir(dir: &Path) -> io::Result<OutDir> {
         }
     };
     let out = OutDir { parent, name };
+    writable_folder(&out.parent)?;
     let path = out.path();
     match fs::symlink_metadata(&path) {
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(out),
@@ -202,13 +204,15 @@ pub fn check_out_dir(dir: &Path) -> io::Result<OutDir> {
                     ),
                 ));
             }
+            kept_if_read_only(&path, &m, "folder")?;
             Ok(out)
         }
     }
 }
 
 /// Check that a single output file can be written with [`write_file`], before any work: its
-/// folder exists and the path is not a folder. The messages do not repeat the path.
+/// folder exists and may be written, the path is not a folder and, when it exists, is not
+/// read-only. The messages do not repeat the path.
 pub fn check_out_file(path: &Path) -> io::Result<()> {
     let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
     let parent = parent.unwrap_or(Path::new("."));
@@ -218,6 +222,39 @@ pub fn check_out_file(path: &Path) -> io::Result<()> {
     }
     if path.is_dir() {
         return Err(err(io::ErrorKind::AlreadyExists, "it is a folder"));
+    }
+    writable_folder(parent)?;
+    if let Ok(m) = fs::metadata(path) {
+        kept_if_read_only(path, &m, "file")?;
+    }
+    Ok(())
+}
+
+/// Refuse, before any work, a folder this process may not create files in: the commit would
+/// fail only after the work.
+fn writable_folder(dir: &Path) -> io::Result<()> {
+    use rustix::fs::{Access, access};
+    access(dir, Access::WRITE_OK | Access::EXEC_OK).map_err(|_| {
+        err(
+            io::ErrorKind::PermissionDenied,
+            format!("folder {} is not writable", dir.display()),
+        )
+    })
+}
+
+/// An existing output that is read-only (no write permission bit at all, as `chmod a-w`
+/// leaves it, or none this process has) is a result someone chose to keep: refuse to replace
+/// it. The rename that replaces it needs only its folder's permission (and root needs none),
+/// so without this check it would be swapped out whatever its own mode says.
+fn kept_if_read_only(path: &Path, m: &fs::Metadata, what: &str) -> io::Result<()> {
+    use rustix::fs::{Access, access};
+    if m.permissions().readonly() || access(path, Access::WRITE_OK).is_err() {
+        return Err(err(
+            io::ErrorKind::PermissionDenied,
+            format!(
+                "it is read-only; refusing to replace it (make it writable or give another {what})"
+            ),
+        ));
     }
     Ok(())
 }

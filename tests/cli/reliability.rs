@@ -1296,3 +1296,187 @@ fn identical_run_folders_at_different_thread_counts_differ_only_in_timing_fields
     }
     assert!(compared > 20, "{compared} files");
 }
+
+// ---- the audit of 17 December: what the contract's clauses and odd inputs found ----
+
+/// `NaN`, `Infinity` and numbers beyond a double's range are not JSON numbers, so serde said
+/// only "expected value at line 1 column 195"; a `lights` object with neither or both kinds
+/// said the same. Each is now named by its field and rule.
+#[test]
+fn non_finite_numbers_and_light_kinds_are_named_by_their_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let small = preset("small").unwrap().to_json();
+    let v: serde_json::Value = serde_json::from_str(&small).unwrap();
+    let with = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = v.clone();
+        edit(&mut v);
+        v.to_string()
+    };
+    let grid = v["lights"]["grid"].clone();
+    let cases = [
+        (
+            "nan",
+            small.replacen("300.0", "NaN", 1),
+            "layers[0].z: NaN is not a finite number",
+        ),
+        (
+            "inf",
+            small.replacen("320.0", "-Infinity", 1),
+            "lights.grid.size[0]: -Infinity is not a finite number",
+        ),
+        (
+            "huge",
+            small.replacen("1200.0", "1e400", 1),
+            "lights.grid.z: 1e400 is out of range",
+        ),
+        (
+            "no-kind",
+            with(&|v| v["lights"] = serde_json::json!({})),
+            "lights: must hold exactly one of `grid` or `points`, found none",
+        ),
+        (
+            "both-kinds",
+            with(&|v| {
+                v["lights"] = serde_json::json!({"grid": grid, "points": [[0.0, 0.0, 900.0]]})
+            }),
+            "lights: must hold exactly one of `grid` or `points`, found `grid`, `points`",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let file = format!("{name}.json");
+        std::fs::write(tmp.path().join(&file), text).unwrap();
+        let out = bounded(tmp.path(), &["scene", "--check", &file], 5, None, &[]);
+        assert_user_error(&out, needle);
+    }
+}
+
+/// Two layers at one height are one plane in the ideal model (accepted, and they render as
+/// one), but two printed slabs or film sheets cannot be in one place: with a build the scene
+/// is refused, naming the second layer's height. Before, it was accepted and exported three
+/// slabs in the same space.
+#[test]
+fn layers_sharing_a_height_are_refused_only_with_a_build() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut s = preset("small").unwrap();
+    for l in &mut s.layers {
+        l.z = 200.0;
+    }
+    std::fs::write(tmp.path().join("ideal.json"), s.to_json()).unwrap();
+    ok(&bounded(
+        tmp.path(),
+        &["scene", "--check", "ideal.json"],
+        5,
+        None,
+        &[],
+    ));
+    for build in [
+        r#"{"printed": {"thickness": 1.2, "growth": 0.2}}"#,
+        r#"{"film": {"thickness": 0.1, "blocker_transmittance": 0.05}}"#,
+    ] {
+        let mut v: serde_json::Value = serde_json::from_str(&s.to_json()).unwrap();
+        v["build"] = serde_json::from_str(build).unwrap();
+        std::fs::write(tmp.path().join("built.json"), v.to_string()).unwrap();
+        let out = bounded(
+            tmp.path(),
+            &["scene", "--check", "built.json"],
+            5,
+            None,
+            &[],
+        );
+        assert_user_error(&out, "layers[1].z: 200 is the height of layers[0] too");
+        let out = bounded(
+            tmp.path(),
+            &["run", "--scene", "built.json", "-o", "r"],
+            5,
+            None,
+            &[],
+        );
+        assert_user_error(&out, "layers[1].z");
+        assert!(!tmp.path().join("r").exists());
+    }
+}
+
+/// An earlier result the user made read-only (`chmod -R a-w`) is kept: the rename that
+/// replaces a folder or file needs only its parent's permission (and root needs none), so it
+/// used to be swapped out. Now it is refused before any work, with one line, and the old
+/// bytes stay; made writable again, it is replaced as usual.
+#[test]
+fn read_only_earlier_results_are_kept() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("d");
+    write_design(&d, &preset("small").unwrap(), 5);
+    let set_mode = |p: &Path, mode: u32| {
+        std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap()
+    };
+    ok(&run_in(
+        tmp.path(),
+        &argv("postprocess --design d -o pp --time-limit 5", &[]),
+    ));
+    let pp = tmp.path().join("pp");
+    let before = snapshot(&pp);
+    set_mode(&pp, 0o555);
+    let out = bounded(
+        tmp.path(),
+        &["postprocess", "--design", "d", "-o", "pp"],
+        5,
+        None,
+        &[],
+    );
+    assert_user_error(&out, "pp: cannot write output, it is read-only");
+    assert!(snapshot(&pp) == before, "the read-only folder was changed");
+    assert_eq!(staged(tmp.path(), "pp"), Vec::<String>::new());
+    set_mode(&pp, 0o755);
+    ok(&run_in(
+        tmp.path(),
+        &argv("postprocess --design d -o pp --time-limit 5", &[]),
+    ));
+
+    let shot = tmp.path().join("shot.png");
+    std::fs::write(&shot, b"kept").unwrap();
+    set_mode(&shot, 0o444);
+    let out = bounded(
+        tmp.path(),
+        &["render", "--design", "d", "-o", "shot.png"],
+        5,
+        None,
+        &[],
+    );
+    assert_user_error(&out, "shot.png: cannot write output, it is read-only");
+    assert_eq!(std::fs::read(&shot).unwrap(), b"kept");
+    set_mode(&shot, 0o644);
+    ok(&run_in(
+        tmp.path(),
+        &argv("render --design d -o shot.png", &[]),
+    ));
+    assert_ne!(std::fs::read(&shot).unwrap(), b"kept");
+}
+
+/// `softshadow scene ... | head` closes the pipe before the scene is printed: that is not an
+/// error of the command, and it used to be a panic with a backtrace (`println!` on a closed
+/// pipe), exit 101. A scene larger than a pipe's buffer makes the write meet the closed pipe
+/// whatever the timing.
+#[test]
+fn printing_a_scene_into_a_closed_pipe_is_not_a_panic() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut s = preset("small").unwrap();
+    s.lights = Lights::Points(
+        (0..20_000)
+            .map(|n| [n as f64 * 0.01, 0.0, 1000.0])
+            .collect(),
+    );
+    std::fs::write(tmp.path().join("big.json"), s.to_json()).unwrap();
+    let mut child = bin()
+        .args(["scene", "--check", "big.json"])
+        .current_dir(tmp.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_ne!(out.status.code(), Some(101), "{err}");
+}
