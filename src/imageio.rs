@@ -223,15 +223,22 @@ pub fn load_picture(
 ) -> Result<Vec<f64>, ImageIoError> {
     let img = decode(bytes, what)?;
     refuse_transparent(&img, what)?;
-    let rgb = img.to_rgb32f();
-    let linear = image::ImageBuffer::<image::Luma<f32>, Vec<f32>>::from_fn(
-        rgb.width(),
-        rgb.height(),
-        |x, y| {
-            let p = rgb.get_pixel(x, y).0.map(|c| transfer.decode(c as f64));
-            image::Luma([colour::luminance(p) as f32])
-        },
-    );
+    // Converted a strip of rows at a time: a whole RGB f32 copy is 12 bytes a pixel, 1.2 GB
+    // beside the 0.4 GB of luminance for a 100-megapixel picture (a 105 KB PNG of 81 MP peaked
+    // at 1.7 GB that way). The values are the same, pixel for pixel.
+    const STRIP: u32 = 256;
+    let mut linear =
+        image::ImageBuffer::<image::Luma<f32>, Vec<f32>>::new(img.width(), img.height());
+    for y0 in (0..img.height()).step_by(STRIP as usize) {
+        let strip = img
+            .crop_imm(0, y0, img.width(), STRIP.min(img.height() - y0))
+            .to_rgb32f();
+        for (x, y, p) in strip.enumerate_pixels() {
+            let p = p.0.map(|c| transfer.decode(c as f64));
+            linear.put_pixel(x, y0 + y, image::Luma([colour::luminance(p) as f32]));
+        }
+    }
+    drop(img);
     let (w, h) = (linear.width() as f64, linear.height() as f64);
     // Largest centred crop with the screen's aspect.
     let (cw, ch) = if w / h > aspect {
@@ -244,12 +251,12 @@ pub fn load_picture(
         (w as u32 - cw.min(w as u32)) / 2,
         (h as u32 - ch.min(h as u32)) / 2,
     );
+    // A view, not a copy (another 4 bytes a pixel).
     let cropped =
-        image::imageops::crop_imm(&linear, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32))
-            .to_image();
+        image::imageops::crop_imm(&linear, x0.0, x0.1, cw.min(w as u32), ch.min(h as u32));
     // Resampled in linear light: a pixel's value is the light its area would cast.
     let resized = image::imageops::resize(
-        &cropped,
+        &*cropped,
         pixels[0] as u32,
         pixels[1] as u32,
         image::imageops::FilterType::Triangle,

@@ -1480,3 +1480,37 @@ fn printing_a_scene_into_a_closed_pipe_is_not_a_panic() {
     assert!(!err.contains("panicked"), "{err}");
     assert_ne!(out.status.code(), Some(101), "{err}");
 }
+
+/// A small PNG of a large flat picture (30 megapixels in 40 KB) is a valid target and must
+/// load within a modest memory bound: the whole picture used to be converted to 12-byte RGB
+/// floats at once (0.36 GB here, 1.2 GB at the 100-megapixel cap), beside its luminance and a
+/// copy of the crop, and under 400 MB of address space the old binary panicked inside the
+/// image crate. Now it is converted a strip of rows at a time and cropped as a view; the
+/// target is the same to the bit (checked against the old binary on nine pictures).
+#[test]
+fn a_large_flat_target_loads_within_a_memory_bound() {
+    let tmp = tempfile::tempdir().unwrap();
+    let img = image::GrayImage::from_pixel(5500, 5500, image::Luma([128]));
+    img.save(tmp.path().join("flat.png")).unwrap();
+    let out = bounded(
+        tmp.path(),
+        &[
+            "optimize",
+            "--preset",
+            "small",
+            "--target",
+            "flat.png",
+            "-o",
+            "o",
+            "--time-limit",
+            "2",
+        ],
+        60,
+        Some(400),
+        &[],
+    );
+    ok(&out);
+    // sRGB level 128 everywhere: the target is that one level.
+    let target = crate::gray(&tmp.path().join("o/target.png"));
+    assert!(target.iter().all(|&v| v == target[0]), "a flat target");
+}
