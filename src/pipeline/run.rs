@@ -59,6 +59,10 @@ pub(crate) fn run_outputs(stl: bool) -> Vec<(&'static str, &'static str)> {
 /// The largest share of a run's time limit the report's tolerance study is planned for.
 pub(super) const TOLERANCE_SHARE: f64 = 0.25;
 
+/// The share of a limited run's time, after the reserved work, that the optimiser leaves to
+/// post-processing's search ([`run`]).
+pub(super) const POSTPROCESS_SHARE: f64 = 0.5;
+
 /// Settings of every stage of a run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -340,13 +344,24 @@ pub fn run(
     ) {
         progress(Progress::Warning(&w));
     }
+    // Post-processing's search (joining each floating piece to its frame) cannot be sized
+    // before the design exists, and out of time it removes the pieces it has not searched,
+    // which can lose more than the optimiser gained: `run --preset paper-fig10 --time-limit 30`
+    // on a held-out picture gave 23.9 dB optimised and 9.9–12.3 dB post-processed (two runs),
+    // where 11.6 s of `optimize` and 14.0 s of `postprocess` gave 23.7 dB, complete (17 Dec,
+    // load 1.5–5). So with a limit the optimiser leaves a share of the time after the reserved
+    // work to post-processing.
+    let search_share = budget.limit_seconds().map_or(0.0, |limit| {
+        let left = limit - budget.elapsed() - budget.seconds_of(later);
+        budget.renders_of(POSTPROCESS_SHARE * left.max(0.0))
+    });
     let searched = search(
         problem,
         &options.optimize,
         control,
         &mut |s| progress(Progress::Step(s)),
         &budget,
-        later,
+        later + search_share,
         options.optimiser_limit,
     );
     let in_time = extras && budget.affords(later);

@@ -1514,3 +1514,34 @@ fn a_large_flat_target_loads_within_a_memory_bound() {
     let target = crate::gray(&tmp.path().join("o/target.png"));
     assert!(target.iter().all(|&v| v == target[0]), "a flat target");
 }
+
+/// A limited run leaves half its free time to post-processing: out of time, post-processing
+/// removes the floating pieces it has not searched, and when the optimiser had taken nearly
+/// all the limit that wiped out the picture. `run --preset paper-fig10 --time-limit 10` of the
+/// embedded portrait: optimised 20.2 and 20.5 dB, post-processed 13.8 and 9.9 dB with the old
+/// budget; 20.4 dB and 20.0 dB in both runs beside them with this one (17 Dec, load about 6;
+/// `paper-fig10` at 30 s on another picture: 9.9 to 15.2 dB after 24.0 dB in four runs, now
+/// 23.7 to 23.9 dB).
+#[test]
+fn a_limited_run_leaves_post_processing_the_time_to_keep_the_picture() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = bounded(
+        tmp.path(),
+        &argv("run --preset paper-fig10 --time-limit 10 -o r", &[]),
+        120,
+        None,
+        &[],
+    );
+    ok(&out);
+    let psnr = |d: &str| {
+        crate::json(&tmp.path().join(format!("r/{d}/design.json")))["metrics"]["psnr_db"]
+            .as_f64()
+            .unwrap()
+    };
+    let (optimised, postprocessed) = (psnr("optimize"), psnr("postprocess"));
+    assert!(
+        postprocessed > optimised - 2.0,
+        "post-processing out of time lost the picture: {optimised:.2} dB optimised, \
+         {postprocessed:.2} dB post-processed"
+    );
+}
