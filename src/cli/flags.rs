@@ -54,11 +54,10 @@ pub struct SearchFlags {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Stop after this many seconds, keeping the best design so far, its images made within it.
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
     /// How the target decodes to linear light: srgb, or G: value^G (docs/colour-management.md).
-    #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb",
-        allow_negative_numbers = true)]
+    #[arg(long, value_name = "srgb|G", value_parser = str::parse::<Transfer>, default_value = "srgb")]
     pub gamma: Transfer,
     /// The space of the minimised error [default: srgb; --method paper takes only linear]
     #[arg(long, value_parser = named::<ErrorSpace>())]
@@ -124,10 +123,10 @@ pub struct DesignFolders {
 #[derive(Args, Debug)]
 pub struct ExportFlags {
     /// Layer thickness in mm: the design's build fixes it, 1.2 without one (docs/fabrication.md).
-    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    #[arg(long, value_name = "MM")]
     thickness: Option<f64>,
     /// Blocker growth per side in mm (< half a cell); follows the build like --thickness, 0.2 else.
-    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    #[arg(long, value_name = "MM")]
     growth: Option<f64>,
     /// Least width in mm of the solid frame around the largest layer's cells (more than --growth).
     #[arg(long, value_name = "MM", default_value_t = 6.0)]
@@ -155,13 +154,13 @@ pub struct ExportFlags {
     #[arg(long, value_name = "CORNER", default_value = "top-left", value_parser = str::parse::<Corner>)]
     led_first: Corner,
     /// The most the LEDs may draw together, in A (docs/leds.md) [default: 4 A per started 256 LEDs]
-    #[arg(long, value_name = "A", allow_negative_numbers = true)]
+    #[arg(long, value_name = "A")]
     max_current: Option<f64>,
     /// White balance of the LEDs: red, green and blue scales, each in (0, 1], e.g. 1,0.9,0.8.
     #[arg(long, value_name = "R,G,B", default_value = "1,1,1", value_parser = leds::parse_white_balance)]
     white_balance: [f64; 3],
     /// Seconds the sketch shows each lighting before the next.
-    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = leds::DEFAULT_CYCLE_SECONDS)]
     cycle_seconds: f64,
     /// Dots per inch of halftoned gray film layers, at least 8 a cell side (docs/halftone.md).
     #[arg(long, value_name = "DPI", default_value_t = halftone::DEFAULT_DPI)]

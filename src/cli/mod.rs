@@ -14,7 +14,7 @@ mod tolerance;
 
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches, Parser};
 
 /// Soft shadow art: layers of blocker/portal cells that cast a grayscale picture as a soft
 /// shadow under an array of point lights.
@@ -40,7 +40,7 @@ enum Cli {
 /// Run the command line; every user error ends as one line on stderr and exit status 1 (2 for
 /// bad flags).
 pub fn main() -> ExitCode {
-    let result = match Cli::try_parse() {
+    let result = match parse() {
         Err(e) => return flag_error(e),
         Ok(Cli::Scene(a)) => scene::run(a),
         Ok(Cli::Render(a)) => render::run(a),
@@ -54,6 +54,17 @@ pub fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => fail(&format!("{e:#}"), 1),
     }
+}
+
+/// The command line, every flag that takes a value taking a negative number as that value, so
+/// that `--seed -1` is refused by the flag's own rule, not as an unknown flag `-1`.
+fn parse() -> Result<Cli, clap::Error> {
+    let negative = |a: clap::Arg| {
+        let takes = a.get_action().takes_values();
+        a.allow_negative_numbers(takes)
+    };
+    let command = Cli::command().mut_subcommands(|c| c.mut_args(negative));
+    Cli::from_arg_matches(&command.try_get_matches()?)
 }
 
 /// Help and version go to stdout as clap writes them; a bad flag is one line on stderr.

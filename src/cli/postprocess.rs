@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, value_name = "PASSES", default_value_t = 4)]
     polish: usize,
     /// Stop after about this many seconds: pieces not yet searched are removed, the polish stops.
-    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "SECONDS")]
     time_limit: Option<f64>,
 }
 

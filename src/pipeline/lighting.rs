@@ -373,9 +373,11 @@ pub fn run(
     ) {
         progress(Progress::Warning(&w));
     }
-    // The budget paces the optimiser; the cap only stops it (`Control::capped`).
+    // The budget paces the optimiser; the cap only stops it (`Control::capped`). With a limit,
+    // post-processing's search is left its share, as `pipeline::run` leaves it.
+    let search_share = super::run::postprocess_search_share(&budget, later);
     let opt_control = Control {
-        time_limit: budget.left_after(later),
+        time_limit: budget.left_after(later + search_share),
         ..control.clone()
     };
     progress(Progress::Stage {

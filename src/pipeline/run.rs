@@ -67,6 +67,16 @@ pub(super) const TOLERANCE_SHARE: f64 = 0.25;
 /// post-processing's search ([`run`]).
 pub(super) const POSTPROCESS_SHARE: f64 = 0.5;
 
+/// What a limited run's optimiser leaves to post-processing's search, in renders: that share of
+/// the time left after `later` (the renders reserved for the stages after the optimiser); 0
+/// without a limit.
+pub(super) fn postprocess_search_share(budget: &Budget, later: f64) -> f64 {
+    budget.limit_seconds().map_or(0.0, |limit| {
+        let left = limit - budget.elapsed() - budget.seconds_of(later);
+        budget.renders_of(POSTPROCESS_SHARE * left.max(0.0))
+    })
+}
+
 /// Settings of every stage of a run.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -365,10 +375,7 @@ pub fn run(
     // where 11.6 s of `optimize` and 14.0 s of `postprocess` gave 23.7 dB, complete (17 Dec,
     // load 1.5–5). So with a limit the optimiser leaves a share of the time after the reserved
     // work to post-processing.
-    let search_share = budget.limit_seconds().map_or(0.0, |limit| {
-        let left = limit - budget.elapsed() - budget.seconds_of(later);
-        budget.renders_of(POSTPROCESS_SHARE * left.max(0.0))
-    });
+    let search_share = postprocess_search_share(&budget, later);
     let searched = search(
         problem,
         &options.optimize,

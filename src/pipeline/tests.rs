@@ -20,10 +20,13 @@ fn problem() -> Problem {
         .build()
 }
 
+/// A limit far above what `small` needs (it converges in a few seconds), so that under a loaded
+/// test machine the optimiser still makes its steps: with a limit, post-processing is left half
+/// the free time (`POSTPROCESS_SHARE`), and at 5 s a busy machine once got no step at all.
 fn control() -> Control {
     Control {
         seed: 1,
-        time_limit: Some(Duration::from_secs(5)),
+        time_limit: Some(Duration::from_secs(30)),
         stop: Default::default(),
     }
 }

@@ -245,6 +245,42 @@ fn absurd_export_flags_are_refused_naming_the_flag_and_range() {
     );
 }
 
+/// A negative number after a flag is that flag's value, refused by its own rule, not an unknown
+/// flag `-1` (which told the user nothing about the flag).
+#[test]
+fn negative_values_are_refused_by_the_flags_rule() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_design(&tmp.path().join("d"), &preset("small").unwrap(), 4);
+    for (args, needle) in [
+        (
+            &["run", "--seed", "-1"][..],
+            "invalid value '-1' for '--seed",
+        ),
+        (
+            &["export", "--design", "d", "-o", "x", "--frame-width", "-1"][..],
+            "--frame-width -1",
+        ),
+        (
+            &["export", "--design", "d", "-o", "x", "--clearance", "-0.5"][..],
+            "--clearance -0.5",
+        ),
+        (
+            &["postprocess", "--design", "d", "-o", "x", "--polish", "-2"][..],
+            "'--polish",
+        ),
+        (
+            &["tolerance", "--design", "d", "--layer-mm", "-1"][..],
+            "--layer-mm",
+        ),
+    ] {
+        let out = bounded(tmp.path(), args, 10, None, &[]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+        assert_user_error(&out, needle);
+        assert!(!tmp.path().join("x").exists(), "{args:?}");
+    }
+}
+
 // ---- 2: folder-level atomic commit (issue item 3) ----
 
 /// Two reference export folders: A from a 3-layer design, B from a 2-layer one.
