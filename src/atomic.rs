@@ -248,15 +248,17 @@ fn writable_folder(dir: &Path) -> io::Result<()> {
 /// so without this check it would be swapped out whatever its own mode says.
 fn kept_if_read_only(path: &Path, m: &fs::Metadata, what: &str) -> io::Result<()> {
     use rustix::fs::{Access, access};
-    if m.permissions().readonly() || access(path, Access::WRITE_OK).is_err() {
-        return Err(err(
-            io::ErrorKind::PermissionDenied,
-            format!(
-                "it is read-only; refusing to replace it (make it writable or give another {what})"
-            ),
-        ));
-    }
-    Ok(())
+    let why = if m.permissions().readonly() {
+        "it is read-only"
+    } else if access(path, Access::WRITE_OK).is_err() {
+        "this user may not write it"
+    } else {
+        return Ok(());
+    };
+    Err(err(
+        io::ErrorKind::PermissionDenied,
+        format!("{why}; refusing to replace it (make it writable or give another {what})"),
+    ))
 }
 
 impl FileSet {

@@ -191,7 +191,20 @@ pub fn decode_gray(bytes: &[u8], what: &str) -> Result<(usize, usize, Vec<f64>),
 }
 
 fn refuse_transparent(img: &DynamicImage, what: &str) -> Result<(), ImageIoError> {
-    if img.color().has_alpha() && img.to_rgba16().pixels().any(|p| p.0[3] != u16::MAX) {
+    // On the decoded buffer itself: a converted copy of a large picture would cost 8 bytes a
+    // pixel just to look at one channel.
+    let opaque = match img {
+        DynamicImage::ImageLumaA8(b) => b.pixels().all(|p| p.0[1] == u8::MAX),
+        DynamicImage::ImageLumaA16(b) => b.pixels().all(|p| p.0[1] == u16::MAX),
+        DynamicImage::ImageRgba8(b) => b.pixels().all(|p| p.0[3] == u8::MAX),
+        DynamicImage::ImageRgba16(b) => b.pixels().all(|p| p.0[3] == u16::MAX),
+        // (As the 16-bit copy rounded it: an alpha within half a 16-bit step of 1 is opaque.)
+        DynamicImage::ImageRgba32F(b) => b.pixels().all(|p| p.0[3] >= 1.0 - 0.5 / 65535.0),
+        other => {
+            !other.color().has_alpha() || other.to_rgba16().pixels().all(|p| p.0[3] == u16::MAX)
+        }
+    };
+    if !opaque {
         return Err(ImageIoError::Ambiguous(
             what.into(),
             "the image has transparent pixels, which have no brightness; flatten it first".into(),
@@ -459,6 +472,44 @@ pub fn load_mask(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transparency_is_read_from_every_kind_of_alpha_channel() {
+        use image::{ImageBuffer, LumaA, Rgb, Rgba};
+        let opaque = [
+            DynamicImage::ImageLumaA8(ImageBuffer::from_pixel(3, 2, LumaA([9, 255]))),
+            DynamicImage::ImageLumaA16(ImageBuffer::from_pixel(3, 2, LumaA([9, u16::MAX]))),
+            DynamicImage::ImageRgba8(ImageBuffer::from_pixel(3, 2, Rgba([1, 2, 3, 255]))),
+            DynamicImage::ImageRgba16(ImageBuffer::from_pixel(3, 2, Rgba([1, 2, 3, u16::MAX]))),
+            DynamicImage::ImageRgba32F(ImageBuffer::from_pixel(3, 2, Rgba([0.5, 0.5, 0.5, 1.0]))),
+            DynamicImage::ImageRgb8(ImageBuffer::from_pixel(3, 2, Rgb([1, 2, 3]))),
+        ];
+        for img in opaque {
+            assert!(refuse_transparent(&img, "t").is_ok(), "{:?}", img.color());
+            // One pixel a little transparent is refused, whatever the channel's type.
+            let mut rgba = img.to_rgba32f();
+            if img.color().has_alpha() {
+                rgba.get_pixel_mut(2, 1).0[3] = 0.5;
+                let back = match img {
+                    DynamicImage::ImageLumaA8(_) => {
+                        DynamicImage::ImageLumaA8(DynamicImage::ImageRgba32F(rgba).to_luma_alpha8())
+                    }
+                    DynamicImage::ImageLumaA16(_) => DynamicImage::ImageLumaA16(
+                        DynamicImage::ImageRgba32F(rgba).to_luma_alpha16(),
+                    ),
+                    DynamicImage::ImageRgba8(_) => {
+                        DynamicImage::ImageRgba8(DynamicImage::ImageRgba32F(rgba).to_rgba8())
+                    }
+                    DynamicImage::ImageRgba16(_) => {
+                        DynamicImage::ImageRgba16(DynamicImage::ImageRgba32F(rgba).to_rgba16())
+                    }
+                    _ => DynamicImage::ImageRgba32F(rgba),
+                };
+                let e = refuse_transparent(&back, "t").unwrap_err().to_string();
+                assert!(e.contains("transparent"), "{e}");
+            }
+        }
+    }
 
     #[test]
     fn layer_round_trip() {

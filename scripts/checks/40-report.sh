@@ -10,7 +10,7 @@ here="$(cd "$(dirname "$0")" && pwd)"
 REPO="${REPO:-$(cd "$here/../.." && pwd)}"
 PY="${PY:-python3}"
 cd "$REPO"
-source "$(dirname "${BASH_SOURCE[0]}")/lib.bash"
+source "$here/lib.bash"
 
 scratch
 

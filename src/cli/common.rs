@@ -78,8 +78,21 @@ pub fn warn(warning: Option<impl std::fmt::Display>) {
     }
 }
 
-/// Print `text` on stdout; a closed pipe (`| head`) is not an error of the command.
-pub fn say(text: &str) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stdout().lock(), "{text}");
+/// Print `text` and a line end on stdout.
+pub fn say(text: &str) -> std::io::Result<()> {
+    out(&format!("{text}\n"))
+}
+
+/// Write `text` on stdout: a closed pipe (`| head`) is not an error of the command, any other
+/// failure (a full disk under `> file`) is.
+pub fn out(text: &str) -> std::io::Result<()> {
+    use std::io::{ErrorKind, Write};
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(()),
+        r => r.map_err(|e| std::io::Error::new(e.kind(), format!("standard output: {e}"))),
+    }
 }

@@ -28,9 +28,9 @@ pub struct Args {
 }
 
 /// The warning (stderr) and summary lines (stdout) of an export.
-pub fn print(exported: &Exported) {
+pub fn print(exported: &Exported) -> std::io::Result<()> {
     warn(exported.summary.floating_warning());
-    say(&exported.summary.lines().join("\n"));
+    say(&exported.summary.lines().join("\n"))
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -43,9 +43,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let (design, settings) = prepared(request.prepare())?;
     let exported = pipeline::export(&design, &settings)?;
-    print(&exported);
+    print(&exported)?;
     exported.files.commit(&request.output)?;
     let seconds = start.elapsed().as_secs_f64();
-    say(&wrote(exported.files.files.len(), &request.output, seconds));
+    say(&wrote(exported.files.files.len(), &request.output, seconds))?;
     Ok(())
 }

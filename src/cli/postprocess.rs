@@ -45,6 +45,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .postprocess(&input, &mut |w| warn(Some(w)))
         .with_context(|| request.design.display().to_string())?;
     files.commit(&request.output)?;
-    say(&format!("{summary}wrote {}", request.output.display()));
+    say(&format!("{summary}wrote {}", request.output.display()))?;
     Ok(())
 }

@@ -61,7 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     for image in &out.images {
         write_file(&image.path, &image.bytes)?;
-        let _ = std::io::Write::write_all(&mut std::io::stdout().lock(), image.text.as_bytes());
+        super::common::out(&image.text)?;
     }
     Ok(())
 }

@@ -48,12 +48,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let bar = progress("{spinner} {elapsed_precise} {prefix} {msg}");
     bar.enable_steady_tick(Duration::from_millis(200));
     let done = request.run(input, &control, &mut |p| show(&bar, p))?;
-    super::export::print(done.exported());
+    super::export::print(done.exported())?;
     show(&bar, Progress::WRITING);
     let committed = done.files().commit(&request.optimize.output);
     bar.finish_and_clear();
     committed?;
     let seconds = start.elapsed().as_secs_f64();
-    say(&request.summary(&done, seconds).join("\n"));
+    say(&request.summary(&done, seconds).join("\n"))?;
     Ok(())
 }

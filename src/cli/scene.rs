@@ -18,6 +18,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (None, Some(path)) => softshadow::input::read_scene(path)?,
         (None, None) => unreachable!("clap requires one"),
     };
-    super::common::say(&scene.to_json());
+    super::common::say(&scene.to_json())?;
     Ok(())
 }

@@ -40,6 +40,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = &request.output {
         write_file(p, &json)?;
     }
-    say(table.trim_end());
+    say(table.trim_end())?;
     Ok(())
 }

@@ -191,21 +191,23 @@ impl LightingDesign {
     }
 
     /// The optimiser's final lighting weights from the provenance's [`LIGHTING_WEIGHTS_KEY`]:
-    /// `Ok(None)` when absent, else one finite positive number per lighting or why not.
+    /// `Ok(None)` when absent, else one number in [0.001, 1000] per lighting (the range the
+    /// optimiser clamps its weights to, so no weight can overflow an error) or why not.
     pub fn lighting_weights(&self) -> Result<Option<Vec<f64>>, String> {
         let Some(v) = self.design.provenance.get(LIGHTING_WEIGHTS_KEY) else {
             return Ok(None);
         };
         let bad = || {
             format!(
-                "provenance.{LIGHTING_WEIGHTS_KEY} must list one positive number per lighting ({})",
+                "provenance.{LIGHTING_WEIGHTS_KEY} must list one number in [0.001, 1000] per \
+                 lighting ({})",
                 self.targets.len()
             )
         };
         let list = v.as_array().ok_or_else(bad)?;
         let w: Vec<f64> = list
             .iter()
-            .map(|x| x.as_f64().filter(|x| x.is_finite() && *x > 0.0))
+            .map(|x| x.as_f64().filter(|x| (1e-3..=1e3).contains(x)))
             .collect::<Option<_>>()
             .ok_or_else(bad)?;
         if w.len() != self.targets.len() {

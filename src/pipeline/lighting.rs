@@ -375,7 +375,8 @@ pub fn run(
     }
     // The budget paces the optimiser; the cap only stops it (`Control::capped`). With a limit,
     // post-processing's search is left its share, as `pipeline::run` leaves it.
-    let search_share = super::run::postprocess_search_share(&budget, later);
+    // (Light-group layers are binary.)
+    let search_share = super::run::postprocess_search_share(&budget, later, super::Layers::Binary);
     let opt_control = Control {
         time_limit: budget.left_after(later + search_share),
         ..control.clone()

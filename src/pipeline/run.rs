@@ -69,11 +69,13 @@ pub(super) const POSTPROCESS_SHARE: f64 = 0.5;
 
 /// What a limited run's optimiser leaves to post-processing's search, in renders: that share of
 /// the time left after `later` (the renders reserved for the stages after the optimiser); 0
-/// without a limit.
-pub(super) fn postprocess_search_share(budget: &Budget, later: f64) -> f64 {
-    budget.limit_seconds().map_or(0.0, |limit| {
-        let left = limit - budget.elapsed() - budget.seconds_of(later);
-        budget.renders_of(POSTPROCESS_SHARE * left.max(0.0))
+/// without a limit, and for gray layers, whose post-processing searches nothing.
+pub(super) fn postprocess_search_share(budget: &Budget, later: f64, layers: super::Layers) -> f64 {
+    if layers != super::Layers::Binary {
+        return 0.0;
+    }
+    budget.left_after(later).map_or(0.0, |left| {
+        budget.renders_of(POSTPROCESS_SHARE * left.as_secs_f64())
     })
 }
 
@@ -375,7 +377,7 @@ pub fn run(
     // where 11.6 s of `optimize` and 14.0 s of `postprocess` gave 23.7 dB, complete (17 Dec,
     // load 1.5–5). So with a limit the optimiser leaves a share of the time after the reserved
     // work to post-processing.
-    let search_share = postprocess_search_share(&budget, later);
+    let search_share = postprocess_search_share(&budget, later, options.optimize.layers);
     let searched = search(
         problem,
         &options.optimize,

@@ -213,10 +213,11 @@ mod tests {
             Some(vec![1.9, 0.1]),
             "kept in the provenance"
         );
-        // Weights that are not one positive number per lighting are refused in one line.
+        // Weights that are not one number in [0.001, 1000] per lighting are refused in one line.
         for bad in [
             serde_json::json!([1.0]),
             serde_json::json!([1.0, -1.0]),
+            serde_json::json!([1e300, 1.0]),
             serde_json::json!("x"),
         ] {
             let mut b = d.clone();

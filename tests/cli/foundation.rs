@@ -1,4 +1,6 @@
 //! CLI tests: `scene` and `render`, exactness against the ray-by-ray reference, bad input.
+//! Over 600 lines on purpose: the two commands' cases share one set of scene, layer and image
+//! writers, and each case is short and independent.
 
 use std::path::Path;
 
