@@ -30,6 +30,16 @@ fn two_lightings() -> LightingProblem {
     }
 }
 
+/// Options for a quick run of the small test problems: a little work a level, 2 to 4 sweeps.
+fn quick() -> LightingOptions {
+    LightingOptions {
+        level_work: 1e6,
+        min_sweeps: 2,
+        max_sweeps: 4,
+        ..LightingOptions::default()
+    }
+}
+
 fn control() -> Control {
     Control {
         seed: 3,
@@ -41,12 +51,7 @@ fn control() -> Control {
 #[test]
 fn lowers_the_error_and_is_deterministic_at_any_thread_count() {
     let p = two_lightings();
-    let opts = LightingOptions {
-        level_work: 1e6,
-        min_sweeps: 2,
-        max_sweeps: 4,
-        ..LightingOptions::default()
-    };
+    let opts = quick();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -101,11 +106,8 @@ fn balance_raises_the_worst_margin() {
             .fold(f64::INFINITY, f64::min)
     };
     let base = LightingOptions {
-        level_work: 1e6,
-        min_sweeps: 2,
-        max_sweeps: 4,
         balance: 0.0,
-        ..LightingOptions::default()
+        ..quick()
     };
     let plain = margins(&base);
     let balanced = margins(&LightingOptions {
@@ -130,11 +132,8 @@ fn own_balance_raises_the_worst_own_picture() {
             .fold(f64::INFINITY, f64::min)
     };
     let base = LightingOptions {
-        level_work: 1e6,
-        min_sweeps: 2,
-        max_sweeps: 4,
         own_balance: 0.0,
-        ..LightingOptions::default()
+        ..quick()
     };
     let margins_only = worst_own(&base);
     let with_own = worst_own(&LightingOptions {
@@ -150,12 +149,7 @@ fn own_balance_raises_the_worst_own_picture() {
 #[test]
 fn the_outcome_carries_the_final_lighting_weights() {
     let p = two_lightings();
-    let base = LightingOptions {
-        level_work: 1e6,
-        min_sweeps: 2,
-        max_sweeps: 4,
-        ..LightingOptions::default()
-    };
+    let base = quick();
     let out = optimize(&p, &base, &control(), &mut |_| {});
     let w = out
         .weights
@@ -227,12 +221,7 @@ fn gap_balance_gives_the_lighting_furthest_from_its_reference_more_weight() {
 #[test]
 fn gap_balance_computes_its_references_once() {
     let p = two_lightings();
-    let base = LightingOptions {
-        level_work: 1e6,
-        min_sweeps: 2,
-        max_sweeps: 4,
-        ..LightingOptions::default()
-    };
+    let base = quick();
     assert_eq!(
         optimize(
             &p,
