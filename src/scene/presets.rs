@@ -45,7 +45,7 @@ pub const WS2812B: LightModel = LightModel {
     emitter: Some(Emitter {
         shape: Shape::Square,
         size: 5.0,
-        samples: super::light_model::DEFAULT_SAMPLES,
+        samples: 5,
     }),
     profile: Profile::Lambertian,
     falloff: true,

@@ -4,7 +4,7 @@
 //!
 //! Usage: `softshadow-dev bench PICTURE PRESET METHOD SECONDS [SHADOW.png]` (METHOD: exact or
 //! paper); `BENCH_*` environment variables override the exact method's options for sweeps
-//! (`BENCH_EFFORT=fast|default|best` the effort level).
+//! (`BENCH_EFFORT=fast|default|best` the effort level; `BENCH_PROXY=0` no sampling proxy).
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -119,6 +119,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             override_from_env("BENCH_SWAPS", &mut options.swaps)?;
             override_from_env("BENCH_COLOUR", &mut options.colour)?;
             override_from_env("BENCH_REHEATS", &mut options.reheats)?;
+            override_from_env("BENCH_PROXY", &mut options.proxy_samples)?;
+            override_from_env("BENCH_PROXY_SHARE", &mut options.proxy_share)?;
+            override_from_env("BENCH_FINISH_SWEEPS", &mut options.finish_sweeps)?;
             exact::optimize(&problem, &options, &control, &mut on_step)
         }
         "paper" => paper::optimize(

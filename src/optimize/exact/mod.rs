@@ -60,9 +60,21 @@ pub fn optimize(
 ) -> Outcome {
     let start = Instant::now();
     let mut rng = Rng::new(control.seed);
+    let proxy = proxy_problem(problem, options.proxy_samples);
+    // The proxy's search may use `proxy_share` of a time limit; the finish the rest.
+    let proxy_control = Control {
+        time_limit: control
+            .time_limit
+            .map(|t| t.mul_f64(options.proxy_share.clamp(0.0, 1.0))),
+        ..control.clone()
+    };
     let mut log = Log {
         start,
-        control,
+        control: if proxy.is_some() {
+            &proxy_control
+        } else {
+            control
+        },
         options,
         history: Vec::new(),
         last_report: f64::NEG_INFINITY,
@@ -74,7 +86,22 @@ pub fn optimize(
         acceptance: None,
         build: Duration::ZERO,
     };
-    let (layers, stopped_early) = solve(problem, &mut log, &mut rng, 0);
+    let (layers, stopped_early) = match &proxy {
+        None => solve(problem, &mut log, &mut rng, 0, Stage::Whole),
+        Some(proxy) => {
+            let (layers, stopped) = solve(proxy, &mut log, &mut rng, 0, Stage::Proxy);
+            log.control = control;
+            // A stop (Ctrl-C) ends the run with the proxy's design; the proxy's own share of a
+            // time limit only hands over to the finish.
+            if stopped && log.should_stop() {
+                (layers, true)
+            } else {
+                let (layers, finish_stopped) =
+                    search(problem, layers, &mut log, &mut rng, 0, Stage::Finish);
+                (layers, stopped || finish_stopped)
+            }
+        }
+    };
     Outcome {
         layers,
         iterations: log.iteration,
@@ -88,7 +115,13 @@ pub fn optimize(
 /// coarser level (when the problem allows one), upsampled as the start; then exact descent and
 /// what the effort adds past it. Returns the layers and whether a stop or the time limit cut
 /// it short.
-fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<LayerGrid>, bool) {
+fn solve(
+    problem: &Problem,
+    log: &mut Log,
+    rng: &mut Rng,
+    depth: usize,
+    stage: Stage,
+) -> (Vec<LayerGrid>, bool) {
     let options = log.options;
     let mut init = problem.init.clone();
     if options.coarse_to_fine
@@ -98,7 +131,7 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
             problem.scene.light_count() > options.coarse_max_lights,
         )
     {
-        let (layers, stopped) = solve(&coarse, log, rng, depth + 1);
+        let (layers, stopped) = solve(&coarse, log, rng, depth + 1, stage);
         init = layers.iter().map(super::coarse::upsample).collect();
         // A level's engine costs about 4 times the coarser one's (4 times the pixels): one
         // that would not be built before the time limit is not started (issue 15).
@@ -107,6 +140,45 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
             return (init, true);
         }
     }
+    search(problem, init, log, rng, depth, stage)
+}
+
+/// Which part of a run a level's search is: a level of a run on the scene's own model, a
+/// level of the sampling proxy, or the finish on the scene's own model after the proxy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    Whole,
+    Proxy,
+    Finish,
+}
+
+/// The same problem with every emitter sampled `samples` × `samples` (the sampling proxy),
+/// when its light model samples more finely than that and `samples` > 0.
+fn proxy_problem(problem: &Problem, samples: usize) -> Option<Problem> {
+    let mut scene = problem.scene.clone();
+    let emitter = scene.light_model.as_mut()?.emitter.as_mut()?;
+    if samples == 0 || emitter.samples <= samples {
+        return None;
+    }
+    emitter.samples = samples;
+    Some(Problem {
+        scene: crate::scene::Scene::new(scene).ok()?,
+        ..problem.clone()
+    })
+}
+
+/// One level's search from `init`: exact descent to a local minimum of single flips, then what
+/// the effort adds past it (at `Stage::Finish`: `finish_sweeps` of annealing, swaps, reheats).
+/// Returns the best layers it passed and whether a stop or the time limit cut it short.
+fn search(
+    problem: &Problem,
+    init: Vec<LayerGrid>,
+    log: &mut Log,
+    rng: &mut Rng,
+    depth: usize,
+    stage: Stage,
+) -> (Vec<LayerGrid>, bool) {
+    let options = log.options;
     let built = Instant::now();
     let mut state = Engine::new(
         &problem.scene,
@@ -138,7 +210,9 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
             Effort::Default | Effort::Best => {
                 let [nx, ny] = problem.scene.screen.pixels;
                 let share = options.level_work / (cells.len().max(1) * nx * ny) as f64;
-                let (sweeps, acceptance) = if share >= options.min_sweeps as f64 {
+                let (sweeps, acceptance) = if stage == Stage::Finish {
+                    (options.finish_sweeps, options.fine_acceptance)
+                } else if share >= options.min_sweeps as f64 {
                     (
                         (share as usize).min(options.max_sweeps),
                         options.start_acceptance,
@@ -148,7 +222,8 @@ fn solve(problem: &Problem, log: &mut Log, rng: &mut Rng, depth: usize) -> (Vec<
                 } else {
                     (0, options.start_acceptance)
                 };
-                let reheat = options.effort == Effort::Best && depth == 0;
+                // With a proxy, the finish reheats (on the scene's own model), not the proxy.
+                let reheat = options.effort == Effort::Best && depth == 0 && stage != Stage::Proxy;
                 let walk = anneal::Walk {
                     state: &mut state,
                     order: &mut order,

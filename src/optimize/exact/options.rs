@@ -101,6 +101,18 @@ pub struct ExactOptions {
     /// 400 s limit before the finest level was reached (`docs/optimisers.md`). 4 096 (64²)
     /// leaves every preset as it was.
     pub coarse_max_lights: usize,
+    /// Coarse-to-fine in the light sampling (docs/lights.md, "The sampling proxy"): a scene
+    /// whose light model samples each emitter more finely than `proxy_samples` per axis is
+    /// searched (every level, annealing included) on a proxy of itself with `proxy_samples`,
+    /// then finished on its own model from the proxy's design: exact single flips to a local
+    /// minimum, `finish_sweeps` Metropolis sweeps before it, and what the effort adds there
+    /// (swaps, `Best`'s reheats). 0: off, every level on the scene's own model.
+    pub proxy_samples: usize,
+    /// With a proxy and a time limit: the share of the limit the proxy's search may use; the
+    /// rest is left to the finish (which may also use what the proxy did not).
+    pub proxy_share: f64,
+    /// Metropolis sweeps of the finish on the scene's own model (from `fine_acceptance`).
+    pub finish_sweeps: usize,
 }
 
 impl Default for ExactOptions {
@@ -134,6 +146,9 @@ impl Default for ExactOptions {
             restart_fraction: 0.01,
             clusters: false,
             coarse_max_lights: 4096,
+            proxy_samples: 2,
+            proxy_share: 0.75,
+            finish_sweeps: 0,
         }
     }
 }
