@@ -15,7 +15,7 @@ pub use build::{Build, CURVE_END_TOLERANCE, Film, MAX_CURVE_POINTS, Printed, Ton
 pub use groups::{GridSelect, Group, LightGroup, MAX_GROUPS, MAX_LIGHTINGS, Select};
 pub(crate) use light_model::class_key;
 pub use light_model::{Emitter, LightModel, Profile, Sample, Shape, grid_ray_lights, weight_bytes};
-pub use presets::{PRESET_NAMES, WS2812B, preset};
+pub use presets::{PRESET_NAMES, WS2812B, WS2812B_FILM, preset};
 
 use serde::{Deserialize, Serialize};
 

@@ -40,7 +40,10 @@ pub const FILM: Film = Film {
 /// under a clear encapsulant that fills the package's top face, so the emitting area modelled
 /// is that whole 5.0 × 5.0 mm face (the upper bound of the blur; docs/lights.md). A 120° beam
 /// (half intensity at 60° off axis) is exactly `cos θ`, Lambertian. The screen receives
-/// irradiance, so falloff is on.
+/// irradiance, so falloff is on. Sampled 5 × 5, the smallest count whose image on the
+/// printed `lego-lamp` is within 45 dB of 10 × 10 (49.68 dB; 4 × 4 gives 44.86 dB); the exact
+/// optimiser searches it on a 2 × 2 proxy and finishes on it (docs/lights.md, "The sampling
+/// proxy").
 pub const WS2812B: LightModel = LightModel {
     emitter: Some(Emitter {
         shape: Shape::Square,
@@ -49,6 +52,18 @@ pub const WS2812B: LightModel = LightModel {
     }),
     profile: Profile::Lambertian,
     falloff: true,
+};
+
+/// The same LED on `lego-lamp-film`, sampled 3 × 3: on film (one plane per layer) 3 × 3 is
+/// within 45 dB of 6 × 6 already (49.41 dB; 2 × 2 gives 43.75 dB), and the gray optimiser,
+/// which has no proxy, pays for every sample (docs/lights.md).
+pub const WS2812B_FILM: LightModel = LightModel {
+    emitter: Some(Emitter {
+        shape: Shape::Square,
+        size: 5.0,
+        samples: 3,
+    }),
+    ..WS2812B
 };
 
 fn layer(z: f64, size: f64, cells: usize) -> Layer {
@@ -81,7 +96,7 @@ pub fn preset(name: &str) -> Option<Scene> {
         // The same lamp with layers printed on transparency film (the paper's own Lego lamp),
         // under the same LEDs as they are (gray layers and the halftone render weigh their
         // rays as the engine does; docs/halftone.md, "Under a light model", for the figures).
-        "lego-lamp-film" => lego_lamp(Build::Film(FILM), Some(WS2812B)),
+        "lego-lamp-film" => lego_lamp(Build::Film(FILM), Some(WS2812B_FILM)),
         // The colour and switched presets keep ideal lights for now: their figures
         // (docs/colour.md) were measured so, and each group engine would pay the light model's
         // cost again.
