@@ -26,6 +26,14 @@
 //! sweep finds no gain, so it still ends at the same kind of local minimum, and every flip made
 //! is exact. Which cells are skipped depends only on counts and the seed, never on the clock or
 //! the thread count.
+//!
+//! **Coarse to fine in the light sampling** ([`ExactOptions::proxy_samples`]): a scene whose
+//! emitters are sampled more finely than the proxy's count is solved, every level, on a proxy
+//! of itself with that count (its rays are a fraction of the scene's), and the proxy's design
+//! is then finished on the scene's own model: a level search from it (exact descent to a local
+//! minimum, `finish_sweeps`, the effort's swaps and reheats). With a time limit the proxy may
+//! use `proxy_share` of it; a stop during the proxy returns the proxy's design. The log's rows
+//! up to the hand-over are of the proxy's model.
 
 mod anneal;
 mod cache;

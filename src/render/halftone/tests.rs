@@ -82,8 +82,9 @@ fn the_shadow_cannot_tell_the_screens_apart() {
 fn under_a_light_model_uniform_layers_scale_the_clear_image() {
     // Weighted beams: with every cell passing t_k, each inner pixel gets Π t_k of what it
     // gets through clear layers, and the clear stack's brightest pixel is 1.
-    let mut s = preset("lego-lamp-film").unwrap();
-    s.light_model = Some(crate::scene::WS2812B);
+    // The preset's own panel model (`WS2812B_FILM`, 3 × 3 samples).
+    let s = preset("lego-lamp-film").unwrap();
+    assert!(s.light_model.is_some());
     let ts = [0.9, 0.5, 0.3];
     let uniform = |t: [f64; 3]| -> Vec<Field> {
         s.layers
