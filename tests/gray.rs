@@ -232,6 +232,54 @@ fn gray_optimiser_is_the_same_on_any_thread_count() {
     );
 }
 
+/// The gray optimiser's history (what `convergence.csv` holds) is one row per iteration,
+/// whatever the clock: the same with the progress shown at every step and never, but for the
+/// seconds (audit7: two `run --layers gray` of one scene wrote different rows).
+#[test]
+fn gray_history_does_not_depend_on_the_clock() {
+    use softshadow::optimize::gray;
+    use softshadow::testkit::{control, open_problem};
+    let mut s = softshadow::scene::preset("small").unwrap();
+    s.build = Some(Build::Film(softshadow::scene::Film::new(0.1, 0.05)));
+    let scene = Scene::new(s).unwrap();
+    let [nx, ny] = scene.screen.pixels;
+    let target: Vec<f64> = (0..nx * ny)
+        .map(|p| 0.2 + 0.6 * (p % nx) as f64 / nx as f64)
+        .collect();
+    let problem = open_problem(&scene, target);
+    let control = control(3, None);
+    let rows = |interval: f64| {
+        let options = gray::GrayOptions {
+            start: gray::Start::Flat,
+            report_interval: interval,
+            ..gray::GrayOptions::default()
+        };
+        let out = gray::optimize(&problem, &options, &control, &mut |_| {});
+        let rows: Vec<_> = out
+            .outcome
+            .history
+            .iter()
+            .map(|h| {
+                (
+                    h.iteration,
+                    h.batch,
+                    h.energy.to_bits(),
+                    h.psnr_db.to_bits(),
+                )
+            })
+            .collect();
+        (rows, out.outcome.iterations)
+    };
+    let (every, iterations) = rows(0.0);
+    let (never, _) = rows(f64::INFINITY);
+    assert_eq!(every, never, "the history depends on the progress pacing");
+    let logged: std::collections::BTreeSet<usize> = every.iter().map(|r| r.0).collect();
+    assert!(
+        (1..=iterations).all(|i| logged.contains(&i)),
+        "not every one of the {iterations} iterations has a row"
+    );
+}
+
 /// A design with a gray layer is written as version 3 with its kinds and levels, reads back
 /// the same and renders the same; a binary design stays version 2; a gray layer in a printed
 /// scene is refused.

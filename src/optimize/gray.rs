@@ -89,7 +89,8 @@ pub struct GrayOptions {
     pub window: usize,
     /// Stop after this many iterations in all (None: run to convergence or the time limit).
     pub max_iterations: Option<usize>,
-    /// Least seconds between two reported steps (each level's first and last are always).
+    /// Least seconds between two steps shown to the progress callback (each level's first and
+    /// last always are); the history gets every iteration whatever the clock.
     pub report_interval: f64,
     /// The binary phase of [`Start::Binary`]: the exact method at this effort (`Fast`: its
     /// greedy descents only, a quick start counted in work, so as deterministic as the rest).
@@ -226,6 +227,7 @@ pub fn optimize(
         history,
         iteration,
         last_report: f64::NEG_INFINITY,
+        logged: None,
     };
     let levels = pyramid(problem, options);
     let tau = Model::of(&problem.scene).tau;
@@ -434,6 +436,8 @@ struct Log<'a> {
     history: Vec<Step>,
     iteration: usize,
     last_report: f64,
+    /// The iteration of the history's last row (`None`: a level starts, its first row is due).
+    logged: Option<usize>,
 }
 
 impl Log<'_> {
@@ -441,12 +445,16 @@ impl Log<'_> {
         self.start.elapsed().as_secs_f64()
     }
 
+    /// The history gets one row per iteration (and a level's first), so it is the same for the
+    /// same inputs whatever the clock, as the exact method's (reliability.md); only the progress
+    /// callback is paced by `report_interval` (`force`: shown now).
     fn report(&mut self, eval: &Eval, trials: usize, force: bool) {
         let seconds = self.seconds();
-        if !force && seconds - self.last_report < self.options.report_interval {
+        let sampled = self.logged != Some(self.iteration);
+        let shown = force || seconds - self.last_report >= self.options.report_interval;
+        if !(sampled || shown) {
             return;
         }
-        self.last_report = seconds;
         let step = Step {
             iteration: self.iteration,
             seconds,
@@ -456,8 +464,14 @@ impl Log<'_> {
             temperature: None,
             acceptance: None,
         };
-        (self.on_step)(&step);
-        self.history.push(step);
+        if shown {
+            self.last_report = seconds;
+            (self.on_step)(&step);
+        }
+        if sampled {
+            self.logged = Some(self.iteration);
+            self.history.push(step);
+        }
     }
 
     /// Whether a stop request, the iteration cap or the time limit ends the run, or only
@@ -570,6 +584,7 @@ fn solve_level(
     };
     let mut x: Vec<f64> = x.concat();
     let mut cur = vars.eval(level, &x);
+    log.logged = None;
     log.report(&cur, 0, true);
     let mut history = vec![cur.energy];
     let mut best = (cur.energy, x.clone());
