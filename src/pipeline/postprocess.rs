@@ -173,7 +173,9 @@ pub fn summary(r: &PostReport) -> String {
             let longest = l.joined.iter().map(|j| j.path_cells).max().unwrap_or(0);
             let unsearched = match l.removed_unsearched {
                 0 => String::new(),
-                n => format!(" ({n} without a search, the time limit being reached)"),
+                n => format!(
+                    " ({n} without a search, the time limit or this layer's share of it being reached)"
+                ),
             };
             s += &line(
                 q,

@@ -60,6 +60,7 @@ pub fn postprocess_lightings(
         deadline.is_some_and(|d| Instant::now() >= d)
             || stop.is_some_and(|s| s.load(Ordering::Relaxed))
     };
+    let left = || deadline.map(|d| d.saturating_duration_since(Instant::now()).as_secs_f64());
     let started = Instant::now();
     let scene = &design.design.scene;
     let weights = design.lighting_weights().map_err(PostError::Inconsistent)?;
@@ -72,7 +73,7 @@ pub fn postprocess_lightings(
             .unwrap_or_else(|| vec![1.0; design.targets.len()]),
     );
     let order = scene.layers_top_down();
-    let staged = stages(&mut st, scene, options, &late);
+    let staged = stages(&mut st, scene, options, &late, &left);
     let target = if weights.is_some() {
         "every lighting's target, every channel, weighted by the optimiser's lighting weights"
     } else {

@@ -406,6 +406,7 @@ pub fn postprocess_stoppable(
         deadline.is_some_and(|d| Instant::now() >= d)
             || stop.is_some_and(|s| s.load(Ordering::Relaxed))
     };
+    let left = || deadline.map(|d| d.saturating_duration_since(Instant::now()).as_secs_f64());
     let started = Instant::now();
     let scene = &design.scene;
     // The error of the space the design was optimised in (docs/colour-management.md), so the
@@ -438,7 +439,7 @@ pub fn postprocess_stoppable(
         "the engine is the design's"
     );
     let order = scene.layers_top_down();
-    let (mut steps, reports, mut polish) = stages(&mut st, scene, options, &late);
+    let (mut steps, reports, mut polish) = stages(&mut st, scene, options, &late, &left);
     if options.polish_passes > 0 {
         // The greedy passes stop at the first constrained local minimum; anneal past it. (On
         // one engine only: a light-group design keeps the greedy result.)
@@ -484,11 +485,20 @@ pub(crate) fn record(out: &mut Design, options: &PostOptions, report: &PostRepor
 
 /// The stages on any physical state ([`Costs`]): per layer from the lights down the indecisive
 /// fill and the joins or removals, then the polish; the quality after each step.
+///
+/// `left` is the time left to the deadline in seconds (`None`: no deadline; `late()` is then
+/// only a stop request). With a deadline, each layer's search for its floating pieces ends when
+/// it has used its share of the time left: its blockers' share of the blockers of it and the
+/// layers after it in the order (the last layer gets all that is left), so a few small pieces
+/// near the lights cannot spend the time that the layer holding the picture needs; its pieces
+/// not searched by then are removed at once and the next layer goes on. Without a deadline
+/// nothing changes.
 pub(crate) fn stages<C: Costs>(
     st: &mut C,
     scene: &crate::scene::Scene,
     options: &PostOptions,
     late: &dyn Fn() -> bool,
+    left: &dyn Fn() -> Option<f64>,
 ) -> Staged {
     let order = scene.layers_top_down();
     let mut steps = vec![quality(st, "input", None)];
@@ -515,9 +525,19 @@ pub(crate) fn stages<C: Costs>(
             "indecisive",
             Some(k),
         ));
-        let (mut rep, left) = connect_layer(st, k, options.epsilon, late);
+        let share = search_share(st, &order[n..]);
+        let layer_end = (!late_now).then(left).flatten().map(|l| l * (1.0 - share));
+        let layer_late = || late() || layer_end.is_some_and(|e| left().is_some_and(|l| l <= e));
+        let (mut rep, rest) = connect_layer(st, k, options.epsilon, &layer_late);
         let same = rep.joined.is_empty() && rep.removed.is_empty() && rep.removed_unsearched == 0;
-        unsearched.extend(left.into_iter().map(|i| (k, i)));
+        if !late_now && !late() && !rest.is_empty() {
+            // Only this layer's share is spent: its rest goes now, and the layers after it
+            // are searched on the state as it will be.
+            let cells: Vec<(usize, usize)> = rest.into_iter().map(|i| (k, i)).collect();
+            st.set_many(&cells, false);
+        } else {
+            unsearched.extend(rest.into_iter().map(|i| (k, i)));
+        }
         let deferred = !unsearched.is_empty();
         steps.push(step_after(&steps, same, deferred, st, "connect", Some(k)));
         rep.indecisive_filled = filled;
@@ -543,6 +563,17 @@ pub(crate) fn stages<C: Costs>(
         steps.push(requality(&steps, same, st, "polish", None));
     }
     (steps, reports, polish)
+}
+
+/// The share of the search time left that the first layer of `order` gets: its blockers over
+/// the blockers of every layer in `order` (1 when there are none).
+fn search_share<C: Costs>(st: &C, order: &[usize]) -> f64 {
+    let count = |k: &usize| st.layers()[*k].blocker_count() as f64;
+    let all: f64 = order.iter().map(count).sum();
+    match order.first() {
+        Some(k) if all > 0.0 && order.len() > 1 => count(k) / all,
+        _ => 1.0,
+    }
 }
 
 /// A design with gray layers is film: each layer is printed on one transparent sheet, so it is

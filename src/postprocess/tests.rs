@@ -477,3 +477,62 @@ fn out_of_time_every_layers_pieces_go_in_one_update_with_one_figure() {
         assert!(!rep.to_json().contains("deferred"));
     }
 }
+
+/// Under a deadline each layer's search gets its blockers' share of the time left (audit7: on
+/// `paper-fig10`, `run --time-limit 20` of a picture whose drawing is one big piece in the
+/// bottom layer spent its whole search on the top layer's specks, then removed the drawing
+/// unsearched: 10.2 dB optimised, 7.0 dB after post-processing). A clock that ticks once per
+/// look makes it exact: the same budget of looks, given as one deadline without shares (as
+/// before), removes the big piece; with shares it is joined, and every layer is one piece.
+#[test]
+fn each_layers_search_gets_its_share_of_the_time_left() {
+    let scene = preset("small").unwrap();
+    let order = scene.layers_top_down();
+    let (top, bottom) = (order[0], order[order.len() - 1]);
+    let mut layers: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
+    let (cols, rows) = (layers[top].cols, layers[top].rows);
+    // Specks near the lights: single blockers on a sparse lattice, each its own piece.
+    for r in (4..rows - 4).step_by(4) {
+        for c in (4..cols - 4).step_by(4) {
+            layers[top].blocker[r * cols + c] = true;
+        }
+    }
+    // The drawing: one 12 × 12 block in the middle of the bottom layer.
+    let (bc, br) = (layers[bottom].cols, layers[bottom].rows);
+    for r in br / 2 - 6..br / 2 + 6 {
+        for c in bc / 2 - 6..bc / 2 + 6 {
+            layers[bottom].blocker[r * bc + c] = true;
+        }
+    }
+    let target = Renderer::new(&scene).physical(&layers).brightness();
+    let opts = PostOptions::default();
+    let run = |budget: u64, shares: bool| {
+        let mut st = Engine::new(&scene, layers.clone(), target.clone(), None);
+        let looks = std::cell::Cell::new(0u64);
+        let late = || {
+            looks.set(looks.get() + 1);
+            looks.get() >= budget
+        };
+        let left = || shares.then(|| budget.saturating_sub(looks.get()) as f64);
+        let (_, reports, _) = stages(&mut st, &scene, &opts, &late, &left);
+        assert!(st.layers().iter().all(is_one_piece));
+        reports
+            .into_iter()
+            .find(|r| r.layer == bottom)
+            .expect("the bottom layer's report")
+    };
+    // 1000 to 8000 looks show it (16 000 are enough for every speck's search too).
+    let budget = 2000;
+    let before = run(budget, false);
+    assert_eq!(
+        (before.joined.len(), before.removed_unsearched),
+        (0, 1),
+        "one deadline: the specks' searches spend it and the block goes unsearched: {before:?}"
+    );
+    let after = run(budget, true);
+    assert_eq!(
+        (after.joined.len(), after.removed_unsearched),
+        (1, 0),
+        "with shares the block is searched and joined: {after:?}"
+    );
+}
