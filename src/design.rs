@@ -6,7 +6,7 @@
 mod lighting;
 
 /// An image of one or three linear channels as a tagged PNG (the design's `shadows/NN.png`).
-pub(crate) use lighting::encode as encode_channels;
+pub use lighting::encode as encode_channels;
 
 pub use lighting::{
     LIGHTING_WEIGHTS_KEY, LightingDesign, LightingImages, LightingMetrics, LightingTarget,

@@ -129,6 +129,41 @@ pub fn arb_scene(u: &mut Unstructured, points: bool, b: &Bounds) -> Result<Scene
     scene(u, points, b)
 }
 
+/// Random light groups for `scene`: 1–2 lightings of 1–3 groups each, random colours, each
+/// group a disjoint column stride of a grid (or every n-th light by index).
+pub fn random_groups(rng: &mut Rng, scene: &Scene) -> Vec<crate::scene::LightGroup> {
+    use crate::scene::{GridSelect, LightGroup, Select};
+    let n = scene.light_count();
+    let lightings = 1 + rng.below(2);
+    let mut groups = Vec::new();
+    for l in 0..lightings {
+        let parts = 1 + rng.below(3);
+        for part in 0..parts {
+            let colour = [rng.next_f64(), rng.next_f64(), rng.next_f64()];
+            let select = match &scene.lights {
+                Lights::Grid(g) if rng.chance(0.6) => {
+                    // Disjoint column strides: group `part` of `parts`.
+                    let stride = [parts, 1 + rng.below(2)];
+                    Select::Grid(GridSelect {
+                        columns: None,
+                        rows: Some([0, g.count[1]]),
+                        stride,
+                        offset: [part, 0],
+                    })
+                }
+                _ => Select::Indices((0..n).filter(|i| i % parts == part).collect()),
+            };
+            groups.push(LightGroup {
+                name: format!("g{l}-{part}"),
+                colour,
+                lighting: l,
+                select,
+            });
+        }
+    }
+    groups
+}
+
 /// One grid per scene layer, each cell a blocker with probability `p`.
 pub fn random_layers_with(rng: &mut Rng, scene: &Scene, p: f64) -> Vec<LayerGrid> {
     scene

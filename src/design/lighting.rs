@@ -122,7 +122,7 @@ pub fn shadow_path(l: usize) -> String {
     format!("shadows/{l:02}.png")
 }
 
-pub(crate) fn encode(width: usize, height: usize, channels: &[Vec<f64>], t: Transfer) -> Png {
+pub fn encode(width: usize, height: usize, channels: &[Vec<f64>], t: Transfer) -> Png {
     let q = |v: f64| (t.encode(v) * 255.0).round().clamp(0.0, 255.0) as u8;
     let bytes = if channels.len() == 3 {
         let px: Vec<[u8; 3]> = (0..width * height)

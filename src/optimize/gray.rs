@@ -31,10 +31,14 @@ use std::time::{Duration, Instant};
 use super::exact::{Effort, ExactOptions};
 use super::{Control, Outcome, Problem, Step};
 use crate::grid::{GrayGrid, LayerGrid};
-use crate::render::gray::{GrayModel, check_scene};
+use crate::render::gray::lighting::GrayLightings;
+use crate::render::gray::{ErrorGradient, GrayModel, check_scene};
 use crate::render::{Model, Tables};
 use crate::rng::Rng;
 use crate::scene::Scene;
+
+mod lighting;
+pub use lighting::optimize_lightings;
 
 /// How the descent direction is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -235,24 +239,7 @@ pub fn optimize(
     let mean = problem.target.iter().sum::<f64>() / problem.target.len().max(1) as f64;
     let free_count = problem.fixed.iter().filter(|f| !**f).count().max(1);
     let t0 = mean.max(1e-3).powf(1.0 / free_count as f64).clamp(tau, 1.0);
-    let coarsest = &levels[levels.len() - 1];
-    let mut x: Vec<Vec<f64>> = coarsest
-        .init
-        .iter()
-        .enumerate()
-        .map(|(k, g)| {
-            if coarsest.fixed[k] || g.blocker.iter().any(|&b| b) {
-                g.blocker
-                    .iter()
-                    .map(|&b| if b { tau } else { 1.0 })
-                    .collect()
-            } else {
-                (0..g.blocker.len())
-                    .map(|_| (t0 + 0.02 * (rng.next_f64() - 0.5)).clamp(tau, 1.0))
-                    .collect()
-            }
-        })
-        .collect();
+    let mut x = start_point(&levels[levels.len() - 1], t0, tau, &mut rng);
     let limit = control.time_limit.map(|t| t.as_secs_f64());
     let mut stopped = false;
     let mut finest_from = None;
@@ -292,19 +279,7 @@ pub fn optimize(
             checkpoints.push((seconds, full_psnr(&levels[0], &full)));
         }
     }
-    let mut layers = Vec::new();
-    let mut gray = Vec::new();
-    for (k, t) in x.iter().enumerate() {
-        let l = &problem.scene.layers[k];
-        if problem.fixed[k] {
-            layers.push(problem.init[k].clone());
-            gray.push(None);
-        } else {
-            let g = GrayGrid::from_transmittance(l.cells[0], l.cells[1], t, tau);
-            layers.push(g.threshold());
-            gray.push(Some(g));
-        }
-    }
+    let (layers, gray) = quantised(&problem.scene, &problem.fixed, &problem.init, &x, tau);
     GrayOutcome {
         outcome: Outcome {
             layers,
@@ -317,6 +292,53 @@ pub fn optimize(
         finest_from,
         checkpoints,
     }
+}
+
+/// The start of a level: fixed layers and layers with a blocker as given (blockers at τ,
+/// portals clear), every other layer's cells at `t0` jittered by the seed.
+fn start_point(level: &Level, t0: f64, tau: f64, rng: &mut Rng) -> Vec<Vec<f64>> {
+    level
+        .init
+        .iter()
+        .enumerate()
+        .map(|(k, g)| {
+            if level.fixed[k] || g.blocker.iter().any(|&b| b) {
+                g.blocker
+                    .iter()
+                    .map(|&b| if b { tau } else { 1.0 })
+                    .collect()
+            } else {
+                (0..g.blocker.len())
+                    .map(|_| (t0 + 0.02 * (rng.next_f64() - 0.5)).clamp(tau, 1.0))
+                    .collect()
+            }
+        })
+        .collect()
+}
+
+/// The transmittances `x` quantised to a design's levels: per layer its binary view and its
+/// gray levels (a fixed layer stays as given, binary).
+fn quantised(
+    scene: &Scene,
+    fixed: &[bool],
+    init: &[LayerGrid],
+    x: &[Vec<f64>],
+    tau: f64,
+) -> (Vec<LayerGrid>, Vec<Option<GrayGrid>>) {
+    let mut layers = Vec::new();
+    let mut gray = Vec::new();
+    for (k, t) in x.iter().enumerate() {
+        let l = &scene.layers[k];
+        if fixed[k] {
+            layers.push(init[k].clone());
+            gray.push(None);
+        } else {
+            let g = GrayGrid::from_transmittance(l.cells[0], l.cells[1], t, tau);
+            layers.push(g.threshold());
+            gray.push(Some(g));
+        }
+    }
+    (layers, gray)
 }
 
 /// Rays of a scene's physical image: pixels × lights × emitter samples per light.
@@ -348,6 +370,40 @@ struct Level {
     weight: Vec<f64>,
     init: Vec<LayerGrid>,
     fixed: Vec<bool>,
+    /// A scene with light groups: the error is summed over every lighting and channel of
+    /// these group models (`target` and `weight` unused).
+    lightings: Option<GrayLightings>,
+}
+
+impl Level {
+    /// The error at `parts` with its gradient, and the number of values it sums.
+    fn error_gradient(&self, parts: &[&[f64]]) -> (ErrorGradient, usize) {
+        match &self.lightings {
+            Some(gl) => (
+                gl.energy_gradient(parts),
+                gl.channel_count() * gl.pixel_count(),
+            ),
+            None => (
+                self.model
+                    .energy_gradient(parts, &self.target, &self.weight),
+                self.target.len(),
+            ),
+        }
+    }
+
+    /// The gradient against all-zero targets (the positive part, for multiplicative updates).
+    fn positive_gradient(&self, parts: &[&[f64]]) -> Vec<f64> {
+        match &self.lightings {
+            Some(gl) => gl.positive_gradient(parts).concat(),
+            None => {
+                let zero = vec![0.0; self.target.len()];
+                self.model
+                    .energy_gradient(parts, &zero, &self.weight)
+                    .grad
+                    .concat()
+            }
+        }
+    }
 }
 
 /// The levels, finest first: the problem itself, then halvings while they are exact to set up
@@ -360,6 +416,7 @@ fn pyramid(problem: &Problem, options: &GrayOptions) -> Vec<Level> {
         weight: p.user_importance.clone().unwrap_or_default(),
         init: p.init.clone(),
         fixed: p.fixed.clone(),
+        lightings: None,
     };
     let mut out = vec![level(problem)];
     if !options.coarse_to_fine {
@@ -505,11 +562,9 @@ impl Vars {
 
     fn eval(&self, level: &Level, x: &[f64]) -> Eval {
         let parts = self.split(x);
-        let eg = level
-            .model
-            .energy_gradient(&parts, &level.target, &level.weight);
+        let (eg, count) = level.error_gradient(&parts);
         let energy = eg.energy;
-        let psnr = psnr_of(eg.sse, level.target.len());
+        let psnr = psnr_of(eg.sse, count);
         let mut grad: Vec<f64> = eg.grad.concat();
         for (g, f) in grad.iter_mut().zip(&self.free) {
             if !f {
@@ -596,13 +651,7 @@ fn solve_level(
         log.iteration += 1;
         let (next, trials) = match options.algorithm {
             Algorithm::Multiplicative => {
-                let parts = vars.split(&x);
-                let zero = vec![0.0; level.target.len()];
-                let positive = level
-                    .model
-                    .energy_gradient(&parts, &zero, &level.weight)
-                    .grad
-                    .concat();
+                let positive = level.positive_gradient(&vars.split(&x));
                 let xn: Vec<f64> = (0..n)
                     .map(|i| {
                         if !vars.free[i] || positive[i] <= 0.0 {

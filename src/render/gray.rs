@@ -26,6 +26,8 @@ use super::tables::{Model, Tables, Weights};
 use crate::grid::{GrayGrid, LayerGrid};
 use crate::scene::{Build, Scene};
 
+pub mod lighting;
+
 /// Why a scene cannot hold gray layers (`None` is fine), in words for the user.
 pub fn check_scene(scene: &Scene) -> Result<(), String> {
     match scene.build {
@@ -328,9 +330,48 @@ impl GrayModel {
         target: &[f64],
         weight: &[f64],
     ) -> ErrorGradient {
+        let l = self.scale;
+        let (energy, sse, grad) = self.blocks(trans, true, |j, row, g, e, sse| {
+            for i in 0..self.nx {
+                let p = j * self.nx + i;
+                let w = if weight.is_empty() { 1.0 } else { weight[p] };
+                let d = row[i] / l - target[p];
+                *e += w * d * d;
+                *sse += d * d;
+                g[i] = 2.0 * w * d / l;
+            }
+        });
+        ErrorGradient { energy, sse, grad }
+    }
+
+    /// The exact gradient of `Σ_p coef_p · lit_p` (raw light, every layer present) with
+    /// respect to every cell's transmittance: the chain rule's last factor when the error is
+    /// a function of this model's image among others (the light groups of
+    /// [`lighting::GrayLightings`], whose `coef` is `∂E/∂lit` of this group).
+    pub fn gradient_of(&self, trans: &[&[f64]], coef: &[f64]) -> Vec<Vec<f64>> {
+        assert_eq!(coef.len(), self.nx * self.ny, "one coefficient per pixel");
+        self.blocks(trans, false, |j, _, g, _, _| {
+            g.copy_from_slice(&coef[j * self.nx..(j + 1) * self.nx]);
+        })
+        .2
+    }
+
+    /// The gradient's pass: per fixed block of pixel rows (in parallel), `per_row(j, image
+    /// row, g, energy, sse)` fills `g` with `∂E/∂lit` of row j (the image row is computed
+    /// only when `needs_image`) and adds that row's error to the block's sums; `g` is scattered to the cells
+    /// through every ray. The blocks are added in order, so the sums do not depend on the
+    /// thread count. Returns (energy, sse, gradient per layer and cell).
+    fn blocks<F>(
+        &self,
+        trans: &[&[f64]],
+        needs_image: bool,
+        per_row: F,
+    ) -> (f64, f64, Vec<Vec<f64>>)
+    where
+        F: Fn(usize, &[f64], &mut [f64], &mut f64, &mut f64) + Sync,
+    {
         let all: Vec<usize> = (0..self.layers.len()).collect();
         let padded = self.padded(trans, &all);
-        let l = self.scale;
         let blocks: Vec<(f64, f64, Vec<Vec<f64>>)> = (0..self.ny.div_ceil(BLOCK_ROWS))
             .into_par_iter()
             .map(|blk| {
@@ -345,15 +386,10 @@ impl GrayModel {
                 let mut g = vec![0.0; self.nx];
                 let mut scratch = Vec::new();
                 for j in blk * BLOCK_ROWS..((blk + 1) * BLOCK_ROWS).min(self.ny) {
-                    self.row_image(&padded, &all, j, &mut row, &mut scratch);
-                    for i in 0..self.nx {
-                        let p = j * self.nx + i;
-                        let w = if weight.is_empty() { 1.0 } else { weight[p] };
-                        let d = row[i] / l - target[p];
-                        e += w * d * d;
-                        sse += d * d;
-                        g[i] = 2.0 * w * d / l;
+                    if needs_image {
+                        self.row_image(&padded, &all, j, &mut row, &mut scratch);
                     }
+                    per_row(j, &row, &mut g, &mut e, &mut sse);
                     self.row_scatter(&padded, j, &g, &mut grads, &mut scratch);
                 }
                 (e, sse, grads)
@@ -386,11 +422,7 @@ impl GrayModel {
                     .collect()
             })
             .collect();
-        ErrorGradient {
-            energy,
-            sse,
-            grad: grads,
-        }
+        (energy, sse, grads)
     }
 
     /// Add `g_i · ∂lit_i/∂t` of pixel row `j` into the padded gradients (the housing cells

@@ -70,6 +70,48 @@ pub fn group_scale(engine: &Engine) -> f64 {
     engine.scale()
 }
 
+/// Per lighting and channel of its target, the groups that light it with their coefficients
+/// `a_g,c` (the colour's channel for a colour target, its luminance for a gray one; only
+/// those above 0) and the normaliser `D_c = Σ_g a_g,c · scales[g]` (1 where no group emits the
+/// channel): the one definition of a lighting's image from its groups' raw light, shared by
+/// the binary state ([`Lightings`]) and the gray layers' ([`crate::render::gray::lighting`]).
+pub type ChannelTerms = Vec<Vec<(Vec<(usize, f64)>, f64)>>;
+
+/// [`ChannelTerms`] of `groups` (`scene.groups()`) against one target per lighting, `scales[g]`
+/// group g's divisor ([`group_scale`]).
+pub fn channel_terms(
+    groups: &[crate::scene::Group],
+    targets: &[Picture],
+    scales: &[f64],
+) -> ChannelTerms {
+    targets
+        .iter()
+        .enumerate()
+        .map(|(l, target)| {
+            (0..target.channels.len())
+                .map(|c| {
+                    let coef = |g: &crate::scene::Group| {
+                        if target.is_colour() {
+                            g.colour[c]
+                        } else {
+                            luminance(g.colour)
+                        }
+                    };
+                    let members: Vec<(usize, f64)> = groups
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, g)| g.lighting == l)
+                        .map(|(i, g)| (i, coef(g)))
+                        .filter(|&(_, a)| a > 0.0)
+                        .collect();
+                    let d: f64 = members.iter().map(|&(i, a)| a * scales[i]).sum();
+                    (members, if d > 0.0 { d } else { 1.0 })
+                })
+                .collect()
+        })
+        .collect()
+}
+
 #[derive(Debug, Clone)]
 struct Channel {
     /// (group engine, coefficient `a`).
@@ -129,31 +171,13 @@ impl Lightings {
             .iter()
             .map(|g| Engine::new(&g.scene, layers.clone(), vec![0.0; n], None))
             .collect();
+        let scales: Vec<f64> = engines.iter().map(group_scale).collect();
         let mut channels = Vec::new();
         let mut lightings = Vec::new();
-        for (l, target) in targets.iter().enumerate() {
+        for (target, terms) in targets.iter().zip(channel_terms(&groups, targets, &scales)) {
             let mut ids = Vec::new();
-            for (c, t) in target.channels.iter().enumerate() {
+            for (t, (members, d)) in target.channels.iter().zip(terms) {
                 assert_eq!(t.len(), n, "one target value per pixel");
-                let coef = |g: &crate::scene::Group| {
-                    if target.is_colour() {
-                        g.colour[c]
-                    } else {
-                        luminance(g.colour)
-                    }
-                };
-                let members: Vec<(usize, f64)> = groups
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, g)| g.lighting == l)
-                    .map(|(i, g)| (i, coef(g)))
-                    .filter(|&(_, a)| a > 0.0)
-                    .collect();
-                let d: f64 = members
-                    .iter()
-                    .map(|&(i, a)| a * group_scale(&engines[i]))
-                    .sum();
-                let d = if d > 0.0 { d } else { 1.0 };
                 ids.push(channels.len());
                 channels.push(Channel {
                     terms: members,

@@ -45,7 +45,7 @@ use softshadow::{LayerGrid, imageio, testkit};
 /// This process's CPU seconds (user and system, every thread) from `/proc/self/stat` (0 where
 /// it cannot be read): the machine is shared, so wall time says more about the neighbours'
 /// builds than about the work, and every time this tool prints is CPU time.
-fn cpu_seconds() -> f64 {
+pub(crate) fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     // After the command name's closing parenthesis come the fields from the 3rd on: utime and
     // stime are the 14th and 15th, in clock ticks (100 per second on Linux).
@@ -55,7 +55,7 @@ fn cpu_seconds() -> f64 {
     (tick(11).unwrap_or(0.0) + tick(12).unwrap_or(0.0)) / 100.0
 }
 
-fn control() -> Control {
+pub(crate) fn control() -> Control {
     testkit::control(1, None)
 }
 
@@ -370,6 +370,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .as_slice()
     {
         ["colour", name, picture, out] => colour(name, Path::new(picture), Path::new(out)),
+        ["ceiling", name, picture, out, rest @ ..] => {
+            crate::ceiling::ceiling(name, Path::new(picture), Path::new(out), rest)?
+        }
         ["margins", dirs @ ..] if !dirs.is_empty() => margins(dirs)?,
         ["switched", a, b, out, rest @ ..] => switched(
             Path::new(a),
@@ -379,7 +382,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ),
         _ => {
             return Err(
-                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [gap=q] [gapmargin=dB] [goal=dB] [arrangement=halves|topbottom|quadrants|columns|checker|rings] [single=no] [seed=s] | margins DESIGN_DIR…"
+                "usage: softshadow-dev lightings colour PRESET PICTURE OUT | ceiling PRESET PICTURE OUT [build=ideal|film] [start=binary|flat] [tolerance=f] [iterations=n] | switched A.png B.png OUT [contrast=λ] [balance=p] [rounds=n] [work=W] [own=q] [gap=q] [gapmargin=dB] [goal=dB] [arrangement=halves|topbottom|quadrants|columns|checker|rings] [single=no] [seed=s] | margins DESIGN_DIR…"
                     .into(),
             );
         }

@@ -15,6 +15,7 @@
 //! ```
 
 mod bench;
+mod ceiling;
 mod gray;
 mod gray_bench;
 mod greedy_design;
@@ -42,7 +43,7 @@ usage: softshadow-dev COMMAND ...
   gray ref64 PICTURE SECONDS [SEEDS]                   binary vs continuous on the 64² scene
   gray-bench PRESET TARGET.png [--seconds S] [--seed N] ...  the gray optimiser vs the binary one
   greedy-design PRESET TARGET.png PASSES OUT_DIR [SEED] a greedy design (to try post-processing)
-  lightings colour PRESET PICTURE OUT | switched A.png B.png OUT   colour and switched figures";
+  lightings colour|ceiling PRESET PICTURE OUT | switched A.png B.png OUT   colour and switched figures";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -2,8 +2,8 @@ use super::*;
 use crate::render::reference::{self, Slab};
 use crate::render::tables::PRINTED_SLABS;
 use crate::rng::Rng;
-use crate::scene::{GridSelect, LightGroup, Lights, Select};
-use crate::testkit::{Bounds, random_layers, random_scene};
+use crate::scene::Lights;
+use crate::testkit::{Bounds, random_groups, random_layers, random_scene};
 
 const BOUNDS: Bounds = Bounds {
     cells: 12,
@@ -17,35 +17,7 @@ fn grouped(rng: &mut Rng) -> Scene {
     loop {
         let points = rng.chance(0.3);
         let mut scene = random_scene(rng, points, &BOUNDS);
-        let n = scene.light_count();
-        let lightings = 1 + rng.below(2);
-        let mut groups = Vec::new();
-        for l in 0..lightings {
-            let parts = 1 + rng.below(3);
-            for part in 0..parts {
-                let colour = [rng.next_f64(), rng.next_f64(), rng.next_f64()];
-                let select = match &scene.lights {
-                    Lights::Grid(g) if rng.chance(0.6) => {
-                        // Disjoint column strides: group `part` of `parts`.
-                        let stride = [parts, 1 + rng.below(2)];
-                        Select::Grid(GridSelect {
-                            columns: None,
-                            rows: Some([0, g.count[1]]),
-                            stride,
-                            offset: [part, 0],
-                        })
-                    }
-                    _ => Select::Indices((0..n).filter(|i| i % parts == part).collect()),
-                };
-                groups.push(LightGroup {
-                    name: format!("g{l}-{part}"),
-                    colour,
-                    lighting: l,
-                    select,
-                });
-            }
-        }
-        scene.light_groups = groups;
+        scene.light_groups = random_groups(rng, &scene);
         if let Ok(s) = Scene::new(scene) {
             return s;
         }
