@@ -226,7 +226,8 @@ pub fn ceiling(name: &str, picture: &Path, out: &Path, words: &[&str]) -> Result
         (&b_gray, "gray-binary"),
         (&c_gray, "gray-continuous"),
     ] {
-        files.push((format!("{name}-{build}-{file}.png"), r.image.clone()));
+        let start = if flat { "-flat" } else { "" };
+        files.push((format!("{name}-{build}{start}-{file}.png"), r.image.clone()));
     }
     for (file, channels) in files {
         let png = encode_channels(w, h, &channels, Transfer::Srgb);
