@@ -77,15 +77,7 @@ fn descends_from_a_binary_design_and_is_the_same_on_any_thread_count() {
     assert_eq!(one.gray, three.gray, "the same levels at 1 and 3 threads");
     let gl = GrayLightings::new(&p.scene, &p.targets, None);
     let tau = gl.tau();
-    let t: Vec<Vec<f64>> = init
-        .iter()
-        .map(|g| {
-            g.blocker
-                .iter()
-                .map(|&b| if b { tau } else { 1.0 })
-                .collect()
-        })
-        .collect();
+    let t = crate::render::gray::stack_transmittances(&init, &[], tau);
     let refs: Vec<&[f64]> = t.iter().map(Vec::as_slice).collect();
     let before = gl.energy_gradient(&refs).energy;
     let after = energy(&p, &one);

@@ -107,15 +107,7 @@ fn binary_layers_give_the_binary_states_images() {
         let layers = random_layers(rng, &scene);
         let gl = GrayLightings::new(&scene, &targets, None);
         let tau = gl.tau();
-        let trans: Vec<Vec<f64>> = layers
-            .iter()
-            .map(|g| {
-                g.blocker
-                    .iter()
-                    .map(|&b| if b { tau } else { 1.0 })
-                    .collect()
-            })
-            .collect();
+        let trans = super::super::stack_transmittances(&layers, &[], tau);
         let state = Lightings::new(&scene, layers, &targets, None);
         let images = gl.images(&refs(&trans));
         for (l, image) in images.iter().enumerate() {
