@@ -22,7 +22,7 @@
 //! `Control::time_limit` and the step times. On a stop (time limit, Ctrl-C) the best
 //! transmittances so far are returned.
 //!
-//! (About 700 lines: the choice of start, the level pyramid and its schedule, the line search
+//! (About 780 lines: the choice of start, the level pyramid and its schedule, the line search
 //! and the three algorithms share the state of one level and read best together.)
 
 use std::sync::atomic::Ordering;
@@ -282,14 +282,9 @@ pub fn optimize(
         }
     }
     let (layers, gray) = quantised(&problem.scene, &problem.fixed, &problem.init, &x, tau);
+    let outcome = log.outcome(layers, stopped);
     GrayOutcome {
-        outcome: Outcome {
-            layers,
-            iterations: log.iteration,
-            seconds: start.elapsed().as_secs_f64(),
-            history: log.history,
-            stopped_early: stopped,
-        },
+        outcome,
         gray,
         finest_from,
         checkpoints,
@@ -500,6 +495,17 @@ struct Log<'a> {
 impl Log<'_> {
     fn seconds(&self) -> f64 {
         self.start.elapsed().as_secs_f64()
+    }
+
+    /// The run's outcome: `layers`, and this log's iterations, seconds and history.
+    fn outcome(self, layers: Vec<LayerGrid>, stopped_early: bool) -> Outcome {
+        Outcome {
+            layers,
+            iterations: self.iteration,
+            seconds: self.seconds(),
+            history: self.history,
+            stopped_early,
+        }
     }
 
     /// The history gets one row per iteration (and a level's first), so it is the same for the

@@ -197,9 +197,10 @@ pub struct PostReport {
     pub layers: Vec<LayerReport>,
     pub polish: PolishReport,
     pub seconds: f64,
-    /// The time limit was reached (or the command was stopped, Ctrl-C): the remaining floating
-    /// pieces were removed without a path search and the polish stopped (written only when
-    /// true).
+    /// The time limit was reached (or the command was stopped, Ctrl-C), or a layer used its
+    /// share of the time left: floating pieces were removed without a path search (each
+    /// layer's `removed_unsearched` says how many) and, past the limit, the polish stopped
+    /// (written only when true).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub time_limit_reached: bool,
 }
@@ -226,10 +227,13 @@ impl PostReport {
             before: steps[0].clone(),
             after: steps.last().expect("input step").clone(),
             steps,
+            // A layer whose share of the time left was spent removed pieces unsearched before
+            // the limit itself was reached.
+            time_limit_reached: time_limit_reached
+                || layers.iter().any(|l| l.removed_unsearched > 0),
             layers,
             polish,
             seconds,
-            time_limit_reached,
         }
     }
 

@@ -514,25 +514,32 @@ fn each_layers_search_gets_its_share_of_the_time_left() {
             looks.get() >= budget
         };
         let left = || shares.then(|| budget.saturating_sub(looks.get()) as f64);
-        let (_, reports, _) = stages(&mut st, &scene, &opts, &late, &left);
+        let staged = stages(&mut st, &scene, &opts, &late, &left);
         assert!(st.layers().iter().all(is_one_piece));
-        reports
-            .into_iter()
-            .find(|r| r.layer == bottom)
-            .expect("the bottom layer's report")
+        staged
+    };
+    let bottom_of = |staged: &Staged| {
+        let r = staged.1.iter().find(|r| r.layer == bottom);
+        r.expect("the bottom layer's report").clone()
     };
     // 1000 to 8000 looks show it (16 000 are enough for every speck's search too).
     let budget = 2000;
-    let before = run(budget, false);
+    let before = bottom_of(&run(budget, false));
     assert_eq!(
         (before.joined.len(), before.removed_unsearched),
         (0, 1),
         "one deadline: the specks' searches spend it and the block goes unsearched: {before:?}"
     );
-    let after = run(budget, true);
+    let staged = run(budget, true);
+    let after = bottom_of(&staged);
     assert_eq!(
         (after.joined.len(), after.removed_unsearched),
         (1, 0),
         "with shares the block is searched and joined: {after:?}"
     );
+    // The specks whose layer spent its share went unsearched before the deadline itself: the
+    // report still says the time limit cut the search.
+    assert!(staged.1.iter().any(|r| r.removed_unsearched > 0));
+    let report = PostReport::of(&opts, "target", order.clone(), staged, 0.0, false);
+    assert!(report.time_limit_reached);
 }

@@ -30,7 +30,7 @@ use softshadow::render::gray::lighting::GrayLightings;
 use softshadow::render::lighting::Picture;
 use softshadow::scene::{Build, Film, Scene, preset};
 
-use crate::lightings::{control, cpu_seconds};
+use crate::lightings::{colour_design, control, cpu_seconds};
 
 struct Row {
     name: &'static str,
@@ -139,13 +139,7 @@ pub fn ceiling(name: &str, picture: &Path, out: &Path, words: &[&str]) -> Result
     let tag = format!("{name} ({build}{})", if flat { ", flat start" } else { "" });
 
     let t = cpu_seconds();
-    let col = lighting::optimize(
-        &scene,
-        vec![target.clone()],
-        &LightingOptions::default(),
-        &control(),
-        &mut |_| {},
-    );
+    let col = colour_design(&scene, &target);
     let b_colour = binary(
         "colour, binary",
         &scene,

@@ -32,12 +32,13 @@
 use std::path::Path;
 
 use softshadow::colour::luminance;
+use softshadow::design::LightingTarget;
 use softshadow::design::{Design, LightingDesign};
 use softshadow::metrics::psnr;
 use softshadow::optimize::Control;
 use softshadow::optimize::exact::{self, ExactOptions};
 use softshadow::optimize::lighting::LightingOptions;
-use softshadow::pipeline::lighting;
+use softshadow::pipeline::lighting::{self, LightingOptimized};
 use softshadow::render::Renderer;
 use softshadow::scene::{Scene, preset};
 use softshadow::{LayerGrid, imageio, testkit};
@@ -57,6 +58,19 @@ pub(crate) fn cpu_seconds() -> f64 {
 
 pub(crate) fn control() -> Control {
     testkit::control(1, None)
+}
+
+/// The colour design of `target` (the scene's one lighting) with the default options and
+/// seed, as `optimize` makes it.
+pub(crate) fn colour_design(scene: &Scene, target: &LightingTarget) -> LightingOptimized {
+    let options = LightingOptions::default();
+    lighting::optimize(
+        scene,
+        vec![target.clone()],
+        &options,
+        &control(),
+        &mut |_| {},
+    )
 }
 
 /// The best single-image design of `scene` (no groups) for `target`, and its CPU seconds.
@@ -83,13 +97,7 @@ fn colour(name: &str, picture: &Path, out: &Path) {
     )
     .expect("target");
     let t = cpu_seconds();
-    let col = lighting::optimize(
-        &scene,
-        vec![target.clone()],
-        &LightingOptions::default(),
-        &control(),
-        &mut |_| {},
-    );
+    let col = colour_design(&scene, &target);
     let colour_s = cpu_seconds() - t;
     let lum: Vec<f64> = target.picture().rgb().into_iter().map(luminance).collect();
     let plain = Scene {

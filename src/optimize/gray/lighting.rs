@@ -14,7 +14,7 @@ use std::time::Instant;
 use super::{GrayOptions, GrayOutcome, Level, Log, quantised, solve_level, start_point};
 use crate::grid::LayerGrid;
 use crate::optimize::lighting::LightingProblem;
-use crate::optimize::{Control, Outcome, Step};
+use crate::optimize::{Control, Step};
 use crate::render::gray::lighting::GrayLightings;
 use crate::render::gray::{GrayModel, check_scene};
 use crate::render::{Model, Tables};
@@ -67,18 +67,13 @@ pub fn optimize_lightings(
         history: Vec::new(),
         iteration: 0,
         last_report: f64::NEG_INFINITY,
+        logged: None,
     };
     let limit = control.time_limit.map(|t| t.as_secs_f64());
     let (x, stopped) = solve_level(&level, x, tau, options.tolerance, limit, true, &mut log);
     let (layers, gray) = quantised(scene, &fixed, init, &x, tau);
     GrayOutcome {
-        outcome: Outcome {
-            layers,
-            iterations: log.iteration,
-            seconds: start.elapsed().as_secs_f64(),
-            history: log.history,
-            stopped_early: stopped,
-        },
+        outcome: log.outcome(layers, stopped),
         gray,
         finest_from: Some(0),
         checkpoints: Vec::new(),
