@@ -31,6 +31,15 @@ fn small_with_samples(samples: usize) -> Scene {
     Scene::new(s).unwrap()
 }
 
+/// `lego-lamp` with its panel sampled 5 × 5, the count that meets the 45 dB sample goal.
+fn lego_lamp_5x5() -> Scene {
+    let mut s = preset("lego-lamp").unwrap();
+    if let Some(e) = s.light_model.as_mut().and_then(|m| m.emitter.as_mut()) {
+        e.samples = 5;
+    }
+    Scene::new(s).unwrap()
+}
+
 fn problem_on(scene: Scene, picture: &str) -> Problem {
     let path = format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"));
     let target = load_picture(
@@ -150,9 +159,9 @@ fn the_proxy_run_is_deterministic_for_a_seed_and_differs_from_the_run_without_it
 
 #[test]
 fn a_time_limit_and_a_stop_hold_with_the_proxy_and_keep_a_better_design() {
-    // lego-lamp's own panel model (5 × 5 samples): its whole search takes far longer than 3 s.
-    let scene = preset("lego-lamp").unwrap();
-    assert!(scene.light_model.unwrap().emitter.unwrap().samples > 2);
+    // lego-lamp's panel sampled 5 × 5 (a scene's `"samples": 5`): its whole search takes far
+    // longer than 3 s.
+    let scene = lego_lamp_5x5();
     let p = problem_on(scene.clone(), "astronaut.png");
     let open: Vec<LayerGrid> = scene.layers.iter().map(LayerGrid::open_for).collect();
     let r = Renderer::new(&scene);

@@ -453,11 +453,7 @@ mod tests {
     /// would be 8 GiB, the class table the engine stores tens of MB.
     fn fig10_panel() -> Scene {
         let mut s = preset("paper-fig10").unwrap();
-        let mut m = WS2812B;
-        if let Some(e) = &mut m.emitter {
-            e.samples = 2;
-        }
-        s.light_model = Some(m);
+        s.light_model = Some(WS2812B);
         Scene::new(s).unwrap()
     }
 

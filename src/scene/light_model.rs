@@ -19,7 +19,7 @@ use super::{LightGrid, Lights, Scene, SceneError, grid_light_axes, invalid};
 /// Per-axis samples of an emitter when the scene does not say. Chosen for cost, not for the
 /// 45 dB goal: on `lego-lamp` 2 × 2 against 4 × 4 give 38.29 dB, 5 × 5 against 10 × 10 49.68
 /// dB (docs/lights.md, "Sample count"); every sample is one more light column and row for the
-/// engine. The `lego-lamp` presets say 5 (printed) and 3 (film), and the exact optimiser
+/// engine. `lego-lamp` uses it, `lego-lamp-film` says 3, and the exact optimiser
 /// searches any finer sampling on a proxy of this count (`ExactOptions::proxy_samples`).
 pub const DEFAULT_SAMPLES: usize = 2;
 /// Largest per-axis sample count of an emitter.

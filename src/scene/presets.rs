@@ -40,15 +40,19 @@ pub const FILM: Film = Film {
 /// under a clear encapsulant that fills the package's top face, so the emitting area modelled
 /// is that whole 5.0 × 5.0 mm face (the upper bound of the blur; docs/lights.md). A 120° beam
 /// (half intensity at 60° off axis) is exactly `cos θ`, Lambertian. The screen receives
-/// irradiance, so falloff is on. Sampled 5 × 5, the smallest count whose image on the
-/// printed `lego-lamp` is within 45 dB of 10 × 10 (49.68 dB; 4 × 4 gives 44.86 dB); the exact
-/// optimiser searches it on a 2 × 2 proxy and finishes on it (docs/lights.md, "The sampling
+/// irradiance, so falloff is on. Sampled at
+/// [`DEFAULT_SAMPLES`](super::light_model::DEFAULT_SAMPLES) (2 × 2) for the main job's cost:
+/// on the printed `lego-lamp` 2 × 2 is 38.29 dB from 4 × 4, short of the 45 dB sample goal
+/// that 5 × 5 meets (49.68 dB from 10 × 10), but 5 × 5 doubled the main job (23 → 47–54 s
+/// under load, its 40 s optimiser cap reached one run in three) for 0.01 dB (19.25 dB against
+/// the 2 × 2 design's 19.24 dB, both on the 5 × 5 model). A scene that says `"samples": 5`
+/// gets it, searched on the exact optimiser's 2 × 2 proxy (docs/lights.md, "The sampling
 /// proxy").
 pub const WS2812B: LightModel = LightModel {
     emitter: Some(Emitter {
         shape: Shape::Square,
         size: 5.0,
-        samples: 5,
+        samples: super::light_model::DEFAULT_SAMPLES,
     }),
     profile: Profile::Lambertian,
     falloff: true,
