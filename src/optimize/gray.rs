@@ -177,6 +177,7 @@ pub fn optimize(
     }
     let start = Instant::now();
     let mut history = Vec::new();
+    let mut proxy = None;
     let mut iteration = 0;
     let warm;
     let flat_options;
@@ -206,6 +207,7 @@ pub fn optimize(
                 on_step,
             );
             history = out.history;
+            proxy = out.proxy;
             iteration = out.iterations;
             warm = Problem {
                 init: out.layers,
@@ -314,6 +316,7 @@ pub fn optimize(
             seconds: start.elapsed().as_secs_f64(),
             history: log.history,
             stopped_early: stopped,
+            proxy,
         },
         gray,
         finest_from,

@@ -112,6 +112,18 @@ pub struct Outcome {
     pub seconds: f64,
     /// True when the time limit or a stop request ended the run before convergence.
     pub stopped_early: bool,
+    /// The exact method's sampling proxy, when the run searched one.
+    pub proxy: Option<ProxyRun>,
+}
+
+/// A run searched on a sampling proxy (`exact::ExactOptions::proxy_samples`) before the
+/// hand-over to the scene's own model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ProxyRun {
+    /// The proxy's samples per emitter axis.
+    pub samples: usize,
+    /// How many rows of the history, from the first, are of the proxy's model.
+    pub rows: usize,
 }
 
 #[cfg(test)]

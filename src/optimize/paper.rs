@@ -198,6 +198,7 @@ pub fn optimize(
         iterations: 0,
         seconds: start.elapsed().as_secs_f64(),
         stopped_early: true,
+        proxy: None,
     };
     if out_of_time() {
         return unstarted();
@@ -416,6 +417,7 @@ pub fn optimize(
         iterations: iteration,
         seconds: start.elapsed().as_secs_f64(),
         stopped_early,
+        proxy: None,
     }
 }
 

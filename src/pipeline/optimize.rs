@@ -292,6 +292,7 @@ pub(crate) fn search(
                     iterations: 0,
                     seconds: 0.0,
                     stopped_early: true,
+                    proxy: None,
                 },
                 Vec::new(),
             ),

@@ -7,7 +7,7 @@ use serde_json::{Map, Value, json};
 
 use crate::format::round3;
 use crate::optimize::paper::{Accept, PaperOptions, Weighting};
-use crate::optimize::{Outcome, Problem};
+use crate::optimize::{Outcome, Problem, ProxyRun};
 
 use super::method::{Effort, ErrorSpace, Layers, Method};
 use crate::colour::Transfer;
@@ -35,6 +35,9 @@ pub struct Provenance {
     pub gamma: Transfer,
     /// The space the error was minimised in.
     pub error_space: ErrorSpace,
+    /// The exact method's sampling proxy, when it searched one: its samples and how many
+    /// convergence rows, from the first, are of the proxy's model.
+    pub proxy: Option<ProxyRun>,
 }
 
 /// The settings of the paper's method that change its result.
@@ -82,6 +85,7 @@ impl Provenance {
             layers: Layers::Binary,
             gamma: Transfer::Srgb,
             error_space: ErrorSpace::Linear,
+            proxy: outcome.proxy,
         }
     }
 
@@ -136,6 +140,12 @@ impl Provenance {
         };
         m.insert(crate::design::GAMMA_KEY.into(), gamma);
         m.insert("error_space".into(), json!(self.error_space.to_string()));
+        if let Some(p) = self.proxy {
+            m.insert(
+                "proxy".into(),
+                json!({"samples": p.samples, "rows": p.rows}),
+            );
+        }
         m
     }
 }

@@ -44,6 +44,7 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
         iterations: 12,
         seconds: 1.23456,
         stopped_early: true,
+        proxy: None,
     };
     let paper = PaperOptions {
         accept: Accept::Fractional,

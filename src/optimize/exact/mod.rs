@@ -51,7 +51,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::{Control, Outcome, Problem, Step};
+use super::{Control, Outcome, Problem, ProxyRun, Step};
 use crate::grid::LayerGrid;
 use crate::rng::Rng;
 use cache::Cache;
@@ -73,7 +73,7 @@ pub fn optimize(
     let proxy_control = Control {
         time_limit: control
             .time_limit
-            .map(|t| t.mul_f64(options.proxy_share.clamp(0.0, 1.0))),
+            .map(|t| t.mul_f64(options.proxy_share())),
         ..control.clone()
     };
     let mut log = Log {
@@ -93,20 +93,26 @@ pub fn optimize(
         temperature: None,
         acceptance: None,
         build: Duration::ZERO,
+        build_depth: 0,
     };
+    let mut handed_over = None;
     let (layers, stopped_early) = match &proxy {
         None => solve(problem, &mut log, &mut rng, 0, Stage::Whole),
         Some(proxy) => {
-            let (layers, stopped) = solve(proxy, &mut log, &mut rng, 0, Stage::Proxy);
+            let (layers, _) = solve(proxy, &mut log, &mut rng, 0, Stage::Proxy);
             log.control = control;
-            // A stop (Ctrl-C) ends the run with the proxy's design; the proxy's own share of a
-            // time limit only hands over to the finish.
-            if stopped && log.should_stop() {
+            handed_over = Some(ProxyRun {
+                samples: options.proxy_samples,
+                rows: log.history.len(),
+            });
+            // A stop (Ctrl-C) or the whole time limit spent ends the run with the proxy's
+            // design, and so does a limit the fine engine's build would pass; the proxy's own
+            // share of a limit only hands over to the finish. A finish that runs says whether
+            // the run stopped early: it ends at a local minimum of the scene's own model or not.
+            if log.should_stop() || finish_too_late(problem, proxy, &log) {
                 (layers, true)
             } else {
-                let (layers, finish_stopped) =
-                    search(problem, layers, &mut log, &mut rng, 0, Stage::Finish);
-                (layers, stopped || finish_stopped)
+                search(problem, layers, &mut log, &mut rng, 0, Stage::Finish)
             }
         }
     };
@@ -116,7 +122,23 @@ pub fn optimize(
         seconds: start.elapsed().as_secs_f64(),
         history: log.history,
         stopped_early,
+        proxy: handed_over,
     }
+}
+
+/// Whether the finish's engine, predicted from the proxy's last build (× the ratio of the
+/// scene's rays to the proxy's, × 4 per level the proxy skipped), would not be built before
+/// `log`'s time limit.
+fn finish_too_late(problem: &Problem, proxy: &Problem, log: &Log) -> bool {
+    let Some(limit) = log.control.time_limit else {
+        return false;
+    };
+    let samples = |p: &Problem| {
+        let model = p.scene.light_model.as_ref();
+        model.and_then(|m| m.emitter.as_ref()).map_or(1, |e| e.samples) as f64
+    };
+    let factor = (samples(problem) / samples(proxy)).powi(2) * 4f64.powi(log.build_depth as i32);
+    log.start.elapsed() + log.build.mul_f64(factor) > limit
 }
 
 /// Solve one level (`depth` 0 is the problem itself, 1 its half resolution, …): first the next
@@ -195,6 +217,7 @@ fn search(
         problem.user_importance.clone(),
     );
     log.build = built.elapsed();
+    log.build_depth = depth;
     let cells: Vec<CellRef> = (0..problem.init.len())
         .filter(|&k| !problem.fixed.get(k).copied().unwrap_or(false))
         .flat_map(|k| (0..state.cells(k)).map(move |c| (k, c)))
@@ -214,6 +237,8 @@ fn search(
     let mut best = (state.energy(), state.layers().to_vec());
     if !stopped_early {
         stopped_early = match options.effort {
+            // The finish of `fast` is its descent: the legacy schedule is the proxy's.
+            Effort::Fast if stage == Stage::Finish => false,
             Effort::Fast => !run.legacy_anneal(&mut state, &mut order, rng, &mut best),
             Effort::Default | Effort::Best => {
                 let [nx, ny] = problem.scene.screen.pixels;
@@ -356,6 +381,8 @@ struct Log<'a> {
     acceptance: Option<f64>,
     /// How long the last level's engine took to build.
     build: Duration,
+    /// The level (`depth`) of that engine: 0 the finest.
+    build_depth: usize,
 }
 
 impl Log<'_> {

@@ -109,10 +109,29 @@ pub struct ExactOptions {
     /// (swaps, `Best`'s reheats). 0: off, every level on the scene's own model.
     pub proxy_samples: usize,
     /// With a proxy and a time limit: the share of the limit the proxy's search may use; the
-    /// rest is left to the finish (which may also use what the proxy did not).
+    /// rest is left to the finish (which may also use what the proxy did not). Clamped to
+    /// 0–1; not finite: [`DEFAULT_PROXY_SHARE`]. The finish does not start when the whole
+    /// limit is spent or the scene's engine, predicted from the proxy's last build, would not
+    /// be built before it: the run returns the proxy's design, `stopped_early`. A finish that
+    /// runs decides `stopped_early` alone: a proxy cut by its share and a finish that
+    /// converged (a local minimum of the scene's own model) is not stopped early.
     pub proxy_share: f64,
     /// Metropolis sweeps of the finish on the scene's own model (from `fine_acceptance`).
     pub finish_sweeps: usize,
+}
+
+/// The default [`ExactOptions::proxy_share`].
+pub const DEFAULT_PROXY_SHARE: f64 = 0.75;
+
+impl ExactOptions {
+    /// [`Self::proxy_share`] as used: in 0–1, [`DEFAULT_PROXY_SHARE`] when not finite.
+    pub fn proxy_share(&self) -> f64 {
+        if self.proxy_share.is_finite() {
+            self.proxy_share.clamp(0.0, 1.0)
+        } else {
+            DEFAULT_PROXY_SHARE
+        }
+    }
 }
 
 impl Default for ExactOptions {
@@ -147,7 +166,7 @@ impl Default for ExactOptions {
             clusters: false,
             coarse_max_lights: 4096,
             proxy_samples: 2,
-            proxy_share: 0.75,
+            proxy_share: DEFAULT_PROXY_SHARE,
             finish_sweeps: 0,
         }
     }
