@@ -176,16 +176,81 @@ fn a_time_limit_and_a_stop_hold_with_the_proxy_and_keep_a_better_design() {
     );
     let took = start.elapsed().as_secs_f64();
     assert!(out.stopped_early);
-    // A sweep's chunk and one engine build past the limit at most (the 5 × 5 engine's build
-    // is about a second on a loaded 2-core machine).
-    assert!(took < limit + 4.0, "{took:.2} s for a {limit} s limit");
+    // A sweep's chunk past the limit at most: the fine engine is not built when its build
+    // (predicted from the proxy's) would pass the limit.
+    assert!(took < limit + 2.0, "{took:.2} s for a {limit} s limit");
     let after = psnr(&r.physical(&out.layers).brightness(), &p.target);
     assert!(after > before + 3.0, "{before:.2} -> {after:.2} dB");
-    // A stop set from outside (Ctrl-C) ends the run at once, without a finish.
-    let c = control(1, None);
-    c.stop.store(true, Ordering::Relaxed);
+    // A stop set from outside (Ctrl-C) ends the run at once, without a finish: the log is the
+    // proxy's alone, as long as the same stopped run on the 2 × 2 scene (which takes no proxy).
+    let stopped = || {
+        let c = control(1, None);
+        c.stop.store(true, Ordering::Relaxed);
+        c
+    };
     let start = Instant::now();
-    let out = exact::optimize(&p, &exact::ExactOptions::default(), &c, &mut |_| {});
+    let out = exact::optimize(&p, &exact::ExactOptions::default(), &stopped(), &mut |_| {});
     assert!(out.stopped_early);
     assert!(start.elapsed() < Duration::from_secs(5));
+    let proxy = out.proxy.expect("searched on the proxy");
+    assert_eq!((proxy.samples, proxy.rows), (2, out.history.len()));
+    let q = problem_on(preset("lego-lamp").unwrap(), "astronaut.png");
+    let alone = exact::optimize(&q, &exact::ExactOptions::default(), &stopped(), &mut |_| {});
+    assert_eq!(alone.proxy, None);
+    assert_eq!(out.iterations, alone.iterations);
+    assert_eq!(rows(&out), rows(&alone));
+}
+
+#[test]
+fn a_limit_the_proxy_spends_on_its_coarse_levels_leaves_the_fine_engine_unbuilt() {
+    // So short that the proxy stops before its finest level: building the 5 × 5 engine at
+    // full resolution (25 times the proxy's last build) would pass the limit by far.
+    let p = problem_on(lego_lamp_5x5(), "astronaut.png");
+    let limit = 0.3;
+    let start = Instant::now();
+    let out = exact::optimize(
+        &p,
+        &exact::ExactOptions::default(),
+        &control(1, Some(limit)),
+        &mut |_| {},
+    );
+    let took = start.elapsed().as_secs_f64();
+    assert!(out.stopped_early);
+    assert_eq!(out.proxy.map(|x| x.rows), Some(out.history.len()));
+    assert!(took < limit + 0.5, "{took:.2} s for a {limit} s limit");
+}
+
+#[test]
+fn fast_finishes_with_its_descent_alone() {
+    // `fast`'s clock-paced annealing is the proxy's; the finish after it only descends, so
+    // every row after the hand-over is greedy.
+    let p = problem_on(small_with_samples(4), "camera.png");
+    let options = exact::ExactOptions::of(exact::Effort::Fast);
+    let out = exact::optimize(&p, &options, &control(3, None), &mut |_| {});
+    let rows = out.proxy.expect("searched on the proxy").rows;
+    assert!(out.history.len() > rows);
+    let hot: Vec<_> = out.history[rows..]
+        .iter()
+        .filter(|s| s.temperature.is_some_and(|t| t > 0.0))
+        .collect();
+    assert!(hot.is_empty(), "annealed in the finish: {hot:?}");
+    // The proxy did anneal (so the test would see a finish that did).
+    assert!(out.history[..rows].iter().any(|s| s.temperature.is_some_and(|t| t > 0.0)));
+}
+
+#[test]
+fn a_share_that_is_not_a_number_is_the_default_share() {
+    let p = problem_on(small_with_samples(4), "horse.png");
+    let run = |share| {
+        let options = exact::ExactOptions {
+            proxy_share: share,
+            ..exact::ExactOptions::default()
+        };
+        exact::optimize(&p, &options, &control(4, Some(60.0)), &mut |_| {})
+    };
+    let nan = run(f64::NAN);
+    let default = run(exact::ExactOptions::default().proxy_share);
+    assert_eq!(nan.layers, default.layers);
+    assert_eq!(rows(&nan), rows(&default));
+    let _ = run(f64::INFINITY);
 }
