@@ -235,7 +235,11 @@ fn fast_finishes_with_its_descent_alone() {
         .collect();
     assert!(hot.is_empty(), "annealed in the finish: {hot:?}");
     // The proxy did anneal (so the test would see a finish that did).
-    assert!(out.history[..rows].iter().any(|s| s.temperature.is_some_and(|t| t > 0.0)));
+    assert!(
+        out.history[..rows]
+            .iter()
+            .any(|s| s.temperature.is_some_and(|t| t > 0.0))
+    );
 }
 
 #[test]

@@ -77,6 +77,17 @@ fn provenance_records_paper_settings_only_for_the_paper_method() {
     assert_eq!(by_paper["weighting"], "energy");
     assert_eq!(by_paper["patience"], 1);
     assert_eq!(by_paper.len(), 13);
+    // A run on a sampling proxy records the hand-over; one without has no key.
+    let proxied = Outcome {
+        proxy: Some(crate::optimize::ProxyRun {
+            samples: 2,
+            rows: 7,
+        }),
+        ..outcome
+    };
+    let with = Provenance::of(Method::Exact, &paper, 3, &p, &proxied).to_map();
+    assert_eq!(with["proxy"], serde_json::json!({"samples": 2, "rows": 7}));
+    assert_eq!(with.len(), exact.len() + 1);
 }
 
 #[test]

@@ -71,9 +71,7 @@ pub fn optimize(
     let proxy = proxy_problem(problem, options.proxy_samples);
     // The proxy's search may use `proxy_share` of a time limit; the finish the rest.
     let proxy_control = Control {
-        time_limit: control
-            .time_limit
-            .map(|t| t.mul_f64(options.proxy_share())),
+        time_limit: control.time_limit.map(|t| t.mul_f64(options.proxy_share())),
         ..control.clone()
     };
     let mut log = Log {
@@ -135,7 +133,9 @@ fn finish_too_late(problem: &Problem, proxy: &Problem, log: &Log) -> bool {
     };
     let samples = |p: &Problem| {
         let model = p.scene.light_model.as_ref();
-        model.and_then(|m| m.emitter.as_ref()).map_or(1, |e| e.samples) as f64
+        model
+            .and_then(|m| m.emitter.as_ref())
+            .map_or(1, |e| e.samples) as f64
     };
     let factor = (samples(problem) / samples(proxy)).powi(2) * 4f64.powi(log.build_depth as i32);
     log.start.elapsed() + log.build.mul_f64(factor) > limit
