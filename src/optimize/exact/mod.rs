@@ -32,8 +32,9 @@
 //! of itself with that count (its rays are a fraction of the scene's), and the proxy's design
 //! is then finished on the scene's own model: a level search from it (exact descent to a local
 //! minimum, `finish_sweeps`, the effort's swaps and reheats). With a time limit the proxy may
-//! use `proxy_share` of it; a stop during the proxy returns the proxy's design. The log's rows
-//! up to the hand-over are of the proxy's model.
+//! use `proxy_share` of it; a stop, the whole limit spent, or a limit the fine engine's
+//! predicted build would pass returns the proxy's design. The log's rows up to the hand-over
+//! are of the proxy's model (`Outcome::proxy` counts them).
 
 mod anneal;
 mod cache;
