@@ -181,6 +181,7 @@ pub fn optimize(
     }
     let start = Instant::now();
     let mut history = Vec::new();
+    let mut proxy = None;
     let mut iteration = 0;
     let warm;
     let flat_options;
@@ -210,6 +211,7 @@ pub fn optimize(
                 on_step,
             );
             history = out.history;
+            proxy = out.proxy;
             iteration = out.iterations;
             warm = Problem {
                 init: out.layers,
@@ -282,7 +284,11 @@ pub fn optimize(
         }
     }
     let (layers, gray) = quantised(&problem.scene, &problem.fixed, &problem.init, &x, tau);
-    let outcome = log.outcome(layers, stopped);
+    let outcome = Outcome {
+        // The binary start's proxy, when it searched one (its rows lead the history).
+        proxy,
+        ..log.outcome(layers, stopped)
+    };
     GrayOutcome {
         outcome,
         gray,
@@ -505,6 +511,7 @@ impl Log<'_> {
             seconds: self.seconds(),
             history: self.history,
             stopped_early,
+            proxy: None,
         }
     }
 
