@@ -6,6 +6,9 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+mod common;
+
+use common::problem_on;
 use softshadow::LayerGrid;
 use softshadow::imageio::load_picture;
 use softshadow::metrics::psnr;
@@ -15,27 +18,6 @@ use softshadow::scene::{Scene, preset};
 
 fn problem(picture: &str) -> Problem {
     problem_on(preset("small").unwrap(), picture)
-}
-
-/// `picture` (linear) as the target of `scene`, every layer open and free.
-fn problem_on(scene: Scene, picture: &str) -> Problem {
-    let path = format!("{}/fixtures/{picture}", env!("CARGO_MANIFEST_DIR"));
-    let bytes = std::fs::read(path).unwrap();
-    let target = load_picture(
-        &bytes,
-        scene.screen.pixels,
-        1.0,
-        softshadow::colour::Transfer::Gamma(1.0),
-        picture,
-    )
-    .unwrap();
-    Problem {
-        init: scene.layers.iter().map(LayerGrid::open_for).collect(),
-        fixed: vec![false; scene.layers.len()],
-        user_importance: None,
-        target,
-        scene,
-    }
 }
 
 fn control(seed: u64, seconds: f64) -> Control {
