@@ -17,7 +17,7 @@
 //! With a deadline ([`postprocess_until`]) the search stops in time: the pieces not yet searched
 //! are removed, so every layer is still one piece.
 //!
-//! (About 870 lines: the stage, the report types it fills and its search loop, generic over
+//! (About 990 lines: the stage, the report types it fills and its search loop, generic over
 //! [`costs::Costs`] for one engine or every lighting's, read together; the piece tests are in
 //! `pieces.rs`, the unit tests in `tests.rs`, the annealing step in `anneal.rs` and the
 //! light-group stage in `lighting.rs`.)

@@ -40,6 +40,7 @@ mod anneal;
 mod cache;
 mod colour;
 mod options;
+mod proxy;
 
 pub use options::{Effort, ExactOptions};
 
@@ -57,6 +58,7 @@ use crate::grid::LayerGrid;
 use crate::rng::Rng;
 use cache::Cache;
 use colour::Colouring;
+use proxy::{Stage, finish_too_late, proxy_problem};
 
 /// Optimise `problem` by exact physical ΔE (see the module documentation). The per-pixel
 /// `user_importance`, when given, weights the squared error of each pixel: the method minimises
@@ -125,23 +127,6 @@ pub fn optimize(
     }
 }
 
-/// Whether the finish's engine, predicted from the proxy's last build (× the ratio of the
-/// scene's rays to the proxy's, × 4 per level the proxy skipped), would not be built before
-/// `log`'s time limit.
-fn finish_too_late(problem: &Problem, proxy: &Problem, log: &Log) -> bool {
-    let Some(limit) = log.control.time_limit else {
-        return false;
-    };
-    let samples = |p: &Problem| {
-        let model = p.scene.light_model.as_ref();
-        model
-            .and_then(|m| m.emitter.as_ref())
-            .map_or(1, |e| e.samples) as f64
-    };
-    let factor = (samples(problem) / samples(proxy)).powi(2) * 4f64.powi(log.build_depth as i32);
-    log.start.elapsed() + log.build.mul_f64(factor) > limit
-}
-
 /// Solve one level (`depth` 0 is the problem itself, 1 its half resolution, …): first the next
 /// coarser level (when the problem allows one), upsampled as the start; then exact descent and
 /// what the effort adds past it. Returns the layers and whether a stop or the time limit cut
@@ -172,30 +157,6 @@ fn solve(
         }
     }
     search(problem, init, log, rng, depth, stage)
-}
-
-/// Which part of a run a level's search is: a level of a run on the scene's own model, a
-/// level of the sampling proxy, or the finish on the scene's own model after the proxy.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stage {
-    Whole,
-    Proxy,
-    Finish,
-}
-
-/// The same problem with every emitter sampled `samples` × `samples` (the sampling proxy),
-/// when its light model samples more finely than that and `samples` > 0.
-fn proxy_problem(problem: &Problem, samples: usize) -> Option<Problem> {
-    let mut scene = problem.scene.clone();
-    let emitter = scene.light_model.as_mut()?.emitter.as_mut()?;
-    if samples == 0 || emitter.samples <= samples {
-        return None;
-    }
-    emitter.samples = samples;
-    Some(Problem {
-        scene: crate::scene::Scene::new(scene).ok()?,
-        ..problem.clone()
-    })
 }
 
 /// One level's search from `init`: exact descent to a local minimum of single flips, then what
